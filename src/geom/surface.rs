@@ -1,0 +1,620 @@
+//! Surfaces: S(u,v) with S_u, S_v, S_uu, S_uv, S_vv, normals, periodicity, natural
+//! parameter range and point inversion (closed form where it exists, Newton from a hint or from
+//! a cached sample grid otherwise).
+//!
+//! Parametrisations follow ISO 10303-42: cylinder, sphere, torus and revolution take u as the
+//! angle around the axis; a cone's v is the height along its axis (not the generatrix length,
+//! as OpenCASCADE uses), so STEP pcurves can be checked against S directly.
+
+use super::curve::Curve;
+use super::nurbs::{NurbsSurface, SurfaceDerivs};
+use super::{Frame, unwrap_near, wrap};
+use glam::{DVec2, DVec3};
+use serde::Serialize;
+use std::f64::consts::{FRAC_PI_2, TAU};
+use std::sync::OnceLock;
+
+/// The surface types counted by `info` (the columns of the corpus manifest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SurfaceKind {
+    Plane,
+    Cylinder,
+    Cone,
+    Sphere,
+    Torus,
+    Bspline,
+    Revolution,
+    Extrusion,
+    Offset,
+    Other,
+}
+
+impl SurfaceKind {
+    pub const ALL: [SurfaceKind; 10] = [
+        SurfaceKind::Plane,
+        SurfaceKind::Cylinder,
+        SurfaceKind::Cone,
+        SurfaceKind::Sphere,
+        SurfaceKind::Torus,
+        SurfaceKind::Bspline,
+        SurfaceKind::Revolution,
+        SurfaceKind::Extrusion,
+        SurfaceKind::Offset,
+        SurfaceKind::Other,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SurfaceKind::Plane => "plane",
+            SurfaceKind::Cylinder => "cylinder",
+            SurfaceKind::Cone => "cone",
+            SurfaceKind::Sphere => "sphere",
+            SurfaceKind::Torus => "torus",
+            SurfaceKind::Bspline => "bspline",
+            SurfaceKind::Revolution => "revolution",
+            SurfaceKind::Extrusion => "extrusion",
+            SurfaceKind::Offset => "offset",
+            SurfaceKind::Other => "other",
+        }
+    }
+}
+
+#[derive(Debug)]
+pub enum Surface {
+    /// S = o + u x + v y.
+    Plane { frame: Frame },
+    /// S = o + r (cos u x + sin u y) + v z.
+    Cylinder { frame: Frame, radius: f64 },
+    /// S = o + (r + v tan a)(cos u x + sin u y) + v z.
+    Cone { frame: Frame, radius: f64, semi_angle: f64 },
+    /// S = o + r cos v (cos u x + sin u y) + r sin v z, v in [-pi/2, pi/2].
+    Sphere { frame: Frame, radius: f64 },
+    /// S = o + (R + r cos v)(cos u x + sin u y) + r sin v z.
+    Torus { frame: Frame, major: f64, minor: f64 },
+    Nurbs(BSplineFace),
+    /// S(u, v) = rotation of C(v) by angle u about the axis through `origin` along `axis`.
+    Revolution { curve: Box<Curve>, origin: DVec3, axis: DVec3 },
+    /// S(u, v) = C(u) + v dir.
+    Extrusion { curve: Box<Curve>, dir: DVec3 },
+    /// S = B + d N_B.
+    Offset { basis: Box<Surface>, distance: f64 },
+}
+
+/// A NURBS surface plus what the loop builder needs: closure (a closed direction is treated as
+/// periodic with the period of its parameter range) and a lazily built sample grid for
+/// point inversion without a hint.
+#[derive(Debug)]
+pub struct BSplineFace {
+    pub nurbs: NurbsSurface,
+    pub closed_u: bool,
+    pub closed_v: bool,
+    grid: OnceLock<SampleGrid>,
+}
+
+#[derive(Debug)]
+struct SampleGrid {
+    nu: usize,
+    nv: usize,
+    uv: Vec<DVec2>,
+    p: Vec<DVec3>,
+}
+
+impl BSplineFace {
+    pub fn new(nurbs: NurbsSurface) -> Self {
+        let (u0, u1) = nurbs.range_u();
+        let (v0, v1) = nurbs.range_v();
+        let scale = bbox_diag(nurbs.ctrl.iter().flatten().map(|c| c.truncate() / c.w)).max(1e-300);
+        let tol = 1e-7 * scale;
+        let closed_u = (0..=8).all(|i| {
+            let v = v0 + (v1 - v0) * i as f64 / 8.0;
+            nurbs.point(u0, v).distance(nurbs.point(u1, v)) < tol
+        });
+        let closed_v = (0..=8).all(|i| {
+            let u = u0 + (u1 - u0) * i as f64 / 8.0;
+            nurbs.point(u, v0).distance(nurbs.point(u, v1)) < tol
+        });
+        Self { nurbs, closed_u, closed_v, grid: OnceLock::new() }
+    }
+
+    fn grid(&self) -> &SampleGrid {
+        self.grid.get_or_init(|| {
+            let (su, sv) = self.nurbs.span_counts();
+            let nu = (su * (self.nurbs.degree_u + 1)).clamp(8, 96);
+            let nv = (sv * (self.nurbs.degree_v + 1)).clamp(8, 96);
+            let (u0, u1) = self.nurbs.range_u();
+            let (v0, v1) = self.nurbs.range_v();
+            let mut uv = Vec::with_capacity((nu + 1) * (nv + 1));
+            let mut p = Vec::with_capacity(uv.capacity());
+            for i in 0..=nu {
+                for j in 0..=nv {
+                    let q = DVec2::new(
+                        u0 + (u1 - u0) * i as f64 / nu as f64,
+                        v0 + (v1 - v0) * j as f64 / nv as f64,
+                    );
+                    uv.push(q);
+                    p.push(self.nurbs.point(q.x, q.y));
+                }
+            }
+            SampleGrid { nu, nv, uv, p }
+        })
+    }
+}
+
+fn bbox_diag(points: impl Iterator<Item = DVec3>) -> f64 {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x.is_finite() { (hi - lo).length() } else { 0.0 }
+}
+
+/// Rotation of `q` by angle `a` about the unit axis `d` through the origin, and its first two
+/// derivatives with respect to `a`.
+fn rotate3(q: DVec3, d: DVec3, a: f64) -> [DVec3; 3] {
+    let along = d * q.dot(d);
+    let perp = q - along;
+    let side = d.cross(perp);
+    let (s, c) = a.sin_cos();
+    [along + perp * c + side * s, -perp * s + side * c, -perp * c - side * s]
+}
+
+impl Surface {
+    pub fn kind(&self) -> SurfaceKind {
+        match self {
+            Surface::Plane { .. } => SurfaceKind::Plane,
+            Surface::Cylinder { .. } => SurfaceKind::Cylinder,
+            Surface::Cone { .. } => SurfaceKind::Cone,
+            Surface::Sphere { .. } => SurfaceKind::Sphere,
+            Surface::Torus { .. } => SurfaceKind::Torus,
+            Surface::Nurbs(_) => SurfaceKind::Bspline,
+            Surface::Revolution { .. } => SurfaceKind::Revolution,
+            Surface::Extrusion { .. } => SurfaceKind::Extrusion,
+            Surface::Offset { .. } => SurfaceKind::Offset,
+        }
+    }
+
+    /// Periods in u and v. Closed B-spline directions count as periodic, with the period of
+    /// their parameter range (evaluation wraps into that range).
+    pub fn periods(&self) -> [Option<f64>; 2] {
+        match self {
+            Surface::Plane { .. } | Surface::Extrusion { .. } => [None, None],
+            Surface::Cylinder { .. } | Surface::Cone { .. } | Surface::Sphere { .. } => [Some(TAU), None],
+            Surface::Revolution { .. } => [Some(TAU), None],
+            Surface::Torus { .. } => [Some(TAU), Some(TAU)],
+            Surface::Nurbs(b) => {
+                let (u0, u1) = b.nurbs.range_u();
+                let (v0, v1) = b.nurbs.range_v();
+                [b.closed_u.then_some(u1 - u0), b.closed_v.then_some(v1 - v0)]
+            }
+            Surface::Offset { basis, .. } => basis.periods(),
+        }
+    }
+
+    /// The natural parameter range, a full period in periodic directions.
+    pub fn natural_range(&self) -> [(f64, f64); 2] {
+        let inf = (f64::NEG_INFINITY, f64::INFINITY);
+        match self {
+            Surface::Plane { .. } => [inf, inf],
+            Surface::Cylinder { .. } | Surface::Cone { .. } => [(0.0, TAU), inf],
+            Surface::Sphere { .. } => [(0.0, TAU), (-FRAC_PI_2, FRAC_PI_2)],
+            Surface::Torus { .. } => [(0.0, TAU), (0.0, TAU)],
+            Surface::Nurbs(b) => [b.nurbs.range_u(), b.nurbs.range_v()],
+            Surface::Revolution { curve, .. } => [(0.0, TAU), curve.range()],
+            Surface::Extrusion { curve, .. } => [curve.range(), inf],
+            Surface::Offset { basis, .. } => basis.natural_range(),
+        }
+    }
+
+    /// Point and first and second partial derivatives.
+    pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        match self {
+            Surface::Plane { frame } => SurfaceDerivs {
+                p: frame.origin + frame.x * u + frame.y * v,
+                su: frame.x,
+                sv: frame.y,
+                ..Default::default()
+            },
+            Surface::Cylinder { frame, radius } => {
+                let (s, c) = u.sin_cos();
+                let (x, y) = (frame.x * *radius, frame.y * *radius);
+                SurfaceDerivs {
+                    p: frame.origin + x * c + y * s + frame.z * v,
+                    su: -x * s + y * c,
+                    sv: frame.z,
+                    suu: -x * c - y * s,
+                    ..Default::default()
+                }
+            }
+            Surface::Cone { frame, radius, semi_angle } => {
+                let (s, c) = u.sin_cos();
+                let t = semi_angle.tan();
+                let r = radius + v * t;
+                let radial = frame.x * c + frame.y * s;
+                let radial_u = -frame.x * s + frame.y * c;
+                SurfaceDerivs {
+                    p: frame.origin + radial * r + frame.z * v,
+                    su: radial_u * r,
+                    sv: radial * t + frame.z,
+                    suu: -radial * r,
+                    suv: radial_u * t,
+                    svv: DVec3::ZERO,
+                }
+            }
+            Surface::Sphere { frame, radius } => {
+                let (su_, cu) = u.sin_cos();
+                let (sv_, cv) = v.sin_cos();
+                let radial = frame.x * cu + frame.y * su_;
+                let radial_u = -frame.x * su_ + frame.y * cu;
+                let r = *radius;
+                SurfaceDerivs {
+                    p: frame.origin + radial * (r * cv) + frame.z * (r * sv_),
+                    su: radial_u * (r * cv),
+                    sv: radial * (-r * sv_) + frame.z * (r * cv),
+                    suu: -radial * (r * cv),
+                    suv: radial_u * (-r * sv_),
+                    svv: radial * (-r * cv) - frame.z * (r * sv_),
+                }
+            }
+            Surface::Torus { frame, major, minor } => {
+                let (su_, cu) = u.sin_cos();
+                let (sv_, cv) = v.sin_cos();
+                let radial = frame.x * cu + frame.y * su_;
+                let radial_u = -frame.x * su_ + frame.y * cu;
+                let w = major + minor * cv;
+                SurfaceDerivs {
+                    p: frame.origin + radial * w + frame.z * (minor * sv_),
+                    su: radial_u * w,
+                    sv: radial * (-minor * sv_) + frame.z * (minor * cv),
+                    suu: -radial * w,
+                    suv: radial_u * (-minor * sv_),
+                    svv: radial * (-minor * cv) - frame.z * (minor * sv_),
+                }
+            }
+            Surface::Nurbs(b) => {
+                let (u0, u1) = b.nurbs.range_u();
+                let (v0, v1) = b.nurbs.range_v();
+                let u = if b.closed_u && (u < u0 || u > u1) { wrap(u, u0, u1 - u0) } else { u };
+                let v = if b.closed_v && (v < v0 || v > v1) { wrap(v, v0, v1 - v0) } else { v };
+                b.nurbs.derivs(u, v)
+            }
+            Surface::Revolution { curve, origin, axis } => {
+                let [c, c1, c2] = curve.eval2(v);
+                let [p, pu, puu] = rotate3(c - *origin, *axis, u);
+                let [d1, d1u, _] = rotate3(c1, *axis, u);
+                let [d2, _, _] = rotate3(c2, *axis, u);
+                SurfaceDerivs { p: *origin + p, su: pu, sv: d1, suu: puu, suv: d1u, svv: d2 }
+            }
+            Surface::Extrusion { curve, dir } => {
+                let [c, c1, c2] = curve.eval2(u);
+                SurfaceDerivs { p: c + *dir * v, su: c1, sv: *dir, suu: c2, ..Default::default() }
+            }
+            Surface::Offset { basis, distance } => offset_derivs(basis, *distance, u, v),
+        }
+    }
+
+    pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        self.derivs(u, v).p
+    }
+
+    /// Unit normal S_u x S_v / |S_u x S_v|. At a pole (one tangent vanishes) the normal is
+    /// taken as the limit from a nearby interior point, so it is never NaN.
+    pub fn normal(&self, u: f64, v: f64) -> DVec3 {
+        let d = self.derivs(u, v);
+        let n = d.su.cross(d.sv);
+        let scale = (d.su.length() + d.sv.length()).max(1e-300);
+        if n.length() > 1e-10 * scale * scale {
+            return n.normalize();
+        }
+        // Step a little into the parameter domain and retry.
+        let [ru, rv] = self.natural_range();
+        let mid = |r: (f64, f64), x: f64| if r.0.is_finite() && r.1.is_finite() { (r.0 + r.1) / 2.0 } else { x };
+        let (mu, mv) = (mid(ru, u), mid(rv, v));
+        for k in 1..=6 {
+            let f = 1e-6 * 10f64.powi(k - 1);
+            let (uu, vv) = (u + (mu - u) * f, v + (mv - v) * f);
+            let d = self.derivs(uu, vv);
+            let n = d.su.cross(d.sv);
+            if n.length() > 1e-14 {
+                return n.normalize();
+            }
+        }
+        DVec3::Z
+    }
+
+    /// Parameters of the point of the surface closest to `p`. With a `hint` Newton starts
+    /// there; without one it starts from the closed form (analytic kinds) or from the nearest
+    /// sample of a cached grid. Periodic coordinates come back near the hint, else in the
+    /// natural range.
+    pub fn project(&self, p: DVec3, hint: Option<DVec2>) -> DVec2 {
+        let guess = match self {
+            Surface::Plane { frame } => {
+                let l = frame.to_local(p);
+                return DVec2::new(l.x, l.y);
+            }
+            Surface::Cylinder { frame, .. } => {
+                let l = frame.to_local(p);
+                DVec2::new(wrap(l.y.atan2(l.x), 0.0, TAU), l.z)
+            }
+            Surface::Cone { frame, radius, semi_angle } => {
+                let l = frame.to_local(p);
+                let t = semi_angle.tan();
+                let rho = l.x.hypot(l.y);
+                let mut u = l.y.atan2(l.x);
+                let mut v = ((rho - radius) * t + l.z) / (t * t + 1.0);
+                if radius + v * t < 0.0 {
+                    // The point is nearer the other nappe: use the mirrored angle.
+                    u += std::f64::consts::PI;
+                    v = ((-rho - radius) * t + l.z) / (t * t + 1.0);
+                }
+                DVec2::new(wrap(u, 0.0, TAU), v)
+            }
+            Surface::Sphere { frame, .. } => {
+                let l = frame.to_local(p);
+                DVec2::new(wrap(l.y.atan2(l.x), 0.0, TAU), l.z.atan2(l.x.hypot(l.y)))
+            }
+            Surface::Torus { frame, major, .. } => {
+                let l = frame.to_local(p);
+                let u = l.y.atan2(l.x);
+                let rho = l.x.hypot(l.y) - major;
+                DVec2::new(wrap(u, 0.0, TAU), wrap(l.z.atan2(rho), 0.0, TAU))
+            }
+            _ => {
+                let start = hint.unwrap_or_else(|| self.grid_guess(p));
+                let mut uv = self.newton(p, start);
+                if hint.is_some() {
+                    // A hint may lead to a far local minimum: compare with a fresh start.
+                    let d = self.point(uv.x, uv.y).distance(p);
+                    let scale = p.length().max(1.0);
+                    if d > 1e-7 * scale {
+                        let alt = self.newton(p, self.grid_guess(p));
+                        if self.point(alt.x, alt.y).distance(p) < d - 1e-9 * scale {
+                            uv = alt;
+                        }
+                    }
+                }
+                uv
+            }
+        };
+        // The closed forms above are exact for points on the surface; Newton polishes points
+        // slightly off it (and is a no-op otherwise).
+        let mut uv = if matches!(self, Surface::Nurbs(_) | Surface::Offset { .. } | Surface::Revolution { .. } | Surface::Extrusion { .. }) {
+            guess
+        } else {
+            self.newton(p, guess)
+        };
+        let [pu, pv] = self.periods();
+        if let Some(h) = hint {
+            if let Some(per) = pu {
+                uv.x = unwrap_near(uv.x, h.x, per);
+            }
+            if let Some(per) = pv {
+                uv.y = unwrap_near(uv.y, h.y, per);
+            }
+        }
+        uv
+    }
+
+    /// Best sample of a coarse grid over the natural range (finite ranges only).
+    fn grid_guess(&self, p: DVec3) -> DVec2 {
+        if let Surface::Nurbs(b) = self {
+            let g = b.grid();
+            let mut best = (f64::INFINITY, 0);
+            for (i, q) in g.p.iter().enumerate() {
+                let d = q.distance_squared(p);
+                if d < best.0 {
+                    best = (d, i);
+                }
+            }
+            let _ = (g.nu, g.nv);
+            return g.uv[best.1];
+        }
+        let [ru, rv] = self.natural_range();
+        let fin = |r: (f64, f64)| if r.0.is_finite() && r.1.is_finite() { r } else { (-1e3, 1e3) };
+        let (ru, rv) = (fin(ru), fin(rv));
+        let n = 48;
+        let mut best = (f64::INFINITY, DVec2::ZERO);
+        for i in 0..=n {
+            for j in 0..=n {
+                let q = DVec2::new(
+                    ru.0 + (ru.1 - ru.0) * i as f64 / n as f64,
+                    rv.0 + (rv.1 - rv.0) * j as f64 / n as f64,
+                );
+                let d = self.point(q.x, q.y).distance_squared(p);
+                if d < best.0 {
+                    best = (d, q);
+                }
+            }
+        }
+        best.1
+    }
+
+    /// Damped Newton on the closest-point conditions (S - p).S_u = (S - p).S_v = 0, clamped to
+    /// the natural range in non-periodic directions.
+    fn newton(&self, p: DVec3, start: DVec2) -> DVec2 {
+        let [ru, rv] = self.natural_range();
+        let [pu, pv] = self.periods();
+        let clamp = |q: DVec2| {
+            DVec2::new(
+                if pu.is_some() { q.x } else { q.x.clamp(ru.0, ru.1) },
+                if pv.is_some() { q.y } else { q.y.clamp(rv.0, rv.1) },
+            )
+        };
+        let mut uv = clamp(start);
+        let mut dist = self.point(uv.x, uv.y).distance_squared(p);
+        for _ in 0..50 {
+            let d = self.derivs(uv.x, uv.y);
+            let r = d.p - p;
+            let g = DVec2::new(r.dot(d.su), r.dot(d.sv));
+            let a = d.su.length_squared() + r.dot(d.suu);
+            let b = d.su.dot(d.sv) + r.dot(d.suv);
+            let c = d.sv.length_squared() + r.dot(d.svv);
+            let det = a * c - b * b;
+            let mut step = if det.abs() > 1e-300 && a > 0.0 && det > 0.0 {
+                DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det)
+            } else {
+                // Not convex here (or a pole): fall back to a Gauss-Newton step per direction.
+                let gu = d.su.length_squared().max(1e-300);
+                let gv = d.sv.length_squared().max(1e-300);
+                DVec2::new(-g.x / gu, -g.y / gv)
+            };
+            if !step.is_finite() {
+                break;
+            }
+            let mut improved = false;
+            for _ in 0..10 {
+                let cand = clamp(uv + step);
+                let dn = self.point(cand.x, cand.y).distance_squared(p);
+                if dn <= dist {
+                    improved = (uv - cand).length() > 0.0;
+                    uv = cand;
+                    dist = dn;
+                    break;
+                }
+                step *= 0.5;
+            }
+            if !improved || step.length() < 1e-14 * (1.0 + uv.length()) {
+                break;
+            }
+        }
+        uv
+    }
+
+    /// True where S_u or S_v (nearly) vanishes: a pole of the parametrisation, where u (or v)
+    /// does not determine the point.
+    pub fn degenerate_direction(&self, u: f64, v: f64) -> Option<usize> {
+        let d = self.derivs(u, v);
+        let (a, b) = (d.su.length(), d.sv.length());
+        let scale = a.max(b).max(1e-300);
+        if a < 1e-7 * scale {
+            Some(0)
+        } else if b < 1e-7 * scale {
+            Some(1)
+        } else {
+            None
+        }
+    }
+}
+
+/// Offset surface derivatives. First derivatives are exact (Weingarten: N_u from S_uu, S_uv);
+/// second derivatives would need third derivatives of the basis, so they are central
+/// differences of the exact first derivatives.
+fn offset_derivs(basis: &Surface, dist: f64, u: f64, v: f64) -> SurfaceDerivs {
+    let first = |u: f64, v: f64| {
+        let d = basis.derivs(u, v);
+        let n = d.su.cross(d.sv);
+        let len = n.length();
+        if len < 1e-300 {
+            return (d.p, d.su, d.sv);
+        }
+        let nn = n / len;
+        let nu = d.suu.cross(d.sv) + d.su.cross(d.suv);
+        let nv = d.suv.cross(d.sv) + d.su.cross(d.svv);
+        let dnu = (nu - nn * nn.dot(nu)) / len;
+        let dnv = (nv - nn * nn.dot(nv)) / len;
+        (d.p + nn * dist, d.su + dnu * dist, d.sv + dnv * dist)
+    };
+    let (p, su, sv) = first(u, v);
+    let h = 1e-5;
+    let (_, su_p, sv_p) = first(u + h, v);
+    let (_, su_m, sv_m) = first(u - h, v);
+    let (_, su_q, sv_q) = first(u, v + h);
+    let (_, su_r, sv_r) = first(u, v - h);
+    SurfaceDerivs {
+        p,
+        su,
+        sv,
+        suu: (su_p - su_m) / (2.0 * h),
+        suv: ((sv_p - sv_m) + (su_q - su_r)) / (4.0 * h),
+        svv: (sv_q - sv_r) / (2.0 * h),
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::geom::nurbs::NurbsCurve;
+
+    pub(crate) fn skew_frame() -> Frame {
+        Frame::from_axis_ref(DVec3::new(1.0, -2.0, 0.5), Some(DVec3::new(0.2, 0.3, 1.0)), Some(DVec3::new(1.0, 0.1, 0.0)))
+    }
+
+    /// One surface of every kind, each with a few interior sample points.
+    pub(crate) fn all_kinds() -> Vec<(Surface, Vec<(f64, f64)>)> {
+        let f = skew_frame();
+        let profile = Curve::Nurbs(
+            NurbsCurve::new(
+                2,
+                vec![0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0],
+                &[DVec3::new(3.0, 0.0, 0.0), DVec3::new(4.0, 0.0, 1.0), DVec3::new(3.5, 0.0, 2.0), DVec3::new(5.0, 0.0, 3.0)],
+                &[],
+            )
+            .unwrap(),
+        );
+        let nurbs = crate::geom::nurbs::tests::test_surface(true, 3);
+        let interior = vec![(0.3, 0.4), (1.2, 0.7), (2.5, 0.2), (4.0, 0.9)];
+        let unit = vec![(0.15, 0.3), (0.45, 0.7), (0.8, 0.55), (0.62, 0.12)];
+        vec![
+            (Surface::Plane { frame: f }, interior.clone()),
+            (Surface::Cylinder { frame: f, radius: 2.0 }, interior.clone()),
+            (Surface::Cone { frame: f, radius: 2.0, semi_angle: 0.4 }, interior.clone()),
+            (Surface::Sphere { frame: f, radius: 3.0 }, vec![(0.3, 0.4), (1.2, -0.7), (2.5, 1.2), (4.0, -0.2)]),
+            (Surface::Torus { frame: f, major: 5.0, minor: 1.5 }, interior.clone()),
+            (Surface::Nurbs(BSplineFace::new(nurbs)), unit.clone()),
+            (Surface::Revolution { curve: Box::new(profile.clone()), origin: DVec3::new(0.0, 0.5, 0.0), axis: DVec3::new(0.0, 0.0, 1.0) }, unit.iter().map(|&(u, v)| (u * 6.0, v)).collect()),
+            (Surface::Extrusion { curve: Box::new(profile), dir: DVec3::new(0.2, 1.0, 0.3) }, unit.clone()),
+            (
+                Surface::Offset { basis: Box::new(Surface::Torus { frame: f, major: 5.0, minor: 1.5 }), distance: 0.3 },
+                interior.clone(),
+            ),
+        ]
+    }
+
+    #[test]
+    fn every_surface_kind_has_derivatives_matching_finite_differences() {
+        for (s, pts) in all_kinds() {
+            let h = 1e-5;
+            for (u, v) in pts {
+                let d = s.derivs(u, v);
+                let (a, b) = (s.derivs(u + h, v), s.derivs(u - h, v));
+                let (c, e) = (s.derivs(u, v + h), s.derivs(u, v - h));
+                let tol = |x: DVec3| 1e-4 * (1.0 + x.length());
+                let k = s.kind().name();
+                assert!((d.su - (a.p - b.p) / (2.0 * h)).length() < tol(d.su), "{k} S_u");
+                assert!((d.sv - (c.p - e.p) / (2.0 * h)).length() < tol(d.sv), "{k} S_v");
+                assert!((d.suu - (a.su - b.su) / (2.0 * h)).length() < tol(d.suu), "{k} S_uu");
+                assert!((d.svv - (c.sv - e.sv) / (2.0 * h)).length() < tol(d.svv), "{k} S_vv");
+                assert!((d.suv - (a.sv - b.sv) / (2.0 * h)).length() < tol(d.suv), "{k} S_uv");
+                assert!((d.suv - (c.su - e.su) / (2.0 * h)).length() < tol(d.suv), "{k} S_vu");
+            }
+        }
+    }
+
+    #[test]
+    fn every_surface_kind_inverts_its_own_points() {
+        for (s, pts) in all_kinds() {
+            for (u, v) in pts {
+                let p = s.point(u, v);
+                for hint in [None, Some(DVec2::new(u + 0.05, v - 0.03))] {
+                    let q = s.project(p, hint);
+                    let err = s.point(q.x, q.y).distance(p);
+                    assert!(err < 1e-8, "{} at ({u},{v}) hint {hint:?}: {err}", s.kind().name());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn normals_are_finite_at_sphere_poles_and_cone_apex() {
+        let f = Frame::WORLD;
+        let sphere = Surface::Sphere { frame: f, radius: 2.0 };
+        assert!((sphere.normal(0.3, FRAC_PI_2) - DVec3::Z).length() < 1e-4);
+        assert!((sphere.normal(1.3, -FRAC_PI_2) + DVec3::Z).length() < 1e-4);
+        assert_eq!(sphere.degenerate_direction(0.3, FRAC_PI_2), Some(0));
+        let cone = Surface::Cone { frame: f, radius: 1.0, semi_angle: std::f64::consts::FRAC_PI_4 };
+        let apex_v = -1.0; // r + v tan(a) = 0
+        assert!(cone.normal(0.7, apex_v).is_finite());
+        assert_eq!(cone.degenerate_direction(0.7, apex_v), Some(0));
+    }
+}

@@ -1,0 +1,46 @@
+//! Readers: STEP files and native trimmed-patch JSON files, both into a [`Model`].
+
+pub mod patch;
+pub mod step;
+
+use crate::error::ImportError;
+use crate::model::Model;
+use std::path::Path;
+
+/// Input formats, chosen by file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputFormat {
+    Step,
+    Patch,
+}
+
+impl InputFormat {
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "step" | "stp" | "p21" => Some(InputFormat::Step),
+            "json" => Some(InputFormat::Patch),
+            _ => None,
+        }
+    }
+}
+
+/// Reads one input file into a model and checks it. Check violations become warnings (the
+/// model is still usable face by face); a file that cannot be read at all is an error.
+pub fn read_model(path: &Path) -> Result<Model, ImportError> {
+    let err = |message: String| ImportError { file: path.display().to_string(), message };
+    let format = InputFormat::of(path).ok_or_else(|| err("unknown input format (expected .step, .stp or .json)".into()))?;
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let mut model = match format {
+        InputFormat::Step => step::read(&bytes),
+        InputFormat::Patch => patch::read(&bytes),
+    }
+    .map_err(err)?;
+    if model.bodies.is_empty() && model.errors.is_empty() {
+        return Err(err("the file holds no surface geometry (no solid, shell or face)".into()));
+    }
+    for v in model.check() {
+        model.warnings.push(crate::model::Diagnostic { entity: None, entity_type: Some("check".into()), message: v });
+    }
+    Ok(model)
+}

@@ -1,0 +1,397 @@
+//! Native trimmed-patch files (JSON): B-spline/NURBS (or planar) patches with trimming
+//! loops, inside curves and inside vertices, as in the paper's problem statement (Section 1).
+//!
+//! Contract: a file that parses gives a model with one body holding every patch as a face of
+//! one open shell; curves named in `curves` and used by several patches are one model edge, so
+//! patches sharing a boundary share its mesh nodes. Loop ends are joined into vertices within
+//! the file's `tolerance`. Every error names the patch, loop and segment. The format is
+//! documented in the README (section "Patch files").
+
+use crate::geom::surface::BSplineFace;
+use crate::geom::{Curve, Frame, NurbsCurve, NurbsSurface, Surface};
+use crate::model::loops::{RawLoop, build_face_loops, reverse_loop};
+use crate::model::*;
+use glam::{DAffine3, DVec2, DVec3};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PatchFile {
+    #[serde(default)]
+    name: Option<String>,
+    /// "mm" (default), "cm", "m", "inch", or millimetres per file unit.
+    #[serde(default)]
+    units: Option<serde_json::Value>,
+    /// Distance below which loop ends are one vertex (file units). Default: 1e-6 x model size.
+    #[serde(default)]
+    tolerance: Option<f64>,
+    #[serde(default)]
+    curves: BTreeMap<String, CurveSpec>,
+    patches: Vec<PatchSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PatchSpec {
+    #[serde(default)]
+    name: Option<String>,
+    surface: SurfaceSpec,
+    /// True when the face's normal is opposite to S_u x S_v.
+    #[serde(default)]
+    reversed: bool,
+    /// Trimming loops (outer and holes, told apart by area). Empty: the natural bounds.
+    #[serde(default)]
+    trims: Vec<Vec<SegmentSpec>>,
+    #[serde(default)]
+    inside_curves: Vec<SegmentSpec>,
+    #[serde(default)]
+    inside_vertices: Vec<PointSpec>,
+    /// A metric specification for this patch, read by the metric stage.
+    #[serde(default)]
+    #[allow(dead_code)]
+    metric: Option<serde_json::Value>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+enum SurfaceSpec {
+    Bspline {
+        degree: [usize; 2],
+        knots_u: Vec<f64>,
+        knots_v: Vec<f64>,
+        /// points[i][j]: u index i, v index j.
+        points: Vec<Vec<[f64; 3]>>,
+        #[serde(default)]
+        weights: Vec<Vec<f64>>,
+    },
+    Plane {
+        #[serde(default)]
+        origin: Option<[f64; 3]>,
+        #[serde(default)]
+        normal: Option<[f64; 3]>,
+        #[serde(default)]
+        x_axis: Option<[f64; 3]>,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegmentSpec {
+    /// A curve in the patch's (u, v).
+    #[serde(default)]
+    uv: Option<CurveSpec>,
+    /// A curve in 3D (projected onto the patch).
+    #[serde(default)]
+    xyz: Option<CurveSpec>,
+    /// The name of a shared 3D curve from `curves`.
+    #[serde(default)]
+    curve: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+enum CurveSpec {
+    Line { points: [Vec<f64>; 2] },
+    Polyline { points: Vec<Vec<f64>> },
+    Bspline {
+        degree: usize,
+        knots: Vec<f64>,
+        points: Vec<Vec<f64>>,
+        #[serde(default)]
+        weights: Vec<f64>,
+    },
+    /// An arc from angle `start` to `end` (radians, counter-clockwise about `normal`).
+    Circle {
+        center: Vec<f64>,
+        radius: f64,
+        #[serde(default)]
+        normal: Option<[f64; 3]>,
+        #[serde(default)]
+        x_axis: Option<[f64; 3]>,
+        #[serde(default)]
+        start: Option<f64>,
+        #[serde(default)]
+        end: Option<f64>,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum PointSpec {
+    Uv([f64; 2]),
+    Tagged {
+        #[serde(default)]
+        uv: Option<[f64; 2]>,
+        #[serde(default)]
+        xyz: Option<[f64; 3]>,
+    },
+}
+
+fn vec3(v: &[f64], scale: f64, what: &str) -> Result<DVec3, String> {
+    match v.len() {
+        2 => Ok(DVec3::new(v[0], v[1], 0.0) * scale),
+        3 => Ok(DVec3::new(v[0], v[1], v[2]) * scale),
+        n => Err(format!("{what}: a point has {n} coordinates (expected 2 or 3)")),
+    }
+    .and_then(|p| if p.is_finite() { Ok(p) } else { Err(format!("{what}: a coordinate is not finite")) })
+}
+
+/// The curve and its parameter interval (start, end) in running order.
+fn make_curve(spec: &CurveSpec, scale: f64, what: &str) -> Result<(Curve, f64, f64), String> {
+    match spec {
+        CurveSpec::Line { points } => {
+            let (a, b) = (vec3(&points[0], scale, what)?, vec3(&points[1], scale, what)?);
+            if a.distance(b) == 0.0 {
+                return Err(format!("{what}: the line's two points coincide"));
+            }
+            Ok((Curve::Line { origin: a, dir: b - a }, 0.0, 1.0))
+        }
+        CurveSpec::Polyline { points } => {
+            let pts: Vec<DVec3> = points.iter().map(|p| vec3(p, scale, what)).collect::<Result<_, _>>()?;
+            if pts.len() < 2 {
+                return Err(format!("{what}: a polyline needs two points"));
+            }
+            let n = (pts.len() - 1) as f64;
+            Ok((Curve::Polyline(pts), 0.0, n))
+        }
+        CurveSpec::Bspline { degree, knots, points, weights } => {
+            let pts: Vec<DVec3> = points.iter().map(|p| vec3(p, scale, what)).collect::<Result<_, _>>()?;
+            let c = NurbsCurve::new(*degree, knots.clone(), &pts, weights).map_err(|e| format!("{what}: {e}"))?;
+            let (a, b) = c.range();
+            Ok((Curve::Nurbs(c), a, b))
+        }
+        CurveSpec::Circle { center, radius, normal, x_axis, start, end } => {
+            if !(*radius > 0.0) {
+                return Err(format!("{what}: the radius is not positive"));
+            }
+            let o = vec3(center, scale, what)?;
+            let frame = Frame::from_axis_ref(o, normal.map(DVec3::from), x_axis.map(DVec3::from));
+            let a = start.unwrap_or(0.0);
+            let b = end.unwrap_or(a + std::f64::consts::TAU);
+            Ok((Curve::Circle { frame, radius: radius * scale }, a, b))
+        }
+    }
+}
+
+fn unit_scale(v: &Option<serde_json::Value>) -> Result<f64, String> {
+    match v {
+        None => Ok(1.0),
+        Some(serde_json::Value::Number(n)) => n.as_f64().filter(|x| *x > 0.0).ok_or_else(|| "units: not a positive number".into()),
+        Some(serde_json::Value::String(s)) => match s.as_str() {
+            "mm" => Ok(1.0),
+            "cm" => Ok(10.0),
+            "m" => Ok(1000.0),
+            "inch" | "in" => Ok(25.4),
+            other => Err(format!("units: unknown unit '{other}' (mm, cm, m, inch or a number)")),
+        },
+        Some(_) => Err("units: expected a string or a number".into()),
+    }
+}
+
+/// Reads a patch file.
+pub fn read(bytes: &[u8]) -> Result<Model, String> {
+    let file: PatchFile = serde_json::from_slice(bytes).map_err(|e| format!("not a valid patch file: {e}"))?;
+    if file.patches.is_empty() {
+        return Err("the file holds no patches".into());
+    }
+    let scale = unit_scale(&file.units)?;
+    let mut m = Model::default();
+    m.provenance.format = "patch-json".into();
+    m.provenance.schema = "bubblemesh-patches".into();
+    m.provenance.unit_name = match &file.units {
+        Some(serde_json::Value::String(s)) => s.clone(),
+        Some(v) => format!("{v} mm"),
+        None => "mm".into(),
+    };
+    m.provenance.unit_mm = scale;
+    m.provenance.faces_in_file = file.patches.len();
+
+    // Surfaces first: they set the model size, which sets the vertex tolerance.
+    let mut surfaces = Vec::new();
+    for (pi, p) in file.patches.iter().enumerate() {
+        let what = format!("patch {pi}{}", p.name.as_ref().map(|n| format!(" '{n}'")).unwrap_or_default());
+        let s = match &p.surface {
+            SurfaceSpec::Bspline { degree, knots_u, knots_v, points, weights } => {
+                let pts: Vec<Vec<DVec3>> = points.iter().map(|r| r.iter().map(|q| DVec3::from(*q) * scale).collect()).collect();
+                let n = NurbsSurface::new(degree[0], degree[1], knots_u.clone(), knots_v.clone(), &pts, weights).map_err(|e| format!("{what}: surface: {e}"))?;
+                for q in pts.iter().flatten() {
+                    m.vertices.push(Vertex { point: *q, step_id: None });
+                }
+                Surface::Nurbs(BSplineFace::new(n))
+            }
+            SurfaceSpec::Plane { origin, normal, x_axis } => {
+                let o = origin.map(DVec3::from).unwrap_or(DVec3::ZERO) * scale;
+                Surface::Plane { frame: Frame::from_axis_ref(o, normal.map(DVec3::from), x_axis.map(DVec3::from)) }
+            }
+        };
+        surfaces.push((m.add_surface(s), what));
+    }
+    let size = m.size().max(1.0);
+    m.vertices.clear();
+    let tol = file.tolerance.map(|t| t * scale).unwrap_or(1e-6 * size);
+    m.tolerance = tol;
+
+    let vertex_at = |m: &mut Model, p: DVec3| -> VertexId {
+        if let Some(i) = m.vertices.iter().position(|v| v.point.distance(p) <= tol) {
+            return VertexId(i as u32);
+        }
+        m.add_vertex(p, None)
+    };
+    let mut shared: HashMap<String, (CurveId, f64, f64)> = HashMap::new();
+    for (name, spec) in &file.curves {
+        let (c, a, b) = make_curve(spec, scale, &format!("curve '{name}'"))?;
+        shared.insert(name.clone(), (m.add_curve(c), a, b));
+    }
+    let mut shared_edges: HashMap<String, EdgeId> = HashMap::new();
+    let mut faces = Vec::new();
+    for (pi, p) in file.patches.iter().enumerate() {
+        let (sid, what) = surfaces[pi].clone();
+        let surface = m.surfaces[sid.index()].clone();
+        // One edge per segment (shared curves: one edge for all patches).
+        let mut segment_edge = |m: &mut Model, seg: &SegmentSpec, where_: &str| -> Result<(EdgeId, bool), String> {
+            let given = [seg.uv.is_some(), seg.xyz.is_some(), seg.curve.is_some()].iter().filter(|x| **x).count();
+            if given != 1 {
+                return Err(format!("{where_}: give exactly one of uv, xyz or curve"));
+            }
+            if let Some(name) = &seg.curve {
+                let &(cid, a, b) = shared.get(name).ok_or_else(|| format!("{where_}: no curve named '{name}' in curves"))?;
+                if let Some(e) = shared_edges.get(name) {
+                    return Ok((*e, true));
+                }
+                let c = m.curves[cid.index()].clone();
+                let (v0, v1) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
+                let e = m.add_edge(Edge { curve: cid, t_start: a, t_end: b, start: v0, end: v1, step_id: None, pcurves: vec![] });
+                shared_edges.insert(name.clone(), e);
+                return Ok((e, true));
+            }
+            let (curve, a, b) = if let Some(uv) = &seg.uv {
+                let (pc, a, b) = make_curve(uv, 1.0, where_)?;
+                (Curve::OnSurface { surface: surface.clone(), pcurve: Box::new(pc) }, a, b)
+            } else {
+                make_curve(seg.xyz.as_ref().unwrap(), scale, where_)?
+            };
+            let (v0, v1) = (vertex_at(m, curve.point(a)), vertex_at(m, curve.point(b)));
+            let cid = m.add_curve(curve);
+            let e = m.add_edge(Edge { curve: cid, t_start: a, t_end: b, start: v0, end: v1, step_id: None, pcurves: vec![] });
+            Ok((e, true))
+        };
+        let mut raw = Vec::new();
+        for (li, l) in p.trims.iter().enumerate() {
+            let mut uses = Vec::new();
+            for (si, seg) in l.iter().enumerate() {
+                uses.push(segment_edge(&mut m, seg, &format!("{what} trim {li} segment {si}"))?);
+            }
+            orient_chain(&m, &mut uses).map_err(|e| format!("{what} trim {li}: {e}"))?;
+            raw.push(RawLoop::Edges(uses));
+        }
+        // Orient loops: outer counter-clockwise in (u, v), holes clockwise; then `reversed`
+        // flips the whole face.
+        let (mut loops, warnings) = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
+        for (li, l) in loops.iter_mut().enumerate() {
+            if (l.uv_area > 0.0) != (li == 0) {
+                *l = reverse_loop(l);
+            }
+        }
+        if p.reversed {
+            for l in &mut loops {
+                *l = reverse_loop(l);
+            }
+        }
+        for w in warnings {
+            m.warnings.push(Diagnostic { entity: Some(pi as u64), entity_type: Some("patch".into()), message: w });
+        }
+        // Inside curves: edges sampled into (u, v), not part of any loop.
+        let mut inside_curves = Vec::new();
+        for (ci, seg) in p.inside_curves.iter().enumerate() {
+            let where_ = format!("{what} inside curve {ci}");
+            let (e, fwd) = segment_edge(&mut m, seg, &where_)?;
+            let ed = m.edges[e.index()].clone();
+            let curve = m.curves[ed.curve.index()].clone();
+            let n = curve.sample_count(ed.t_start, ed.t_end).max(16);
+            let mut ts: Vec<f64> = (0..=n).map(|i| ed.t_start + (ed.t_end - ed.t_start) * i as f64 / n as f64).collect();
+            if !fwd {
+                ts.reverse();
+            }
+            let mut uv = Vec::new();
+            let mut hint: Option<DVec2> = None;
+            for &t in &ts {
+                let q = surface.project(curve.point(t), hint);
+                hint = Some(q);
+                uv.push(q);
+            }
+            let off = uv.iter().zip(&ts).map(|(q, t)| surface.point(q.x, q.y).distance(curve.point(*t))).fold(0.0, f64::max);
+            if off > 1e3 * tol {
+                return Err(format!("{where_}: the curve is {off:.3e} mm off the patch surface"));
+            }
+            inside_curves.push(Coedge { kind: CoedgeKind::Edge { edge: e, forward: fwd }, uv, t: ts });
+        }
+        let mut inside_vertices = Vec::new();
+        for (vi, v) in p.inside_vertices.iter().enumerate() {
+            let where_ = format!("{what} inside vertex {vi}");
+            let (uv, p3) = match v {
+                PointSpec::Uv(q) | PointSpec::Tagged { uv: Some(q), xyz: None } => {
+                    let q = DVec2::from(*q);
+                    (q, surface.point(q.x, q.y))
+                }
+                PointSpec::Tagged { uv: None, xyz: Some(x) } => {
+                    let p3 = DVec3::from(*x) * scale;
+                    (surface.project(p3, None), p3)
+                }
+                _ => return Err(format!("{where_}: give uv or xyz")),
+            };
+            if !uv.is_finite() {
+                return Err(format!("{where_}: not finite"));
+            }
+            let vid = vertex_at(&mut m, p3);
+            inside_vertices.push((vid, uv));
+        }
+        m.faces.push(Face {
+            surface: sid,
+            same_sense: !p.reversed,
+            loops,
+            inside_curves,
+            inside_vertices,
+            step_id: None,
+            name: p.name.clone().unwrap_or_else(|| format!("patch {pi}")),
+            color: None,
+            error: None,
+        });
+        faces.push(FaceId(m.faces.len() as u32 - 1));
+    }
+    m.shells.push(Shell { faces, closed: false, step_id: None });
+    let name = file.name.unwrap_or_else(|| "patches".into());
+    m.parts.push(Part { name: name.clone(), shells: vec![ShellId(0)], step_id: None });
+    m.bodies.push(Body { name, part: PartId(0), placement: DAffine3::IDENTITY });
+    Ok(m)
+}
+
+/// Runs a loop's segments head to tail whatever direction each was given in: segment i runs
+/// from where segment i - 1 ended, and the last ends where the first starts.
+fn orient_chain(m: &Model, uses: &mut [(EdgeId, bool)]) -> Result<(), String> {
+    let ends = |u: (EdgeId, bool)| {
+        let e = &m.edges[u.0.index()];
+        if u.1 { (e.start, e.end) } else { (e.end, e.start) }
+    };
+    for first in [true, false] {
+        uses[0].1 = first;
+        let mut ok = true;
+        for i in 1..uses.len() {
+            let prev_end = ends(uses[i - 1]).1;
+            if ends(uses[i]).0 != prev_end {
+                uses[i].1 = !uses[i].1;
+                if ends(uses[i]).0 != prev_end {
+                    if !first {
+                        return Err(format!("segment {i} does not start or end where segment {} ends", i - 1));
+                    }
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if ok && ends(uses[uses.len() - 1]).1 == ends(uses[0]).0 {
+            return Ok(());
+        }
+    }
+    Err("the loop is not closed: its last segment does not end where the first starts".into())
+}

@@ -1,0 +1,1242 @@
+//! STEP entities -> [`Model`].
+//!
+//! Contract: every face the file's shape representations reach becomes a face of the model,
+//! or, when its geometry or boundary cannot be read, a face with an `error` plus an entry in
+//! `Model::errors` naming the entity (#id TYPE) and the reason. Nothing is dropped silently:
+//! faces of the file that no shape reaches are counted in a warning. Lengths are converted to
+//! millimetres per representation context; assemblies are expanded into one body per placed
+//! instance (NEXT_ASSEMBLY_USAGE_OCCURRENCE + CONTEXT_DEPENDENT_SHAPE_REPRESENTATION with
+//! ITEM_DEFINED_TRANSFORMATION), each named after its PRODUCT.
+
+use super::parse::{Param, RawEntity, StepFile};
+use crate::geom::curve::CompositeSegment;
+use crate::geom::surface::BSplineFace;
+use crate::geom::{Curve, Frame, NurbsCurve, NurbsSurface, Surface, nurbs::expand_knots};
+use crate::model::loops::{RawLoop, build_face_loops};
+use crate::model::*;
+use glam::{DAffine3, DVec3};
+use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
+
+type R<T> = Result<T, Diagnostic>;
+
+fn diag(e: &RawEntity, msg: impl Into<String>) -> Diagnostic {
+    Diagnostic { entity: Some(e.id), entity_type: Some(e.type_name()), message: msg.into() }
+}
+
+/// Types counted as faces in the file text (for the never-drop accounting).
+const FACE_TYPES: [&str; 3] = ["ADVANCED_FACE", "FACE_SURFACE", "CURVE_BOUNDED_SURFACE"];
+
+struct Decoder<'f> {
+    f: &'f StepFile,
+    m: Model,
+    /// Length unit of the current representation context, in mm.
+    scale: f64,
+    /// Plane angle unit of the current context, in radians.
+    angle: f64,
+    curves: HashMap<u64, CurveId>,
+    surfaces: HashMap<u64, SurfaceId>,
+    vertices: HashMap<u64, VertexId>,
+    edges: HashMap<u64, EdgeId>,
+    /// Faces by (entity, flipped by an ORIENTED_CLOSED_SHELL).
+    faces: HashMap<(u64, bool), FaceId>,
+    colors: HashMap<u64, [f32; 4]>,
+    reached_faces: HashSet<u64>,
+}
+
+impl<'f> Decoder<'f> {
+    fn ent(&self, id: u64) -> R<&'f RawEntity> {
+        self.f.get(id).ok_or_else(|| Diagnostic {
+            entity: Some(id),
+            entity_type: None,
+            message: "dangling reference: the entity is not in the file".into(),
+        })
+    }
+
+    /// Parameters of the (first matching) part `name`, or of a simple instance.
+    fn args(&self, e: &'f RawEntity, name: &str) -> R<&'f [Param]> {
+        e.part(name).ok_or_else(|| diag(e, format!("expected {name}")))
+    }
+
+    fn arg<'a>(&self, e: &RawEntity, a: &'a [Param], i: usize) -> R<&'a Param> {
+        a.get(i).ok_or_else(|| diag(e, format!("too few parameters (wanted #{})", i + 1)))
+    }
+
+    fn real(&self, e: &RawEntity, a: &[Param], i: usize) -> R<f64> {
+        let p = self.arg(e, a, i)?;
+        p.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, format!("parameter {} is not a number", i + 1)))
+    }
+
+    fn int(&self, e: &RawEntity, a: &[Param], i: usize) -> R<i64> {
+        match self.arg(e, a, i)? {
+            Param::Int(k) => Ok(*k),
+            Param::Real(x) if x.fract() == 0.0 => Ok(*x as i64),
+            _ => Err(diag(e, format!("parameter {} is not an integer", i + 1))),
+        }
+    }
+
+    fn rf(&self, e: &RawEntity, a: &[Param], i: usize) -> R<u64> {
+        self.arg(e, a, i)?.as_ref().ok_or_else(|| diag(e, format!("parameter {} is not a reference", i + 1)))
+    }
+
+    fn list<'a>(&self, e: &RawEntity, a: &'a [Param], i: usize) -> R<&'a [Param]> {
+        self.arg(e, a, i)?.as_list().ok_or_else(|| diag(e, format!("parameter {} is not a list", i + 1)))
+    }
+
+    fn refs(&self, e: &RawEntity, a: &[Param], i: usize) -> R<Vec<u64>> {
+        self.list(e, a, i)?
+            .iter()
+            .map(|p| p.as_ref().ok_or_else(|| diag(e, format!("parameter {} holds a non-reference", i + 1))))
+            .collect()
+    }
+
+    fn boolean(&self, e: &RawEntity, a: &[Param], i: usize) -> R<bool> {
+        self.arg(e, a, i)?.as_bool().ok_or_else(|| diag(e, format!("parameter {} is not .T. or .F.", i + 1)))
+    }
+
+    // ---- points, directions, placements -------------------------------------------------
+
+    /// A CARTESIAN_POINT; `length` scales it to mm (false for parameter-space points).
+    fn point(&self, id: u64, length: bool) -> R<DVec3> {
+        let e = self.ent(id)?;
+        let a = self.args(e, "CARTESIAN_POINT")?;
+        let c = self.list(e, a, 1)?;
+        let mut v = [0.0; 3];
+        if c.is_empty() || c.len() > 3 {
+            return Err(diag(e, "a point needs 1 to 3 coordinates"));
+        }
+        for (k, x) in c.iter().enumerate() {
+            v[k] = x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, "coordinate is not a number"))?;
+        }
+        let p = DVec3::from(v);
+        Ok(if length { p * self.scale } else { p })
+    }
+
+    fn direction(&self, id: u64) -> R<DVec3> {
+        let e = self.ent(id)?;
+        let a = self.args(e, "DIRECTION")?;
+        let c = self.list(e, a, 1)?;
+        let mut v = [0.0; 3];
+        for (k, x) in c.iter().take(3).enumerate() {
+            v[k] = x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, "ratio is not a number"))?;
+        }
+        let d = DVec3::from(v);
+        if d.length() < 1e-300 {
+            return Err(diag(e, "zero direction"));
+        }
+        Ok(d.normalize())
+    }
+
+    fn vector(&self, id: u64) -> R<DVec3> {
+        let e = self.ent(id)?;
+        if e.has("DIRECTION") {
+            return self.direction(id);
+        }
+        let a = self.args(e, "VECTOR")?;
+        let d = self.direction(self.rf(e, a, 1)?)?;
+        Ok(d * self.real(e, a, 2)? * self.scale)
+    }
+
+    /// AXIS2_PLACEMENT_3D or AXIS2_PLACEMENT_2D; `length` as for points.
+    fn frame(&self, id: u64, length: bool) -> R<Frame> {
+        let e = self.ent(id)?;
+        if let Some(a) = e.part("AXIS2_PLACEMENT_3D") {
+            let o = self.point(self.rf(e, a, 1)?, length)?;
+            let z = match a.get(2) {
+                Some(Param::Ref(r)) => Some(self.direction(*r)?),
+                _ => None,
+            };
+            let x = match a.get(3) {
+                Some(Param::Ref(r)) => Some(self.direction(*r)?),
+                _ => None,
+            };
+            Ok(Frame::from_axis_ref(o, z, x))
+        } else if let Some(a) = e.part("AXIS2_PLACEMENT_2D") {
+            let o = self.point(self.rf(e, a, 1)?, length)?;
+            let x = match a.get(2) {
+                Some(Param::Ref(r)) => Some(self.direction(*r)?),
+                _ => None,
+            };
+            Ok(Frame::from_axis_ref(o, Some(DVec3::Z), x))
+        } else {
+            Err(diag(e, "expected AXIS2_PLACEMENT_3D or AXIS2_PLACEMENT_2D"))
+        }
+    }
+
+    // ---- curves ---------------------------------------------------------------------------
+
+    fn bspline_curve(&self, e: &'f RawEntity, length: bool) -> R<Curve> {
+        let (base, knots_part) = if let Some(a) = e.part("B_SPLINE_CURVE") {
+            (a, e.part("B_SPLINE_CURVE_WITH_KNOTS").map(|k| (k, 0usize)))
+        } else if let Some(a) = e.part("B_SPLINE_CURVE_WITH_KNOTS") {
+            (&a[1..], Some((a, 6usize)))
+        } else if let Some(a) = e.parts.iter().find(|(n, _)| matches!(n.as_str(), "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE")).map(|p| p.1.as_slice()) {
+            (&a[1..], None)
+        } else {
+            return Err(diag(e, "not a B-spline curve"));
+        };
+        // base = (degree, control points, form, closed, self_intersect)
+        let degree = self.int(e, base, 0)?;
+        if !(1..=32).contains(&degree) {
+            return Err(diag(e, format!("degree {degree} is out of range")));
+        }
+        let degree = degree as usize;
+        let pts: Vec<DVec3> = self.refs(e, base, 1)?.iter().map(|&r| self.point(r, length)).collect::<R<_>>()?;
+        let n = pts.len();
+        let knots = match knots_part {
+            Some((k, off)) => {
+                let mults: Vec<i64> = self.list(e, k, off)?.iter().map(|m| m.as_f64().map(|x| x as i64).ok_or_else(|| diag(e, "bad multiplicity"))).collect::<R<_>>()?;
+                let vals: Vec<f64> = self.list(e, k, off + 1)?.iter().map(|m| m.as_f64().ok_or_else(|| diag(e, "bad knot"))).collect::<R<_>>()?;
+                if mults.len() != vals.len() {
+                    return Err(diag(e, "knot and multiplicity lists differ in length"));
+                }
+                expand_knots(&vals, &mults)
+            }
+            None => implicit_knots(e, degree, n)?,
+        };
+        let weights: Vec<f64> = match e.part("RATIONAL_B_SPLINE_CURVE") {
+            Some(w) => self.list(e, w, 0)?.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight"))).collect::<R<_>>()?,
+            None => vec![],
+        };
+        NurbsCurve::new(degree, knots, &pts, &weights).map(Curve::Nurbs).map_err(|m| diag(e, m))
+    }
+
+    /// Any curve, in mm (`length`) or in parameter space.
+    fn curve(&self, id: u64, length: bool, depth: u32) -> R<Curve> {
+        let e = self.ent(id)?;
+        if depth > 16 {
+            return Err(diag(e, "curve definitions nest too deeply"));
+        }
+        let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| *n != "BOUNDED_CURVE" && *n != "CURVE" && *n != "GEOMETRIC_REPRESENTATION_ITEM" && *n != "REPRESENTATION_ITEM").unwrap_or("");
+        let s = if length { self.scale } else { 1.0 };
+        match name {
+            "LINE" => {
+                let a = self.args(e, "LINE")?;
+                let o = self.point(self.rf(e, a, 1)?, length)?;
+                let v = self.ent(self.rf(e, a, 2)?)?;
+                let dir = if let Some(va) = v.part("VECTOR") {
+                    self.direction(self.rf(v, va, 1)?)? * self.real(v, va, 2)? * s
+                } else {
+                    self.direction(v.id)?
+                };
+                if dir.length() < 1e-300 {
+                    return Err(diag(e, "zero-length direction vector"));
+                }
+                Ok(Curve::Line { origin: o, dir })
+            }
+            "CIRCLE" => {
+                let a = self.args(e, "CIRCLE")?;
+                let r = self.real(e, a, 2)? * s;
+                if r <= 0.0 {
+                    return Err(diag(e, "radius is not positive"));
+                }
+                Ok(Curve::Circle { frame: self.frame(self.rf(e, a, 1)?, length)?, radius: r })
+            }
+            "ELLIPSE" => {
+                let a = self.args(e, "ELLIPSE")?;
+                let (ra, rb) = (self.real(e, a, 2)? * s, self.real(e, a, 3)? * s);
+                if ra <= 0.0 || rb <= 0.0 {
+                    return Err(diag(e, "semi-axis is not positive"));
+                }
+                Ok(Curve::Ellipse { frame: self.frame(self.rf(e, a, 1)?, length)?, a: ra, b: rb })
+            }
+            "HYPERBOLA" => {
+                let a = self.args(e, "HYPERBOLA")?;
+                Ok(Curve::Hyperbola { frame: self.frame(self.rf(e, a, 1)?, length)?, a: self.real(e, a, 2)? * s, b: self.real(e, a, 3)? * s })
+            }
+            "PARABOLA" => {
+                let a = self.args(e, "PARABOLA")?;
+                Ok(Curve::Parabola { frame: self.frame(self.rf(e, a, 1)?, length)?, focal: self.real(e, a, 2)? * s })
+            }
+            "B_SPLINE_CURVE" | "B_SPLINE_CURVE_WITH_KNOTS" | "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE" | "RATIONAL_B_SPLINE_CURVE" => {
+                self.bspline_curve(e, length)
+            }
+            "POLYLINE" => {
+                let a = self.args(e, "POLYLINE")?;
+                let pts: Vec<DVec3> = self.refs(e, a, 1)?.iter().map(|&r| self.point(r, length)).collect::<R<_>>()?;
+                if pts.len() < 2 {
+                    return Err(diag(e, "a polyline needs two points"));
+                }
+                Ok(Curve::Polyline(pts))
+            }
+            "TRIMMED_CURVE" => {
+                let a = self.args(e, "TRIMMED_CURVE")?;
+                let basis = self.curve(self.rf(e, a, 1)?, length, depth + 1)?;
+                let t1 = self.trim_param(e, &basis, self.list(e, a, 2)?, length)?;
+                let mut t2 = self.trim_param(e, &basis, self.list(e, a, 3)?, length)?;
+                let sense = self.boolean(e, a, 4)?;
+                if let Some(p) = basis.period() {
+                    // A trimmed circle runs from t1 to t2 in its sense, wrapping at most once.
+                    t2 = if sense { t1 + (t2 - t1).rem_euclid(p) } else { t1 - (t1 - t2).rem_euclid(p) };
+                    if (t2 - t1).abs() < 1e-12 {
+                        t2 = t1 + if sense { p } else { -p };
+                    }
+                }
+                // The trimmed curve runs from t1 to t2.
+                let (lo, hi, fwd) = (t1.min(t2), t1.max(t2), t1 <= t2);
+                Ok(Curve::Composite(vec![CompositeSegment { curve: basis, t0: lo, t1: hi, forward: fwd }]))
+            }
+            "COMPOSITE_CURVE" | "BOUNDARY_CURVE" | "OUTER_BOUNDARY_CURVE" | "COMPOSITE_CURVE_ON_SURFACE" => {
+                let a = e.part(name).unwrap();
+                let mut segs = Vec::new();
+                for sid in self.refs(e, a, 1)? {
+                    let se = self.ent(sid)?;
+                    let sa = self.args(se, "COMPOSITE_CURVE_SEGMENT")?;
+                    let same = self.boolean(se, sa, 1)?;
+                    let c = self.curve(self.rf(se, sa, 2)?, length, depth + 1)?;
+                    let (t0, t1) = bounded_range(&c).ok_or_else(|| diag(se, "segment curve is unbounded"))?;
+                    segs.push(CompositeSegment { curve: c, t0, t1, forward: same });
+                }
+                if segs.is_empty() {
+                    return Err(diag(e, "composite curve without segments"));
+                }
+                Ok(Curve::Composite(segs))
+            }
+            "SURFACE_CURVE" | "SEAM_CURVE" | "INTERSECTION_CURVE" => {
+                let a = e.part(name).unwrap();
+                self.curve(self.rf(e, a, 1)?, length, depth + 1)
+            }
+            "PCURVE" => {
+                let a = self.args(e, "PCURVE")?;
+                let surf = self.surface_arc(self.rf(e, a, 1)?)?;
+                let pc = self.pcurve_2d(self.rf(e, a, 2)?)?;
+                Ok(Curve::OnSurface { surface: surf, pcurve: Box::new(pc) })
+            }
+            "" => Err(diag(e, "entity is not a curve")),
+            other => Err(diag(e, format!("unsupported curve type {other}"))),
+        }
+    }
+
+    fn trim_param(&self, e: &RawEntity, basis: &Curve, sel: &[Param], length: bool) -> R<f64> {
+        // Prefer the parameter value (master representation usually); else a point.
+        for p in sel {
+            if let Param::Typed(n, v) = p {
+                if n == "PARAMETER_VALUE" {
+                    let x = v.first().and_then(|x| x.as_f64()).ok_or_else(|| diag(e, "bad PARAMETER_VALUE"))?;
+                    // Circle and ellipse parameters are angles, in the context's angle unit.
+                    return Ok(if basis.period().is_some() { x * self.angle } else { x });
+                }
+            }
+        }
+        for p in sel {
+            if let Param::Ref(r) = p {
+                let q = self.point(*r, length)?;
+                return Ok(basis.project(q, None));
+            }
+        }
+        Err(diag(e, "trim has neither a parameter nor a point"))
+    }
+
+    /// The 2D curve of a DEFINITIONAL_REPRESENTATION (a pcurve), in parameter space.
+    fn pcurve_2d(&self, rep: u64) -> R<Curve> {
+        let e = self.ent(rep)?;
+        let a = self.args(e, "REPRESENTATION").or_else(|_| self.args(e, "DEFINITIONAL_REPRESENTATION"))?;
+        let items = self.refs(e, a, 1)?;
+        let first = *items.first().ok_or_else(|| diag(e, "empty pcurve representation"))?;
+        self.curve(first, false, 1)
+    }
+
+    /// The 3D curve of an edge and the pcurves that come with it (SURFACE_CURVE, SEAM_CURVE).
+    fn edge_geometry(&mut self, id: u64) -> R<(CurveId, Vec<(u64, Curve)>)> {
+        let e = self.ent(id)?;
+        let mut pcurves = Vec::new();
+        let mut cid = id;
+        if let Some(a) = e.part("SURFACE_CURVE").or_else(|| e.part("SEAM_CURVE")).or_else(|| e.part("INTERSECTION_CURVE")) {
+            cid = self.rf(e, a, 1)?;
+            if let Ok(assoc) = self.list(e, a, 2) {
+                for p in assoc {
+                    let Some(r) = p.as_ref() else { continue };
+                    let Ok(pe) = self.ent(r) else { continue };
+                    if let Some(pa) = pe.part("PCURVE") {
+                        if let (Ok(s), Ok(rep)) = (self.rf(pe, pa, 1), self.rf(pe, pa, 2)) {
+                            if let Ok(c) = self.pcurve_2d(rep) {
+                                pcurves.push((s, c));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(c) = self.curves.get(&cid) {
+            return Ok((*c, pcurves));
+        }
+        let ce = self.ent(cid)?;
+        // A trimmed curve as edge geometry: the vertices bound the edge, so use the basis
+        // (keeping a circle's closed-form inverse and period).
+        let curve = if let Some(a) = ce.part("TRIMMED_CURVE") {
+            self.curve(self.rf(ce, a, 1)?, true, 1)?
+        } else {
+            self.curve(cid, true, 0)?
+        };
+        let c = self.m.add_curve(curve);
+        self.curves.insert(cid, c);
+        Ok((c, pcurves))
+    }
+
+    // ---- surfaces -------------------------------------------------------------------------
+
+    fn surface_arc(&self, id: u64) -> R<Arc<Surface>> {
+        if let Some(s) = self.surfaces.get(&id) {
+            return Ok(self.m.surfaces[s.index()].clone());
+        }
+        Ok(Arc::new(self.surface(id, 0)?))
+    }
+
+    fn surface_id(&mut self, id: u64) -> R<SurfaceId> {
+        if let Some(s) = self.surfaces.get(&id) {
+            return Ok(*s);
+        }
+        let s = self.surface(id, 0)?;
+        let sid = self.m.add_surface(s);
+        self.surfaces.insert(id, sid);
+        Ok(sid)
+    }
+
+    fn bspline_surface(&self, e: &'f RawEntity) -> R<Surface> {
+        let (base, knots_part) = if let Some(a) = e.part("B_SPLINE_SURFACE") {
+            (a, e.part("B_SPLINE_SURFACE_WITH_KNOTS").map(|k| (k, 0usize)))
+        } else if let Some(a) = e.part("B_SPLINE_SURFACE_WITH_KNOTS") {
+            (&a[1..], Some((a, 8usize)))
+        } else if let Some(a) = e.parts.iter().find(|(n, _)| matches!(n.as_str(), "QUASI_UNIFORM_SURFACE" | "UNIFORM_SURFACE" | "BEZIER_SURFACE")).map(|p| p.1.as_slice()) {
+            (&a[1..], None)
+        } else {
+            return Err(diag(e, "not a B-spline surface"));
+        };
+        let (du, dv) = (self.int(e, base, 0)?, self.int(e, base, 1)?);
+        if !(1..=32).contains(&du) || !(1..=32).contains(&dv) {
+            return Err(diag(e, "degree out of range"));
+        }
+        let (du, dv) = (du as usize, dv as usize);
+        let rows = self.list(e, base, 2)?;
+        let mut pts: Vec<Vec<DVec3>> = Vec::with_capacity(rows.len());
+        for row in rows {
+            let row = row.as_list().ok_or_else(|| diag(e, "control net row is not a list"))?;
+            pts.push(row.iter().map(|p| p.as_ref().ok_or_else(|| diag(e, "bad control point")).and_then(|r| self.point(r, true))).collect::<R<_>>()?);
+        }
+        let nu = pts.len();
+        let nv = pts.first().map_or(0, |r| r.len());
+        let (ku, kv) = match knots_part {
+            Some((k, off)) => {
+                let nums = |i: usize| -> R<Vec<f64>> { self.list(e, k, off + i)?.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad knot data"))).collect() };
+                let (um, vm, uk, vk) = (nums(0)?, nums(1)?, nums(2)?, nums(3)?);
+                if um.len() != uk.len() || vm.len() != vk.len() {
+                    return Err(diag(e, "knot and multiplicity lists differ in length"));
+                }
+                let to_i = |v: Vec<f64>| v.into_iter().map(|x| x as i64).collect::<Vec<_>>();
+                (expand_knots(&uk, &to_i(um)), expand_knots(&vk, &to_i(vm)))
+            }
+            None => (implicit_knots(e, du, nu)?, implicit_knots(e, dv, nv)?),
+        };
+        let weights: Vec<Vec<f64>> = match e.part("RATIONAL_B_SPLINE_SURFACE") {
+            Some(w) => self
+                .list(e, w, 0)?
+                .iter()
+                .map(|row| row.as_list().ok_or_else(|| diag(e, "bad weights")).and_then(|r| r.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight"))).collect()))
+                .collect::<R<_>>()?,
+            None => vec![],
+        };
+        let n = NurbsSurface::new(du, dv, ku, kv, &pts, &weights).map_err(|m| diag(e, m))?;
+        Ok(Surface::Nurbs(BSplineFace::new(n)))
+    }
+
+    fn surface(&self, id: u64, depth: u32) -> R<Surface> {
+        let e = self.ent(id)?;
+        if depth > 8 {
+            return Err(diag(e, "surface definitions nest too deeply"));
+        }
+        let skip = ["BOUNDED_SURFACE", "SURFACE", "GEOMETRIC_REPRESENTATION_ITEM", "REPRESENTATION_ITEM"];
+        let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| !skip.contains(n)).unwrap_or("");
+        let s = self.scale;
+        let positive = |x: f64, what: &str| if x > 0.0 { Ok(x) } else { Err(diag(e, format!("{what} is not positive"))) };
+        match name {
+            "PLANE" => {
+                let a = self.args(e, name)?;
+                Ok(Surface::Plane { frame: self.frame(self.rf(e, a, 1)?, true)? })
+            }
+            "CYLINDRICAL_SURFACE" => {
+                let a = self.args(e, name)?;
+                Ok(Surface::Cylinder { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
+            }
+            "CONICAL_SURFACE" => {
+                let a = self.args(e, name)?;
+                let semi = self.real(e, a, 3)? * self.angle;
+                if !(semi > 0.0 && semi < std::f64::consts::FRAC_PI_2) {
+                    return Err(diag(e, format!("semi-angle {semi} rad is not in (0, pi/2)")));
+                }
+                let r = self.real(e, a, 2)? * s;
+                if r < 0.0 {
+                    return Err(diag(e, "radius is negative"));
+                }
+                Ok(Surface::Cone { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: r, semi_angle: semi })
+            }
+            "SPHERICAL_SURFACE" => {
+                let a = self.args(e, name)?;
+                Ok(Surface::Sphere { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
+            }
+            "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
+                let a = self.args(e, name)?;
+                Ok(Surface::Torus {
+                    frame: self.frame(self.rf(e, a, 1)?, true)?,
+                    major: self.real(e, a, 2)? * s,
+                    minor: positive(self.real(e, a, 3)? * s, "minor radius")?,
+                })
+            }
+            "B_SPLINE_SURFACE" | "B_SPLINE_SURFACE_WITH_KNOTS" | "QUASI_UNIFORM_SURFACE" | "UNIFORM_SURFACE" | "BEZIER_SURFACE" | "RATIONAL_B_SPLINE_SURFACE" => {
+                self.bspline_surface(e)
+            }
+            "SURFACE_OF_REVOLUTION" => {
+                let a = self.args(e, name)?;
+                let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
+                let ax = self.ent(self.rf(e, a, 2)?)?;
+                let aa = self.args(ax, "AXIS1_PLACEMENT")?;
+                let origin = self.point(self.rf(ax, aa, 1)?, true)?;
+                let axis = match aa.get(2) {
+                    Some(Param::Ref(r)) => self.direction(*r)?,
+                    _ => DVec3::Z,
+                };
+                Ok(Surface::Revolution { curve: Box::new(curve), origin, axis })
+            }
+            "SURFACE_OF_LINEAR_EXTRUSION" => {
+                let a = self.args(e, name)?;
+                let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
+                let dir = self.vector(self.rf(e, a, 2)?)?;
+                Ok(Surface::Extrusion { curve: Box::new(curve), dir })
+            }
+            "OFFSET_SURFACE" => {
+                let a = self.args(e, name)?;
+                let basis = self.surface(self.rf(e, a, 1)?, depth + 1)?;
+                Ok(Surface::Offset { basis: Box::new(basis), distance: self.real(e, a, 2)? * s })
+            }
+            "RECTANGULAR_TRIMMED_SURFACE" => {
+                let a = self.args(e, name)?;
+                self.surface(self.rf(e, a, 1)?, depth + 1)
+            }
+            "" => Err(diag(e, "entity is not a surface")),
+            other => Err(diag(e, format!("unsupported surface type {other}"))),
+        }
+    }
+
+    // ---- topology -------------------------------------------------------------------------
+
+    fn vertex(&mut self, id: u64) -> R<VertexId> {
+        if let Some(v) = self.vertices.get(&id) {
+            return Ok(*v);
+        }
+        let e = self.ent(id)?;
+        let a = self.args(e, "VERTEX_POINT")?;
+        let p = self.point(self.rf(e, a, 1)?, true)?;
+        let v = self.m.add_vertex(p, Some(id));
+        self.vertices.insert(id, v);
+        Ok(v)
+    }
+
+    fn edge(&mut self, id: u64) -> R<EdgeId> {
+        if let Some(x) = self.edges.get(&id) {
+            return Ok(*x);
+        }
+        let e = self.ent(id)?;
+        let a = self.args(e, "EDGE_CURVE")?;
+        let v1 = self.vertex(self.rf(e, a, 1)?)?;
+        let v2 = self.vertex(self.rf(e, a, 2)?)?;
+        let (curve, pcurves) = self.edge_geometry(self.rf(e, a, 3)?)?;
+        let same_sense = self.boolean(e, a, 4)?;
+        let c = self.m.curves[curve.index()].clone();
+        let (p1, p2) = (self.m.vertices[v1.index()].point, self.m.vertices[v2.index()].point);
+        let (t1, t2) = edge_params(&c, p1, p2, v1 == v2, same_sense);
+        let mut pcs = Vec::new();
+        for (s, pc) in pcurves {
+            if let Ok(sid) = self.surface_id(s) {
+                pcs.push((sid, Arc::new(pc)));
+            }
+        }
+        let gap = c.point(t1).distance(p1).max(c.point(t2).distance(p2));
+        let tol = (100.0 * self.m.tolerance).max(1e-6 * self.scale).max(1e-4);
+        if gap > tol {
+            self.m.warnings.push(diag(e, format!("edge curve misses its vertices by {gap:.3e} mm")));
+        }
+        let x = self.m.add_edge(Edge { curve, t_start: t1, t_end: t2, start: v1, end: v2, step_id: Some(id), pcurves: pcs });
+        self.edges.insert(id, x);
+        Ok(x)
+    }
+
+    /// Raw loops of a face bound; `flip` reverses them.
+    fn bound(&mut self, id: u64, flip: bool) -> R<RawLoop> {
+        let e = self.ent(id)?;
+        let a = self.args(e, "FACE_BOUND").or_else(|_| self.args(e, "FACE_OUTER_BOUND"))?;
+        let orientation = self.boolean(e, a, 2)? ^ flip;
+        let le = self.ent(self.rf(e, a, 1)?)?;
+        if let Some(la) = le.part("EDGE_LOOP") {
+            let mut uses = Vec::new();
+            for oe in self.refs(le, la, 1)? {
+                let oe_e = self.ent(oe)?;
+                let oa = self.args(oe_e, "ORIENTED_EDGE")?;
+                let edge = self.edge(self.rf(oe_e, oa, 3)?)?;
+                uses.push((edge, self.boolean(oe_e, oa, 4)?));
+            }
+            if !orientation {
+                uses.reverse();
+                for u in &mut uses {
+                    u.1 = !u.1;
+                }
+            }
+            Ok(RawLoop::Edges(uses))
+        } else if let Some(la) = le.part("VERTEX_LOOP") {
+            Ok(RawLoop::Vertex(self.vertex(self.rf(le, la, 1)?)?))
+        } else if let Some(la) = le.part("POLY_LOOP") {
+            let pts: Vec<DVec3> = self.refs(le, la, 1)?.iter().map(|&r| self.point(r, true)).collect::<R<_>>()?;
+            let vs: Vec<VertexId> = pts.iter().map(|p| self.m.add_vertex(*p, None)).collect();
+            let mut uses = Vec::new();
+            for i in 0..pts.len() {
+                let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+                let c = self.m.add_curve(Curve::Line { origin: a, dir: b - a });
+                let x = self.m.add_edge(Edge { curve: c, t_start: 0.0, t_end: 1.0, start: vs[i], end: vs[(i + 1) % pts.len()], step_id: Some(le.id), pcurves: vec![] });
+                uses.push((x, true));
+            }
+            if !orientation {
+                uses.reverse();
+                for u in &mut uses {
+                    u.1 = !u.1;
+                }
+            }
+            Ok(RawLoop::Edges(uses))
+        } else {
+            Err(diag(le, "unsupported loop type"))
+        }
+    }
+
+    /// A face (ADVANCED_FACE, FACE_SURFACE or CURVE_BOUNDED_SURFACE). Never fails: a face that
+    /// cannot be built is kept with its error.
+    fn face(&mut self, id: u64, flip: bool) -> FaceId {
+        if let Some(f) = self.faces.get(&(id, flip)) {
+            return *f;
+        }
+        self.reached_faces.insert(id);
+        let color = self.colors.get(&id).copied();
+        let (name, result) = match self.ent(id) {
+            Ok(e) => {
+                let name = e.parts.iter().flat_map(|p| p.1.first()).find_map(|p| p.as_str()).unwrap_or("").to_string();
+                (name, self.face_inner(e, flip))
+            }
+            Err(d) => (String::new(), Err(d)),
+        };
+        let face = match result {
+            Ok((surface, same_sense, loops, warnings)) => {
+                for w in warnings {
+                    self.m.warnings.push(Diagnostic { entity: Some(id), entity_type: Some("face".into()), message: w });
+                }
+                Face { surface, same_sense, loops, inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: None }
+            }
+            Err(d) => {
+                let type_name = self.f.get(id).map(|e| e.type_name()).unwrap_or_default();
+                let msg = if d.entity == Some(id) { d.message.clone() } else { d.to_string() };
+                self.m.errors.push(Diagnostic { entity: Some(id), entity_type: Some(type_name), message: msg.clone() });
+                // Keep the face (never drop it), on a placeholder plane, with the error for
+                // the mesher to report.
+                let surface = self.m.add_surface(Surface::Plane { frame: Frame::WORLD });
+                Face { surface, same_sense: true, loops: vec![], inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: Some(msg) }
+            }
+        };
+        self.m.faces.push(face);
+        let fid = FaceId(self.m.faces.len() as u32 - 1);
+        self.faces.insert((id, flip), fid);
+        fid
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn face_inner(&mut self, e: &'f RawEntity, flip: bool) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+        if let Some(a) = e.part("CURVE_BOUNDED_SURFACE") {
+            return self.curve_bounded_surface(e, a, flip);
+        }
+        let a = self.args(e, "ADVANCED_FACE").or_else(|_| self.args(e, "FACE_SURFACE"))?;
+        let surface = self.surface_id(self.rf(e, a, 2)?)?;
+        let same_sense = self.boolean(e, a, 3)? ^ flip;
+        let mut raw = Vec::new();
+        for b in self.refs(e, a, 1)? {
+            raw.push(self.bound(b, flip)?);
+        }
+        let (loops, warnings) = build_face_loops(&mut self.m, surface, same_sense, &raw).map_err(|m| diag(e, m))?;
+        Ok((surface, same_sense, loops, warnings))
+    }
+
+    /// A loose trimmed surface: each boundary curve's segments become edges of this face only.
+    #[allow(clippy::type_complexity)]
+    fn curve_bounded_surface(&mut self, e: &'f RawEntity, a: &'f [Param], flip: bool) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+        let surface = self.surface_id(self.rf(e, a, 1)?)?;
+        let implicit_outer = self.boolean(e, a, 3).unwrap_or(false);
+        let mut raw = Vec::new();
+        let mut made: Vec<VertexId> = Vec::new();
+        for b in self.refs(e, a, 2)? {
+            let c = self.curve(b, true, 0)?;
+            let Curve::Composite(segs) = c else {
+                return Err(diag(self.ent(b)?, "boundary is not a composite curve"));
+            };
+            let mut uses = Vec::new();
+            for seg in segs {
+                let (t0, t1) = if seg.forward { (seg.t0, seg.t1) } else { (seg.t1, seg.t0) };
+                let (p0, p1) = (seg.curve.point(t0), seg.curve.point(t1));
+                let tol = (100.0 * self.m.tolerance).max(1e-6);
+                let mut vertex_at = |m: &mut Model, p: DVec3| {
+                    if let Some(v) = made.iter().find(|v| m.vertices[v.index()].point.distance(p) < tol) {
+                        *v
+                    } else {
+                        let v = m.add_vertex(p, None);
+                        made.push(v);
+                        v
+                    }
+                };
+                let v0 = vertex_at(&mut self.m, p0);
+                let v1 = vertex_at(&mut self.m, p1);
+                let cid = self.m.add_curve(seg.curve);
+                let x = self.m.add_edge(Edge { curve: cid, t_start: t0, t_end: t1, start: v0, end: v1, step_id: Some(b), pcurves: vec![] });
+                uses.push((x, true));
+            }
+            raw.push(RawLoop::Edges(uses));
+        }
+        if implicit_outer {
+            return Err(diag(e, "implicit outer boundary is not supported"));
+        }
+        // STEP does not orient these boundaries about a normal: orient by area afterwards.
+        let (mut loops, warnings) = build_face_loops(&mut self.m, surface, true, &raw).map_err(|m| diag(e, m))?;
+        let mut same_sense = !flip;
+        if let Some(outer) = loops.first() {
+            if outer.uv_area < 0.0 {
+                same_sense = flip;
+                let _ = &mut loops;
+            }
+        }
+        let warnings = warnings.into_iter().filter(|w| !w.contains("clockwise") && !w.contains("same way")).collect();
+        Ok((surface, same_sense, loops, warnings))
+    }
+
+    fn shell(&mut self, id: u64, flip: bool) -> R<ShellId> {
+        let e = self.ent(id)?;
+        let (faces_ids, closed, flip) = if let Some(a) = e.part("CLOSED_SHELL") {
+            (self.refs(e, a, 1)?, true, flip)
+        } else if let Some(a) = e.part("OPEN_SHELL") {
+            (self.refs(e, a, 1)?, false, flip)
+        } else if let Some(a) = e.part("CONNECTED_FACE_SET") {
+            (self.refs(e, a, 1)?, false, flip)
+        } else if let Some(a) = e.part("ORIENTED_CLOSED_SHELL").or_else(|| e.part("ORIENTED_OPEN_SHELL")) {
+            let inner = self.rf(e, a, 2)?;
+            let orientation = self.boolean(e, a, 3)?;
+            return self.shell(inner, flip ^ !orientation);
+        } else {
+            return Err(diag(e, "not a shell"));
+        };
+        let faces = faces_ids.iter().map(|&f| self.face(f, flip)).collect();
+        self.m.shells.push(Shell { faces, closed, step_id: Some(id) });
+        Ok(ShellId(self.m.shells.len() as u32 - 1))
+    }
+
+    /// The shells of a representation item, if it is geometry we mesh.
+    fn item_shells(&mut self, id: u64) -> R<Option<Vec<ShellId>>> {
+        let e = self.ent(id)?;
+        let ty = e.parts[0].0.as_str();
+        let shells = match ty {
+            "MANIFOLD_SOLID_BREP" | "FACETED_BREP" => {
+                let a = self.args(e, ty)?;
+                vec![self.shell(self.rf(e, a, 1)?, false)?]
+            }
+            "BREP_WITH_VOIDS" => {
+                let a = self.args(e, ty)?;
+                let mut v = vec![self.shell(self.rf(e, a, 1)?, false)?];
+                for s in self.refs(e, a, 2)? {
+                    v.push(self.shell(s, false)?);
+                }
+                v
+            }
+            "SHELL_BASED_SURFACE_MODEL" => {
+                let a = self.args(e, ty)?;
+                self.refs(e, a, 1)?.iter().map(|&s| self.shell(s, false)).collect::<R<_>>()?
+            }
+            "FACE_BASED_SURFACE_MODEL" => {
+                let a = self.args(e, ty)?;
+                self.refs(e, a, 1)?.iter().map(|&s| self.shell(s, false)).collect::<R<_>>()?
+            }
+            "CLOSED_SHELL" | "OPEN_SHELL" | "ORIENTED_CLOSED_SHELL" => vec![self.shell(id, false)?],
+            "GEOMETRIC_SET" | "GEOMETRIC_CURVE_SET" => {
+                let a = self.args(e, ty)?;
+                let mut faces = Vec::new();
+                for el in self.refs(e, a, 1)? {
+                    let ee = self.ent(el)?;
+                    if FACE_TYPES.iter().any(|t| ee.has(t)) {
+                        faces.push(self.face(el, false));
+                    }
+                }
+                if faces.is_empty() {
+                    return Ok(None);
+                }
+                self.m.shells.push(Shell { faces, closed: false, step_id: Some(id) });
+                vec![ShellId(self.m.shells.len() as u32 - 1)]
+            }
+            _ if FACE_TYPES.iter().any(|t| e.has(t)) => {
+                let f = self.face(id, false);
+                self.m.shells.push(Shell { faces: vec![f], closed: false, step_id: Some(id) });
+                vec![ShellId(self.m.shells.len() as u32 - 1)]
+            }
+            _ => return Ok(None),
+        };
+        Ok(Some(shells))
+    }
+}
+
+/// Clamped uniform (quasi-uniform) knots for QUASI_UNIFORM_* and Bezier entities, integer
+/// uniform knots for UNIFORM_*.
+fn implicit_knots(e: &RawEntity, degree: usize, n: usize) -> R<Vec<f64>> {
+    if n < degree + 1 {
+        return Err(diag(e, "too few control points for the degree"));
+    }
+    if e.has("UNIFORM_CURVE") || e.has("UNIFORM_SURFACE") {
+        return Ok((0..n + degree + 1).map(|i| i as f64 - degree as f64).collect());
+    }
+    let spans = n - degree;
+    let mut k = vec![0.0; degree + 1];
+    for i in 1..spans {
+        k.push(i as f64);
+    }
+    k.extend(std::iter::repeat_n(spans as f64, degree + 1));
+    Ok(k)
+}
+
+fn bounded_range(c: &Curve) -> Option<(f64, f64)> {
+    let (a, b) = c.range();
+    (a.is_finite() && b.is_finite()).then_some((a, b))
+}
+
+/// The parameters at which an edge's curve starts and ends, from its vertices.
+pub fn edge_params(c: &Curve, p1: DVec3, p2: DVec3, closed: bool, same_sense: bool) -> (f64, f64) {
+    if let Some(per) = c.period() {
+        let t1 = c.project(p1, None);
+        let t2 = c.project(p2, None);
+        let d = if same_sense { (t2 - t1).rem_euclid(per) } else { -(t1 - t2).rem_euclid(per) };
+        let d = if closed || d.abs() < 1e-9 * per { if same_sense { per } else { -per } } else { d };
+        return (t1, t1 + d);
+    }
+    let (a, b) = c.range();
+    if closed && a.is_finite() && b.is_finite() && c.point(a).distance(c.point(b)) < 1e-6 * (1.0 + c.point(a).length()) {
+        return if same_sense { (a, b) } else { (b, a) };
+    }
+    let t1 = c.project(p1, None);
+    let t2 = c.project(p2, None);
+    (t1, t2)
+}
+
+// ---- units, contexts, products, colours --------------------------------------------------
+
+const SI_PREFIX: [(&str, f64); 16] = [
+    ("EXA", 1e18), ("PETA", 1e15), ("TERA", 1e12), ("GIGA", 1e9), ("MEGA", 1e6), ("KILO", 1e3), ("HECTO", 1e2), ("DECA", 1e1),
+    ("DECI", 1e-1), ("CENTI", 1e-2), ("MILLI", 1e-3), ("MICRO", 1e-6), ("NANO", 1e-9), ("PICO", 1e-12), ("FEMTO", 1e-15), ("ATTO", 1e-18),
+];
+
+/// Size of a unit entity: (is length, is plane angle, in mm or rad, display name).
+fn unit_size(f: &StepFile, id: u64, depth: u32) -> Option<(bool, bool, f64, String)> {
+    let e = f.get(id)?;
+    if depth > 4 {
+        return None;
+    }
+    let length = e.has("LENGTH_UNIT");
+    let angle = e.has("PLANE_ANGLE_UNIT");
+    if let Some(si) = e.part("SI_UNIT") {
+        let prefix = si.first().and_then(|p| p.as_enum()).unwrap_or("");
+        let p = SI_PREFIX.iter().find(|(n, _)| *n == prefix).map_or(1.0, |x| x.1);
+        let name = si.get(1).and_then(|p| p.as_enum()).unwrap_or("");
+        let base = match name {
+            "METRE" => 1000.0,
+            _ => 1.0,
+        };
+        let display = match (prefix, name) {
+            ("MILLI", "METRE") => "mm".to_string(),
+            ("CENTI", "METRE") => "cm".to_string(),
+            ("", "METRE") => "m".to_string(),
+            ("MICRO", "METRE") => "um".to_string(),
+            _ => format!("{}{}", prefix.to_lowercase(), name.to_lowercase()),
+        };
+        return Some((length, angle, p * base, display));
+    }
+    if let Some(cb) = e.part("CONVERSION_BASED_UNIT") {
+        let name = cb.first().and_then(|p| p.as_str()).unwrap_or("").to_lowercase();
+        let m = f.get(cb.get(1)?.as_ref()?)?;
+        let ma = m.parts.iter().find(|(n, _)| n.ends_with("MEASURE_WITH_UNIT")).map(|p| &p.1)?;
+        let value = ma.first()?.as_f64()?;
+        let (_, _, base, _) = unit_size(f, ma.get(1)?.as_ref()?, depth + 1)?;
+        return Some((length, angle, value * base, name));
+    }
+    None
+}
+
+/// (length unit mm, its name, angle unit rad, length tolerance in mm) of a representation
+/// context.
+fn context_units(f: &StepFile, ctx: u64) -> (f64, String, f64, Option<f64>) {
+    let mut out = (1.0, "mm".to_string(), 1.0, None);
+    let Some(e) = f.get(ctx) else { return out };
+    if let Some(units) = e.part("GLOBAL_UNIT_ASSIGNED_CONTEXT").and_then(|a| a.first()).and_then(|p| p.as_list()) {
+        for u in units {
+            if let Some((len, ang, size, name)) = u.as_ref().and_then(|r| unit_size(f, r, 0)) {
+                if len {
+                    out.0 = size;
+                    out.1 = name;
+                } else if ang {
+                    out.2 = size;
+                }
+            }
+        }
+    }
+    if let Some(unc) = e.part("GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT").and_then(|a| a.first()).and_then(|p| p.as_list()) {
+        for u in unc {
+            if let Some(ue) = u.as_ref().and_then(|r| f.get(r)) {
+                if let Some(a) = ue.part("UNCERTAINTY_MEASURE_WITH_UNIT") {
+                    if let Some(v) = a.first().and_then(|p| p.as_f64()) {
+                        let scale = a.get(1).and_then(|p| p.as_ref()).and_then(|r| unit_size(f, r, 0)).map_or(out.0, |x| x.2);
+                        out.3 = Some(v * scale);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Finds the colour in a style tree (bounded search).
+fn find_colour(f: &StepFile, id: u64, depth: u32) -> Option<[f32; 4]> {
+    if depth > 10 {
+        return None;
+    }
+    let e = f.get(id)?;
+    if let Some(a) = e.part("COLOUR_RGB") {
+        let c = |i: usize| a.get(i).and_then(|p| p.as_f64()).unwrap_or(0.8) as f32;
+        return Some([c(1), c(2), c(3), 1.0]);
+    }
+    if let Some(a) = e.part("DRAUGHTING_PRE_DEFINED_COLOUR") {
+        let rgb = match a.first().and_then(|p| p.as_str()).unwrap_or("") {
+            "red" => [1.0, 0.0, 0.0],
+            "green" => [0.0, 1.0, 0.0],
+            "blue" => [0.0, 0.0, 1.0],
+            "yellow" => [1.0, 1.0, 0.0],
+            "magenta" => [1.0, 0.0, 1.0],
+            "cyan" => [0.0, 1.0, 1.0],
+            "black" => [0.0, 0.0, 0.0],
+            "white" => [1.0, 1.0, 1.0],
+            _ => return None,
+        };
+        return Some([rgb[0], rgb[1], rgb[2], 1.0]);
+    }
+    if e.has("CURVE_STYLE") || e.has("POINT_STYLE") {
+        return None; // colours of edges and points are not face colours
+    }
+    for (_, args) in &e.parts {
+        let mut stack: Vec<&Param> = args.iter().collect();
+        while let Some(p) = stack.pop() {
+            match p {
+                Param::Ref(r) => {
+                    if let Some(c) = find_colour(f, *r, depth + 1) {
+                        return Some(c);
+                    }
+                }
+                Param::List(l) => stack.extend(l.iter()),
+                Param::Typed(_, l) => stack.extend(l.iter()),
+                _ => {}
+            }
+        }
+    }
+    None
+}
+
+// ---- the whole file -------------------------------------------------------------------------
+
+fn header_string(f: &StepFile, entry: &str, index: usize) -> String {
+    let Some(a) = f.header_entry(entry) else { return String::new() };
+    match a.get(index) {
+        Some(Param::Str(s)) => s.clone(),
+        Some(Param::List(l)) => l.iter().filter_map(|p| p.as_str()).collect::<Vec<_>>().join(", "),
+        _ => String::new(),
+    }
+}
+
+struct Product {
+    name: String,
+    reps: Vec<u64>,
+}
+
+/// Decodes a parsed STEP file into a model.
+pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
+    let mut d = Decoder {
+        f,
+        m: Model::default(),
+        scale: 1.0,
+        angle: 1.0,
+        curves: HashMap::new(),
+        surfaces: HashMap::new(),
+        vertices: HashMap::new(),
+        edges: HashMap::new(),
+        faces: HashMap::new(),
+        colors: HashMap::new(),
+        reached_faces: HashSet::new(),
+    };
+    d.m.provenance.format = "step".into();
+    d.m.provenance.schema = header_string(f, "FILE_SCHEMA", 0);
+    d.m.provenance.originating_system = header_string(f, "FILE_NAME", 5);
+    d.m.provenance.preprocessor = header_string(f, "FILE_NAME", 4);
+    d.m.provenance.faces_in_file = f.entities.iter().filter(|e| FACE_TYPES.iter().any(|t| e.has(t))).count();
+
+    // Colours: STYLED_ITEM (and OVER_RIDING_STYLED_ITEM) -> item.
+    for e in &f.entities {
+        if let Some(a) = e.part("STYLED_ITEM").or_else(|| e.part("OVER_RIDING_STYLED_ITEM")) {
+            if let (Some(styles), Some(Param::Ref(item))) = (a.get(1), a.get(2)) {
+                let mut colour = None;
+                for s in styles.as_list().unwrap_or(&[]) {
+                    if let Some(r) = s.as_ref() {
+                        colour = find_colour(f, r, 0);
+                        if colour.is_some() {
+                            break;
+                        }
+                    }
+                }
+                if let Some(c) = colour {
+                    d.colors.entry(*item).or_insert(c);
+                }
+            }
+        }
+    }
+
+    // Representations: items and context.
+    let mut rep_items: HashMap<u64, (Vec<u64>, u64)> = HashMap::new();
+    for e in &f.entities {
+        let rep = e.parts.iter().find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION") || n == "REPRESENTATION");
+        if let Some((_, a)) = rep {
+            if e.has("DEFINITIONAL_REPRESENTATION") {
+                continue;
+            }
+            let args = e.part("REPRESENTATION").unwrap_or(a);
+            let items: Vec<u64> = args.get(1).and_then(|p| p.as_list()).map(|l| l.iter().filter_map(|p| p.as_ref()).collect()).unwrap_or_default();
+            let ctx = args.get(2).and_then(|p| p.as_ref()).unwrap_or(0);
+            rep_items.insert(e.id, (items, ctx));
+        }
+    }
+
+    // Products: PRODUCT_DEFINITION -> name; SHAPE_DEFINITION_REPRESENTATION -> reps.
+    let mut products: HashMap<u64, Product> = HashMap::new();
+    let pd_name = |pd: &RawEntity| -> String {
+        let form = pd.part("PRODUCT_DEFINITION").and_then(|a| a.get(2)).and_then(|p| p.as_ref()).and_then(|r| f.get(r));
+        let prod = form.and_then(|fe| fe.parts[0].1.get(2)).and_then(|p| p.as_ref()).and_then(|r| f.get(r));
+        prod.and_then(|p| p.part("PRODUCT")).map(|a| {
+            let id = a.first().and_then(|x| x.as_str()).unwrap_or("");
+            let name = a.get(1).and_then(|x| x.as_str()).unwrap_or("");
+            if name.is_empty() { id.to_string() } else { name.to_string() }
+        }).unwrap_or_default()
+    };
+    for e in &f.entities {
+        if e.has("PRODUCT_DEFINITION") {
+            products.insert(e.id, Product { name: pd_name(e), reps: vec![] });
+        }
+    }
+    let pds_def = |pds: u64| f.get(pds).and_then(|e| e.part("PRODUCT_DEFINITION_SHAPE")).and_then(|a| a.get(2)).and_then(|p| p.as_ref());
+    for e in &f.entities {
+        if let Some(a) = e.part("SHAPE_DEFINITION_REPRESENTATION") {
+            if let (Some(def), Some(rep)) = (a.first().and_then(|p| p.as_ref()).and_then(pds_def), a.get(1).and_then(|p| p.as_ref())) {
+                if let Some(p) = products.get_mut(&def) {
+                    p.reps.push(rep);
+                }
+            }
+        }
+    }
+    // Plain SHAPE_REPRESENTATION_RELATIONSHIPs join representations of one product.
+    let mut same_space: HashMap<u64, Vec<u64>> = HashMap::new();
+    let mut transformed: Vec<(u64, u64, u64, u64)> = Vec::new(); // (srr, rep1, rep2, transform)
+    for e in &f.entities {
+        if let Some(a) = e.part("REPRESENTATION_RELATIONSHIP").or_else(|| e.part("SHAPE_REPRESENTATION_RELATIONSHIP")) {
+            let (Some(r1), Some(r2)) = (a.get(2).and_then(|p| p.as_ref()), a.get(3).and_then(|p| p.as_ref())) else { continue };
+            if let Some(t) = e.part("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION").and_then(|t| t.first()).and_then(|p| p.as_ref()) {
+                transformed.push((e.id, r1, r2, t));
+            } else {
+                same_space.entry(r1).or_default().push(r2);
+                same_space.entry(r2).or_default().push(r1);
+            }
+        }
+    }
+    let group = |rep: u64| -> Vec<u64> {
+        let mut seen = vec![rep];
+        let mut i = 0;
+        while i < seen.len() {
+            for n in same_space.get(&seen[i]).into_iter().flatten() {
+                if !seen.contains(n) {
+                    seen.push(*n);
+                }
+            }
+            i += 1;
+        }
+        seen
+    };
+    // Assembly links: child pd placed in parent pd.
+    let mut children: HashMap<u64, Vec<(u64, DAffine3)>> = HashMap::new();
+    let mut is_child: HashSet<u64> = HashSet::new();
+    let mut placed_by_transform: HashSet<u64> = HashSet::new();
+    for e in &f.entities {
+        let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else { continue };
+        let (Some(rel), Some(pds)) = (a.first().and_then(|p| p.as_ref()), a.get(1).and_then(|p| p.as_ref())) else { continue };
+        let Some(nauo) = pds_def(pds).and_then(|n| f.get(n)) else { continue };
+        let Some(na) = nauo.part("NEXT_ASSEMBLY_USAGE_OCCURRENCE").or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE")) else { continue };
+        let (Some(parent), Some(child)) = (na.get(3).and_then(|p| p.as_ref()), na.get(4).and_then(|p| p.as_ref())) else { continue };
+        let Some(&(_, r1, r2, t)) = transformed.iter().find(|x| x.0 == rel) else {
+            d.m.warnings.push(diag(e, "assembly link without a transformation: placed at the origin"));
+            children.entry(parent).or_default().push((child, DAffine3::IDENTITY));
+            is_child.insert(child);
+            continue;
+        };
+        let child_reps: Vec<u64> = products.get(&child).map(|p| p.reps.iter().flat_map(|r| group(*r)).collect()).unwrap_or_default();
+        let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) { (r2, r1) } else { (r1, r2) };
+        placed_by_transform.insert(child_rep);
+        let xf = match transform_of(&mut d, &rep_items, t, child_rep, parent_rep) {
+            Ok(x) => x,
+            Err(diag) => {
+                d.m.warnings.push(diag);
+                DAffine3::IDENTITY
+            }
+        };
+        children.entry(parent).or_default().push((child, xf));
+        is_child.insert(child);
+    }
+
+    // Walk from the roots, making one body per geometric item per placed product.
+    let mut roots: Vec<u64> = products.keys().copied().filter(|p| !is_child.contains(p)).collect();
+    roots.sort();
+    let mut part_of_item: HashMap<u64, Vec<PartId>> = HashMap::new();
+    let mut used_reps: HashSet<u64> = HashSet::new();
+    let mut stack: Vec<(u64, DAffine3, u32)> = roots.iter().rev().map(|r| (*r, DAffine3::IDENTITY, 0)).collect();
+    let mut unit_name = String::new();
+    while let Some((pd, xf, depth)) = stack.pop() {
+        if depth > 32 {
+            d.m.warnings.push(Diagnostic { entity: Some(pd), entity_type: Some("PRODUCT_DEFINITION".into()), message: "assembly nests too deeply (a cycle?)".into() });
+            continue;
+        }
+        let name = products.get(&pd).map(|p| p.name.clone()).unwrap_or_default();
+        let reps: Vec<u64> = products.get(&pd).map(|p| p.reps.iter().flat_map(|r| group(*r)).collect()).unwrap_or_default();
+        let mut reps_sorted = reps.clone();
+        reps_sorted.sort();
+        reps_sorted.dedup();
+        for rep in reps_sorted {
+            used_reps.insert(rep);
+            let parts = make_parts(&mut d, &rep_items, rep, &mut part_of_item, &name, &mut unit_name);
+            for p in parts {
+                d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), part: p, placement: xf });
+            }
+        }
+        let mut kids = children.get(&pd).cloned().unwrap_or_default();
+        kids.reverse();
+        for (c, t) in kids {
+            stack.push((c, xf * t, depth + 1));
+        }
+    }
+    // Shape representations no product reaches: still meshed, at the origin, with a warning.
+    let mut orphan_reps: Vec<u64> = rep_items.keys().copied().filter(|r| !used_reps.contains(r) && !placed_by_transform.contains(r)).collect();
+    orphan_reps.sort();
+    for rep in orphan_reps {
+        let before = d.m.bodies.len();
+        let parts = make_parts(&mut d, &rep_items, rep, &mut part_of_item, "", &mut unit_name);
+        let fresh: Vec<PartId> = parts.into_iter().filter(|p| d.m.bodies.iter().all(|b| b.part != *p)).collect();
+        for p in fresh {
+            d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), part: p, placement: DAffine3::IDENTITY });
+        }
+        if d.m.bodies.len() > before {
+            d.m.warnings.push(Diagnostic { entity: Some(rep), entity_type: Some("SHAPE_REPRESENTATION".into()), message: "geometry not attached to any product: placed at the origin".into() });
+        }
+    }
+    d.m.provenance.unit_name = if unit_name.is_empty() { "mm".into() } else { unit_name };
+    d.m.provenance.unit_mm = d.scale;
+    let unreached = f.entities.iter().filter(|e| FACE_TYPES.iter().any(|t| e.has(t)) && !d.reached_faces.contains(&e.id)).count();
+    if unreached > 0 {
+        d.m.warnings.push(Diagnostic {
+            entity: None,
+            entity_type: None,
+            message: format!("{unreached} face entities of the file belong to no shape representation and are not in the model"),
+        });
+    }
+    Ok(d.m)
+}
+
+/// The placement (child rep coordinates -> parent rep coordinates) of an
+/// ITEM_DEFINED_TRANSFORMATION, in mm.
+fn transform_of(d: &mut Decoder, reps: &HashMap<u64, (Vec<u64>, u64)>, t: u64, child_rep: u64, parent_rep: u64) -> R<DAffine3> {
+    let te = d.ent(t)?;
+    let a = d.args(te, "ITEM_DEFINED_TRANSFORMATION")?;
+    let (i1, i2) = (d.rf(te, a, 2)?, d.rf(te, a, 3)?);
+    let in_rep = |rep: u64, item: u64| reps.get(&rep).is_some_and(|(items, _)| items.contains(&item));
+    // item 1 belongs to rep 1 by the standard; some writers swap them.
+    let (from, to) = if in_rep(parent_rep, i1) && !in_rep(parent_rep, i2) { (i2, i1) } else { (i1, i2) };
+    let scale_of = |rep: u64| reps.get(&rep).map_or(1.0, |(_, ctx)| context_units(d.f, *ctx).0);
+    let old = d.scale;
+    d.scale = scale_of(child_rep);
+    let f1 = d.frame(from, true);
+    d.scale = scale_of(parent_rep);
+    let f2 = d.frame(to, true);
+    d.scale = old;
+    Ok(f2?.affine() * f1?.affine().inverse())
+}
+
+/// Parts (one per geometric item) of a representation, made once per item.
+fn make_parts(
+    d: &mut Decoder,
+    reps: &HashMap<u64, (Vec<u64>, u64)>,
+    rep: u64,
+    part_of_item: &mut HashMap<u64, Vec<PartId>>,
+    product: &str,
+    unit_name: &mut String,
+) -> Vec<PartId> {
+    let Some((items, ctx)) = reps.get(&rep) else { return vec![] };
+    let (scale, uname, angle, tol) = context_units(d.f, *ctx);
+    let mut out = Vec::new();
+    let mut geometric: Vec<u64> = Vec::new();
+    for &it in items {
+        if let Some(p) = part_of_item.get(&it) {
+            out.extend(p.iter().copied());
+            continue;
+        }
+        geometric.push(it);
+    }
+    if geometric.is_empty() {
+        return out;
+    }
+    if scale != d.scale || angle != d.angle {
+        // Geometry caches hold values in the previous unit.
+        d.curves.clear();
+        d.surfaces.clear();
+        d.vertices.clear();
+        d.edges.clear();
+        d.faces.clear();
+        d.scale = scale;
+        d.angle = angle;
+    }
+    if let Some(t) = tol {
+        d.m.tolerance = d.m.tolerance.max(t);
+    }
+    let mut made = 0usize;
+    for it in geometric {
+        match d.item_shells(it) {
+            Ok(Some(shells)) => {
+                let name = match (product.is_empty(), made) {
+                    (true, _) => d.f.get(it).and_then(|e| e.parts[0].1.first()).and_then(|p| p.as_str()).unwrap_or("").to_string(),
+                    (false, 0) => product.to_string(),
+                    (false, k) => format!("{product} ({})", k + 1),
+                };
+                // Colour of a whole solid/shell applies to faces without their own.
+                if let Some(c) = d.colors.get(&it).copied() {
+                    for s in &shells {
+                        for fi in d.m.shells[s.index()].faces.clone() {
+                            d.m.faces[fi.index()].color.get_or_insert(c);
+                        }
+                    }
+                }
+                d.m.parts.push(Part { name, shells, step_id: Some(it) });
+                let pid = PartId(d.m.parts.len() as u32 - 1);
+                part_of_item.insert(it, vec![pid]);
+                out.push(pid);
+                made += 1;
+                if unit_name.is_empty() {
+                    *unit_name = uname.clone();
+                }
+            }
+            Ok(None) => {}
+            Err(diag) => d.m.errors.push(diag),
+        }
+    }
+    out
+}

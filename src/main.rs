@@ -1,0 +1,41 @@
+//! Thin entry point: parse the command line, run the command, map the outcome to an exit code
+//! (0 every file ok, 1 some file failed, 2 usage error).
+
+mod cli;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match args.command {
+        cli::Command::Info { json, threads, inputs } => {
+            if let Some(n) = threads {
+                let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
+            }
+            let files = bubblemesh::info::expand_inputs(&inputs);
+            if files.is_empty() {
+                eprintln!("error: no .step, .stp or .json file among the inputs");
+                return ExitCode::from(2);
+            }
+            let reports = bubblemesh::info::info(&files);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&reports).expect("reports serialise"));
+            } else {
+                for r in &reports {
+                    print!("{}", r.to_text());
+                }
+            }
+            let mut failed = false;
+            for r in &reports {
+                if r.status == "failed" {
+                    failed = true;
+                    if json {
+                        eprintln!("error: {}", r.errors.join("; "));
+                    }
+                }
+            }
+            if failed { ExitCode::from(1) } else { ExitCode::SUCCESS }
+        }
+    }
+}

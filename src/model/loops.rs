@@ -1,0 +1,616 @@
+//! Face boundary loops in parameter space.
+//!
+//! Contract: given a face's loops as edge uses (or single vertices), produce loops of
+//! [`Coedge`]s whose (u, v) samples form closed polygons in one continuous copy of the
+//! parameter domain, such that the face is the region left of every loop (right of it when
+//! the face's sense is reversed), outer loop first. Specifically:
+//! - periodic directions are unwrapped; a seam edge (used twice by the face) is placed on the
+//!   two sides of the domain by the side its interior lies on;
+//! - loops that wind once around a periodic direction without a seam (two circles bounding a
+//!   cylinder, a circle bounding a spherical cap) are joined by a synthetic cut edge, or closed
+//!   by the natural boundary / pole they enclose;
+//! - a pole (sphere pole, cone apex, collapsed B-spline row) is a [`CoedgeKind::Pole`] segment;
+//! - a face bounded by nothing but a vertex (FreeCAD's full torus) gets its natural bounds.
+//!
+//! Synthetic edges are added to the model as ordinary edges (curves on the surface), so later
+//! stages treat them like any other and both sides of a cut share their nodes.
+
+use super::{Coedge, CoedgeKind, Edge, EdgeId, Loop, Model, SurfaceId, VertexId};
+use crate::geom::{Curve, Surface, unwrap_near};
+use glam::{DVec2, DVec3};
+use std::sync::Arc;
+
+/// A face loop as read from the file.
+#[derive(Debug, Clone)]
+pub enum RawLoop {
+    /// Edge uses in loop order: (edge, runs from the edge's start to its end).
+    Edges(Vec<(EdgeId, bool)>),
+    /// A loop that is a single vertex (VERTEX_LOOP): a pole, or natural bounds.
+    Vertex(VertexId),
+}
+
+/// Tolerance for closure in (u, v) of a set of coedges.
+pub fn uv_tolerance(_s: &Surface, coedges: &[Coedge]) -> f64 {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in coedges.iter().flat_map(|c| c.uv.iter()) {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    let ext = if lo.x.is_finite() { (hi - lo).max_element() } else { 1.0 };
+    1e-5 * ext.max(1e-6)
+}
+
+fn signed_area(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    (0..n).map(|i| poly[i].perp_dot(poly[(i + 1) % n])).sum::<f64>() * 0.5
+}
+
+fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
+    let mut inside = false;
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+fn shift(c: &mut Coedge, dir: usize, by: f64) {
+    if by != 0.0 {
+        for q in &mut c.uv {
+            q[dir] += by;
+        }
+    }
+}
+
+/// The same use of an edge run the other way.
+pub fn reverse_coedge(c: &Coedge) -> Coedge {
+    let kind = match c.kind {
+        CoedgeKind::Edge { edge, forward } => CoedgeKind::Edge { edge, forward: !forward },
+        k => k,
+    };
+    Coedge { kind, uv: c.uv.iter().rev().copied().collect(), t: c.t.iter().rev().copied().collect() }
+}
+
+/// The same loop run the other way.
+pub fn reverse_loop(l: &Loop) -> Loop {
+    Loop { coedges: l.coedges.iter().rev().map(reverse_coedge).collect(), uv_area: -l.uv_area }
+}
+
+/// Working state of one loop while it is being placed.
+struct Work {
+    coedges: Vec<Coedge>,
+    /// The vertex a coedge starts at.
+    starts: Vec<VertexId>,
+    pole: Option<VertexId>,
+}
+
+struct Builder<'m> {
+    model: &'m mut Model,
+    surface_id: SurfaceId,
+    surface: Arc<Surface>,
+    sense: f64,
+    geo_tol: f64,
+}
+
+impl Builder<'_> {
+    fn vertex_point(&self, v: VertexId) -> DVec3 {
+        self.model.vertices[v.index()].point
+    }
+
+    /// Samples an edge use and maps the samples to (u, v), continuing from `hint`.
+    fn sample(&self, edge: EdgeId, forward: bool, hint: Option<DVec2>) -> Coedge {
+        let e = &self.model.edges[edge.index()];
+        let curve = &self.model.curves[e.curve.index()];
+        let surf = &*self.surface;
+        let mut n = curve.sample_count(e.t_start, e.t_end);
+        if !matches!(surf, Surface::Plane { .. }) {
+            n = n.max(8);
+        }
+        if matches!(surf, Surface::Nurbs(_) | Surface::Offset { .. } | Surface::Revolution { .. } | Surface::Extrusion { .. }) {
+            n = n.max(16);
+        }
+        let pcurve = e.pcurves.iter().find(|(s, _)| *s == self.surface_id).map(|(_, c)| c.clone());
+        let mut ts: Vec<f64> = (0..=n).map(|i| e.t_start + (e.t_end - e.t_start) * i as f64 / n as f64).collect();
+        if !forward {
+            ts.reverse();
+        }
+        let mut uv = Vec::with_capacity(ts.len());
+        let mut prev = hint;
+        for &t in &ts {
+            let p = curve.point(t);
+            let mut start = prev;
+            if let Some(pc) = &pcurve {
+                let q = pc.point2(t);
+                if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
+                    start = Some(q);
+                }
+            }
+            let mut q = surf.project(p, start);
+            if let Some(h) = prev {
+                let [pu, pv] = surf.periods();
+                if let Some(per) = pu {
+                    q.x = unwrap_near(q.x, h.x, per);
+                }
+                if let Some(per) = pv {
+                    q.y = unwrap_near(q.y, h.y, per);
+                }
+            }
+            uv.push(q);
+            prev = Some(q);
+        }
+        // At a pole the degenerate coordinate is arbitrary: take the limit along the edge.
+        let m = uv.len();
+        for i in 0..m {
+            if let Some(d) = surf.degenerate_direction(uv[i].x, uv[i].y) {
+                let nb = if i + 1 < m && surf.degenerate_direction(uv[i + 1].x, uv[i + 1].y).is_none() {
+                    Some(i + 1)
+                } else if i > 0 {
+                    Some(i - 1)
+                } else {
+                    None
+                };
+                if let Some(j) = nb {
+                    uv[i][d] = uv[j][d];
+                }
+            }
+        }
+        Coedge { kind: CoedgeKind::Edge { edge, forward }, uv, t: ts }
+    }
+
+    fn add_vertex_near(&mut self, p: DVec3) -> VertexId {
+        self.model.add_vertex(p, None)
+    }
+
+    /// A synthetic edge along the straight (u, v) segment a -> b of this face's surface.
+    fn add_uv_edge(&mut self, a: DVec2, b: DVec2, va: VertexId, vb: VertexId) -> EdgeId {
+        let line = Curve::Line { origin: a.extend(0.0), dir: (b - a).extend(0.0) };
+        let curve = self.model.add_curve(Curve::OnSurface { surface: self.surface.clone(), pcurve: Box::new(line) });
+        self.model.add_edge(Edge { curve, t_start: 0.0, t_end: 1.0, start: va, end: vb, step_id: None, pcurves: vec![] })
+    }
+
+    fn straight_coedge(&self, edge: EdgeId, forward: bool, a: DVec2, b: DVec2) -> Coedge {
+        let n = 8;
+        let mut c = Coedge {
+            kind: CoedgeKind::Edge { edge, forward: true },
+            uv: (0..=n).map(|i| a.lerp(b, i as f64 / n as f64)).collect(),
+            t: (0..=n).map(|i| i as f64 / n as f64).collect(),
+        };
+        if !forward {
+            // The edge runs a -> b; this use runs b -> a.
+            c = reverse_coedge(&c);
+        }
+        c
+    }
+
+    fn pole_coedge(&self, v: VertexId, a: DVec2, b: DVec2) -> Coedge {
+        Coedge { kind: CoedgeKind::Pole { vertex: v }, uv: vec![a, b], t: vec![] }
+    }
+
+    fn is_pole(&self, q: DVec2) -> Option<usize> {
+        self.surface.degenerate_direction(q.x, q.y)
+    }
+
+    /// The natural-bounds rectangle (full periods where periodic), with `corner` as its
+    /// first corner, reusing `vertex` there when given.
+    fn natural_bounds(&mut self, corner: Option<(VertexId, DVec2)>) -> Result<Loop, String> {
+        let s = self.surface.clone();
+        let [ru, rv] = s.natural_range();
+        let [pu, pv] = s.periods();
+        let (u0, v0) = match corner {
+            Some((_, q)) => (if pu.is_some() { q.x } else { ru.0 }, if pv.is_some() { q.y } else { rv.0 }),
+            None => (ru.0, rv.0),
+        };
+        let u1 = u0 + pu.unwrap_or(ru.1 - ru.0);
+        let v1 = v0 + pv.unwrap_or(rv.1 - rv.0);
+        if ![u0, u1, v0, v1].iter().all(|x| x.is_finite()) {
+            return Err("the face has no boundary and its surface is unbounded".into());
+        }
+        let corners = [DVec2::new(u0, v0), DVec2::new(u1, v0), DVec2::new(u1, v1), DVec2::new(u0, v1)];
+        // Corner vertices, merged where they coincide in 3D (periodic sides, poles).
+        let mut verts: Vec<VertexId> = Vec::new();
+        for (i, q) in corners.iter().enumerate() {
+            let p = s.point(q.x, q.y);
+            let found = (0..i).find(|&j| self.vertex_point(verts[j]).distance(p) < self.geo_tol);
+            let v = match (found, i, corner) {
+                (Some(j), _, _) => verts[j],
+                (None, 0, Some((v, _))) => v,
+                _ => self.add_vertex_near(p),
+            };
+            verts.push(v);
+        }
+        let mut coedges = Vec::new();
+        let mut made: Vec<(usize, EdgeId)> = Vec::new();
+        for side in 0..4 {
+            let (a, b) = (corners[side], corners[(side + 1) % 4]);
+            let (va, vb) = (verts[side], verts[(side + 1) % 4]);
+            let mid = a.lerp(b, 0.5);
+            if va == vb && self.is_pole(mid).is_some() {
+                coedges.push(self.pole_coedge(va, a, b));
+                continue;
+            }
+            // Opposite sides of a periodic direction are one edge (a seam).
+            let twin = match side {
+                2 if pv.is_some() => made.iter().find(|(s, _)| *s == 0).map(|x| x.1),
+                3 if pu.is_some() => made.iter().find(|(s, _)| *s == 1).map(|x| x.1),
+                _ => None,
+            };
+            match twin {
+                Some(e) => {
+                    // The twin was made running (its a -> b); this side runs the other way,
+                    // shifted by one period.
+                    let mut c = reverse_coedge(&self.straight_coedge(e, true, corners[(side + 2) % 4], corners[(side + 3) % 4]));
+                    let (dir, by) = if side == 2 { (1, v1 - v0) } else { (0, u0 - u1) };
+                    shift(&mut c, dir, by);
+                    coedges.push(c);
+                }
+                None => {
+                    let e = self.add_uv_edge(a, b, va, vb);
+                    made.push((side, e));
+                    coedges.push(self.straight_coedge(e, true, a, b));
+                }
+            }
+        }
+        let mut l = Loop { coedges, uv_area: 0.0 };
+        if self.sense < 0.0 {
+            l.coedges = l.coedges.iter().rev().map(reverse_coedge).collect();
+        }
+        l.uv_area = signed_area(&l.polygon());
+        Ok(l)
+    }
+}
+
+/// Builds a face's loops in (u, v); see the module contract. Returns the loops (outer first)
+/// and warnings.
+pub fn build_face_loops(
+    model: &mut Model,
+    surface_id: SurfaceId,
+    same_sense: bool,
+    raw: &[RawLoop],
+) -> Result<(Vec<Loop>, Vec<String>), String> {
+    let surface = model.surfaces[surface_id.index()].clone();
+    let geo_tol = (100.0 * model.tolerance).max(1e-6 * model.size()).max(1e-5);
+    let mut b = Builder { model, surface_id, surface: surface.clone(), sense: if same_sense { 1.0 } else { -1.0 }, geo_tol };
+    let mut warnings = Vec::new();
+    let periods = surface.periods();
+
+    // 1. Sample every edge use; classify vertex loops.
+    let mut works: Vec<Work> = Vec::new();
+    let mut natural_corner: Option<Option<(VertexId, DVec2)>> = None;
+    for r in raw {
+        match r {
+            RawLoop::Edges(uses) => {
+                if uses.is_empty() {
+                    continue;
+                }
+                let mut coedges: Vec<Coedge> = Vec::new();
+                let mut starts = Vec::new();
+                for &(e, fwd) in uses {
+                    let hint = coedges.last().and_then(|c| c.uv.last().copied());
+                    coedges.push(b.sample(e, fwd, hint));
+                    let ed = &b.model.edges[e.index()];
+                    starts.push(if fwd { ed.start } else { ed.end });
+                }
+                works.push(Work { coedges, starts, pole: None });
+            }
+            RawLoop::Vertex(v) => {
+                let p = b.vertex_point(*v);
+                let q = surface.project(p, None);
+                if b.is_pole(q).is_some() {
+                    works.push(Work { coedges: vec![], starts: vec![*v], pole: Some(*v) });
+                } else {
+                    natural_corner = Some(Some((*v, q)));
+                }
+            }
+        }
+    }
+    if works.iter().all(|w| w.coedges.is_empty()) {
+        let l = b.natural_bounds(natural_corner.flatten())?;
+        return Ok((vec![l], warnings));
+    }
+    if natural_corner.is_some() {
+        warnings.push("a vertex loop off any pole was ignored (the face has other loops)".into());
+    }
+
+    // 2. Per periodic direction: place seams, chain the rest, find winding loops.
+    for dir in 0..2 {
+        let Some(per) = periods[dir] else { continue };
+        let other = 1 - dir;
+        let range_start = surface.natural_range()[dir].0;
+        let seam_tol = 1e-7 * per;
+        // Edges used twice by this face are seam candidates.
+        let mut use_count: std::collections::HashMap<EdgeId, usize> = Default::default();
+        for w in &works {
+            for c in &w.coedges {
+                if let CoedgeKind::Edge { edge, .. } = c.kind {
+                    *use_count.entry(edge).or_default() += 1;
+                }
+            }
+        }
+        let mut seam: Option<f64> = None;
+        for w in &works {
+            for c in &w.coedges {
+                if let CoedgeKind::Edge { edge, .. } = c.kind {
+                    let (lo, hi) = c.uv.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), q| (a.min(q[dir]), z.max(q[dir])));
+                    if use_count[&edge] >= 2 && hi - lo < seam_tol.max(1e-9) && seam.is_none() {
+                        seam = Some(crate::geom::wrap(lo, range_start, per));
+                    }
+                }
+            }
+        }
+        if let Some(c0) = seam {
+            let near_seam = |x: f64| {
+                let r = (x - c0).rem_euclid(per);
+                r < seam_tol.max(1e-9) * 10.0 || per - r < seam_tol.max(1e-9) * 10.0
+            };
+            for w in &mut works {
+                for c in &mut w.coedges {
+                    let on_line = c.uv.iter().all(|q| near_seam(q[dir]));
+                    if on_line {
+                        // Interior is left of travel (right when reversed): decide the side.
+                        let travel = c.uv.last().unwrap()[other] - c.uv[0][other];
+                        let high = if dir == 0 { b.sense * travel > 0.0 } else { b.sense * travel < 0.0 };
+                        let target = if high { c0 + per } else { c0 };
+                        let by = target - c.uv[0][dir];
+                        shift(c, dir, by);
+                    } else {
+                        let mean = c.uv.iter().map(|q| q[dir]).sum::<f64>() / c.uv.len() as f64;
+                        let by = crate::geom::wrap(mean, c0, per) - mean;
+                        shift(c, dir, by);
+                    }
+                }
+            }
+            continue;
+        }
+        // No seam: chain continuously, then see which loops wind around.
+        let mut winding: Vec<i64> = Vec::new();
+        for w in &mut works {
+            if w.coedges.is_empty() {
+                winding.push(0);
+                continue;
+            }
+            let first_mean = w.coedges[0].uv.iter().map(|q| q[dir]).sum::<f64>() / w.coedges[0].uv.len() as f64;
+            let by = crate::geom::wrap(first_mean, range_start, per) - first_mean;
+            shift(&mut w.coedges[0], dir, by);
+            for i in 1..w.coedges.len() {
+                let prev_end = w.coedges[i - 1].uv.last().unwrap()[dir];
+                let start = w.coedges[i].uv[0][dir];
+                let by = unwrap_near(start, prev_end, per) - start;
+                shift(&mut w.coedges[i], dir, by);
+            }
+            let total = w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
+            winding.push((total / per).round() as i64);
+        }
+        let winders: Vec<usize> = (0..works.len()).filter(|&i| winding[i] != 0).collect();
+        if winders.is_empty() {
+            continue;
+        }
+        let poles: Vec<usize> = (0..works.len()).filter(|&i| works[i].pole.is_some()).collect();
+        match (winders.len(), poles.len()) {
+            (2, _) if winding[winders[0]] == -winding[winders[1]] && winding[winders[0]].abs() == 1 => {
+                join_two(&mut b, &mut works, winders[0], winders[1], dir, per)?;
+            }
+            (1, 1) if winding[winders[0]].abs() == 1 => {
+                let pole_v = works[poles[0]].pole.unwrap();
+                let pq = surface.project(b.vertex_point(pole_v), None);
+                close_to_boundary(&mut b, &mut works, winders[0], dir, per, Some((pole_v, pq[other])))?;
+                works.remove(poles[0]);
+            }
+            (1, 0) if winding[winders[0]].abs() == 1 => {
+                close_to_boundary(&mut b, &mut works, winders[0], dir, per, None)?;
+            }
+            _ => {
+                return Err(format!(
+                    "loops wind around the {} direction {:?} times, which no face can do",
+                    ["u", "v"][dir],
+                    winders.iter().map(|&i| winding[i]).collect::<Vec<_>>()
+                ));
+            }
+        }
+    }
+    works.retain(|w| !w.coedges.is_empty());
+
+    // 3. Insert pole segments and snap tiny (u, v) gaps at coedge junctions.
+    let mut loops: Vec<Loop> = Vec::new();
+    for w in works {
+        let mut out: Vec<Coedge> = Vec::new();
+        let n = w.coedges.len();
+        let tol = uv_tolerance(&surface, &w.coedges);
+        for (i, c) in w.coedges.iter().enumerate() {
+            out.push(c.clone());
+            let next = &w.coedges[(i + 1) % n];
+            let (a, z) = (*c.uv.last().unwrap(), next.uv[0]);
+            if a.distance(z) > tol {
+                if b.is_pole(a).is_some() && surface.point(a.x, a.y).distance(surface.point(z.x, z.y)) < b.geo_tol {
+                    let v = w.starts[(i + 1) % n];
+                    out.push(b.pole_coedge(v, a, z));
+                } else {
+                    warnings.push(format!("loop does not close in (u,v): gap {:.3e} after coedge {i}", a.distance(z)));
+                }
+            }
+        }
+        // Snap: each coedge starts exactly where the previous one ended.
+        let m = out.len();
+        for i in 0..m {
+            let end = *out[i].uv.last().unwrap();
+            let next = &mut out[(i + 1) % m];
+            if next.uv[0].distance(end) <= tol {
+                next.uv[0] = end;
+            }
+        }
+        let mut l = Loop { coedges: out, uv_area: 0.0 };
+        l.uv_area = signed_area(&l.polygon());
+        loops.push(l);
+    }
+
+    // 4. Outer loop first (largest area); holes moved into the outer loop's copy of the domain.
+    loops.sort_by(|a, b| b.uv_area.abs().total_cmp(&a.uv_area.abs()));
+    if let Some(outer) = loops.first() {
+        let outer_poly = outer.polygon();
+        if outer.uv_area * b.sense < 0.0 {
+            warnings.push("outer loop runs clockwise about the face normal".into());
+        }
+        let mut moved = Vec::new();
+        for (li, l) in loops.iter().enumerate().skip(1) {
+            let probe = l.polygon().first().copied().unwrap_or_default();
+            if point_in_polygon(probe, &outer_poly) {
+                continue;
+            }
+            let mut fixed = None;
+            'search: for ku in -1i32..=1 {
+                for kv in -1i32..=1 {
+                    let off = DVec2::new(ku as f64 * periods[0].unwrap_or(0.0), kv as f64 * periods[1].unwrap_or(0.0));
+                    if off != DVec2::ZERO && point_in_polygon(probe + off, &outer_poly) {
+                        fixed = Some(off);
+                        break 'search;
+                    }
+                }
+            }
+            match fixed {
+                Some(off) => moved.push((li, off)),
+                None => warnings.push(format!("hole loop {li} lies outside the outer loop in (u,v)")),
+            }
+        }
+        for (li, off) in moved {
+            for c in &mut loops[li].coedges {
+                shift(c, 0, off.x);
+                shift(c, 1, off.y);
+            }
+        }
+        for l in loops.iter().skip(1) {
+            if l.uv_area * b.sense > 0.0 {
+                warnings.push("a hole loop runs the same way as the outer loop".into());
+                break;
+            }
+        }
+    }
+    Ok((loops, warnings))
+}
+
+/// Rotates a loop so that it starts at coedge `k`.
+fn rotate(w: &mut Work, k: usize) {
+    w.coedges.rotate_left(k);
+    w.starts.rotate_left(k);
+}
+
+/// Joins two loops that wind in opposite senses around periodic direction `dir` with a
+/// synthetic cut edge between a vertex of each (the pair closest in `dir`).
+fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: usize, per: f64) -> Result<(), String> {
+    let mut best = (f64::INFINITY, 0, 0);
+    for i in 0..works[ia].coedges.len() {
+        for j in 0..works[ib].coedges.len() {
+            let (qa, qb) = (works[ia].coedges[i].uv[0], works[ib].coedges[j].uv[0]);
+            let d = (unwrap_near(qb[dir], qa[dir], per) - qa[dir]).abs();
+            if d < best.0 {
+                best = (d, i, j);
+            }
+        }
+    }
+    let (_, i, j) = best;
+    let (mut wa, mut wb) = if ia < ib {
+        let wb = works.remove(ib);
+        let wa = works.remove(ia);
+        (wa, wb)
+    } else {
+        let wa = works.remove(ia);
+        let wb = works.remove(ib);
+        (wa, wb)
+    };
+    rotate(&mut wa, i);
+    rotate(&mut wb, j);
+    // Shift both loops so they run contiguously: A from a to a + k per; B from there.
+    let a_start = wa.coedges[0].uv[0];
+    let a_end = *wa.coedges.last().unwrap().uv.last().unwrap();
+    let b_start = wb.coedges[0].uv[0];
+    let target = unwrap_near(b_start[dir], a_end[dir], per);
+    let by = target - b_start[dir];
+    for c in &mut wb.coedges {
+        shift(c, dir, by);
+    }
+    let b_start = wb.coedges[0].uv[0];
+    let b_end = *wb.coedges.last().unwrap().uv.last().unwrap();
+    let (va, vb) = (wa.starts[0], wb.starts[0]);
+    let cut = b.add_uv_edge(a_end, b_start, va, vb);
+    let mut coedges = wa.coedges;
+    let mut starts = wa.starts;
+    coedges.push(b.straight_coedge(cut, true, a_end, b_start));
+    starts.push(va);
+    coedges.extend(wb.coedges);
+    starts.extend(wb.starts);
+    // Back along the cut, one period over: from B's end to A's start.
+    coedges.push(b.straight_coedge(cut, false, a_start, b_end));
+    starts.push(vb);
+    let _ = (a_start, b_end);
+    works.push(Work { coedges, starts, pole: None });
+    Ok(())
+}
+
+/// Closes a loop that winds once around `dir` by the boundary of the domain it encloses in the
+/// other direction: a pole (given as a vertex loop, or found at the natural range's end) or a
+/// natural boundary curve.
+fn close_to_boundary(
+    b: &mut Builder,
+    works: &mut [Work],
+    ia: usize,
+    dir: usize,
+    _per: f64,
+    pole: Option<(VertexId, f64)>,
+) -> Result<(), String> {
+    let other = 1 - dir;
+    let w = &mut works[ia];
+    let a_start = w.coedges[0].uv[0];
+    let a_end = *w.coedges.last().unwrap().uv.last().unwrap();
+    let travel = a_end[dir] - a_start[dir];
+    // Interior lies left of travel (right when the face is reversed).
+    let toward_high = if dir == 0 { b.sense * travel > 0.0 } else { b.sense * travel < 0.0 };
+    let [ru, rv] = b.surface.natural_range();
+    let range = if other == 0 { ru } else { rv };
+    let bound = match pole {
+        Some((_, x)) => x,
+        None if toward_high => range.1,
+        None => range.0,
+    };
+    if !bound.is_finite() {
+        return Err(format!(
+            "one loop winds around the {} direction of an unbounded surface: the face is not closed",
+            ["u", "v"][dir]
+        ));
+    }
+    let mut up_end = a_end;
+    up_end[other] = bound;
+    let mut back_end = a_start;
+    back_end[other] = bound;
+    let va = w.starts[0];
+    let p_bound = b.surface.point(up_end.x, up_end.y);
+    let is_pole = b.is_pole(up_end.lerp(back_end, 0.37)).is_some();
+    let vb = match pole {
+        Some((v, _)) => v,
+        None => b.add_vertex_near(p_bound),
+    };
+    let cut = b.add_uv_edge(a_start, back_end, va, vb);
+    let up = {
+        let mut c = b.straight_coedge(cut, true, a_start, back_end);
+        shift(&mut c, dir, a_end[dir] - a_start[dir]);
+        c
+    };
+    let across = if is_pole {
+        b.pole_coedge(vb, up_end, back_end)
+    } else {
+        let e = b.add_uv_edge(up_end, back_end, vb, vb);
+        b.straight_coedge(e, true, up_end, back_end)
+    };
+    let down = b.straight_coedge(cut, false, a_start, back_end);
+    let w = &mut works[ia];
+    w.coedges.push(up);
+    w.starts.push(va);
+    w.coedges.push(across);
+    w.starts.push(vb);
+    w.coedges.push(down);
+    w.starts.push(vb);
+    Ok(())
+}

@@ -1,0 +1,388 @@
+//! The B-rep model every later stage works on: an arena of vertices, edges, faces, shells,
+//! parts (shape definitions) and bodies (placed instances of parts).
+//!
+//! Topology is kept apart from geometry (spade's habit): topology refers to geometry by id,
+//! and [`Model::check`] is the one invariant checker, called by the readers and by every test.
+//! All lengths are millimetres. Each face carries its boundary loops already expressed in its
+//! own (u, v): seams unwrapped, poles as explicit boundary segments, outer loop first.
+
+pub mod loops;
+
+use crate::geom::{Curve, Surface, SurfaceKind};
+use glam::{DAffine3, DVec2, DVec3};
+use serde::Serialize;
+use std::sync::Arc;
+
+macro_rules! id_type {
+    ($name:ident) => {
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+        pub struct $name(pub u32);
+        impl $name {
+            pub fn index(self) -> usize {
+                self.0 as usize
+            }
+        }
+    };
+}
+id_type!(VertexId);
+id_type!(CurveId);
+id_type!(SurfaceId);
+id_type!(EdgeId);
+id_type!(FaceId);
+id_type!(ShellId);
+id_type!(PartId);
+
+#[derive(Debug, Clone)]
+pub struct Vertex {
+    pub point: DVec3,
+    /// STEP entity id, when the vertex came from one (None: made by the loop builder).
+    pub step_id: Option<u64>,
+}
+
+/// A bounded piece of a curve, run from `t_start` to `t_end` (which may decrease).
+#[derive(Debug, Clone)]
+pub struct Edge {
+    pub curve: CurveId,
+    pub t_start: f64,
+    pub t_end: f64,
+    pub start: VertexId,
+    pub end: VertexId,
+    pub step_id: Option<u64>,
+    /// Parameter-space images of this edge on particular surfaces (STEP pcurves), each
+    /// sharing the edge curve's parameter; used only after being checked against the surface.
+    pub pcurves: Vec<(SurfaceId, Arc<Curve>)>,
+}
+
+/// One use of an edge (or of a pole) in a face's loop, with its (u, v) image.
+#[derive(Debug, Clone)]
+pub struct Coedge {
+    pub kind: CoedgeKind,
+    /// Samples in the face's (u, v), in loop order, continuous along the loop.
+    pub uv: Vec<DVec2>,
+    /// The edge-curve parameter of each sample (empty for a pole).
+    pub t: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoedgeKind {
+    /// An edge run forward (start -> end) or backward.
+    Edge { edge: EdgeId, forward: bool },
+    /// A segment of the (u, v) boundary that maps to one point in 3D (sphere pole, cone apex).
+    Pole { vertex: VertexId },
+}
+
+#[derive(Debug, Clone)]
+pub struct Loop {
+    pub coedges: Vec<Coedge>,
+    /// Signed area in (u, v); positive counter-clockwise.
+    pub uv_area: f64,
+}
+
+impl Loop {
+    /// The closed (u, v) polygon of the loop (each coedge's last sample dropped, as it is the
+    /// next one's first).
+    pub fn polygon(&self) -> Vec<DVec2> {
+        let mut out = Vec::new();
+        for c in &self.coedges {
+            out.extend_from_slice(&c.uv[..c.uv.len().saturating_sub(1)]);
+        }
+        out
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Face {
+    pub surface: SurfaceId,
+    /// False when the face's normal is opposite to S_u x S_v.
+    pub same_sense: bool,
+    /// Outer loop first, then holes.
+    pub loops: Vec<Loop>,
+    /// Curves inside the face on which mesh nodes must lie (paper, Section 1).
+    pub inside_curves: Vec<Coedge>,
+    /// Points inside the face on which a mesh node must lie.
+    pub inside_vertices: Vec<(VertexId, DVec2)>,
+    pub step_id: Option<u64>,
+    pub name: String,
+    pub color: Option<[f32; 4]>,
+    /// Why the face's boundary could not be built, if it could not (the face is kept, never
+    /// dropped; its loops are then empty and the mesher must degrade it).
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Shell {
+    pub faces: Vec<FaceId>,
+    /// Declared closed (CLOSED_SHELL) or open.
+    pub closed: bool,
+    pub step_id: Option<u64>,
+}
+
+/// A shape definition: what one product's representation holds.
+#[derive(Debug, Clone)]
+pub struct Part {
+    pub name: String,
+    pub shells: Vec<ShellId>,
+    /// The STEP item the part was read from (solid, shell model, face set).
+    pub step_id: Option<u64>,
+}
+
+/// A placed instance of a part.
+#[derive(Debug, Clone)]
+pub struct Body {
+    pub name: String,
+    pub part: PartId,
+    /// Part coordinates (mm) to model coordinates (mm).
+    pub placement: DAffine3,
+}
+
+/// A problem found while reading, tied to where it is.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnostic {
+    /// STEP entity id (#123) or patch index, when known.
+    pub entity: Option<u64>,
+    /// STEP entity type or patch element.
+    pub entity_type: Option<String>,
+    pub message: String,
+}
+
+impl std::fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.entity, &self.entity_type) {
+            (Some(id), Some(t)) => write!(f, "#{id} {t}: {}", self.message),
+            (Some(id), None) => write!(f, "#{id}: {}", self.message),
+            (None, Some(t)) => write!(f, "{t}: {}", self.message),
+            (None, None) => write!(f, "{}", self.message),
+        }
+    }
+}
+
+/// File-level facts that `info` reports.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Provenance {
+    pub format: String,
+    pub schema: String,
+    pub originating_system: String,
+    pub preprocessor: String,
+    /// The length unit of the file, e.g. "mm" or "inch", and its size in mm.
+    pub unit_name: String,
+    pub unit_mm: f64,
+    /// Faces the file declares (ADVANCED_FACE and friends, counted in the text).
+    pub faces_in_file: usize,
+}
+
+#[derive(Debug, Default)]
+pub struct Model {
+    pub vertices: Vec<Vertex>,
+    pub curves: Vec<Arc<Curve>>,
+    pub surfaces: Vec<Arc<Surface>>,
+    pub edges: Vec<Edge>,
+    pub faces: Vec<Face>,
+    pub shells: Vec<Shell>,
+    pub parts: Vec<Part>,
+    pub bodies: Vec<Body>,
+    pub warnings: Vec<Diagnostic>,
+    /// Faces that could not be built, with the reason; they are counted, never silently lost.
+    pub errors: Vec<Diagnostic>,
+    /// Geometric tolerance of the data (mm), used by loop closure and `check`.
+    pub tolerance: f64,
+    pub provenance: Provenance,
+}
+
+impl Model {
+    pub fn add_vertex(&mut self, point: DVec3, step_id: Option<u64>) -> VertexId {
+        self.vertices.push(Vertex { point, step_id });
+        VertexId(self.vertices.len() as u32 - 1)
+    }
+
+    pub fn add_curve(&mut self, c: Curve) -> CurveId {
+        self.curves.push(Arc::new(c));
+        CurveId(self.curves.len() as u32 - 1)
+    }
+
+    pub fn add_surface(&mut self, s: Surface) -> SurfaceId {
+        self.surfaces.push(Arc::new(s));
+        SurfaceId(self.surfaces.len() as u32 - 1)
+    }
+
+    pub fn add_edge(&mut self, e: Edge) -> EdgeId {
+        self.edges.push(e);
+        EdgeId(self.edges.len() as u32 - 1)
+    }
+
+    pub fn surface(&self, f: &Face) -> &Surface {
+        &self.surfaces[f.surface.index()]
+    }
+
+    pub fn edge_curve(&self, e: EdgeId) -> &Curve {
+        &self.curves[self.edges[e.index()].curve.index()]
+    }
+
+    /// Faces of a part, in order.
+    pub fn part_faces(&self, part: PartId) -> impl Iterator<Item = FaceId> + '_ {
+        self.parts[part.index()].shells.iter().flat_map(|s| self.shells[s.index()].faces.iter().copied())
+    }
+
+    /// Faces counted per placed instance, as OpenCASCADE counts them for assemblies.
+    pub fn placed_face_count(&self) -> usize {
+        self.bodies.iter().map(|b| self.part_faces(b.part).count()).sum()
+    }
+
+    pub fn faces_by_kind(&self) -> Vec<(SurfaceKind, usize)> {
+        let mut counts = std::collections::BTreeMap::new();
+        for b in &self.bodies {
+            for f in self.part_faces(b.part) {
+                *counts.entry(self.surface(&self.faces[f.index()]).kind()).or_insert(0) += 1;
+            }
+        }
+        SurfaceKind::ALL.iter().map(|k| (*k, counts.get(k).copied().unwrap_or(0))).collect()
+    }
+
+    /// Diagonal of the bounding box of all vertices and loop samples, in model coordinates.
+    pub fn size(&self) -> f64 {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for v in &self.vertices {
+            lo = lo.min(v.point);
+            hi = hi.max(v.point);
+        }
+        if lo.x.is_finite() { (hi - lo).length() } else { 0.0 }
+    }
+
+    /// The model's invariants. Returns every violation found (empty when valid):
+    /// - ids in range, no NaN anywhere;
+    /// - every edge's curve passes through its vertices at its end parameters;
+    /// - every loop is closed in 3D and in (u, v), with consecutive coedges meeting;
+    /// - every coedge sample lies on the face's surface and on its edge curve;
+    /// - in a closed shell every edge is used by exactly two coedges with opposite senses
+    ///   (a seam: twice by the same face).
+    pub fn check(&self) -> Vec<String> {
+        let mut bad = Vec::new();
+        let tol = self.tolerance.max(1e-9);
+        let geo_tol = 10.0 * tol + 1e-6 * self.size();
+        for (i, v) in self.vertices.iter().enumerate() {
+            if !v.point.is_finite() {
+                bad.push(format!("vertex {i} is not finite"));
+            }
+        }
+        for (i, e) in self.edges.iter().enumerate() {
+            if e.curve.index() >= self.curves.len()
+                || e.start.index() >= self.vertices.len()
+                || e.end.index() >= self.vertices.len()
+            {
+                bad.push(format!("edge {i} refers to a missing curve or vertex"));
+                continue;
+            }
+            let c = &self.curves[e.curve.index()];
+            for (t, v) in [(e.t_start, e.start), (e.t_end, e.end)] {
+                let d = c.point(t).distance(self.vertices[v.index()].point);
+                if !(d <= geo_tol) {
+                    bad.push(format!("edge {i}{}: curve misses its vertex by {d:.3e} mm", step_ref(e.step_id)));
+                }
+            }
+        }
+        for (fi, f) in self.faces.iter().enumerate() {
+            if f.surface.index() >= self.surfaces.len() {
+                bad.push(format!("face {fi} refers to a missing surface"));
+                continue;
+            }
+            let s = self.surface(f);
+            let name = format!("face {fi}{}", step_ref(f.step_id));
+            if f.error.is_some() {
+                continue; // reported in Model::errors already
+            }
+            if f.loops.is_empty() {
+                bad.push(format!("{name} has no loop"));
+            }
+            for (li, l) in f.loops.iter().enumerate() {
+                if l.coedges.is_empty() {
+                    bad.push(format!("{name} loop {li} is empty"));
+                    continue;
+                }
+                if !l.uv_area.is_finite() {
+                    bad.push(format!("{name} loop {li} has a non-finite area"));
+                }
+                let uv_tol = loops::uv_tolerance(s, &l.coedges);
+                for (ci, c) in l.coedges.iter().enumerate() {
+                    if c.uv.is_empty() || c.uv.iter().any(|q| !q.is_finite()) {
+                        bad.push(format!("{name} loop {li} coedge {ci} has no or non-finite (u,v)"));
+                        continue;
+                    }
+                    let next = &l.coedges[(ci + 1) % l.coedges.len()];
+                    if let (Some(a), Some(b)) = (c.uv.last(), next.uv.first()) {
+                        if a.distance(*b) > uv_tol {
+                            bad.push(format!("{name} loop {li} is open in (u,v) after coedge {ci}: gap {:.3e}", a.distance(*b)));
+                        }
+                    }
+                    if let CoedgeKind::Edge { edge, forward } = c.kind {
+                        if edge.index() >= self.edges.len() {
+                            bad.push(format!("{name} refers to a missing edge"));
+                            continue;
+                        }
+                        let e = &self.edges[edge.index()];
+                        let curve = &self.curves[e.curve.index()];
+                        for (q, t) in c.uv.iter().zip(&c.t) {
+                            let d = s.point(q.x, q.y).distance(curve.point(*t));
+                            if !(d <= geo_tol) {
+                                bad.push(format!("{name} loop {li}: (u,v) of edge {}{} is {d:.3e} mm off its curve", edge.0, step_ref(e.step_id)));
+                                break;
+                            }
+                        }
+                        let b = if forward { e.end } else { e.start };
+                        let next_start = match next.kind {
+                            CoedgeKind::Edge { edge: n, forward: nf } => {
+                                let ne = &self.edges[n.index()];
+                                Some(if nf { ne.start } else { ne.end })
+                            }
+                            CoedgeKind::Pole { vertex } => Some(vertex),
+                        };
+                        if let Some(ns) = next_start {
+                            let d = self.vertices[b.index()].point.distance(self.vertices[ns.index()].point);
+                            if !(d <= geo_tol) {
+                                bad.push(format!("{name} loop {li} is open in 3D after edge {}{}: gap {d:.3e} mm", edge.0, step_ref(e.step_id)));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (si, sh) in self.shells.iter().enumerate() {
+            if !sh.closed {
+                continue;
+            }
+            let mut uses: std::collections::HashMap<EdgeId, (i32, i32)> = Default::default();
+            for f in &sh.faces {
+                // STEP loops run counter-clockwise about the face's own normal (sense
+                // included), so neighbours run a shared edge in opposite directions.
+                let face = &self.faces[f.index()];
+                for l in &face.loops {
+                    for c in &l.coedges {
+                        if let CoedgeKind::Edge { edge, forward } = c.kind {
+                            let e = uses.entry(edge).or_default();
+                            if forward {
+                                e.0 += 1;
+                            } else {
+                                e.1 += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            let mut unpaired: Vec<_> = uses.iter().filter(|(_, (a, b))| !(*a == 1 && *b == 1)).map(|(e, u)| (*e, *u)).collect();
+            unpaired.sort();
+            if !unpaired.is_empty() {
+                let (e, (a, b)) = unpaired[0];
+                bad.push(format!(
+                    "closed shell {si}{}: {} edges not used once in each sense (first: edge {}{} used {a} + {b} times)",
+                    step_ref(sh.step_id),
+                    unpaired.len(),
+                    e.0,
+                    step_ref(self.edges[e.index()].step_id)
+                ));
+            }
+        }
+        bad
+    }
+}
+
+fn step_ref(id: Option<u64>) -> String {
+    id.map(|i| format!(" (#{i})")).unwrap_or_default()
+}
