@@ -197,7 +197,9 @@ impl Surface {
         let inf = (f64::NEG_INFINITY, f64::INFINITY);
         match self {
             Surface::Plane { .. } => [inf, inf],
-            Surface::Cylinder { .. } | Surface::Cone { .. } => [(0.0, TAU), inf],
+            Surface::Cylinder { .. } => [(0.0, TAU), inf],
+            // The nappe that starts at the apex (r + v tan a = 0).
+            Surface::Cone { radius, semi_angle, .. } => [(0.0, TAU), (-radius / semi_angle.tan(), f64::INFINITY)],
             Surface::Sphere { .. } => [(0.0, TAU), (-FRAC_PI_2, FRAC_PI_2)],
             Surface::Torus { .. } => [(0.0, TAU), (0.0, TAU)],
             Surface::Nurbs(b) => [b.nurbs.range_u(), b.nurbs.range_v()],

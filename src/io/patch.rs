@@ -287,7 +287,8 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         }
         // Orient loops: outer counter-clockwise in (u, v), holes clockwise; then `reversed`
         // flips the whole face.
-        let (mut loops, warnings) = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
+        let fl = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
+        let (mut loops, warnings) = (fl.loops, fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops")).collect::<Vec<_>>());
         for (li, l) in loops.iter_mut().enumerate() {
             if (l.uv_area > 0.0) != (li == 0) {
                 *l = reverse_loop(l);

@@ -265,14 +265,20 @@ impl Builder<'_> {
     }
 }
 
-/// Builds a face's loops in (u, v); see the module contract. Returns the loops (outer first)
-/// and warnings.
-pub fn build_face_loops(
-    model: &mut Model,
-    surface_id: SurfaceId,
-    same_sense: bool,
-    raw: &[RawLoop],
-) -> Result<(Vec<Loop>, Vec<String>), String> {
+/// What [`build_face_loops`] returns.
+#[derive(Debug)]
+pub struct FaceLoops {
+    /// Outer loop first, then holes.
+    pub loops: Vec<Loop>,
+    /// The face's sense, as its loops show it: the file's, unless the outer loop runs
+    /// clockwise about the normal the file gives, in which case the loops win (they are what
+    /// neighbouring faces agree on) and a warning says so.
+    pub same_sense: bool,
+    pub warnings: Vec<String>,
+}
+
+/// Builds a face's loops in (u, v); see the module contract.
+pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bool, raw: &[RawLoop]) -> Result<FaceLoops, String> {
     let surface = model.surfaces[surface_id.index()].clone();
     let geo_tol = (100.0 * model.tolerance).max(1e-6 * model.size()).max(1e-5);
     let mut b = Builder { model, surface_id, surface: surface.clone(), sense: if same_sense { 1.0 } else { -1.0 }, geo_tol };
@@ -311,7 +317,7 @@ pub fn build_face_loops(
     }
     if works.iter().all(|w| w.coedges.is_empty()) {
         let l = b.natural_bounds(natural_corner.flatten())?;
-        return Ok((vec![l], warnings));
+        return Ok(FaceLoops { loops: vec![l], same_sense, warnings });
     }
     if natural_corner.is_some() {
         warnings.push("a vertex loop off any pole was ignored (the face has other loops)".into());
@@ -348,21 +354,40 @@ pub fn build_face_loops(
                 let r = (x - c0).rem_euclid(per);
                 r < seam_tol.max(1e-9) * 10.0 || per - r < seam_tol.max(1e-9) * 10.0
             };
-            for w in &mut works {
-                for c in &mut w.coedges {
-                    let on_line = c.uv.iter().all(|q| near_seam(q[dir]));
-                    if on_line {
-                        // Interior is left of travel (right when reversed): decide the side.
-                        let travel = c.uv.last().unwrap()[other] - c.uv[0][other];
-                        let high = if dir == 0 { b.sense * travel > 0.0 } else { b.sense * travel < 0.0 };
-                        let target = if high { c0 + per } else { c0 };
-                        let by = target - c.uv[0][dir];
-                        shift(c, dir, by);
-                    } else {
-                        let mean = c.uv.iter().map(|q| q[dir]).sum::<f64>() / c.uv.len() as f64;
-                        let by = crate::geom::wrap(mean, c0, per) - mean;
-                        shift(c, dir, by);
+            // Interior is left of travel (right when the face is reversed): that decides the
+            // side of the domain each seam use lies on. Data whose loops run against the face
+            // sense (seen in the wild) only close with the other choice: take it, and say so.
+            let original: Vec<Vec<Coedge>> = works.iter().map(|w| w.coedges.clone()).collect();
+            for attempt in [1.0, -1.0] {
+                for (w, orig) in works.iter_mut().zip(&original) {
+                    w.coedges = orig.clone();
+                    for c in &mut w.coedges {
+                        if c.uv.iter().all(|q| near_seam(q[dir])) {
+                            let travel = c.uv.last().unwrap()[other] - c.uv[0][other];
+                            let s = b.sense * attempt;
+                            let high = if dir == 0 { s * travel > 0.0 } else { s * travel < 0.0 };
+                            let target = if high { c0 + per } else { c0 };
+                            let by = target - c.uv[0][dir];
+                            shift(c, dir, by);
+                        } else {
+                            let mean = c.uv.iter().map(|q| q[dir]).sum::<f64>() / c.uv.len() as f64;
+                            let by = crate::geom::wrap(mean, c0, per) - mean;
+                            shift(c, dir, by);
+                        }
                     }
+                }
+                let closes = works.iter().all(|w| {
+                    let n = w.coedges.len();
+                    (0..n).all(|i| {
+                        let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[(i + 1) % n].uv[0]);
+                        (a[dir] - z[dir]).abs() < 0.25 * per || collapses(&surface, a, z, b.geo_tol)
+                    })
+                });
+                if closes {
+                    if attempt < 0.0 {
+                        warnings.push("seam uses run against the face sense; placed where the loop closes".into());
+                    }
+                    break;
                 }
             }
             continue;
@@ -383,8 +408,11 @@ pub fn build_face_loops(
                 let by = unwrap_near(start, prev_end, per) - start;
                 shift(&mut w.coedges[i], dir, by);
             }
+            // A loop that closes up to a whole number of periods winds around; one whose ends
+            // differ otherwise closes through a pole (step 3 inserts that segment).
             let total = w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
-            winding.push((total / per).round() as i64);
+            let k = (total / per).round();
+            winding.push(if (total - k * per).abs() < 1e-6 * per { k as i64 } else { 0 });
         }
         let winders: Vec<usize> = (0..works.len()).filter(|&i| winding[i] != 0).collect();
         if winders.is_empty() {
@@ -415,6 +443,37 @@ pub fn build_face_loops(
     }
     works.retain(|w| !w.coedges.is_empty());
 
+    // 2b. A loop through two poles (a lune between two meridians) closes either way round the
+    // pole: if no loop runs as an outer loop, take the way that makes one.
+    let is_outer = |w: &Work| work_area(w) * b.sense > 0.0;
+    if !works.iter().any(is_outer) {
+        'flip: for w in &mut works {
+            let n = w.coedges.len();
+            let junctions: Vec<usize> = (0..n)
+                .filter(|&i| {
+                    let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[(i + 1) % n].uv[0]);
+                    a.distance(z) > 1e-9 && collapses(&surface, a, z, b.geo_tol)
+                })
+                .collect();
+            if junctions.len() != 2 {
+                continue;
+            }
+            for dir in 0..2 {
+                let Some(per) = periods[dir] else { continue };
+                for sign in [1.0, -1.0] {
+                    let mut trial = Work { coedges: w.coedges.clone(), starts: w.starts.clone(), pole: None };
+                    for c in &mut trial.coedges[junctions[0] + 1..=junctions[1]] {
+                        shift(c, dir, sign * per);
+                    }
+                    if is_outer(&trial) {
+                        w.coedges = trial.coedges;
+                        break 'flip;
+                    }
+                }
+            }
+        }
+    }
+
     // 3. Insert pole segments and snap tiny (u, v) gaps at coedge junctions.
     let mut loops: Vec<Loop> = Vec::new();
     for w in works {
@@ -425,8 +484,9 @@ pub fn build_face_loops(
             out.push(c.clone());
             let next = &w.coedges[(i + 1) % n];
             let (a, z) = (*c.uv.last().unwrap(), next.uv[0]);
-            if a.distance(z) > tol {
-                if b.is_pole(a).is_some() && surface.point(a.x, a.y).distance(surface.point(z.x, z.y)) < b.geo_tol {
+            let gap3 = surface.point(a.x, a.y).distance(surface.point(z.x, z.y));
+            if a.distance(z) > tol && !(gap3 < b.geo_tol && a.distance(z) < 1e3 * tol) {
+                if collapses(&surface, a, z, b.geo_tol) {
                     let v = w.starts[(i + 1) % n];
                     out.push(b.pole_coedge(v, a, z));
                 } else {
@@ -434,12 +494,14 @@ pub fn build_face_loops(
                 }
             }
         }
-        // Snap: each coedge starts exactly where the previous one ended.
+        // Snap: each coedge starts exactly where the previous one ended (the two are one
+        // vertex in 3D, within the data's tolerance).
         let m = out.len();
         for i in 0..m {
             let end = *out[i].uv.last().unwrap();
             let next = &mut out[(i + 1) % m];
-            if next.uv[0].distance(end) <= tol {
+            let close3 = surface.point(end.x, end.y).distance(surface.point(next.uv[0].x, next.uv[0].y)) < b.geo_tol;
+            if next.uv[0].distance(end) <= tol || (close3 && next.uv[0].distance(end) < 1e3 * tol) {
                 next.uv[0] = end;
             }
         }
@@ -448,24 +510,44 @@ pub fn build_face_loops(
         loops.push(l);
     }
 
+    // 3b. Only holes (a closed surface with holes drilled in it): the natural bounds are the
+    // outer loop.
+    let mut same_sense = same_sense;
+    if !loops.iter().any(|l| l.uv_area * b.sense > 0.0) {
+        let biggest = loops.iter().map(|l| l.uv_area.abs()).fold(0.0, f64::max);
+        let natural = b.natural_bounds(None);
+        match natural {
+            // A closed surface (finite natural bounds) with holes only: the natural bounds are
+            // the outer loop when they hold the holes.
+            Ok(l) if l.uv_area.abs() > biggest * (1.0 + 1e-9) && loops.len() > 1 => {
+                warnings.push("no loop bounds the face from outside: its natural bounds do".into());
+                loops.insert(0, l);
+            }
+            _ => {
+                warnings.push("the face's sense disagrees with its loops (outer loop clockwise about the face normal): following the loops".into());
+                same_sense = !same_sense;
+                b.sense = -b.sense;
+            }
+        }
+    }
+
     // 4. Outer loop first (largest area); holes moved into the outer loop's copy of the domain.
     loops.sort_by(|a, b| b.uv_area.abs().total_cmp(&a.uv_area.abs()));
     if let Some(outer) = loops.first() {
         let outer_poly = outer.polygon();
-        if outer.uv_area * b.sense < 0.0 {
-            warnings.push("outer loop runs clockwise about the face normal".into());
-        }
         let mut moved = Vec::new();
         for (li, l) in loops.iter().enumerate().skip(1) {
-            let probe = l.polygon().first().copied().unwrap_or_default();
-            if point_in_polygon(probe, &outer_poly) {
+            // A hole may touch the outer loop: judge by most of its points, not one.
+            let poly = l.polygon();
+            let inside_with = |off: DVec2| poly.iter().filter(|q| point_in_polygon(**q + off, &outer_poly)).count() * 2 > poly.len();
+            if inside_with(DVec2::ZERO) {
                 continue;
             }
             let mut fixed = None;
             'search: for ku in -1i32..=1 {
                 for kv in -1i32..=1 {
                     let off = DVec2::new(ku as f64 * periods[0].unwrap_or(0.0), kv as f64 * periods[1].unwrap_or(0.0));
-                    if off != DVec2::ZERO && point_in_polygon(probe + off, &outer_poly) {
+                    if off != DVec2::ZERO && inside_with(off) {
                         fixed = Some(off);
                         break 'search;
                     }
@@ -489,11 +571,32 @@ pub fn build_face_loops(
             }
         }
     }
-    Ok((loops, warnings))
+    Ok(FaceLoops { loops, same_sense, warnings })
 }
 
-/// Rotates a loop so that it starts at coedge `k`.
-fn rotate(w: &mut Work, k: usize) {
+/// Signed (u, v) area of a loop being placed, closing each gap with a straight segment.
+fn work_area(w: &Work) -> f64 {
+    let poly: Vec<DVec2> = w.coedges.iter().flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied()).collect();
+    signed_area(&poly)
+}
+
+/// True when the (u, v) segment a -> z maps to one point in 3D (a pole).
+fn collapses(s: &Surface, a: DVec2, z: DVec2, tol: f64) -> bool {
+    let pa = s.point(a.x, a.y);
+    (1..=4).all(|k| {
+        let q = a.lerp(z, k as f64 / 4.0);
+        s.point(q.x, q.y).distance(pa) < tol
+    })
+}
+
+/// Rotates a loop so that it starts at coedge `k`, shifting the coedges that move to the end
+/// by the loop's winding so that it stays continuous.
+fn rotate(w: &mut Work, k: usize, dir: usize, per: f64) {
+    let total = w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
+    let by = (total / per).round() * per;
+    for c in &mut w.coedges[..k] {
+        shift(c, dir, by);
+    }
     w.coedges.rotate_left(k);
     w.starts.rotate_left(k);
 }
@@ -521,31 +624,59 @@ fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: u
         let wb = works.remove(ib);
         (wa, wb)
     };
-    rotate(&mut wa, i);
-    rotate(&mut wb, j);
-    // Shift both loops so they run contiguously: A from a to a + k per; B from there.
+    rotate(&mut wa, i, dir, per);
+    rotate(&mut wb, j, dir, per);
+    // B continues where A ends, in `dir`. When the other direction is periodic too (a torus),
+    // B may sit one period above or below A there: the copy that makes the joined loop run
+    // the right way round bounds the face.
     let a_start = wa.coedges[0].uv[0];
     let a_end = *wa.coedges.last().unwrap().uv.last().unwrap();
-    let b_start = wb.coedges[0].uv[0];
-    let target = unwrap_near(b_start[dir], a_end[dir], per);
-    let by = target - b_start[dir];
+    let other = 1 - dir;
+    let b_start0 = wb.coedges[0].uv[0];
+    let by = unwrap_near(b_start0[dir], a_end[dir], per) - b_start0[dir];
     for c in &mut wb.coedges {
         shift(c, dir, by);
     }
-    let b_start = wb.coedges[0].uv[0];
-    let b_end = *wb.coedges.last().unwrap().uv.last().unwrap();
+    let other_shifts: Vec<f64> = match b.surface.periods()[other] {
+        Some(p2) => vec![0.0, p2, -p2],
+        None => vec![0.0],
+    };
     let (va, vb) = (wa.starts[0], wb.starts[0]);
-    let cut = b.add_uv_edge(a_end, b_start, va, vb);
-    let mut coedges = wa.coedges;
+    let mut chosen: Option<Vec<Coedge>> = None;
+    for &dv in &other_shifts {
+        let mut bb = wb.coedges.clone();
+        for c in &mut bb {
+            shift(c, other, dv);
+        }
+        let b_start = bb[0].uv[0];
+        let b_end = *bb.last().unwrap().uv.last().unwrap();
+        let mut coedges = wa.coedges.clone();
+        coedges.push(b.straight_coedge(EdgeId(u32::MAX), true, a_end, b_start));
+        coedges.extend(bb);
+        coedges.push(b.straight_coedge(EdgeId(u32::MAX), false, a_start, b_end));
+        let poly: Vec<DVec2> = coedges.iter().flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied()).collect();
+        if chosen.is_none() || signed_area(&poly) * b.sense > 0.0 {
+            let right_way = signed_area(&poly) * b.sense > 0.0;
+            chosen = Some(coedges);
+            if right_way {
+                break;
+            }
+        }
+    }
+    let mut coedges = chosen.unwrap();
+    // Now make the cut a real edge: from A's end to B's start in this copy of the domain.
+    let n = coedges.len();
+    let (cut_a, cut_b) = (coedges[wa.coedges.len()].uv[0], *coedges[wa.coedges.len()].uv.last().unwrap());
+    let cut = b.add_uv_edge(cut_a, cut_b, va, vb);
+    for k in [wa.coedges.len(), n - 1] {
+        if let CoedgeKind::Edge { forward, .. } = coedges[k].kind {
+            coedges[k].kind = CoedgeKind::Edge { edge: cut, forward };
+        }
+    }
     let mut starts = wa.starts;
-    coedges.push(b.straight_coedge(cut, true, a_end, b_start));
     starts.push(va);
-    coedges.extend(wb.coedges);
     starts.extend(wb.starts);
-    // Back along the cut, one period over: from B's end to A's start.
-    coedges.push(b.straight_coedge(cut, false, a_start, b_end));
     starts.push(vb);
-    let _ = (a_start, b_end);
     works.push(Work { coedges, starts, pole: None });
     Ok(())
 }

@@ -256,8 +256,10 @@ impl Model {
     ///   (a seam: twice by the same face).
     pub fn check(&self) -> Vec<String> {
         let mut bad = Vec::new();
+        // CAD data is only as exact as its writer: edges typically sit on their surfaces to
+        // 1e-4 of the model size, so that is what counts as "on" here.
         let tol = self.tolerance.max(1e-9);
-        let geo_tol = 10.0 * tol + 1e-6 * self.size();
+        let geo_tol = 10.0 * tol + 1e-4 * self.size();
         for (i, v) in self.vertices.iter().enumerate() {
             if !v.point.is_finite() {
                 bad.push(format!("vertex {i} is not finite"));

@@ -15,6 +15,7 @@ use crate::geom::{Curve, Frame, NurbsCurve, NurbsSurface, Surface, nurbs::expand
 use crate::model::loops::{RawLoop, build_face_loops};
 use crate::model::*;
 use glam::{DAffine3, DVec3};
+use std::borrow::Cow;
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
@@ -56,6 +57,21 @@ impl<'f> Decoder<'f> {
     /// Parameters of the (first matching) part `name`, or of a simple instance.
     fn args(&self, e: &'f RawEntity, name: &str) -> R<&'f [Param]> {
         e.part(name).ok_or_else(|| diag(e, format!("expected {name}")))
+    }
+
+    /// Parameters of part `name` laid out as in a simple instance: in a complex instance a
+    /// geometric part lacks the inherited name (it sits in REPRESENTATION_ITEM), so it is put
+    /// back in front.
+    fn geo_args(&self, e: &'f RawEntity, name: &str) -> R<Cow<'f, [Param]>> {
+        let a = self.args(e, name)?;
+        if e.parts.len() > 1 && e.has("REPRESENTATION_ITEM") {
+            let label = e.part("REPRESENTATION_ITEM").and_then(|r| r.first()).cloned().unwrap_or(Param::Str(String::new()));
+            let mut v = Vec::with_capacity(a.len() + 1);
+            v.push(label);
+            v.extend_from_slice(a);
+            return Ok(Cow::Owned(v));
+        }
+        Ok(Cow::Borrowed(a))
     }
 
     fn arg<'a>(&self, e: &RawEntity, a: &'a [Param], i: usize) -> R<&'a Param> {
@@ -209,9 +225,14 @@ impl<'f> Decoder<'f> {
         }
         let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| *n != "BOUNDED_CURVE" && *n != "CURVE" && *n != "GEOMETRIC_REPRESENTATION_ITEM" && *n != "REPRESENTATION_ITEM").unwrap_or("");
         let s = if length { self.scale } else { 1.0 };
+        let owned = if name.is_empty() || name.starts_with("B_SPLINE") || name.ends_with("UNIFORM_CURVE") || name == "BEZIER_CURVE" || name == "RATIONAL_B_SPLINE_CURVE" {
+            Cow::Borrowed(&[][..])
+        } else {
+            self.geo_args(e, name)?
+        };
+        let a: &[Param] = &owned;
         match name {
             "LINE" => {
-                let a = self.args(e, "LINE")?;
                 let o = self.point(self.rf(e, a, 1)?, length)?;
                 let v = self.ent(self.rf(e, a, 2)?)?;
                 let dir = if let Some(va) = v.part("VECTOR") {
@@ -225,7 +246,6 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Line { origin: o, dir })
             }
             "CIRCLE" => {
-                let a = self.args(e, "CIRCLE")?;
                 let r = self.real(e, a, 2)? * s;
                 if r <= 0.0 {
                     return Err(diag(e, "radius is not positive"));
@@ -233,7 +253,6 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Circle { frame: self.frame(self.rf(e, a, 1)?, length)?, radius: r })
             }
             "ELLIPSE" => {
-                let a = self.args(e, "ELLIPSE")?;
                 let (ra, rb) = (self.real(e, a, 2)? * s, self.real(e, a, 3)? * s);
                 if ra <= 0.0 || rb <= 0.0 {
                     return Err(diag(e, "semi-axis is not positive"));
@@ -241,18 +260,15 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Ellipse { frame: self.frame(self.rf(e, a, 1)?, length)?, a: ra, b: rb })
             }
             "HYPERBOLA" => {
-                let a = self.args(e, "HYPERBOLA")?;
                 Ok(Curve::Hyperbola { frame: self.frame(self.rf(e, a, 1)?, length)?, a: self.real(e, a, 2)? * s, b: self.real(e, a, 3)? * s })
             }
             "PARABOLA" => {
-                let a = self.args(e, "PARABOLA")?;
                 Ok(Curve::Parabola { frame: self.frame(self.rf(e, a, 1)?, length)?, focal: self.real(e, a, 2)? * s })
             }
             "B_SPLINE_CURVE" | "B_SPLINE_CURVE_WITH_KNOTS" | "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE" | "RATIONAL_B_SPLINE_CURVE" => {
                 self.bspline_curve(e, length)
             }
             "POLYLINE" => {
-                let a = self.args(e, "POLYLINE")?;
                 let pts: Vec<DVec3> = self.refs(e, a, 1)?.iter().map(|&r| self.point(r, length)).collect::<R<_>>()?;
                 if pts.len() < 2 {
                     return Err(diag(e, "a polyline needs two points"));
@@ -260,7 +276,6 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Polyline(pts))
             }
             "TRIMMED_CURVE" => {
-                let a = self.args(e, "TRIMMED_CURVE")?;
                 let basis = self.curve(self.rf(e, a, 1)?, length, depth + 1)?;
                 let t1 = self.trim_param(e, &basis, self.list(e, a, 2)?, length)?;
                 let mut t2 = self.trim_param(e, &basis, self.list(e, a, 3)?, length)?;
@@ -277,7 +292,6 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Composite(vec![CompositeSegment { curve: basis, t0: lo, t1: hi, forward: fwd }]))
             }
             "COMPOSITE_CURVE" | "BOUNDARY_CURVE" | "OUTER_BOUNDARY_CURVE" | "COMPOSITE_CURVE_ON_SURFACE" => {
-                let a = e.part(name).unwrap();
                 let mut segs = Vec::new();
                 for sid in self.refs(e, a, 1)? {
                     let se = self.ent(sid)?;
@@ -293,11 +307,9 @@ impl<'f> Decoder<'f> {
                 Ok(Curve::Composite(segs))
             }
             "SURFACE_CURVE" | "SEAM_CURVE" | "INTERSECTION_CURVE" => {
-                let a = e.part(name).unwrap();
                 self.curve(self.rf(e, a, 1)?, length, depth + 1)
             }
             "PCURVE" => {
-                let a = self.args(e, "PCURVE")?;
                 let surf = self.surface_arc(self.rf(e, a, 1)?)?;
                 let pc = self.pcurve_2d(self.rf(e, a, 2)?)?;
                 Ok(Curve::OnSurface { surface: surf, pcurve: Box::new(pc) })
@@ -341,7 +353,8 @@ impl<'f> Decoder<'f> {
         let e = self.ent(id)?;
         let mut pcurves = Vec::new();
         let mut cid = id;
-        if let Some(a) = e.part("SURFACE_CURVE").or_else(|| e.part("SEAM_CURVE")).or_else(|| e.part("INTERSECTION_CURVE")) {
+        if let Some(kind) = ["SURFACE_CURVE", "SEAM_CURVE", "INTERSECTION_CURVE"].into_iter().find(|k| e.has(k)) {
+            let a = &*self.geo_args(e, kind)?;
             cid = self.rf(e, a, 1)?;
             if let Ok(assoc) = self.list(e, a, 2) {
                 for p in assoc {
@@ -448,17 +461,20 @@ impl<'f> Decoder<'f> {
         let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| !skip.contains(n)).unwrap_or("");
         let s = self.scale;
         let positive = |x: f64, what: &str| if x > 0.0 { Ok(x) } else { Err(diag(e, format!("{what} is not positive"))) };
+        let owned = if name.is_empty() || name.contains("B_SPLINE") || name.ends_with("UNIFORM_SURFACE") || name == "BEZIER_SURFACE" {
+            Cow::Borrowed(&[][..])
+        } else {
+            self.geo_args(e, name)?
+        };
+        let a: &[Param] = &owned;
         match name {
             "PLANE" => {
-                let a = self.args(e, name)?;
                 Ok(Surface::Plane { frame: self.frame(self.rf(e, a, 1)?, true)? })
             }
             "CYLINDRICAL_SURFACE" => {
-                let a = self.args(e, name)?;
                 Ok(Surface::Cylinder { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
             }
             "CONICAL_SURFACE" => {
-                let a = self.args(e, name)?;
                 let semi = self.real(e, a, 3)? * self.angle;
                 if !(semi > 0.0 && semi < std::f64::consts::FRAC_PI_2) {
                     return Err(diag(e, format!("semi-angle {semi} rad is not in (0, pi/2)")));
@@ -470,11 +486,9 @@ impl<'f> Decoder<'f> {
                 Ok(Surface::Cone { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: r, semi_angle: semi })
             }
             "SPHERICAL_SURFACE" => {
-                let a = self.args(e, name)?;
                 Ok(Surface::Sphere { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
             }
             "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
-                let a = self.args(e, name)?;
                 Ok(Surface::Torus {
                     frame: self.frame(self.rf(e, a, 1)?, true)?,
                     major: self.real(e, a, 2)? * s,
@@ -485,7 +499,6 @@ impl<'f> Decoder<'f> {
                 self.bspline_surface(e)
             }
             "SURFACE_OF_REVOLUTION" => {
-                let a = self.args(e, name)?;
                 let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
                 let ax = self.ent(self.rf(e, a, 2)?)?;
                 let aa = self.args(ax, "AXIS1_PLACEMENT")?;
@@ -497,18 +510,15 @@ impl<'f> Decoder<'f> {
                 Ok(Surface::Revolution { curve: Box::new(curve), origin, axis })
             }
             "SURFACE_OF_LINEAR_EXTRUSION" => {
-                let a = self.args(e, name)?;
                 let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
                 let dir = self.vector(self.rf(e, a, 2)?)?;
                 Ok(Surface::Extrusion { curve: Box::new(curve), dir })
             }
             "OFFSET_SURFACE" => {
-                let a = self.args(e, name)?;
                 let basis = self.surface(self.rf(e, a, 1)?, depth + 1)?;
                 Ok(Surface::Offset { basis: Box::new(basis), distance: self.real(e, a, 2)? * s })
             }
             "RECTANGULAR_TRIMMED_SURFACE" => {
-                let a = self.args(e, name)?;
                 self.surface(self.rf(e, a, 1)?, depth + 1)
             }
             "" => Err(diag(e, "entity is not a surface")),
@@ -612,10 +622,11 @@ impl<'f> Decoder<'f> {
         }
         self.reached_faces.insert(id);
         let color = self.colors.get(&id).copied();
+        let mut surface = None;
         let (name, result) = match self.ent(id) {
             Ok(e) => {
                 let name = e.parts.iter().flat_map(|p| p.1.first()).find_map(|p| p.as_str()).unwrap_or("").to_string();
-                (name, self.face_inner(e, flip))
+                (name, self.face_inner(e, flip, &mut surface))
             }
             Err(d) => (String::new(), Err(d)),
         };
@@ -630,9 +641,9 @@ impl<'f> Decoder<'f> {
                 let type_name = self.f.get(id).map(|e| e.type_name()).unwrap_or_default();
                 let msg = if d.entity == Some(id) { d.message.clone() } else { d.to_string() };
                 self.m.errors.push(Diagnostic { entity: Some(id), entity_type: Some(type_name), message: msg.clone() });
-                // Keep the face (never drop it), on a placeholder plane, with the error for
-                // the mesher to report.
-                let surface = self.m.add_surface(Surface::Plane { frame: Frame::WORLD });
+                // Keep the face (never drop it), with the error for the mesher to report; on
+                // a placeholder plane when not even its surface could be read.
+                let surface = surface.unwrap_or_else(|| self.m.add_surface(Surface::Plane { frame: Frame::WORLD }));
                 Face { surface, same_sense: true, loops: vec![], inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: Some(msg) }
             }
         };
@@ -642,20 +653,24 @@ impl<'f> Decoder<'f> {
         fid
     }
 
+    /// The face's surface (read first, so a face whose boundary fails keeps its real
+    /// surface) and then its boundary.
     #[allow(clippy::type_complexity)]
-    fn face_inner(&mut self, e: &'f RawEntity, flip: bool) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+    fn face_inner(&mut self, e: &'f RawEntity, flip: bool, surface: &mut Option<SurfaceId>) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
         if let Some(a) = e.part("CURVE_BOUNDED_SURFACE") {
+            *surface = Some(self.surface_id(self.rf(e, a, 1)?)?);
             return self.curve_bounded_surface(e, a, flip);
         }
         let a = self.args(e, "ADVANCED_FACE").or_else(|_| self.args(e, "FACE_SURFACE"))?;
-        let surface = self.surface_id(self.rf(e, a, 2)?)?;
+        let sid = self.surface_id(self.rf(e, a, 2)?)?;
+        *surface = Some(sid);
         let same_sense = self.boolean(e, a, 3)? ^ flip;
         let mut raw = Vec::new();
         for b in self.refs(e, a, 1)? {
             raw.push(self.bound(b, flip)?);
         }
-        let (loops, warnings) = build_face_loops(&mut self.m, surface, same_sense, &raw).map_err(|m| diag(e, m))?;
-        Ok((surface, same_sense, loops, warnings))
+        let fl = build_face_loops(&mut self.m, sid, same_sense, &raw).map_err(|m| diag(e, m))?;
+        Ok((sid, fl.same_sense, fl.loops, fl.warnings))
     }
 
     /// A loose trimmed surface: each boundary curve's segments become edges of this face only.
@@ -695,17 +710,10 @@ impl<'f> Decoder<'f> {
         if implicit_outer {
             return Err(diag(e, "implicit outer boundary is not supported"));
         }
-        // STEP does not orient these boundaries about a normal: orient by area afterwards.
-        let (mut loops, warnings) = build_face_loops(&mut self.m, surface, true, &raw).map_err(|m| diag(e, m))?;
-        let mut same_sense = !flip;
-        if let Some(outer) = loops.first() {
-            if outer.uv_area < 0.0 {
-                same_sense = flip;
-                let _ = &mut loops;
-            }
-        }
-        let warnings = warnings.into_iter().filter(|w| !w.contains("clockwise") && !w.contains("same way")).collect();
-        Ok((surface, same_sense, loops, warnings))
+        // STEP does not orient these boundaries about a normal: the loops decide the sense.
+        let fl = build_face_loops(&mut self.m, surface, !flip, &raw).map_err(|m| diag(e, m))?;
+        let warnings = fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops")).collect();
+        Ok((surface, fl.same_sense, fl.loops, warnings))
     }
 
     fn shell(&mut self, id: u64, flip: bool) -> R<ShellId> {
@@ -1029,14 +1037,46 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
             products.insert(e.id, Product { name: pd_name(e), reps: vec![] });
         }
     }
-    let pds_def = |pds: u64| f.get(pds).and_then(|e| e.part("PRODUCT_DEFINITION_SHAPE")).and_then(|a| a.get(2)).and_then(|p| p.as_ref());
+    // What a PRODUCT_DEFINITION_SHAPE defines (a product definition or an assembly usage); a
+    // PROPERTY_DEFINITION of a SHAPE_ASPECT (AutoCAD's loose faces) leads to the aspect's shape.
+    let pds_def = |pds: u64| -> Option<u64> {
+        let mut id = pds;
+        for _ in 0..4 {
+            let e = f.get(id)?;
+            if let Some(a) = e.part("PRODUCT_DEFINITION_SHAPE") {
+                return a.get(2)?.as_ref();
+            }
+            if let Some(a) = e.part("PROPERTY_DEFINITION") {
+                id = a.get(2)?.as_ref()?;
+            } else if let Some(a) = e.part("SHAPE_ASPECT") {
+                id = a.get(2)?.as_ref()?;
+            } else {
+                return None;
+            }
+        }
+        None
+    };
+    // Representations of the product's own shape come before those of its shape aspects, so
+    // that a face in both (AutoCAD writes each face again per aspect) is placed once.
+    let mut aspect_reps: Vec<(u64, u64)> = Vec::new();
     for e in &f.entities {
         if let Some(a) = e.part("SHAPE_DEFINITION_REPRESENTATION") {
-            if let (Some(def), Some(rep)) = (a.first().and_then(|p| p.as_ref()).and_then(pds_def), a.get(1).and_then(|p| p.as_ref())) {
-                if let Some(p) = products.get_mut(&def) {
-                    p.reps.push(rep);
+            let (Some(pds), Some(rep)) = (a.first().and_then(|p| p.as_ref()), a.get(1).and_then(|p| p.as_ref())) else { continue };
+            let direct = f.get(pds).is_some_and(|x| x.has("PRODUCT_DEFINITION_SHAPE"));
+            if let Some(def) = pds_def(pds) {
+                if direct {
+                    if let Some(p) = products.get_mut(&def) {
+                        p.reps.push(rep);
+                    }
+                } else {
+                    aspect_reps.push((def, rep));
                 }
             }
+        }
+    }
+    for (def, rep) in aspect_reps {
+        if let Some(p) = products.get_mut(&def) {
+            p.reps.push(rep);
         }
     }
     // Plain SHAPE_REPRESENTATION_RELATIONSHIPs join representations of one product.
@@ -1110,13 +1150,25 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         }
         let name = products.get(&pd).map(|p| p.name.clone()).unwrap_or_default();
         let reps: Vec<u64> = products.get(&pd).map(|p| p.reps.iter().flat_map(|r| group(*r)).collect()).unwrap_or_default();
-        let mut reps_sorted = reps.clone();
-        reps_sorted.sort();
-        reps_sorted.dedup();
-        for rep in reps_sorted {
+        let mut reps_ordered: Vec<u64> = Vec::new();
+        for r in reps {
+            if !reps_ordered.contains(&r) {
+                reps_ordered.push(r);
+            }
+        }
+        // One body per part per placement, however many representations reach the part, and
+        // none for a part whose faces this placement already has.
+        let mut placed: Vec<PartId> = Vec::new();
+        let mut placed_faces: HashSet<FaceId> = HashSet::new();
+        for rep in reps_ordered {
             used_reps.insert(rep);
-            let parts = make_parts(&mut d, &rep_items, rep, &mut part_of_item, &name, &mut unit_name);
-            for p in parts {
+            for p in make_parts(&mut d, &rep_items, rep, &mut part_of_item, &name, &mut unit_name) {
+                let faces: Vec<FaceId> = d.m.part_faces(p).collect();
+                if placed.contains(&p) || (!faces.is_empty() && faces.iter().all(|f| placed_faces.contains(f))) {
+                    continue;
+                }
+                placed.push(p);
+                placed_faces.extend(faces);
                 d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), part: p, placement: xf });
             }
         }

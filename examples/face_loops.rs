@@ -1,0 +1,29 @@
+//! Prints the (u,v) loops of one STEP face: `cargo run --release --example face_loops FILE ID`.
+use bubblemesh::model::CoedgeKind;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let m = bubblemesh::io::read_model(std::path::Path::new(&args[1])).unwrap();
+    let id: u64 = args[2].parse().unwrap();
+    for f in m.faces.iter().filter(|f| f.step_id == Some(id)) {
+        let s = m.surface(f);
+        println!("surface {:?} periods {:?} range {:?} same_sense {} error {:?}", s.kind(), s.periods(), s.natural_range(), f.same_sense, f.error);
+        for q in args.iter().skip(3) {
+            let uv: Vec<f64> = q.split(',').map(|x| x.parse().unwrap()).collect();
+            let d = s.derivs(uv[0], uv[1]);
+            println!(" at {uv:?}: p {} |su| {:.3e} |sv| {:.3e} degenerate {:?}", d.p, d.su.length(), d.sv.length(), s.degenerate_direction(uv[0], uv[1]));
+        }
+        for (li, l) in f.loops.iter().enumerate() {
+            println!(" loop {li} area {:.6}", l.uv_area);
+            for c in &l.coedges {
+                let k = match c.kind {
+                    CoedgeKind::Edge { edge, forward } => format!("edge {} (#{:?}) fwd {forward} {}", edge.0, m.edges[edge.index()].step_id, m.edge_curve(edge).kind()),
+                    CoedgeKind::Pole { vertex } => format!("pole v{}", vertex.0),
+                };
+                println!("   {k}: {:?} -> {:?} ({} samples)", c.uv.first().unwrap(), c.uv.last().unwrap(), c.uv.len());
+            }
+        }
+    }
+}
+#[allow(dead_code)]
+fn unused() {}
