@@ -20,7 +20,11 @@ fn main() {
                     CoedgeKind::Edge { edge, forward } => format!("edge {} (#{:?}) fwd {forward} {}", edge.0, m.edges[edge.index()].step_id, m.edge_curve(edge).kind()),
                     CoedgeKind::Pole { vertex } => format!("pole v{}", vertex.0),
                 };
-                println!("   {k}: {:?} -> {:?} ({} samples)", c.uv.first().unwrap(), c.uv.last().unwrap(), c.uv.len());
+                let dev = match c.kind {
+                    CoedgeKind::Edge { edge, .. } => c.uv.iter().zip(&c.t).map(|(q, t)| s.point(q.x, q.y).distance(m.edge_curve(edge).point(*t))).fold(0.0, f64::max),
+                    _ => 0.0,
+                };
+                println!("   {k}: {:?} -> {:?} ({} samples, max off {dev:.2e})", c.uv.first().unwrap(), c.uv.last().unwrap(), c.uv.len());
             }
         }
     }

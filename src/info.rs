@@ -14,7 +14,10 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Serialize)]
 pub struct BodyInfo {
+    /// The product's name.
     pub name: String,
+    /// The placed instance's name (assembly usage), if any.
+    pub instance: Option<String>,
     pub faces: usize,
     pub shells: usize,
     /// Row-major 3x4 matrix: part coordinates (mm) -> model coordinates (mm).
@@ -98,6 +101,7 @@ impl FileInfo {
                 let t = b.placement.translation;
                 BodyInfo {
                     name: b.name.clone(),
+                    instance: b.instance.clone(),
                     faces: m.part_faces(b.part).count(),
                     shells: m.parts[b.part.index()].shells.len(),
                     placement: [x.x_axis.x, x.y_axis.x, x.z_axis.x, t.x, x.x_axis.y, x.y_axis.y, x.z_axis.y, t.y, x.x_axis.z, x.y_axis.z, x.z_axis.z, t.z],
@@ -169,7 +173,8 @@ impl FileInfo {
         let _ = writeln!(s, "  bodies: {}  shells: {} ({} closed, {} open)", self.bodies.len(), self.shells.len(), closed, self.shells.len() - closed);
         for (i, b) in self.bodies.iter().enumerate().take(50) {
             let p = &b.placement;
-            let _ = writeln!(s, "    [{i}] {:?}: {} faces, at ({:.3}, {:.3}, {:.3}) mm", b.name, b.faces, p[3], p[7], p[11]);
+            let inst = b.instance.as_ref().map(|n| format!(" as {n:?}")).unwrap_or_default();
+            let _ = writeln!(s, "    [{i}] {:?}{inst}: {} faces, at ({:.3}, {:.3}, {:.3}) mm", b.name, b.faces, p[3], p[7], p[11]);
         }
         if self.bodies.len() > 50 {
             let _ = writeln!(s, "    ... {} more", self.bodies.len() - 50);

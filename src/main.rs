@@ -26,9 +26,10 @@ fn main() -> ExitCode {
                     print!("{}", r.to_text());
                 }
             }
+            // A file that could not be read, or with faces that could not be built, fails.
             let mut failed = false;
             for r in &reports {
-                if r.status == "failed" {
+                if r.status == "failed" || !r.errors.is_empty() {
                     failed = true;
                     if json {
                         eprintln!("error: {}", r.errors.join("; "));

@@ -360,7 +360,7 @@ fn rational_surface(h: [[DVec4; 3]; 3]) -> SurfaceDerivs {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A quarter circle as a rational quadratic: every point must lie on the unit circle,
@@ -398,8 +398,10 @@ mod tests {
     fn fd_check_curve(c: &NurbsCurve) {
         let (a, b) = c.range();
         let h = 1e-5 * (b - a);
-        for i in 1..20 {
-            let t = a + (b - a) * i as f64 / 20.0 + 0.37 * h;
+        // Samples stay off the knots, where C''' jumps and central differences of C' lose
+        // their second-order accuracy.
+        for i in 0..20 {
+            let t = a + (b - a) * (i as f64 + 0.37) / 20.0;
             let [_, d1, d2] = c.eval2(t);
             let [p1, e1, _] = c.eval2(t + h);
             let [p0, e0, _] = c.eval2(t - h);

@@ -453,30 +453,42 @@ impl Surface {
             let b = d.su.dot(d.sv) + r.dot(d.suv);
             let c = d.sv.length_squared() + r.dot(d.svv);
             let det = a * c - b * b;
-            let mut step = if det.abs() > 1e-300 && a > 0.0 && det > 0.0 {
-                DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det)
-            } else {
-                // Not convex here (or a pole): fall back to a Gauss-Newton step per direction.
-                let gu = d.su.length_squared().max(1e-300);
-                let gv = d.sv.length_squared().max(1e-300);
-                DVec2::new(-g.x / gu, -g.y / gv)
+            // Newton where the distance is locally convex; otherwise (or when Newton does
+            // not improve, e.g. across a C0 knot whose one-sided derivatives mislead) a
+            // Gauss-Newton step per direction.
+            let gu = d.su.length_squared().max(1e-300);
+            let gv = d.sv.length_squared().max(1e-300);
+            let descent = DVec2::new(-g.x / gu, -g.y / gv);
+            let newton = (det.abs() > 1e-300 && a > 0.0 && det > 0.0).then(|| DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det));
+            // At a knot evaluation takes the span to the right; the left one may point home.
+            let left = {
+                let h = DVec2::new(1e-9 * (ru.1 - ru.0).abs().min(1e9).max(1e-9), 1e-9 * (rv.1 - rv.0).abs().min(1e9).max(1e-9));
+                let dl = self.derivs(uv.x - h.x, uv.y - h.y);
+                let gl = DVec2::new(r.dot(dl.su), r.dot(dl.sv));
+                DVec2::new(-gl.x / dl.su.length_squared().max(1e-300), -gl.y / dl.sv.length_squared().max(1e-300))
             };
-            if !step.is_finite() {
-                break;
-            }
             let mut improved = false;
-            for _ in 0..10 {
-                let cand = clamp(uv + step);
-                let dn = self.point(cand.x, cand.y).distance_squared(p);
-                if dn <= dist {
-                    improved = (uv - cand).length() > 0.0;
-                    uv = cand;
-                    dist = dn;
+            for first in [newton, Some(descent), Some(left)].into_iter().flatten() {
+                let mut step = first;
+                if !step.is_finite() {
+                    continue;
+                }
+                for _ in 0..12 {
+                    let cand = clamp(uv + step);
+                    let dn = self.point(cand.x, cand.y).distance_squared(p);
+                    if dn < dist || (dn == dist && cand == uv) {
+                        improved = dn < dist;
+                        uv = cand;
+                        dist = dn;
+                        break;
+                    }
+                    step *= 0.5;
+                }
+                if improved {
                     break;
                 }
-                step *= 0.5;
             }
-            if !improved || step.length() < 1e-14 * (1.0 + uv.length()) {
+            if !improved {
                 break;
             }
         }

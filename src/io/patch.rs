@@ -49,7 +49,6 @@ struct PatchSpec {
     inside_vertices: Vec<PointSpec>,
     /// A metric specification for this patch, read by the metric stage.
     #[serde(default)]
-    #[allow(dead_code)]
     metric: Option<serde_json::Value>,
 }
 
@@ -288,7 +287,8 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         // Orient loops: outer counter-clockwise in (u, v), holes clockwise; then `reversed`
         // flips the whole face.
         let fl = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
-        let (mut loops, warnings) = (fl.loops, fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops")).collect::<Vec<_>>());
+        // Orientation is normalised below, so warnings about it do not apply.
+        let (mut loops, warnings) = (fl.loops, fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops") && !w.contains("runs the same way")).collect::<Vec<_>>());
         for (li, l) in loops.iter_mut().enumerate() {
             if (l.uv_area > 0.0) != (li == 0) {
                 *l = reverse_loop(l);
@@ -357,13 +357,14 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             name: p.name.clone().unwrap_or_else(|| format!("patch {pi}")),
             color: None,
             error: None,
+            metric: p.metric.clone(),
         });
         faces.push(FaceId(m.faces.len() as u32 - 1));
     }
     m.shells.push(Shell { faces, closed: false, step_id: None });
     let name = file.name.unwrap_or_else(|| "patches".into());
     m.parts.push(Part { name: name.clone(), shells: vec![ShellId(0)], step_id: None });
-    m.bodies.push(Body { name, part: PartId(0), placement: DAffine3::IDENTITY });
+    m.bodies.push(Body { name, instance: None, part: PartId(0), placement: DAffine3::IDENTITY });
     Ok(m)
 }
 

@@ -45,7 +45,8 @@ fn signed_area(poly: &[DVec2]) -> f64 {
     (0..n).map(|i| poly[i].perp_dot(poly[(i + 1) % n])).sum::<f64>() * 0.5
 }
 
-fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
+/// Even-odd point-in-polygon test.
+pub fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
     let mut inside = false;
     let n = poly.len();
     for i in 0..n {

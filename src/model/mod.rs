@@ -107,6 +107,8 @@ pub struct Face {
     /// Why the face's boundary could not be built, if it could not (the face is kept, never
     /// dropped; its loops are then empty and the mesher must degrade it).
     pub error: Option<String>,
+    /// A metric specification given with the face (patch files), for the metric stage.
+    pub metric: Option<serde_json::Value>,
 }
 
 #[derive(Debug, Clone)]
@@ -129,7 +131,10 @@ pub struct Part {
 /// A placed instance of a part.
 #[derive(Debug, Clone)]
 pub struct Body {
+    /// The product's name.
     pub name: String,
+    /// The instance's own name (the assembly usage's), when it has one.
+    pub instance: Option<String>,
     pub part: PartId,
     /// Part coordinates (mm) to model coordinates (mm).
     pub placement: DAffine3,
@@ -235,6 +240,34 @@ impl Model {
             }
         }
         SurfaceKind::ALL.iter().map(|k| (*k, counts.get(k).copied().unwrap_or(0))).collect()
+    }
+
+    /// Area of a face in mm^2 by midpoint quadrature of |S_u x S_v| over an n x n grid of
+    /// its (u, v) box, counting cells whose centre is inside the outer loop and outside the
+    /// holes. An independent check of the loops: a wrong seam or pole shows up as a wrong area.
+    pub fn approximate_area(&self, face: FaceId, n: usize) -> f64 {
+        let f = &self.faces[face.index()];
+        let Some(outer) = f.loops.first() else { return 0.0 };
+        let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for q in outer.polygon() {
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        let s = self.surface(f);
+        let cell = (hi - lo) / n as f64;
+        let mut area = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let q = lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                let inside = loops::point_in_polygon(q, &polys[0]) && !polys[1..].iter().any(|h| loops::point_in_polygon(q, h));
+                if inside {
+                    let d = s.derivs(q.x, q.y);
+                    area += d.su.cross(d.sv).length() * cell.x * cell.y;
+                }
+            }
+        }
+        area
     }
 
     /// Diagonal of the bounding box of all vertices and loop samples, in model coordinates.

@@ -635,7 +635,7 @@ impl<'f> Decoder<'f> {
                 for w in warnings {
                     self.m.warnings.push(Diagnostic { entity: Some(id), entity_type: Some("face".into()), message: w });
                 }
-                Face { surface, same_sense, loops, inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: None }
+                Face { surface, same_sense, loops, inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: None, metric: None }
             }
             Err(d) => {
                 let type_name = self.f.get(id).map(|e| e.type_name()).unwrap_or_default();
@@ -644,7 +644,7 @@ impl<'f> Decoder<'f> {
                 // Keep the face (never drop it), with the error for the mesher to report; on
                 // a placeholder plane when not even its surface could be read.
                 let surface = surface.unwrap_or_else(|| self.m.add_surface(Surface::Plane { frame: Frame::WORLD }));
-                Face { surface, same_sense: true, loops: vec![], inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: Some(msg) }
+                Face { surface, same_sense: true, loops: vec![], inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: Some(msg), metric: None }
             }
         };
         self.m.faces.push(face);
@@ -864,7 +864,8 @@ fn unit_size(f: &StepFile, id: u64, depth: u32) -> Option<(bool, bool, f64, Stri
     if let Some(cb) = e.part("CONVERSION_BASED_UNIT") {
         let name = cb.first().and_then(|p| p.as_str()).unwrap_or("").to_lowercase();
         let m = f.get(cb.get(1)?.as_ref()?)?;
-        let ma = m.parts.iter().find(|(n, _)| n.ends_with("MEASURE_WITH_UNIT")).map(|p| &p.1)?;
+        // Simple, or complex as (LENGTH_MEASURE_WITH_UNIT() MEASURE_WITH_UNIT(value, unit)).
+        let ma = m.parts.iter().find(|(n, a)| n.ends_with("MEASURE_WITH_UNIT") && a.len() >= 2).map(|p| &p.1)?;
         let value = ma.first()?.as_f64()?;
         let (_, _, base, _) = unit_size(f, ma.get(1)?.as_ref()?, depth + 1)?;
         return Some((length, angle, value * base, name));
@@ -1107,7 +1108,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         seen
     };
     // Assembly links: child pd placed in parent pd.
-    let mut children: HashMap<u64, Vec<(u64, DAffine3)>> = HashMap::new();
+    let mut children: HashMap<u64, Vec<(u64, DAffine3, Option<String>)>> = HashMap::new();
     let mut is_child: HashSet<u64> = HashSet::new();
     let mut placed_by_transform: HashSet<u64> = HashSet::new();
     for e in &f.entities {
@@ -1116,9 +1117,11 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         let Some(nauo) = pds_def(pds).and_then(|n| f.get(n)) else { continue };
         let Some(na) = nauo.part("NEXT_ASSEMBLY_USAGE_OCCURRENCE").or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE")) else { continue };
         let (Some(parent), Some(child)) = (na.get(3).and_then(|p| p.as_ref()), na.get(4).and_then(|p| p.as_ref())) else { continue };
+        // The occurrence's name (else its id), as CAD systems show instances.
+        let instance = [na.get(1), na.first()].into_iter().flatten().filter_map(|p| p.as_str()).find(|s| !s.is_empty()).map(str::to_string);
         let Some(&(_, r1, r2, t)) = transformed.iter().find(|x| x.0 == rel) else {
             d.m.warnings.push(diag(e, "assembly link without a transformation: placed at the origin"));
-            children.entry(parent).or_default().push((child, DAffine3::IDENTITY));
+            children.entry(parent).or_default().push((child, DAffine3::IDENTITY, instance));
             is_child.insert(child);
             continue;
         };
@@ -1132,7 +1135,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
                 DAffine3::IDENTITY
             }
         };
-        children.entry(parent).or_default().push((child, xf));
+        children.entry(parent).or_default().push((child, xf, instance));
         is_child.insert(child);
     }
 
@@ -1141,9 +1144,9 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     roots.sort();
     let mut part_of_item: HashMap<u64, Vec<PartId>> = HashMap::new();
     let mut used_reps: HashSet<u64> = HashSet::new();
-    let mut stack: Vec<(u64, DAffine3, u32)> = roots.iter().rev().map(|r| (*r, DAffine3::IDENTITY, 0)).collect();
+    let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots.iter().rev().map(|r| (*r, DAffine3::IDENTITY, 0, None)).collect();
     let mut unit_name = String::new();
-    while let Some((pd, xf, depth)) = stack.pop() {
+    while let Some((pd, xf, depth, instance)) = stack.pop() {
         if depth > 32 {
             d.m.warnings.push(Diagnostic { entity: Some(pd), entity_type: Some("PRODUCT_DEFINITION".into()), message: "assembly nests too deeply (a cycle?)".into() });
             continue;
@@ -1169,13 +1172,13 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
                 }
                 placed.push(p);
                 placed_faces.extend(faces);
-                d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), part: p, placement: xf });
+                d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), instance: instance.clone(), part: p, placement: xf });
             }
         }
         let mut kids = children.get(&pd).cloned().unwrap_or_default();
         kids.reverse();
-        for (c, t) in kids {
-            stack.push((c, xf * t, depth + 1));
+        for (c, t, inst) in kids {
+            stack.push((c, xf * t, depth + 1, inst));
         }
     }
     // Shape representations no product reaches: still meshed, at the origin, with a warning.
@@ -1186,7 +1189,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         let parts = make_parts(&mut d, &rep_items, rep, &mut part_of_item, "", &mut unit_name);
         let fresh: Vec<PartId> = parts.into_iter().filter(|p| d.m.bodies.iter().all(|b| b.part != *p)).collect();
         for p in fresh {
-            d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), part: p, placement: DAffine3::IDENTITY });
+            d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), instance: None, part: p, placement: DAffine3::IDENTITY });
         }
         if d.m.bodies.len() > before {
             d.m.warnings.push(Diagnostic { entity: Some(rep), entity_type: Some("SHAPE_REPRESENTATION".into()), message: "geometry not attached to any product: placed at the origin".into() });

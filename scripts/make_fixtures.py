@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Writes the project's STEP fixtures with build123d (OpenCASCADE), and fixtures/MANIFEST.tsv
+with what OpenCASCADE itself reads back from each file (faces by surface type, solids, shells),
+so the Rust tests compare bubblemesh's reader with OpenCASCADE's on files we own.
+
+Run after scripts/setup-python.sh:  .venv/bin/python scripts/make_fixtures.py
+The output is deterministic (fixed timestamp), so re-running it changes nothing.
+"""
+import pathlib
+import re
+import sys
+
+import build123d as bd
+from OCP.BRepAdaptor import BRepAdaptor_Surface
+from OCP.GeomAbs import (GeomAbs_BSplineSurface, GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Plane,
+                         GeomAbs_Sphere, GeomAbs_SurfaceOfExtrusion, GeomAbs_SurfaceOfRevolution,
+                         GeomAbs_Torus, GeomAbs_OffsetSurface, GeomAbs_BezierSurface)
+
+OUT = pathlib.Path(__file__).resolve().parent.parent / "fixtures"
+STAMP = "2026-01-01T00:00:00"
+
+KINDS = {
+    GeomAbs_Plane: "plane", GeomAbs_Cylinder: "cylinder", GeomAbs_Cone: "cone",
+    GeomAbs_Sphere: "sphere", GeomAbs_Torus: "torus", GeomAbs_BSplineSurface: "bspline",
+    GeomAbs_BezierSurface: "bspline", GeomAbs_SurfaceOfRevolution: "revolution",
+    GeomAbs_SurfaceOfExtrusion: "extrusion", GeomAbs_OffsetSurface: "offset",
+}
+
+
+def holed_plate():
+    """A plate with two through holes: planar faces with holes, cylinders with seams."""
+    plate = bd.Box(60, 40, 8)
+    plate -= bd.Pos(-15, 0, 0) * bd.Cylinder(6, 8)
+    plate -= bd.Pos(15, 0, 0) * bd.Cylinder(4, 8)
+    return plate
+
+
+def sphere():
+    """A full sphere: one face with a seam and two poles."""
+    return bd.Sphere(12)
+
+
+def torus():
+    """A full torus: doubly periodic, one face."""
+    return bd.Torus(20, 5)
+
+
+def cone():
+    """A cone to a point: a pole at the apex."""
+    return bd.Cone(10, 0, 25)
+
+
+def fillet_box():
+    """A box with filleted edges: cylinders, spheres at the corners, tori nowhere; many seams."""
+    return bd.fillet(bd.Box(30, 20, 10).edges(), 3)
+
+
+def lofted():
+    """A lofted solid: B-spline side faces."""
+    with bd.BuildPart() as p:
+        with bd.BuildSketch():
+            bd.Circle(10)
+        with bd.BuildSketch(bd.Plane.XY.offset(20)):
+            bd.Rectangle(12, 8)
+        with bd.BuildSketch(bd.Plane.XY.offset(35)):
+            bd.Circle(5)
+        bd.loft()
+    return p.part
+
+
+def open_shell():
+    """One B-spline face alone (an open shell / loose face)."""
+    pts = [[(x * 10, y * 10, 3 * ((x - 1.5) ** 2 - (y - 1.5) ** 2) / 2) for y in range(4)] for x in range(4)]
+    return bd.Face.make_surface_from_array_of_points(pts)
+
+
+def assembly():
+    """Two placed instances of one part (and a second part): NAUO + placements."""
+    pin = bd.Cylinder(3, 20)
+    pin.label = "pin"
+    base = bd.Box(40, 20, 5)
+    base.label = "base"
+    a = bd.Pos(-10, 0, 10) * pin
+    a.label = "pin_left"
+    b = bd.Pos(10, 0, 10) * bd.Rot(0, 0, 30) * pin
+    b.label = "pin_right"
+    asm = bd.Compound(children=[base, a, b])
+    asm.label = "pinned_base"
+    return asm
+
+
+FIXTURES = [
+    ("holed_plate", holed_plate, bd.Unit.MM),
+    ("sphere", sphere, bd.Unit.MM),
+    ("torus", torus, bd.Unit.MM),
+    ("cone", cone, bd.Unit.MM),
+    ("fillet_box", fillet_box, bd.Unit.MM),
+    ("lofted", lofted, bd.Unit.MM),
+    ("open_shell", open_shell, bd.Unit.MM),
+    ("assembly", assembly, bd.Unit.MM),
+]
+
+
+def inch_variant(src, dst):
+    """The same file with its length unit declared as the inch (CONVERSION_BASED_UNIT), the
+    numbers unchanged: a genuine inch file, 25.4 times larger. (build123d's unit=IN export
+    rescales the numbers and still declares millimetres.)"""
+    text = src.read_text()
+    m = re.search(r"^#(\d+) = \( LENGTH_UNIT\(\) NAMED_UNIT\(\*\) SI_UNIT\(\.MILLI\.,\.METRE\.\) \);$", text, re.M)
+    if not m:
+        sys.exit("no millimetre unit found to replace")
+    uid = m.group(1)
+    inch = (f"#{uid} = ( CONVERSION_BASED_UNIT('INCH',#90001) LENGTH_UNIT() NAMED_UNIT(#90003) );\n"
+            "#90001 = LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4),#90002);\n"
+            "#90002 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );\n"
+            "#90003 = DIMENSIONAL_EXPONENTS(1.,0.,0.,0.,0.,0.,0.);")
+    text = text[:m.start()] + inch + text[m.end():]
+    dst.write_text(text)
+
+
+def describe(path):
+    """What OpenCASCADE reads back from a STEP file."""
+    shape = bd.import_step(str(path))
+    faces = shape.faces()
+    kinds = {}
+    for f in faces:
+        k = KINDS.get(BRepAdaptor_Surface(f.wrapped).GetType(), "other")
+        kinds[k] = kinds.get(k, 0) + 1
+    bb = shape.bounding_box()
+    return {
+        "faces": len(faces),
+        "faces_by_type": kinds,
+        "solids": len(shape.solids()),
+        "shells": len(shape.shells()),
+        "area_mm2": round(sum(f.area for f in faces), 6),
+        "bbox_mm": [round(x, 6) for x in (bb.min.X, bb.min.Y, bb.min.Z, bb.max.X, bb.max.Y, bb.max.Z)],
+    }
+
+
+def main():
+    OUT.mkdir(exist_ok=True)
+    manifest = {}
+    for name, make, unit in FIXTURES:
+        path = OUT / f"{name}.step"
+        shape = make()
+        if not bd.export_step(shape, str(path), unit=unit, timestamp=STAMP):
+            sys.exit(f"export of {name} failed")
+        manifest[name] = describe(path)
+        print(name, manifest[name])
+        if name == "holed_plate":
+            inch = OUT / "holed_plate_inch.step"
+            inch_variant(path, inch)
+            manifest["holed_plate_inch"] = describe(inch)
+            print("holed_plate_inch", manifest["holed_plate_inch"])
+    # A TSV like the corpus manifest (a .json here would be taken for a patch file).
+    kinds = ["plane", "cylinder", "cone", "sphere", "torus", "bspline", "revolution", "extrusion", "offset"]
+    cols = ["name", "faces", "solids", "shells"] + [f"f_{k}" for k in kinds] + ["area_mm2", "bbox_mm"]
+    lines = ["\t".join(cols)]
+    for name in sorted(manifest):
+        d = manifest[name]
+        row = [name, d["faces"], d["solids"], d["shells"]] + [d["faces_by_type"].get(k, 0) for k in kinds]
+        row += [d["area_mm2"], ",".join(str(x) for x in d["bbox_mm"])]
+        lines.append("\t".join(str(x) for x in row))
+    (OUT / "MANIFEST.tsv").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
