@@ -83,7 +83,112 @@ fn find_span(degree: usize, n_ctrl: usize, t: f64, knots: &[f64]) -> usize {
     mid
 }
 
-/// Basis functions and their derivatives up to order 2 at t on `span` (A2.3).
+/// Degrees up to this are evaluated with stack arrays (no allocation); higher ones (rare in
+/// CAD data) fall back to the allocating version.
+const STACK_DEGREE: usize = 15;
+const NB: usize = STACK_DEGREE + 1;
+
+/// Basis function values and derivatives up to order 2 at `t` on `span`:
+/// `out[k][j]` = k-th derivative of N_{span-p+j, p}.
+struct Basis {
+    d: [[f64; NB]; 3],
+    heap: Option<[Vec<f64>; 3]>,
+}
+
+impl Basis {
+    #[inline]
+    fn get(&self, k: usize, j: usize) -> f64 {
+        match &self.heap {
+            Some(h) => h[k][j],
+            None => self.d[k][j],
+        }
+    }
+}
+
+/// Basis functions only (A2.2), stack arrays; degree <= STACK_DEGREE.
+fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
+    let mut left = [0.0; NB];
+    let mut right = [0.0; NB];
+    n[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let den = right[r + 1] + left[j - r];
+            let temp = if den != 0.0 { n[r] / den } else { 0.0 };
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+}
+
+/// Basis functions and their derivatives up to order 2 (A2.3), without allocation for the
+/// degrees CAD uses.
+fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
+    if p > STACK_DEGREE {
+        return Basis { d: [[0.0; NB]; 3], heap: Some(basis_ders(span, t, p, knots)) };
+    }
+    let mut ndu = [[0.0f64; NB]; NB];
+    let mut left = [0.0; NB];
+    let mut right = [0.0; NB];
+    ndu[0][0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            ndu[j][r] = right[r + 1] + left[j - r];
+            let temp = if ndu[j][r] != 0.0 { ndu[r][j - 1] / ndu[j][r] } else { 0.0 };
+            ndu[r][j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    let mut d = [[0.0; NB]; 3];
+    for j in 0..=p {
+        d[0][j] = ndu[j][p];
+    }
+    let mut a = [[0.0; NB]; 2];
+    for r in 0..=p {
+        let (mut s1, mut s2) = (0usize, 1usize);
+        a[0][0] = 1.0;
+        for k in 1..=2usize.min(p) {
+            let mut dk = 0.0;
+            let rk = r as isize - k as isize;
+            let pk = p - k;
+            if r >= k {
+                let rk = rk as usize;
+                a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
+                dk = a[s2][0] * ndu[rk][pk];
+            }
+            let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+            let j2 = if (r as isize) - 1 <= pk as isize { k - 1 } else { p - r };
+            for j in j1..=j2 {
+                let idx = (rk + j as isize) as usize;
+                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                dk += a[s2][j] * ndu[idx][pk];
+            }
+            if r <= pk {
+                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                dk += a[s2][k] * ndu[r][pk];
+            }
+            d[k][r] = dk;
+            std::mem::swap(&mut s1, &mut s2);
+        }
+    }
+    let mut factor = p as f64;
+    for (k, row) in d.iter_mut().enumerate().skip(1) {
+        for v in row.iter_mut().take(p + 1) {
+            *v *= factor;
+        }
+        factor *= p.saturating_sub(k) as f64;
+    }
+    Basis { d, heap: None }
+}
+
+/// Basis functions and their derivatives up to order 2 at t on `span` (A2.3), allocating.
 /// Returns ders[k][j] = k-th derivative of N_{span-p+j, p}.
 fn basis_ders(span: usize, t: f64, degree: usize, knots: &[f64]) -> [Vec<f64>; 3] {
     let p = degree;
@@ -202,12 +307,12 @@ impl NurbsCurve {
         let t = t.clamp(a, b);
         let p = self.degree;
         let span = find_span(p, self.ctrl.len(), t, &self.knots);
-        let n = basis_ders(span, t, p, &self.knots);
+        let n = basis_ders2(span, t, p, &self.knots);
         let mut h = [DVec4::ZERO; 3];
         for j in 0..=p {
             let c = self.ctrl[span - p + j];
-            for k in 0..3 {
-                h[k] += c * n[k][j];
+            for (k, hk) in h.iter_mut().enumerate() {
+                *hk += c * n.get(k, j);
             }
         }
         rational_curve(h)
@@ -318,8 +423,8 @@ impl NurbsSurface {
         let (p, q) = (self.degree_u, self.degree_v);
         let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
         let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
-        let nu = basis_ders(su, u, p, &self.knots_u);
-        let nv = basis_ders(sv, v, q, &self.knots_v);
+        let nu = basis_ders2(su, u, p, &self.knots_u);
+        let nv = basis_ders2(sv, v, q, &self.knots_v);
         // h[k][l] = d^{k+l} A / du^k dv^l (homogeneous), k + l <= 2.
         let mut h = [[DVec4::ZERO; 3]; 3];
         for i in 0..=p {
@@ -327,21 +432,44 @@ impl NurbsSurface {
             let mut tmp = [DVec4::ZERO; 3];
             for j in 0..=q {
                 let c = row[sv - q + j];
-                for l in 0..3 {
-                    tmp[l] += c * nv[l][j];
+                for (l, t) in tmp.iter_mut().enumerate() {
+                    *t += c * nv.get(l, j);
                 }
             }
             for k in 0..3 {
                 for l in 0..(3 - k) {
-                    h[k][l] += tmp[l] * nu[k][i];
+                    h[k][l] += tmp[l] * nu.get(k, i);
                 }
             }
         }
         rational_surface(h)
     }
 
+    /// S(u, v) alone: basis functions without derivatives, the cheap path for sampling and
+    /// line searches.
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
-        self.derivs(u, v).p
+        let (p, q) = (self.degree_u, self.degree_v);
+        if p > STACK_DEGREE || q > STACK_DEGREE {
+            return self.derivs(u, v).p;
+        }
+        let (u0, u1) = self.range_u();
+        let (v0, v1) = self.range_v();
+        let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
+        let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
+        let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
+        let (mut nu, mut nv) = ([0.0; NB], [0.0; NB]);
+        basis_funs(su, u, p, &self.knots_u, &mut nu);
+        basis_funs(sv, v, q, &self.knots_v, &mut nv);
+        let mut h = DVec4::ZERO;
+        for (i, bu) in nu.iter().enumerate().take(p + 1) {
+            let row = &self.ctrl[su - p + i];
+            let mut tmp = DVec4::ZERO;
+            for (j, bv) in nv.iter().enumerate().take(q + 1) {
+                tmp += row[sv - q + j] * *bv;
+            }
+            h += tmp * *bu;
+        }
+        h.truncate() / h.w
     }
 }
 

@@ -297,7 +297,16 @@ impl Surface {
     }
 
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
-        self.derivs(u, v).p
+        match self {
+            Surface::Nurbs(b) => {
+                let (u0, u1) = b.nurbs.range_u();
+                let (v0, v1) = b.nurbs.range_v();
+                let u = if b.closed_u && (u < u0 || u > u1) { wrap(u, u0, u1 - u0) } else { u };
+                let v = if b.closed_v && (v < v0 || v > v1) { wrap(v, v0, v1 - v0) } else { v };
+                b.nurbs.point(u, v)
+            }
+            _ => self.derivs(u, v).p,
+        }
     }
 
     /// Unit normal S_u x S_v / |S_u x S_v|. At a pole (one tangent vanishes) the normal is
@@ -366,12 +375,18 @@ impl Surface {
                 let start = hint.unwrap_or_else(|| self.grid_guess(p));
                 let mut uv = self.newton(p, start);
                 if hint.is_some() {
-                    // A hint may lead to a far local minimum: compare with a fresh start.
-                    let d = self.point(uv.x, uv.y).distance(p);
+                    // A hint may lead to a far local minimum: unless Newton ended at a true
+                    // foot point (residual normal to the surface) close by, compare with a
+                    // fresh start from the sample grid.
+                    let d = self.derivs(uv.x, uv.y);
+                    let r = d.p - p;
+                    let dist = r.length();
                     let scale = p.length().max(1.0);
-                    if d > 1e-7 * scale {
+                    let normal_residual = r.dot(d.su).abs() <= 1e-6 * dist * d.su.length() && r.dot(d.sv).abs() <= 1e-6 * dist * d.sv.length();
+                    let foot = dist <= 1e-9 * scale || (normal_residual && dist <= 1e-3 * scale);
+                    if !foot {
                         let alt = self.newton(p, self.grid_guess(p));
-                        if self.point(alt.x, alt.y).distance(p) < d - 1e-9 * scale {
+                        if self.point(alt.x, alt.y).distance(p) < dist - 1e-9 * scale {
                             uv = alt;
                         }
                     }
@@ -595,6 +610,7 @@ pub(crate) mod tests {
                 let (c, e) = (s.derivs(u, v + h), s.derivs(u, v - h));
                 let tol = |x: DVec3| 1e-4 * (1.0 + x.length());
                 let k = s.kind().name();
+                assert!((s.point(u, v) - d.p).length() < 1e-12 * (1.0 + d.p.length()), "{k} point");
                 assert!((d.su - (a.p - b.p) / (2.0 * h)).length() < tol(d.su), "{k} S_u");
                 assert!((d.sv - (c.p - e.p) / (2.0 * h)).length() < tol(d.sv), "{k} S_v");
                 assert!((d.suu - (a.su - b.su) / (2.0 * h)).length() < tol(d.suu), "{k} S_uu");

@@ -121,9 +121,8 @@ impl Builder<'_> {
         if !forward {
             ts.reverse();
         }
-        let mut uv = Vec::with_capacity(ts.len());
-        let mut prev = hint;
-        for &t in &ts {
+        let [pu, pv] = surf.periods();
+        let project = |t: f64, prev: Option<DVec2>| -> DVec2 {
             let p = curve.point(t);
             let mut start = prev;
             if let Some(pc) = &pcurve {
@@ -134,7 +133,6 @@ impl Builder<'_> {
             }
             let mut q = surf.project(p, start);
             if let Some(h) = prev {
-                let [pu, pv] = surf.periods();
                 if let Some(per) = pu {
                     q.x = unwrap_near(q.x, h.x, per);
                 }
@@ -142,8 +140,40 @@ impl Builder<'_> {
                     q.y = unwrap_near(q.y, h.y, per);
                 }
             }
+            q
+        };
+        let mut uv = Vec::with_capacity(ts.len());
+        let mut prev = hint;
+        for &t in &ts {
+            let q = project(t, prev);
             uv.push(q);
             prev = Some(q);
+        }
+        // Refine where the (u, v) polygon strays from the curve: the midpoint of a segment,
+        // mapped to the surface, must lie within 1/400 of the chord of the curve's midpoint, so
+        // that the polygon bounds the face's area to about 1e-4 (containment tests and areas
+        // depend on it).
+        for _ in 0..6 {
+            let mut refined = false;
+            let (mut t2, mut uv2) = (vec![ts[0]], vec![uv[0]]);
+            for i in 0..ts.len() - 1 {
+                let tm = 0.5 * (ts[i] + ts[i + 1]);
+                let (a, b) = (curve.point(ts[i]), curve.point(ts[i + 1]));
+                let mid = uv[i].lerp(uv[i + 1], 0.5);
+                let dev = surf.point(mid.x, mid.y).distance(curve.point(tm));
+                if dev > 2.5e-3 * a.distance(b) + 1e-9 * self.geo_tol.max(1.0) && a.distance(b) > 1e-3 * self.geo_tol {
+                    t2.push(tm);
+                    uv2.push(project(tm, Some(uv[i])));
+                    refined = true;
+                }
+                t2.push(ts[i + 1]);
+                uv2.push(uv[i + 1]);
+            }
+            ts = t2;
+            uv = uv2;
+            if !refined || ts.len() > 4096 {
+                break;
+            }
         }
         // At a pole the degenerate coordinate is arbitrary: take the limit along the edge.
         let m = uv.len();

@@ -1295,3 +1295,105 @@ fn make_parts(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::model::FaceId;
+    use glam::DVec3;
+
+    /// A planar face bounded by one closed edge on `curve` (entity #10) through vertex #20, in
+    /// a representation with millimetre units.
+    fn one_face_file(curve: &str, points: &[DVec3], vertex: DVec3) -> String {
+        let mut d = String::new();
+        for (i, p) in points.iter().enumerate() {
+            d += &format!("#{}=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n", 100 + i, p.x, p.y, p.z);
+        }
+        d += &format!("#10={curve};\n");
+        d += &format!("#21=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n#20=VERTEX_POINT('',#21);\n", vertex.x, vertex.y, vertex.z);
+        d += "#30=EDGE_CURVE('',#20,#20,#10,.T.);\n#31=ORIENTED_EDGE('',*,*,#30,.T.);\n#32=EDGE_LOOP('',(#31));\n\
+              #33=FACE_OUTER_BOUND('',#32,.T.);\n#40=CARTESIAN_POINT('',(0.,0.,0.));\n#41=DIRECTION('',(0.,0.,1.));\n\
+              #42=DIRECTION('',(1.,0.,0.));\n#43=AXIS2_PLACEMENT_3D('',#40,#41,#42);\n#44=PLANE('',#43);\n\
+              #45=ADVANCED_FACE('',(#33),#44,.T.);\n#46=OPEN_SHELL('',(#45));\n#47=SHELL_BASED_SURFACE_MODEL('',(#46));\n\
+              #50=( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );\n\
+              #51=( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNIT_ASSIGNED_CONTEXT((#50)) REPRESENTATION_CONTEXT('','') );\n\
+              #52=MANIFOLD_SURFACE_SHAPE_REPRESENTATION('',(#47),#51);\n";
+        format!("ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{d}ENDSEC;\nEND-ISO-10303-21;\n")
+    }
+
+    fn refs(n: usize) -> String {
+        (0..n).map(|i| format!("#{}", 100 + i)).collect::<Vec<_>>().join(",")
+    }
+
+    /// A full circle as a rational quadratic B-spline (complex instance, nine points): the
+    /// face it bounds is a disc of area pi r^2, which only holds if the weights are read.
+    #[test]
+    fn rational_bspline_edge_bounds_a_disc() {
+        let r = 10.0;
+        let pts: Vec<DVec3> = [(1., 0.), (1., 1.), (0., 1.), (-1., 1.), (-1., 0.), (-1., -1.), (0., -1.), (1., -1.), (1., 0.)]
+            .iter()
+            .map(|&(x, y)| DVec3::new(x * r, y * r, 0.0))
+            .collect();
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let weights = (0..9).map(|i| if i % 2 == 1 { format!("{w:.17}") } else { "1.".into() }).collect::<Vec<_>>().join(",");
+        let curve = format!(
+            "( BOUNDED_CURVE() B_SPLINE_CURVE(2,({}),.CIRCULAR_ARC.,.T.,.F.) B_SPLINE_CURVE_WITH_KNOTS((3,2,2,2,3),(0.,0.25,0.5,0.75,1.),.UNSPECIFIED.) CURVE() GEOMETRIC_REPRESENTATION_ITEM() RATIONAL_B_SPLINE_CURVE(({weights})) REPRESENTATION_ITEM('') )",
+            refs(9)
+        );
+        let m = crate::io::step::read(one_face_file(&curve, &pts, DVec3::new(r, 0.0, 0.0)).as_bytes()).unwrap();
+        assert!(m.check().is_empty(), "{:?}", m.check());
+        let area = m.approximate_area(FaceId(0), 400);
+        let exact = std::f64::consts::PI * r * r;
+        assert!((area - exact).abs() < 5e-3 * exact, "{area} vs {exact}");
+    }
+
+    /// An unclamped ("periodic") uniform cubic B-spline with a wrapped control net: valid only
+    /// on [t_3, t_11]; its face's area equals the area enclosed by the curve itself.
+    #[test]
+    fn unclamped_bspline_edge_bounds_its_enclosed_area() {
+        let base: Vec<DVec3> = (0..8).map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 8.0;
+            DVec3::new(12.0 * a.cos(), 8.0 * a.sin(), 0.0)
+        }).collect();
+        let pts: Vec<DVec3> = (0..11).map(|i| base[i % 8]).collect();
+        let knots = (0..15).map(|i| format!("{i}.")).collect::<Vec<_>>().join(",");
+        let mults = vec!["1"; 15].join(",");
+        let curve = format!("B_SPLINE_CURVE_WITH_KNOTS('',3,({}),.UNSPECIFIED.,.T.,.F.,({mults}),({knots}),.UNSPECIFIED.)", refs(11));
+        let start = (pts[0] + 4.0 * pts[1] + pts[2]) / 6.0;
+        let m = crate::io::step::read(one_face_file(&curve, &pts, start).as_bytes()).unwrap();
+        assert!(m.check().is_empty(), "{:?}", m.check());
+        let e = &m.edges[0];
+        assert_eq!((e.t_start, e.t_end), (3.0, 11.0), "the valid span of the unclamped knots");
+        let c = &m.curves[e.curve.index()];
+        let n = 4000;
+        let poly: Vec<DVec3> = (0..n).map(|i| c.point(3.0 + 8.0 * i as f64 / n as f64)).collect();
+        let enclosed: f64 = (0..n).map(|i| poly[i].truncate().perp_dot(poly[(i + 1) % n].truncate())).sum::<f64>() / 2.0;
+        let area = m.approximate_area(FaceId(0), 400);
+        assert!((area - enclosed).abs() < 5e-3 * enclosed, "{area} vs {enclosed}");
+    }
+
+    /// Units: the same disc in a file whose unit is the inch is 25.4 times larger.
+    #[test]
+    fn conversion_based_units_scale_geometry() {
+        let pts = vec![DVec3::ZERO];
+        let text = one_face_file("CIRCLE('',#43,2.)", &pts, DVec3::new(2.0, 0.0, 0.0)).replace(
+            "#50=( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );",
+            "#50=( CONVERSION_BASED_UNIT('INCH',#53) LENGTH_UNIT() NAMED_UNIT(#55) );\n#53=LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4),#54);\n#54=( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );\n#55=DIMENSIONAL_EXPONENTS(1.,0.,0.,0.,0.,0.,0.);",
+        );
+        let m = crate::io::step::read(text.as_bytes()).unwrap();
+        assert!((m.vertices[0].point.x - 50.8).abs() < 1e-9);
+        assert_eq!(m.provenance.unit_name, "inch");
+        let area = m.approximate_area(FaceId(0), 400);
+        let exact = std::f64::consts::PI * 50.8 * 50.8;
+        assert!((area - exact).abs() < 5e-3 * exact);
+    }
+
+    /// A dangling reference in a face names the face and the missing entity.
+    #[test]
+    fn dangling_reference_fails_the_face_with_its_id() {
+        let text = one_face_file("CIRCLE('',#43,2.)", &[DVec3::ZERO], DVec3::new(2.0, 0.0, 0.0)).replace("#45=ADVANCED_FACE('',(#33),#44,.T.);", "#45=ADVANCED_FACE('',(#33),#999,.T.);");
+        let m = crate::io::step::read(text.as_bytes()).unwrap();
+        assert_eq!(m.faces.len(), 1, "kept, not dropped");
+        let e = m.errors[0].to_string();
+        assert!(e.contains("#45") && e.contains("#999") && e.contains("dangling"), "{e}");
+    }
+}
