@@ -22,6 +22,9 @@ fn main() {
                 best = best.min(s.point(u, v).distance(p));
             }
         }
-        println!("t {t:.4}: project -> {q:?} dist {:.3e}; brute force min {best:.3e}", s.point(q.x, q.y).distance(p));
+        println!(
+            "t {t:.4}: project -> {q:?} dist {:.3e}; brute force min {best:.3e}",
+            s.point(q.x, q.y).distance(p)
+        );
     }
 }

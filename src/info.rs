@@ -104,7 +104,10 @@ impl FileInfo {
                     instance: b.instance.clone(),
                     faces: m.part_faces(b.part).count(),
                     shells: m.parts[b.part.index()].shells.len(),
-                    placement: [x.x_axis.x, x.y_axis.x, x.z_axis.x, t.x, x.x_axis.y, x.y_axis.y, x.z_axis.y, t.y, x.x_axis.z, x.y_axis.z, x.z_axis.z, t.z],
+                    placement: [
+                        x.x_axis.x, x.y_axis.x, x.z_axis.x, t.x, x.x_axis.y, x.y_axis.y,
+                        x.z_axis.y, t.y, x.x_axis.z, x.y_axis.z, x.z_axis.z, t.z,
+                    ],
                 }
             })
             .collect();
@@ -113,11 +116,28 @@ impl FileInfo {
             .iter()
             .enumerate()
             .flat_map(|(bi, b)| {
-                m.parts[b.part.index()].shells.iter().map(move |s| ShellInfo { body: bi, closed: m.shells[s.index()].closed, faces: m.shells[s.index()].faces.len() })
+                m.parts[b.part.index()]
+                    .shells
+                    .iter()
+                    .map(move |s| ShellInfo {
+                        body: bi,
+                        closed: m.shells[s.index()].closed,
+                        faces: m.shells[s.index()].faces.len(),
+                    })
             })
             .collect();
-        let faces_by_type = m.faces_by_kind().into_iter().map(|(k, n): (SurfaceKind, usize)| (k.name().to_string(), n)).collect();
-        let poles = m.faces.iter().flat_map(|f| f.loops.iter()).flat_map(|l| l.coedges.iter()).filter(|c| matches!(c.kind, CoedgeKind::Pole { .. })).count();
+        let faces_by_type = m
+            .faces_by_kind()
+            .into_iter()
+            .map(|(k, n): (SurfaceKind, usize)| (k.name().to_string(), n))
+            .collect();
+        let poles = m
+            .faces
+            .iter()
+            .flat_map(|f| f.loops.iter())
+            .flat_map(|l| l.coedges.iter())
+            .filter(|c| matches!(c.kind, CoedgeKind::Pole { .. }))
+            .count();
         let mut warnings: Vec<String> = m.warnings.iter().map(|w| w.to_string()).collect();
         let faces = m.placed_face_count();
         if m.provenance.format == "step" && m.faces.len() != m.provenance.faces_in_file {
@@ -129,7 +149,14 @@ impl FileInfo {
         }
         FileInfo {
             input: input.display().to_string(),
-            status: if m.errors.is_empty() && warnings.is_empty() { "ok" } else if m.errors.is_empty() { "warnings" } else { "errors" }.into(),
+            status: if m.errors.is_empty() && warnings.is_empty() {
+                "ok"
+            } else if m.errors.is_empty() {
+                "warnings"
+            } else {
+                "errors"
+            }
+            .into(),
             format: m.provenance.format.clone(),
             schema: m.provenance.schema.clone(),
             originating_system: m.provenance.originating_system.clone(),
@@ -166,22 +193,61 @@ impl FileInfo {
         }
         let _ = writeln!(s, "  format: {}  schema: {}", self.format, self.schema);
         if !self.originating_system.is_empty() || !self.preprocessor.is_empty() {
-            let _ = writeln!(s, "  written by: {} ({})", self.originating_system, self.preprocessor);
+            let _ = writeln!(
+                s,
+                "  written by: {} ({})",
+                self.originating_system, self.preprocessor
+            );
         }
-        let _ = writeln!(s, "  units: {} (1 unit = {} mm), tolerance {:.3e} mm", self.units, self.unit_mm, self.tolerance);
+        let _ = writeln!(
+            s,
+            "  units: {} (1 unit = {} mm), tolerance {:.3e} mm",
+            self.units, self.unit_mm, self.tolerance
+        );
         let closed = self.shells.iter().filter(|x| x.closed).count();
-        let _ = writeln!(s, "  bodies: {}  shells: {} ({} closed, {} open)", self.bodies.len(), self.shells.len(), closed, self.shells.len() - closed);
+        let _ = writeln!(
+            s,
+            "  bodies: {}  shells: {} ({} closed, {} open)",
+            self.bodies.len(),
+            self.shells.len(),
+            closed,
+            self.shells.len() - closed
+        );
         for (i, b) in self.bodies.iter().enumerate().take(50) {
             let p = &b.placement;
-            let inst = b.instance.as_ref().map(|n| format!(" as {n:?}")).unwrap_or_default();
-            let _ = writeln!(s, "    [{i}] {:?}{inst}: {} faces, at ({:.3}, {:.3}, {:.3}) mm", b.name, b.faces, p[3], p[7], p[11]);
+            let inst = b
+                .instance
+                .as_ref()
+                .map(|n| format!(" as {n:?}"))
+                .unwrap_or_default();
+            let _ = writeln!(
+                s,
+                "    [{i}] {:?}{inst}: {} faces, at ({:.3}, {:.3}, {:.3}) mm",
+                b.name, b.faces, p[3], p[7], p[11]
+            );
         }
         if self.bodies.len() > 50 {
             let _ = writeln!(s, "    ... {} more", self.bodies.len() - 50);
         }
-        let types: Vec<String> = self.faces_by_type.iter().filter(|(_, n)| **n > 0).map(|(k, n)| format!("{k} {n}")).collect();
-        let _ = writeln!(s, "  faces: {} placed ({} distinct, {} in the file): {}", self.faces, self.faces_unique, self.faces_in_file, types.join(", "));
-        let _ = writeln!(s, "  edges: {} ({} synthetic)  vertices: {}  poles: {}", self.edges, self.edges_synthetic, self.vertices, self.poles);
+        let types: Vec<String> = self
+            .faces_by_type
+            .iter()
+            .filter(|(_, n)| **n > 0)
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  faces: {} placed ({} distinct, {} in the file): {}",
+            self.faces,
+            self.faces_unique,
+            self.faces_in_file,
+            types.join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "  edges: {} ({} synthetic)  vertices: {}  poles: {}",
+            self.edges, self.edges_synthetic, self.vertices, self.poles
+        );
         for w in self.warnings.iter().take(20) {
             let _ = writeln!(s, "  warning: {w}");
         }
@@ -212,7 +278,9 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Vec<PathBuf> {
 }
 
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in rd.flatten() {
         let p = e.path();
         if p.is_dir() {
@@ -230,12 +298,22 @@ pub fn info(inputs: &[PathBuf]) -> Vec<FileInfo> {
         .map(|p| match std::panic::catch_unwind(|| read_model(p)) {
             Ok(Ok(m)) => FileInfo::of_model(p, &m),
             Ok(Err(e)) => FileInfo::failed(p, e.to_string()),
-            Err(panic) => FileInfo::failed(p, format!("{}: internal error (a bug, please report it): {}", p.display(), panic_message(&panic))),
+            Err(panic) => FileInfo::failed(
+                p,
+                format!(
+                    "{}: internal error (a bug, please report it): {}",
+                    p.display(),
+                    panic_message(&panic)
+                ),
+            ),
         })
         .collect()
 }
 
 /// The message of a caught panic.
 pub fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
 }

@@ -4,6 +4,10 @@
 //! Pipeline (each module owns one stage and the type it hands on):
 //! `io` (STEP / patch JSON -> [`model::Model`]) -> metric -> packing -> triangulation -> export.
 
+// `!(x > 0.0)` is how this code rejects NaN along with the out-of-range values; and numeric
+// kernels index several arrays by one loop variable.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 pub mod error;
 pub mod geom;
 pub mod info;

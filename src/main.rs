@@ -9,9 +9,15 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match args.command {
-        cli::Command::Info { json, threads, inputs } => {
+        cli::Command::Info {
+            json,
+            threads,
+            inputs,
+        } => {
             if let Some(n) = threads {
-                let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(n.max(1))
+                    .build_global();
             }
             let files = bubblemesh::info::expand_inputs(&inputs);
             if files.is_empty() {
@@ -20,7 +26,10 @@ fn main() -> ExitCode {
             }
             let reports = bubblemesh::info::info(&files);
             if json {
-                println!("{}", serde_json::to_string_pretty(&reports).expect("reports serialise"));
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&reports).expect("reports serialise")
+                );
             } else {
                 for r in &reports {
                     print!("{}", r.to_text());
@@ -36,7 +45,11 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            if failed { ExitCode::from(1) } else { ExitCode::SUCCESS }
+            if failed {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
         }
     }
 }

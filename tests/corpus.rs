@@ -10,10 +10,18 @@ use common::*;
 /// the file as written; each difference is OpenCASCADE's healing, which we do not imitate.
 const HEALED_BY_OCC: [(&str, u64, &str); 2] = [
     // 414 ADVANCED_FACE entities; OCC: "Wire was split on several wires" makes one face two.
-    ("b1_euclid", 414, "OpenCASCADE splits one face whose wire it splits"),
+    (
+        "b1_euclid",
+        414,
+        "OpenCASCADE splits one face whose wire it splits",
+    ),
     // 90 ADVANCED_FACE + 2 CURVE_BOUNDED_SURFACE = 92; invalid B-rep (brep_valid False), OCC
     // splits faces while fixing "Adjacent edges are not connected".
-    ("spaceship_alias", 92, "OpenCASCADE splits faces of this invalid B-rep"),
+    (
+        "spaceship_alias",
+        92,
+        "OpenCASCADE splits faces of this invalid B-rep",
+    ),
 ];
 
 #[test]
@@ -29,7 +37,11 @@ fn corpus_face_counts_match_opencascade() {
     let mut mismatches = Vec::new();
     for r in &reports {
         let input = r["input"].as_str().unwrap();
-        let name = std::path::Path::new(input).file_stem().unwrap().to_str().unwrap();
+        let name = std::path::Path::new(input)
+            .file_stem()
+            .unwrap()
+            .to_str()
+            .unwrap();
         let occ = &manifest[name];
         assert_ne!(r["status"], "failed", "{name}: {:?}", r["errors"]);
         assert_eq!(r["faces_failed"], 0, "{name}: {:?}", r["errors"]);
@@ -40,7 +52,10 @@ fn corpus_face_counts_match_opencascade() {
         match HEALED_BY_OCC.iter().find(|h| h.0 == name) {
             Some(&(_, ours, _)) => {
                 assert_eq!(faces, ours, "{name}");
-                assert!(faces < want, "{name}: the healing exception no longer applies");
+                assert!(
+                    faces < want,
+                    "{name}: the healing exception no longer applies"
+                );
             }
             None => {
                 if faces != want {
@@ -49,7 +64,10 @@ fn corpus_face_counts_match_opencascade() {
                 for k in SURFACE_KINDS {
                     let n: u64 = occ[&format!("f_{k}")].parse().unwrap();
                     if r["faces_by_type"][k].as_u64().unwrap() != n {
-                        mismatches.push(format!("{name}: {} {k} faces, OpenCASCADE {n}", r["faces_by_type"][k]));
+                        mismatches.push(format!(
+                            "{name}: {} {k} faces, OpenCASCADE {n}",
+                            r["faces_by_type"][k]
+                        ));
                     }
                 }
             }
@@ -72,13 +90,23 @@ fn corpus_topology_is_sound_where_the_brep_is_valid() {
     let (_, reports, _) = info_json(&[&dir]);
     let mut bad = Vec::new();
     for r in &reports {
-        let name = std::path::Path::new(r["input"].as_str().unwrap()).file_stem().unwrap().to_str().unwrap().to_string();
+        let name = std::path::Path::new(r["input"].as_str().unwrap())
+            .file_stem()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
         if manifest[&name]["brep_valid"] != "True" {
             continue;
         }
         for w in r["warnings"].as_array().unwrap() {
             let w = w.as_str().unwrap();
-            if w.contains("open in") || w.contains("does not close") || w.contains("closed shell") || w.contains("misses its vertex") || w.contains("winds") {
+            if w.contains("open in")
+                || w.contains("does not close")
+                || w.contains("closed shell")
+                || w.contains("misses its vertex")
+                || w.contains("winds")
+            {
                 bad.push(format!("{name}: {w}"));
             }
         }

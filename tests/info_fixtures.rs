@@ -17,12 +17,23 @@ fn model(name: &str) -> Model {
 
 /// Area of all placed faces by quadrature over their (u, v) loops.
 fn placed_area(m: &Model) -> f64 {
-    m.bodies.iter().flat_map(|b| m.part_faces(b.part)).map(|f| m.approximate_area(f, 400)).sum()
+    m.bodies
+        .iter()
+        .flat_map(|b| m.part_faces(b.part))
+        .map(|f| m.approximate_area(f, 400))
+        .sum()
 }
 
 /// Bounding box of every vertex and loop sample, placed.
 fn placed_bbox(m: &Model) -> [f64; 6] {
-    let mut bb = [f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut bb = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
     for b in &m.bodies {
         for f in m.part_faces(b.part) {
             let face = &m.faces[f.index()];
@@ -46,7 +57,10 @@ fn step_fixtures_read_as_opencascade_reads_them() {
     let manifest = read_tsv(&fixture("MANIFEST.tsv"));
     let mut names: Vec<&String> = manifest.keys().collect();
     names.sort();
-    let paths: Vec<_> = names.iter().map(|n| fixture(&format!("{n}.step"))).collect();
+    let paths: Vec<_> = names
+        .iter()
+        .map(|n| fixture(&format!("{n}.step")))
+        .collect();
     let refs: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
     let (code, reports, stderr) = info_json(&refs);
     assert_eq!(code, 0, "{stderr}");
@@ -56,16 +70,36 @@ fn step_fixtures_read_as_opencascade_reads_them() {
         assert_eq!(r["status"], "ok", "{name}: {r:#}");
         assert_eq!(r["faces"].as_u64().unwrap(), n("faces"), "{name}: faces");
         for k in SURFACE_KINDS {
-            assert_eq!(r["faces_by_type"][k].as_u64().unwrap(), n(&format!("f_{k}")), "{name}: {k} faces");
+            assert_eq!(
+                r["faces_by_type"][k].as_u64().unwrap(),
+                n(&format!("f_{k}")),
+                "{name}: {k} faces"
+            );
         }
-        assert_eq!(r["shells"].as_array().unwrap().len() as u64, n("shells"), "{name}: shells");
-        let closed = r["shells"].as_array().unwrap().iter().filter(|s| s["closed"] == true).count() as u64;
-        assert_eq!(closed, n("solids"), "{name}: closed shells vs OpenCASCADE solids");
+        assert_eq!(
+            r["shells"].as_array().unwrap().len() as u64,
+            n("shells"),
+            "{name}: shells"
+        );
+        let closed = r["shells"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["closed"] == true)
+            .count() as u64;
+        assert_eq!(
+            closed,
+            n("solids"),
+            "{name}: closed shells vs OpenCASCADE solids"
+        );
         // The (u, v) loops bound exactly the faces' area (1% is the quadrature's own error).
         let m = model(&format!("{name}.step"));
         let area = placed_area(&m);
         let occ_area: f64 = occ["area_mm2"].parse().unwrap();
-        assert!((area - occ_area).abs() < 0.01 * occ_area, "{name}: area {area} vs OpenCASCADE {occ_area}");
+        assert!(
+            (area - occ_area).abs() < 0.01 * occ_area,
+            "{name}: area {area} vs OpenCASCADE {occ_area}"
+        );
     }
 }
 
@@ -76,7 +110,12 @@ fn inch_file_is_converted_to_millimetres() {
     let inch = model("holed_plate_inch.step");
     let (a, b) = (placed_bbox(&mm), placed_bbox(&inch));
     for k in 0..6 {
-        assert!((b[k] - 25.4 * a[k]).abs() < 1e-6 * 25.4 * 60.0, "bbox {k}: {} vs {}", b[k], 25.4 * a[k]);
+        assert!(
+            (b[k] - 25.4 * a[k]).abs() < 1e-6 * 25.4 * 60.0,
+            "bbox {k}: {} vs {}",
+            b[k],
+            25.4 * a[k]
+        );
     }
     let (_, r, _) = info_json(&[&fixture("holed_plate_inch.step")]);
     assert_eq!(r[0]["units"], "inch");
@@ -89,18 +128,42 @@ fn inch_file_is_converted_to_millimetres() {
 fn assembly_instances_are_placed() {
     let m = model("assembly.step");
     assert_eq!(m.bodies.len(), 3);
-    let names: Vec<_> = m.bodies.iter().map(|b| (b.name.as_str(), b.instance.as_deref())).collect();
-    assert_eq!(names, vec![("base", Some("base")), ("pin_right", Some("pin_left")), ("pin_right", Some("pin_right"))]);
+    let names: Vec<_> = m
+        .bodies
+        .iter()
+        .map(|b| (b.name.as_str(), b.instance.as_deref()))
+        .collect();
+    assert_eq!(
+        names,
+        vec![
+            ("base", Some("base")),
+            ("pin_right", Some("pin_left")),
+            ("pin_right", Some("pin_right"))
+        ]
+    );
     // The two pins share one part (instanced), placed differently.
     assert_eq!(m.bodies[1].part, m.bodies[2].part);
-    assert!((m.bodies[1].placement.translation - glam::DVec3::new(-10.0, 0.0, 10.0)).length() < 1e-9);
+    assert!(
+        (m.bodies[1].placement.translation - glam::DVec3::new(-10.0, 0.0, 10.0)).length() < 1e-9
+    );
     let rot = m.bodies[2].placement.matrix3.x_axis;
-    assert!((rot.y.atan2(rot.x).to_degrees() - 30.0).abs() < 1e-6, "{rot}");
+    assert!(
+        (rot.y.atan2(rot.x).to_degrees() - 30.0).abs() < 1e-6,
+        "{rot}"
+    );
     let occ = read_tsv(&fixture("MANIFEST.tsv"));
-    let want: Vec<f64> = occ["assembly"]["bbox_mm"].split(',').map(|x| x.parse().unwrap()).collect();
+    let want: Vec<f64> = occ["assembly"]["bbox_mm"]
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
     let got = placed_bbox(&m);
     for k in 0..6 {
-        assert!((got[k] - want[k]).abs() < 1e-6, "bbox {k}: {} vs {}", got[k], want[k]);
+        assert!(
+            (got[k] - want[k]).abs() < 1e-6,
+            "bbox {k}: {} vs {}",
+            got[k],
+            want[k]
+        );
     }
 }
 
@@ -132,10 +195,21 @@ fn cylinder_seam_is_used_twice_one_period_apart() {
 /// Poles: the sphere's loop has both poles as (u, v) segments, the cone its apex.
 #[test]
 fn poles_are_boundary_segments() {
-    let count = |m: &Model| m.faces.iter().flat_map(|f| &f.loops).flat_map(|l| &l.coedges).filter(|c| matches!(c.kind, CoedgeKind::Pole { .. })).count();
+    let count = |m: &Model| {
+        m.faces
+            .iter()
+            .flat_map(|f| &f.loops)
+            .flat_map(|l| &l.coedges)
+            .filter(|c| matches!(c.kind, CoedgeKind::Pole { .. }))
+            .count()
+    };
     assert_eq!(count(&model("sphere.step")), 2);
     assert_eq!(count(&model("cone.step")), 1);
-    assert_eq!(count(&model("fillet_box.step")), 8, "one pole per corner sphere");
+    assert_eq!(
+        count(&model("fillet_box.step")),
+        8,
+        "one pole per corner sphere"
+    );
 }
 
 /// A face with holes: the plate's top and bottom faces have one outer loop and two holes,
@@ -148,7 +222,11 @@ fn faces_with_holes_have_outer_loop_first() {
     for f in holed {
         let s = if f.same_sense { 1.0 } else { -1.0 };
         assert!(f.loops[0].uv_area * s > 0.0);
-        assert!(f.loops[1..].iter().all(|l| l.uv_area * s < 0.0 && l.uv_area.abs() < f.loops[0].uv_area.abs()));
+        assert!(
+            f.loops[1..]
+                .iter()
+                .all(|l| l.uv_area * s < 0.0 && l.uv_area.abs() < f.loops[0].uv_area.abs())
+        );
     }
 }
 
@@ -174,8 +252,16 @@ fn patch_fixtures_keep_trims_inside_curves_and_vertices() {
     let m = model("mesh3_trimmed.json");
     let f = &m.faces[0];
     assert_eq!(f.loops.len(), 2, "outer loop and one hole");
-    assert_eq!(f.loops[0].coedges.len(), 4, "four trimming curves in the outer loop");
-    assert_eq!(f.loops[1].coedges.len(), 1, "one circular hole: five trimming curves in all");
+    assert_eq!(
+        f.loops[0].coedges.len(),
+        4,
+        "four trimming curves in the outer loop"
+    );
+    assert_eq!(
+        f.loops[1].coedges.len(),
+        1,
+        "one circular hole: five trimming curves in all"
+    );
     assert!(f.loops[0].uv_area > 0.0 && f.loops[1].uv_area < 0.0);
     assert_eq!(f.inside_curves.len(), 1);
     assert_eq!(f.inside_vertices.len(), 1);
@@ -190,18 +276,30 @@ fn patch_fixtures_keep_trims_inside_curves_and_vertices() {
 
     let two = model("two_patches.json");
     let edges = |f: &bubblemesh::model::Face| -> Vec<u32> {
-        f.loops[0].coedges.iter().filter_map(|c| match c.kind {
-            CoedgeKind::Edge { edge, .. } => Some(edge.0),
-            _ => None,
-        }).collect()
+        f.loops[0]
+            .coedges
+            .iter()
+            .filter_map(|c| match c.kind {
+                CoedgeKind::Edge { edge, .. } => Some(edge.0),
+                _ => None,
+            })
+            .collect()
     };
     let (a, b) = (edges(&two.faces[0]), edges(&two.faces[1]));
     let shared: Vec<_> = a.iter().filter(|e| b.contains(e)).collect();
-    assert_eq!(shared.len(), 1, "the two patches share their common boundary edge");
+    assert_eq!(
+        shared.len(),
+        1,
+        "the two patches share their common boundary edge"
+    );
     let dom = model("mesh5_domain.json");
     assert_eq!(dom.faces[0].inside_vertices.len(), 3);
     let untrimmed = model("bicubic.json");
-    assert_eq!(untrimmed.faces[0].loops[0].coedges.len(), 4, "natural bounds: four sides");
+    assert_eq!(
+        untrimmed.faces[0].loops[0].coedges.len(),
+        4,
+        "natural bounds: four sides"
+    );
 }
 
 #[test]
@@ -210,7 +308,12 @@ fn garbage_empty_and_truncated_files_fail_with_one_line_naming_the_file() {
     std::fs::create_dir_all(&dir).unwrap();
     let good = std::fs::read(fixture("holed_plate.step")).unwrap();
     let cases: Vec<(&str, Vec<u8>)> = vec![
-        ("garbage.step", (0..4000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect()),
+        (
+            "garbage.step",
+            (0..4000u32)
+                .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+                .collect(),
+        ),
         ("empty.step", vec![]),
         ("truncated.step", good[..good.len() / 2].to_vec()),
         ("notjson.json", b"{\"patches\": [".to_vec()),
@@ -223,8 +326,15 @@ fn garbage_empty_and_truncated_files_fail_with_one_line_naming_the_file() {
         let text = String::from_utf8_lossy(&out.stdout);
         let errors: Vec<_> = text.lines().filter(|l| l.contains("error:")).collect();
         assert_eq!(errors.len(), 1, "{name}: {text}");
-        assert!(errors[0].contains(name), "{name}: the error names the file: {}", errors[0]);
-        assert!(String::from_utf8_lossy(&out.stderr).is_empty() || !String::from_utf8_lossy(&out.stderr).contains("panicked"));
+        assert!(
+            errors[0].contains(name),
+            "{name}: the error names the file: {}",
+            errors[0]
+        );
+        assert!(
+            String::from_utf8_lossy(&out.stderr).is_empty()
+                || !String::from_utf8_lossy(&out.stderr).contains("panicked")
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -241,10 +351,16 @@ fn unsupported_entity_fails_its_face_only_and_names_it() {
     std::fs::write(&p, changed).unwrap();
     let (code, r, _) = info_json(&[&p]);
     assert_eq!(code, 1, "a file with a failed face is a failure");
-    assert_eq!(r[0]["faces"], 2, "the failed face is still counted, not dropped");
+    assert_eq!(
+        r[0]["faces"], 2,
+        "the failed face is still counted, not dropped"
+    );
     assert_eq!(r[0]["faces_failed"], 1);
     let err = r[0]["errors"][0].as_str().unwrap();
-    assert!(err.contains("ADVANCED_FACE") && err.contains("FANCY_SURFACE") && err.contains('#'), "{err}");
+    assert!(
+        err.contains("ADVANCED_FACE") && err.contains("FANCY_SURFACE") && err.contains('#'),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -258,9 +374,23 @@ fn batch_continues_past_a_bad_file() {
     std::fs::copy(fixture("torus.step"), dir.join("c_torus.step")).unwrap();
     let (code, r, _) = info_json(&[&dir]);
     assert_eq!(code, 1);
-    let status: Vec<_> = r.iter().map(|x| x["status"].as_str().unwrap().to_string()).collect();
+    let status: Vec<_> = r
+        .iter()
+        .map(|x| x["status"].as_str().unwrap().to_string())
+        .collect();
     assert_eq!(status, vec!["ok", "failed", "ok"]);
-    for key in ["input", "schema", "bodies", "shells", "faces", "faces_by_type", "edges", "vertices", "warnings", "errors"] {
+    for key in [
+        "input",
+        "schema",
+        "bodies",
+        "shells",
+        "faces",
+        "faces_by_type",
+        "edges",
+        "vertices",
+        "warnings",
+        "errors",
+    ] {
         assert!(r[0].get(key).is_some(), "key {key}");
     }
     std::fs::remove_dir_all(&dir).ok();

@@ -13,22 +13,42 @@ use std::sync::Arc;
 #[derive(Debug, Clone)]
 pub enum Curve {
     /// C(t) = origin + t dir.
-    Line { origin: DVec3, dir: DVec3 },
+    Line {
+        origin: DVec3,
+        dir: DVec3,
+    },
     /// C(t) = o + r (cos t x + sin t y).
-    Circle { frame: Frame, radius: f64 },
+    Circle {
+        frame: Frame,
+        radius: f64,
+    },
     /// C(t) = o + a cos t x + b sin t y.
-    Ellipse { frame: Frame, a: f64, b: f64 },
+    Ellipse {
+        frame: Frame,
+        a: f64,
+        b: f64,
+    },
     /// C(t) = o + a cosh t x + b sinh t y.
-    Hyperbola { frame: Frame, a: f64, b: f64 },
+    Hyperbola {
+        frame: Frame,
+        a: f64,
+        b: f64,
+    },
     /// C(t) = o + f t^2 x + 2 f t y.
-    Parabola { frame: Frame, focal: f64 },
+    Parabola {
+        frame: Frame,
+        focal: f64,
+    },
     Nurbs(NurbsCurve),
     /// Piecewise linear, C(i) = points[i], t in [0, n - 1].
     Polyline(Vec<DVec3>),
     /// Segments joined end to end; segment i covers t in [i, i + 1].
     Composite(Vec<CompositeSegment>),
     /// A curve given in a surface's parameter space: C(t) = S(pcurve(t)).
-    OnSurface { surface: Arc<super::Surface>, pcurve: Box<Curve> },
+    OnSurface {
+        surface: Arc<super::Surface>,
+        pcurve: Box<Curve>,
+    },
 }
 
 /// One piece of a composite curve: `curve` on `[t0, t1]`, reversed when `!forward`.
@@ -43,7 +63,11 @@ pub struct CompositeSegment {
 impl CompositeSegment {
     fn local(&self, s: f64) -> (f64, f64) {
         let dt = self.t1 - self.t0;
-        if self.forward { (self.t0 + s * dt, dt) } else { (self.t1 - s * dt, -dt) }
+        if self.forward {
+            (self.t0 + s * dt, dt)
+        } else {
+            (self.t1 - s * dt, -dt)
+        }
     }
 }
 
@@ -102,16 +126,28 @@ impl Curve {
             Curve::Hyperbola { frame, a, b } => {
                 let (ch, sh) = (t.cosh(), t.sinh());
                 let (x, y) = (frame.x * *a, frame.y * *b);
-                [frame.origin + x * ch + y * sh, x * sh + y * ch, x * ch + y * sh]
+                [
+                    frame.origin + x * ch + y * sh,
+                    x * sh + y * ch,
+                    x * ch + y * sh,
+                ]
             }
             Curve::Parabola { frame, focal } => {
                 let (x, y) = (frame.x * *focal, frame.y * *focal);
-                [frame.origin + x * t * t + y * 2.0 * t, x * 2.0 * t + y * 2.0, x * 2.0]
+                [
+                    frame.origin + x * t * t + y * 2.0 * t,
+                    x * 2.0 * t + y * 2.0,
+                    x * 2.0,
+                ]
             }
             Curve::Nurbs(n) => n.eval2(t),
             Curve::Polyline(p) => {
                 if p.len() < 2 {
-                    return [p.first().copied().unwrap_or(DVec3::ZERO), DVec3::ZERO, DVec3::ZERO];
+                    return [
+                        p.first().copied().unwrap_or(DVec3::ZERO),
+                        DVec3::ZERO,
+                        DVec3::ZERO,
+                    ];
                 }
                 let t = t.clamp(0.0, (p.len() - 1) as f64);
                 let i = (t.floor() as usize).min(p.len() - 2);
@@ -155,11 +191,15 @@ impl Curve {
         match self {
             Curve::Line { .. } => 1,
             Curve::Polyline(p) => p.len().saturating_sub(1).max(1),
-            Curve::Circle { .. } | Curve::Ellipse { .. } => ((dt / (TAU / 32.0)).ceil() as usize).max(2),
+            Curve::Circle { .. } | Curve::Ellipse { .. } => {
+                ((dt / (TAU / 32.0)).ceil() as usize).max(2)
+            }
             Curve::Nurbs(n) => {
                 let (a, b) = n.range();
                 let frac = (dt / (b - a)).min(1.0);
-                ((n.span_count() * (n.degree + 1)) as f64 * frac).ceil().clamp(4.0, 400.0) as usize
+                ((n.span_count() * (n.degree + 1)) as f64 * frac)
+                    .ceil()
+                    .clamp(4.0, 400.0) as usize
             }
             Curve::Composite(s) => (s.len() * 8).min(800),
             _ => 16,
@@ -197,7 +237,11 @@ impl Curve {
             Some((a, b)) => (a.min(b), a.max(b)),
             None => self.range(),
         };
-        let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { (-1e3, 1e3) };
+        let (a, b) = if a.is_finite() && b.is_finite() {
+            (a, b)
+        } else {
+            (-1e3, 1e3)
+        };
         let n = (self.sample_count(a, b) * 4).clamp(16, 2000);
         let mut best = (f64::INFINITY, a);
         for i in 0..=n {
@@ -221,7 +265,12 @@ impl Curve {
             if !(h.abs() > 1e-300) {
                 break;
             }
-            let mut step = -g / if h > 0.0 { h } else { d1.length_squared().max(1e-300) };
+            let mut step = -g
+                / if h > 0.0 {
+                    h
+                } else {
+                    d1.length_squared().max(1e-300)
+                };
             let mut improved = false;
             for _ in 0..8 {
                 let tn = (t + step).clamp(a, b);
@@ -265,29 +314,64 @@ mod tests {
             let [_, d1, d2] = c.eval2(t);
             let [p1, e1, _] = c.eval2(t + h);
             let [p0, e0, _] = c.eval2(t - h);
-            assert!((d1 - (p1 - p0) / (2.0 * h)).length() < 1e-5 * (1.0 + d1.length()), "{} C'", c.kind());
-            assert!((d2 - (e1 - e0) / (2.0 * h)).length() < 1e-4 * (1.0 + d2.length()), "{} C''", c.kind());
+            assert!(
+                (d1 - (p1 - p0) / (2.0 * h)).length() < 1e-5 * (1.0 + d1.length()),
+                "{} C'",
+                c.kind()
+            );
+            assert!(
+                (d2 - (e1 - e0) / (2.0 * h)).length() < 1e-4 * (1.0 + d2.length()),
+                "{} C''",
+                c.kind()
+            );
         }
     }
 
     fn skew_frame() -> Frame {
-        Frame::from_axis_ref(DVec3::new(1.0, 2.0, 3.0), Some(DVec3::new(0.3, -0.2, 1.0)), Some(DVec3::X))
+        Frame::from_axis_ref(
+            DVec3::new(1.0, 2.0, 3.0),
+            Some(DVec3::new(0.3, -0.2, 1.0)),
+            Some(DVec3::X),
+        )
     }
 
     #[test]
     fn every_curve_kind_has_consistent_derivatives_and_inverse() {
         let f = skew_frame();
         let curves = vec![
-            Curve::Line { origin: DVec3::ONE, dir: DVec3::new(2.0, -1.0, 0.5) },
-            Curve::Circle { frame: f, radius: 3.0 },
-            Curve::Ellipse { frame: f, a: 4.0, b: 1.5 },
-            Curve::Hyperbola { frame: f, a: 2.0, b: 1.0 },
-            Curve::Parabola { frame: f, focal: 0.7 },
+            Curve::Line {
+                origin: DVec3::ONE,
+                dir: DVec3::new(2.0, -1.0, 0.5),
+            },
+            Curve::Circle {
+                frame: f,
+                radius: 3.0,
+            },
+            Curve::Ellipse {
+                frame: f,
+                a: 4.0,
+                b: 1.5,
+            },
+            Curve::Hyperbola {
+                frame: f,
+                a: 2.0,
+                b: 1.0,
+            },
+            Curve::Parabola {
+                frame: f,
+                focal: 0.7,
+            },
             Curve::Nurbs(
                 NurbsCurve::new(
                     3,
                     vec![0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0],
-                    &[DVec3::ZERO, DVec3::X, DVec3::new(2.0, 1.0, 0.0), DVec3::new(3.0, 0.0, 1.0), DVec3::new(4.0, 2.0, 0.0)],
+                    &[
+                        DVec3::ZERO,
+                        DVec3::X,
+                        DVec3::new(2.0, 1.0, 0.0),
+                        DVec3::new(3.0, 0.0, 1.0),
+                        DVec3::new(4.0, 2.0, 0.0),
+                    ],
                     &[1.0, 2.0, 0.5, 1.0, 1.0],
                 )
                 .unwrap(),
@@ -301,18 +385,38 @@ mod tests {
             fd_check(c, &ts);
             for &t in &ts {
                 let back = c.project(c.point(t), None);
-                assert!(c.point(back).distance(c.point(t)) < 1e-9, "{} inverse at {t}", c.kind());
+                assert!(
+                    c.point(back).distance(c.point(t)) < 1e-9,
+                    "{} inverse at {t}",
+                    c.kind()
+                );
             }
         }
     }
 
     #[test]
     fn composite_is_continuous_and_reversal_flips_tangent() {
-        let a = Curve::Line { origin: DVec3::ZERO, dir: DVec3::X };
-        let b = Curve::Line { origin: DVec3::new(1.0, 1.0, 0.0), dir: DVec3::NEG_Y };
+        let a = Curve::Line {
+            origin: DVec3::ZERO,
+            dir: DVec3::X,
+        };
+        let b = Curve::Line {
+            origin: DVec3::new(1.0, 1.0, 0.0),
+            dir: DVec3::NEG_Y,
+        };
         let c = Curve::Composite(vec![
-            CompositeSegment { curve: a, t0: 0.0, t1: 1.0, forward: true },
-            CompositeSegment { curve: b, t0: 0.0, t1: 1.0, forward: false },
+            CompositeSegment {
+                curve: a,
+                t0: 0.0,
+                t1: 1.0,
+                forward: true,
+            },
+            CompositeSegment {
+                curve: b,
+                t0: 0.0,
+                t1: 1.0,
+                forward: false,
+            },
         ]);
         assert!(c.point(1.0).distance(DVec3::new(1.0, 0.0, 0.0)) < 1e-12);
         assert!(c.point(2.0).distance(DVec3::new(1.0, 1.0, 0.0)) < 1e-12);

@@ -25,12 +25,19 @@ pub struct Frame {
 }
 
 impl Frame {
-    pub const WORLD: Frame = Frame { origin: DVec3::ZERO, x: DVec3::X, y: DVec3::Y, z: DVec3::Z };
+    pub const WORLD: Frame = Frame {
+        origin: DVec3::ZERO,
+        x: DVec3::X,
+        y: DVec3::Y,
+        z: DVec3::Z,
+    };
 
     /// Builds a frame the way ISO 10303-42 does: z from `axis` (default +Z), x from the part of
     /// `ref_direction` orthogonal to z (default: any orthogonal direction).
     pub fn from_axis_ref(origin: DVec3, axis: Option<DVec3>, ref_dir: Option<DVec3>) -> Self {
-        let z = axis.filter(|a| a.length() > 1e-12).map_or(DVec3::Z, |a| a.normalize());
+        let z = axis
+            .filter(|a| a.length() > 1e-12)
+            .map_or(DVec3::Z, |a| a.normalize());
         let mut x = ref_dir
             .map(|r| r - z * r.dot(z))
             .filter(|r| r.length() > 1e-9)

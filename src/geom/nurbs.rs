@@ -29,7 +29,9 @@ pub fn validate_knots(degree: usize, n_ctrl: usize, knots: &[f64]) -> Result<(),
         return Err("degree 0 is not supported".into());
     }
     if n_ctrl < degree + 1 {
-        return Err(format!("{n_ctrl} control points are too few for degree {degree}"));
+        return Err(format!(
+            "{n_ctrl} control points are too few for degree {degree}"
+        ));
     }
     if knots.len() != n_ctrl + degree + 1 {
         return Err(format!(
@@ -128,7 +130,10 @@ fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
 /// degrees CAD uses.
 fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
     if p > STACK_DEGREE {
-        return Basis { d: [[0.0; NB]; 3], heap: Some(basis_ders(span, t, p, knots)) };
+        return Basis {
+            d: [[0.0; NB]; 3],
+            heap: Some(basis_ders(span, t, p, knots)),
+        };
     }
     let mut ndu = [[0.0f64; NB]; NB];
     let mut left = [0.0; NB];
@@ -140,7 +145,11 @@ fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
         let mut saved = 0.0;
         for r in 0..j {
             ndu[j][r] = right[r + 1] + left[j - r];
-            let temp = if ndu[j][r] != 0.0 { ndu[r][j - 1] / ndu[j][r] } else { 0.0 };
+            let temp = if ndu[j][r] != 0.0 {
+                ndu[r][j - 1] / ndu[j][r]
+            } else {
+                0.0
+            };
             ndu[r][j] = saved + right[r + 1] * temp;
             saved = left[j - r] * temp;
         }
@@ -164,7 +173,11 @@ fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
                 dk = a[s2][0] * ndu[rk][pk];
             }
             let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-            let j2 = if (r as isize) - 1 <= pk as isize { k - 1 } else { p - r };
+            let j2 = if (r as isize) - 1 <= pk as isize {
+                k - 1
+            } else {
+                p - r
+            };
             for j in j1..=j2 {
                 let idx = (rk + j as isize) as usize;
                 a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -202,7 +215,11 @@ fn basis_ders(span: usize, t: f64, degree: usize, knots: &[f64]) -> [Vec<f64>; 3
         let mut saved = 0.0;
         for r in 0..j {
             ndu[j][r] = right[r + 1] + left[j - r];
-            let temp = if ndu[j][r] != 0.0 { ndu[r][j - 1] / ndu[j][r] } else { 0.0 };
+            let temp = if ndu[j][r] != 0.0 {
+                ndu[r][j - 1] / ndu[j][r]
+            } else {
+                0.0
+            };
             ndu[r][j] = saved + right[r + 1] * temp;
             saved = left[j - r] * temp;
         }
@@ -227,7 +244,11 @@ fn basis_ders(span: usize, t: f64, degree: usize, knots: &[f64]) -> [Vec<f64>; 3
                 d = a[s2][0] * ndu[rk][pk];
             }
             let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-            let j2 = if (r as isize) - 1 <= pk as isize { k - 1 } else { p - r };
+            let j2 = if (r as isize) - 1 <= pk as isize {
+                k - 1
+            } else {
+                p - r
+            };
             for j in j1..=j2 {
                 let idx = (rk + j as isize) as usize;
                 a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -271,7 +292,11 @@ impl NurbsCurve {
     ) -> Result<Self, String> {
         validate_knots(degree, points.len(), &knots)?;
         if !weights.is_empty() && weights.len() != points.len() {
-            return Err(format!("{} weights for {} control points", weights.len(), points.len()));
+            return Err(format!(
+                "{} weights for {} control points",
+                weights.len(),
+                points.len()
+            ));
         }
         if weights.iter().any(|w| !(*w > 0.0) || !w.is_finite()) {
             return Err("a weight is not positive".into());
@@ -288,7 +313,12 @@ impl NurbsCurve {
                 (*p * w).extend(w)
             })
             .collect();
-        Ok(Self { degree, knots, ctrl, rational })
+        Ok(Self {
+            degree,
+            knots,
+            ctrl,
+            rational,
+        })
     }
 
     pub fn range(&self) -> (f64, f64) {
@@ -298,7 +328,9 @@ impl NurbsCurve {
     /// Number of non-empty knot spans in the valid range.
     pub fn span_count(&self) -> usize {
         let (a, b) = (self.degree, self.ctrl.len());
-        (a..b).filter(|&i| self.knots[i + 1] > self.knots[i]).count()
+        (a..b)
+            .filter(|&i| self.knots[i + 1] > self.knots[i])
+            .count()
     }
 
     /// C(t), C'(t), C''(t).
@@ -371,9 +403,7 @@ impl NurbsSurface {
         }
         validate_knots(degree_u, nu, &knots_u).map_err(|e| format!("u: {e}"))?;
         validate_knots(degree_v, nv, &knots_v).map_err(|e| format!("v: {e}"))?;
-        if !weights.is_empty()
-            && (weights.len() != nu || weights.iter().any(|r| r.len() != nv))
-        {
+        if !weights.is_empty() && (weights.len() != nu || weights.iter().any(|r| r.len() != nv)) {
             return Err("weight net does not match the control net".into());
         }
         let flat_w: Vec<f64> = weights.iter().flatten().copied().collect();
@@ -397,7 +427,14 @@ impl NurbsSurface {
                     .collect()
             })
             .collect();
-        Ok(Self { degree_u, degree_v, knots_u, knots_v, ctrl, rational })
+        Ok(Self {
+            degree_u,
+            degree_v,
+            knots_u,
+            knots_v,
+            ctrl,
+            rational,
+        })
     }
 
     pub fn range_u(&self) -> (f64, f64) {
@@ -405,7 +442,10 @@ impl NurbsSurface {
     }
 
     pub fn range_v(&self) -> (f64, f64) {
-        (self.knots_v[self.degree_v], self.knots_v[self.ctrl[0].len()])
+        (
+            self.knots_v[self.degree_v],
+            self.knots_v[self.ctrl[0].len()],
+        )
     }
 
     pub fn span_counts(&self) -> (usize, usize) {
@@ -484,7 +524,14 @@ fn rational_surface(h: [[DVec4; 3]; 3]) -> SurfaceDerivs {
     let s20 = (a(2, 0) - 2.0 * w(1, 0) * s10 - w(2, 0) * s00) / w00;
     let s02 = (a(0, 2) - 2.0 * w(0, 1) * s01 - w(0, 2) * s00) / w00;
     let s11 = (a(1, 1) - w(1, 0) * s01 - w(0, 1) * s10 - w(1, 1) * s00) / w00;
-    SurfaceDerivs { p: s00, su: s10, sv: s01, suu: s20, suv: s11, svv: s02 }
+    SurfaceDerivs {
+        p: s00,
+        su: s10,
+        sv: s01,
+        suu: s20,
+        suv: s11,
+        svv: s02,
+    }
 }
 
 #[cfg(test)]
@@ -513,7 +560,9 @@ pub(crate) mod tests {
     /// evaluation there must be finite and match the uniform cubic B-spline formula.
     #[test]
     fn unclamped_cubic_matches_closed_form() {
-        let pts: Vec<DVec3> = (0..5).map(|i| DVec3::new(i as f64, (i * i) as f64, 0.0)).collect();
+        let pts: Vec<DVec3> = (0..5)
+            .map(|i| DVec3::new(i as f64, (i * i) as f64, 0.0))
+            .collect();
         let knots: Vec<f64> = (0..9).map(|i| i as f64).collect();
         let c = NurbsCurve::new(3, knots, &pts, &[]).unwrap();
         assert_eq!(c.range(), (3.0, 5.0));
@@ -537,7 +586,10 @@ pub(crate) mod tests {
             let fd2 = (e1 - e0) / (2.0 * h);
             let s = 1.0 + d1.length();
             assert!((d1 - fd1).length() < 1e-5 * s, "C' {d1} vs {fd1}");
-            assert!((d2 - fd2).length() < 1e-4 * (1.0 + d2.length()), "C'' {d2} vs {fd2}");
+            assert!(
+                (d2 - fd2).length() < 1e-4 * (1.0 + d2.length()),
+                "C'' {d2} vs {fd2}"
+            );
         }
     }
 
@@ -568,7 +620,13 @@ pub(crate) mod tests {
         knots.extend([0.25, 0.6]);
         knots.extend(vec![1.0; degree + 1]);
         let weights: Vec<Vec<f64>> = if rational {
-            (0..n).map(|i| (0..n).map(|j| 1.0 + 0.3 * ((i + 2 * j) % 3) as f64).collect()).collect()
+            (0..n)
+                .map(|i| {
+                    (0..n)
+                        .map(|j| 1.0 + 0.3 * ((i + 2 * j) % 3) as f64)
+                        .collect()
+                })
+                .collect()
         } else {
             vec![]
         };
@@ -606,7 +664,10 @@ pub(crate) mod tests {
             .map(|r| r.iter().map(|c| Point3::new(c.x, c.y, c.z)).collect())
             .collect();
         let t = BSplineSurface::new(
-            (KnotVec::from(s.knots_u.clone()), KnotVec::from(s.knots_v.clone())),
+            (
+                KnotVec::from(s.knots_u.clone()),
+                KnotVec::from(s.knots_v.clone()),
+            ),
             ctrl,
         );
         for (u, v) in [(0.1, 0.2), (0.4, 0.7), (0.9, 0.33)] {

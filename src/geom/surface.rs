@@ -63,22 +63,48 @@ impl SurfaceKind {
 #[derive(Debug)]
 pub enum Surface {
     /// S = o + u x + v y.
-    Plane { frame: Frame },
+    Plane {
+        frame: Frame,
+    },
     /// S = o + r (cos u x + sin u y) + v z.
-    Cylinder { frame: Frame, radius: f64 },
+    Cylinder {
+        frame: Frame,
+        radius: f64,
+    },
     /// S = o + (r + v tan a)(cos u x + sin u y) + v z.
-    Cone { frame: Frame, radius: f64, semi_angle: f64 },
+    Cone {
+        frame: Frame,
+        radius: f64,
+        semi_angle: f64,
+    },
     /// S = o + r cos v (cos u x + sin u y) + r sin v z, v in [-pi/2, pi/2].
-    Sphere { frame: Frame, radius: f64 },
+    Sphere {
+        frame: Frame,
+        radius: f64,
+    },
     /// S = o + (R + r cos v)(cos u x + sin u y) + r sin v z.
-    Torus { frame: Frame, major: f64, minor: f64 },
+    Torus {
+        frame: Frame,
+        major: f64,
+        minor: f64,
+    },
     Nurbs(BSplineFace),
     /// S(u, v) = rotation of C(v) by angle u about the axis through `origin` along `axis`.
-    Revolution { curve: Box<Curve>, origin: DVec3, axis: DVec3 },
+    Revolution {
+        curve: Box<Curve>,
+        origin: DVec3,
+        axis: DVec3,
+    },
     /// S(u, v) = C(u) + v dir.
-    Extrusion { curve: Box<Curve>, dir: DVec3 },
+    Extrusion {
+        curve: Box<Curve>,
+        dir: DVec3,
+    },
     /// S = B + d N_B.
-    Offset { basis: Box<Surface>, distance: f64 },
+    Offset {
+        basis: Box<Surface>,
+        distance: f64,
+    },
 }
 
 /// A NURBS surface plus what the loop builder needs: closure (a closed direction is treated as
@@ -89,15 +115,17 @@ pub struct BSplineFace {
     pub nurbs: NurbsSurface,
     pub closed_u: bool,
     pub closed_v: bool,
+    /// Diagonal of the control net's bounding box: the length scale of the surface.
+    pub size: f64,
     grid: OnceLock<SampleGrid>,
 }
 
 #[derive(Debug)]
 struct SampleGrid {
-    nu: usize,
-    nv: usize,
     uv: Vec<DVec2>,
     p: Vec<DVec3>,
+    /// At a pole (a collapsed row or column): no start for Newton, which cannot leave it.
+    pole: Vec<bool>,
 }
 
 impl BSplineFace {
@@ -114,7 +142,13 @@ impl BSplineFace {
             let u = u0 + (u1 - u0) * i as f64 / 8.0;
             nurbs.point(u, v0).distance(nurbs.point(u, v1)) < tol
         });
-        Self { nurbs, closed_u, closed_v, grid: OnceLock::new() }
+        Self {
+            nurbs,
+            closed_u,
+            closed_v,
+            size: scale,
+            grid: OnceLock::new(),
+        }
     }
 
     fn grid(&self) -> &SampleGrid {
@@ -136,8 +170,33 @@ impl BSplineFace {
                     p.push(self.nurbs.point(q.x, q.y));
                 }
             }
-            SampleGrid { nu, nv, uv, p }
+            // A row (column) whose samples all coincide is a pole.
+            let tol = 1e-9 * self.size.max(1e-300);
+            let mut pole = vec![false; p.len()];
+            for i in 0..=nu {
+                let row = &p[i * (nv + 1)..(i + 1) * (nv + 1)];
+                if row.iter().all(|x| x.distance(row[0]) < tol) {
+                    pole[i * (nv + 1)..(i + 1) * (nv + 1)]
+                        .iter_mut()
+                        .for_each(|f| *f = true);
+                }
+            }
+            for j in 0..=nv {
+                if (0..=nu).all(|i| p[i * (nv + 1) + j].distance(p[j]) < tol) {
+                    (0..=nu).for_each(|i| pole[i * (nv + 1) + j] = true);
+                }
+            }
+            SampleGrid { uv, p, pole }
         })
+    }
+}
+
+/// A finite stand-in for an unbounded parameter range.
+fn bounded(r: (f64, f64)) -> (f64, f64) {
+    if r.0.is_finite() && r.1.is_finite() {
+        r
+    } else {
+        (-1e3, 1e3)
     }
 }
 
@@ -147,7 +206,11 @@ fn bbox_diag(points: impl Iterator<Item = DVec3>) -> f64 {
         lo = lo.min(p);
         hi = hi.max(p);
     }
-    if lo.x.is_finite() { (hi - lo).length() } else { 0.0 }
+    if lo.x.is_finite() {
+        (hi - lo).length()
+    } else {
+        0.0
+    }
 }
 
 /// Rotation of `q` by angle `a` about the unit axis `d` through the origin, and its first two
@@ -157,7 +220,11 @@ fn rotate3(q: DVec3, d: DVec3, a: f64) -> [DVec3; 3] {
     let perp = q - along;
     let side = d.cross(perp);
     let (s, c) = a.sin_cos();
-    [along + perp * c + side * s, -perp * s + side * c, -perp * c - side * s]
+    [
+        along + perp * c + side * s,
+        -perp * s + side * c,
+        -perp * c - side * s,
+    ]
 }
 
 impl Surface {
@@ -180,7 +247,9 @@ impl Surface {
     pub fn periods(&self) -> [Option<f64>; 2] {
         match self {
             Surface::Plane { .. } | Surface::Extrusion { .. } => [None, None],
-            Surface::Cylinder { .. } | Surface::Cone { .. } | Surface::Sphere { .. } => [Some(TAU), None],
+            Surface::Cylinder { .. } | Surface::Cone { .. } | Surface::Sphere { .. } => {
+                [Some(TAU), None]
+            }
             Surface::Revolution { .. } => [Some(TAU), None],
             Surface::Torus { .. } => [Some(TAU), Some(TAU)],
             Surface::Nurbs(b) => {
@@ -199,7 +268,9 @@ impl Surface {
             Surface::Plane { .. } => [inf, inf],
             Surface::Cylinder { .. } => [(0.0, TAU), inf],
             // The nappe that starts at the apex (r + v tan a = 0).
-            Surface::Cone { radius, semi_angle, .. } => [(0.0, TAU), (-radius / semi_angle.tan(), f64::INFINITY)],
+            Surface::Cone {
+                radius, semi_angle, ..
+            } => [(0.0, TAU), (-radius / semi_angle.tan(), f64::INFINITY)],
             Surface::Sphere { .. } => [(0.0, TAU), (-FRAC_PI_2, FRAC_PI_2)],
             Surface::Torus { .. } => [(0.0, TAU), (0.0, TAU)],
             Surface::Nurbs(b) => [b.nurbs.range_u(), b.nurbs.range_v()],
@@ -229,7 +300,11 @@ impl Surface {
                     ..Default::default()
                 }
             }
-            Surface::Cone { frame, radius, semi_angle } => {
+            Surface::Cone {
+                frame,
+                radius,
+                semi_angle,
+            } => {
                 let (s, c) = u.sin_cos();
                 let t = semi_angle.tan();
                 let r = radius + v * t;
@@ -259,7 +334,11 @@ impl Surface {
                     svv: radial * (-r * cv) - frame.z * (r * sv_),
                 }
             }
-            Surface::Torus { frame, major, minor } => {
+            Surface::Torus {
+                frame,
+                major,
+                minor,
+            } => {
                 let (su_, cu) = u.sin_cos();
                 let (sv_, cv) = v.sin_cos();
                 let radial = frame.x * cu + frame.y * su_;
@@ -277,20 +356,45 @@ impl Surface {
             Surface::Nurbs(b) => {
                 let (u0, u1) = b.nurbs.range_u();
                 let (v0, v1) = b.nurbs.range_v();
-                let u = if b.closed_u && (u < u0 || u > u1) { wrap(u, u0, u1 - u0) } else { u };
-                let v = if b.closed_v && (v < v0 || v > v1) { wrap(v, v0, v1 - v0) } else { v };
+                let u = if b.closed_u && (u < u0 || u > u1) {
+                    wrap(u, u0, u1 - u0)
+                } else {
+                    u
+                };
+                let v = if b.closed_v && (v < v0 || v > v1) {
+                    wrap(v, v0, v1 - v0)
+                } else {
+                    v
+                };
                 b.nurbs.derivs(u, v)
             }
-            Surface::Revolution { curve, origin, axis } => {
+            Surface::Revolution {
+                curve,
+                origin,
+                axis,
+            } => {
                 let [c, c1, c2] = curve.eval2(v);
                 let [p, pu, puu] = rotate3(c - *origin, *axis, u);
                 let [d1, d1u, _] = rotate3(c1, *axis, u);
                 let [d2, _, _] = rotate3(c2, *axis, u);
-                SurfaceDerivs { p: *origin + p, su: pu, sv: d1, suu: puu, suv: d1u, svv: d2 }
+                SurfaceDerivs {
+                    p: *origin + p,
+                    su: pu,
+                    sv: d1,
+                    suu: puu,
+                    suv: d1u,
+                    svv: d2,
+                }
             }
             Surface::Extrusion { curve, dir } => {
                 let [c, c1, c2] = curve.eval2(u);
-                SurfaceDerivs { p: c + *dir * v, su: c1, sv: *dir, suu: c2, ..Default::default() }
+                SurfaceDerivs {
+                    p: c + *dir * v,
+                    su: c1,
+                    sv: *dir,
+                    suu: c2,
+                    ..Default::default()
+                }
             }
             Surface::Offset { basis, distance } => offset_derivs(basis, *distance, u, v),
         }
@@ -301,8 +405,16 @@ impl Surface {
             Surface::Nurbs(b) => {
                 let (u0, u1) = b.nurbs.range_u();
                 let (v0, v1) = b.nurbs.range_v();
-                let u = if b.closed_u && (u < u0 || u > u1) { wrap(u, u0, u1 - u0) } else { u };
-                let v = if b.closed_v && (v < v0 || v > v1) { wrap(v, v0, v1 - v0) } else { v };
+                let u = if b.closed_u && (u < u0 || u > u1) {
+                    wrap(u, u0, u1 - u0)
+                } else {
+                    u
+                };
+                let v = if b.closed_v && (v < v0 || v > v1) {
+                    wrap(v, v0, v1 - v0)
+                } else {
+                    v
+                };
                 b.nurbs.point(u, v)
             }
             _ => self.derivs(u, v).p,
@@ -320,7 +432,13 @@ impl Surface {
         }
         // Step a little into the parameter domain and retry.
         let [ru, rv] = self.natural_range();
-        let mid = |r: (f64, f64), x: f64| if r.0.is_finite() && r.1.is_finite() { (r.0 + r.1) / 2.0 } else { x };
+        let mid = |r: (f64, f64), x: f64| {
+            if r.0.is_finite() && r.1.is_finite() {
+                (r.0 + r.1) / 2.0
+            } else {
+                x
+            }
+        };
         let (mu, mv) = (mid(ru, u), mid(rv, v));
         for k in 1..=6 {
             let f = 1e-6 * 10f64.powi(k - 1);
@@ -348,7 +466,11 @@ impl Surface {
                 let l = frame.to_local(p);
                 DVec2::new(wrap(l.y.atan2(l.x), 0.0, TAU), l.z)
             }
-            Surface::Cone { frame, radius, semi_angle } => {
+            Surface::Cone {
+                frame,
+                radius,
+                semi_angle,
+            } => {
                 let l = frame.to_local(p);
                 let t = semi_angle.tan();
                 let rho = l.x.hypot(l.y);
@@ -381,9 +503,14 @@ impl Surface {
                     let d = self.derivs(uv.x, uv.y);
                     let r = d.p - p;
                     let dist = r.length();
-                    let scale = p.length().max(1.0);
-                    let normal_residual = r.dot(d.su).abs() <= 1e-6 * dist * d.su.length() && r.dot(d.sv).abs() <= 1e-6 * dist * d.sv.length();
-                    let foot = dist <= 1e-9 * scale || (normal_residual && dist <= 1e-3 * scale);
+                    // Length scale of the surface itself (not of where it sits).
+                    let scale = match self {
+                        Surface::Nurbs(b) => b.size,
+                        _ => 1.0,
+                    };
+                    let normal_residual = r.dot(d.su).abs() <= 1e-6 * dist * d.su.length()
+                        && r.dot(d.sv).abs() <= 1e-6 * dist * d.sv.length();
+                    let foot = dist <= 1e-9 * scale || (normal_residual && dist <= 1e-5 * scale);
                     if !foot {
                         let alt = self.newton(p, self.grid_guess(p));
                         if self.point(alt.x, alt.y).distance(p) < dist - 1e-9 * scale {
@@ -394,13 +521,9 @@ impl Surface {
                 uv
             }
         };
-        // The closed forms above are exact for points on the surface; Newton polishes points
-        // slightly off it (and is a no-op otherwise).
-        let mut uv = if matches!(self, Surface::Nurbs(_) | Surface::Offset { .. } | Surface::Revolution { .. } | Surface::Extrusion { .. }) {
-            guess
-        } else {
-            self.newton(p, guess)
-        };
+        // The closed forms above are the exact foot points (the nearest point lies in the
+        // meridian plane of p), so only the other kinds went through Newton.
+        let mut uv = guess;
         let [pu, pv] = self.periods();
         if let Some(h) = hint {
             if let Some(per) = pu {
@@ -413,57 +536,170 @@ impl Surface {
         uv
     }
 
-    /// Best sample of a coarse grid over the natural range (finite ranges only).
+    /// A start for Newton without a hint: the nearest non-pole sample of the cached grid
+    /// (B-splines), or a guess from the profile curve (revolution, extrusion, offset).
     fn grid_guess(&self, p: DVec3) -> DVec2 {
         if let Surface::Nurbs(b) = self {
             let g = b.grid();
             let mut best = (f64::INFINITY, 0);
             for (i, q) in g.p.iter().enumerate() {
                 let d = q.distance_squared(p);
-                if d < best.0 {
+                if d < best.0 && !g.pole[i] {
                     best = (d, i);
                 }
             }
-            let _ = (g.nu, g.nv);
             return g.uv[best.1];
         }
+        match self {
+            // The profile point nearest p in p's meridian half-plane, and the angle to it.
+            Surface::Revolution {
+                curve,
+                origin,
+                axis,
+            } => {
+                let rel = p - *origin;
+                let (h, rad) = (rel.dot(*axis), (rel - *axis * rel.dot(*axis)).length());
+                let (a, b) = bounded(curve.range());
+                let n = (curve.sample_count(a, b) * 4).clamp(32, 400);
+                let mut best = (f64::INFINITY, a);
+                for i in 0..=n {
+                    let v = a + (b - a) * i as f64 / n as f64;
+                    let c = curve.point(v) - *origin;
+                    let (ch, cr) = (c.dot(*axis), (c - *axis * c.dot(*axis)).length());
+                    let d = (ch - h).powi(2) + (cr - rad).powi(2);
+                    if d < best.0 {
+                        best = (d, v);
+                    }
+                }
+                let c = curve.point(best.1) - *origin;
+                let (cp, pp) = (c - *axis * c.dot(*axis), rel - *axis * rel.dot(*axis));
+                let u = if cp.length() > 1e-300 && pp.length() > 1e-300 {
+                    cp.cross(pp).dot(*axis).atan2(cp.dot(pp))
+                } else {
+                    0.0
+                };
+                DVec2::new(wrap(u, 0.0, TAU), best.1)
+            }
+            // The curve point nearest p seen along the extrusion, then the height.
+            Surface::Extrusion { curve, dir } => {
+                let d = dir.normalize_or_zero();
+                let flat = |x: DVec3| x - d * x.dot(d);
+                let (a, b) = bounded(curve.range());
+                let n = (curve.sample_count(a, b) * 4).clamp(32, 400);
+                let mut best = (f64::INFINITY, a);
+                for i in 0..=n {
+                    let u = a + (b - a) * i as f64 / n as f64;
+                    let dd = flat(curve.point(u) - p).length_squared();
+                    if dd < best.0 {
+                        best = (dd, u);
+                    }
+                }
+                let v = (p - curve.point(best.1)).dot(*dir) / dir.length_squared().max(1e-300);
+                DVec2::new(best.1, v)
+            }
+            Surface::Offset { basis, .. } => basis.project(p, None),
+            // Analytic kinds never come here (closed forms); keep a safe answer anyway.
+            _ => DVec2::ZERO,
+        }
+    }
+
+    /// Newton from `start`; where it stalls off a foot point (at a C0 knot the one-sided
+    /// derivatives can point nowhere useful), restarts a little way off in each direction and
+    /// keeps the best.
+    fn newton(&self, p: DVec3, start: DVec2) -> DVec2 {
+        let mut uv = self.newton_once(p, start);
+        let d = self.derivs(uv.x, uv.y);
+        let r = d.p - p;
+        let rl = r.length();
         let [ru, rv] = self.natural_range();
-        let fin = |r: (f64, f64)| if r.0.is_finite() && r.1.is_finite() { r } else { (-1e3, 1e3) };
-        let (ru, rv) = (fin(ru), fin(rv));
-        let n = 48;
-        let mut best = (f64::INFINITY, DVec2::ZERO);
-        for i in 0..=n {
-            for j in 0..=n {
-                let q = DVec2::new(
-                    ru.0 + (ru.1 - ru.0) * i as f64 / n as f64,
-                    rv.0 + (rv.1 - rv.0) * j as f64 / n as f64,
-                );
-                let d = self.point(q.x, q.y).distance_squared(p);
-                if d < best.0 {
-                    best = (d, q);
+        let [pu, pv] = self.periods();
+        // A foot point: the residual is normal to the surface, except in a direction where
+        // the point is held at the end of the parameter range (that is the answer there).
+        let held = |x: f64, per: Option<f64>, r: (f64, f64)| {
+            per.is_none()
+                && ((x - r.0).abs() <= 1e-12 * (1.0 + r.0.abs())
+                    || (x - r.1).abs() <= 1e-12 * (1.0 + r.1.abs()))
+        };
+        // The residual's tangential part must be negligible: a millionth of the distance, or
+        // what rounding leaves.
+        let tol = (1e-6 * rl).max(1e-12 * (1.0 + p.length()));
+        let ortho_u = held(uv.x, pu, ru) || r.dot(d.su).abs() <= tol * d.su.length();
+        let ortho_v = held(uv.y, pv, rv) || r.dot(d.sv).abs() <= tol * d.sv.length();
+        let foot = rl <= 1e-10 * (1.0 + p.length()) || (ortho_u && ortho_v);
+        if !foot {
+            let (ru, rv) = (bounded(ru), bounded(rv));
+            let mut best = (rl, uv);
+            for off in [
+                DVec2::new(1e-3 * (ru.1 - ru.0), 0.0),
+                DVec2::new(0.0, 1e-3 * (rv.1 - rv.0)),
+            ] {
+                for sign in [1.0, -1.0] {
+                    let q = self.newton_once(p, uv + off * sign);
+                    let dq = self.point(q.x, q.y).distance(p);
+                    if dq < best.0 {
+                        best = (dq, q);
+                    }
                 }
             }
+            uv = best.1;
         }
-        best.1
+        uv
     }
 
     /// Damped Newton on the closest-point conditions (S - p).S_u = (S - p).S_v = 0, clamped to
     /// the natural range in non-periodic directions.
-    fn newton(&self, p: DVec3, start: DVec2) -> DVec2 {
+    fn newton_once(&self, p: DVec3, start: DVec2) -> DVec2 {
         let [ru, rv] = self.natural_range();
         let [pu, pv] = self.periods();
         let clamp = |q: DVec2| {
             DVec2::new(
-                if pu.is_some() { q.x } else { q.x.clamp(ru.0, ru.1) },
-                if pv.is_some() { q.y } else { q.y.clamp(rv.0, rv.1) },
+                if pu.is_some() {
+                    q.x
+                } else {
+                    q.x.clamp(ru.0, ru.1)
+                },
+                if pv.is_some() {
+                    q.y
+                } else {
+                    q.y.clamp(rv.0, rv.1)
+                },
             )
         };
         let mut uv = clamp(start);
+        // Newton cannot leave a pole (one tangent vanishes there): start just off it, at the
+        // best of a scan of the coordinate the pole does not fix.
+        if let Some(d) = self.degenerate_direction(uv.x, uv.y) {
+            let e = 1 - d;
+            let (rd, re) = if d == 0 { (ru, rv) } else { (rv, ru) };
+            let (lo, hi) = bounded(re);
+            let delta = 1e-3 * (hi - lo);
+            let off = if uv[e] + delta <= hi { delta } else { -delta };
+            let (a, b) = bounded(rd);
+            let mut best = (f64::INFINITY, uv);
+            for k in 0..64 {
+                let mut q = uv;
+                q[d] = a + (b - a) * (k as f64 + 0.5) / 64.0;
+                q[e] += off;
+                let dq = self.point(q.x, q.y).distance_squared(p);
+                if dq < best.0 {
+                    best = (dq, q);
+                }
+            }
+            uv = clamp(best.1);
+        }
         let mut dist = self.point(uv.x, uv.y).distance_squared(p);
         for _ in 0..50 {
             let d = self.derivs(uv.x, uv.y);
             let r = d.p - p;
             let g = DVec2::new(r.dot(d.su), r.dot(d.sv));
+            // Converged: the residual is normal to the surface (or nil).
+            let rl = r.length();
+            if rl <= 1e-300
+                || (g.x.abs() <= 1e-10 * rl * d.su.length()
+                    && g.y.abs() <= 1e-10 * rl * d.sv.length())
+            {
+                break;
+            }
             let a = d.su.length_squared() + r.dot(d.suu);
             let b = d.su.dot(d.sv) + r.dot(d.suv);
             let c = d.sv.length_squared() + r.dot(d.svv);
@@ -474,25 +710,45 @@ impl Surface {
             let gu = d.su.length_squared().max(1e-300);
             let gv = d.sv.length_squared().max(1e-300);
             let descent = DVec2::new(-g.x / gu, -g.y / gv);
-            let newton = (det.abs() > 1e-300 && a > 0.0 && det > 0.0).then(|| DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det));
+            let newton = (det.abs() > 1e-300 && a > 0.0 && det > 0.0)
+                .then(|| DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det));
             // At a knot evaluation takes the span to the right; the left one may point home.
             let left = {
-                let h = DVec2::new(1e-9 * (ru.1 - ru.0).abs().min(1e9).max(1e-9), 1e-9 * (rv.1 - rv.0).abs().min(1e9).max(1e-9));
+                let h = DVec2::new(
+                    1e-9 * (ru.1 - ru.0).abs().clamp(1e-9, 1e9),
+                    1e-9 * (rv.1 - rv.0).abs().clamp(1e-9, 1e9),
+                );
                 let dl = self.derivs(uv.x - h.x, uv.y - h.y);
                 let gl = DVec2::new(r.dot(dl.su), r.dot(dl.sv));
-                DVec2::new(-gl.x / dl.su.length_squared().max(1e-300), -gl.y / dl.sv.length_squared().max(1e-300))
+                DVec2::new(
+                    -gl.x / dl.su.length_squared().max(1e-300),
+                    -gl.y / dl.sv.length_squared().max(1e-300),
+                )
             };
             let mut improved = false;
-            for first in [newton, Some(descent), Some(left)].into_iter().flatten() {
-                let mut step = first;
-                if !step.is_finite() {
+            let before = uv;
+            // No step longer than a quarter period or half the range: near a pole a tangent
+            // nearly vanishes and the raw step would fly off.
+            let limit = |x: f64, per: Option<f64>, r: (f64, f64)| {
+                let m = per.map(|p| 0.25 * p).unwrap_or_else(|| {
+                    if r.0.is_finite() && r.1.is_finite() {
+                        0.5 * (r.1 - r.0)
+                    } else {
+                        f64::INFINITY
+                    }
+                });
+                x.clamp(-m, m)
+            };
+            for first in [newton, Some(descent), Some(left)] {
+                let Some(mut step) = first.filter(|s| s.is_finite()) else {
                     continue;
-                }
+                };
+                step = DVec2::new(limit(step.x, pu, ru), limit(step.y, pv, rv));
                 for _ in 0..12 {
                     let cand = clamp(uv + step);
                     let dn = self.point(cand.x, cand.y).distance_squared(p);
-                    if dn < dist || (dn == dist && cand == uv) {
-                        improved = dn < dist;
+                    if dn < dist {
+                        improved = true;
                         uv = cand;
                         dist = dn;
                         break;
@@ -503,7 +759,8 @@ impl Surface {
                     break;
                 }
             }
-            if !improved {
+            // Done when nothing improves or the parameters stop moving.
+            if !improved || (uv - before).length() <= 1e-13 * (1.0 + uv.length()) {
                 break;
             }
         }
@@ -566,7 +823,11 @@ pub(crate) mod tests {
     use crate::geom::nurbs::NurbsCurve;
 
     pub(crate) fn skew_frame() -> Frame {
-        Frame::from_axis_ref(DVec3::new(1.0, -2.0, 0.5), Some(DVec3::new(0.2, 0.3, 1.0)), Some(DVec3::new(1.0, 0.1, 0.0)))
+        Frame::from_axis_ref(
+            DVec3::new(1.0, -2.0, 0.5),
+            Some(DVec3::new(0.2, 0.3, 1.0)),
+            Some(DVec3::new(1.0, 0.1, 0.0)),
+        )
     }
 
     /// One surface of every kind, each with a few interior sample points.
@@ -576,7 +837,12 @@ pub(crate) mod tests {
             NurbsCurve::new(
                 2,
                 vec![0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0],
-                &[DVec3::new(3.0, 0.0, 0.0), DVec3::new(4.0, 0.0, 1.0), DVec3::new(3.5, 0.0, 2.0), DVec3::new(5.0, 0.0, 3.0)],
+                &[
+                    DVec3::new(3.0, 0.0, 0.0),
+                    DVec3::new(4.0, 0.0, 1.0),
+                    DVec3::new(3.5, 0.0, 2.0),
+                    DVec3::new(5.0, 0.0, 3.0),
+                ],
                 &[],
             )
             .unwrap(),
@@ -586,15 +852,61 @@ pub(crate) mod tests {
         let unit = vec![(0.15, 0.3), (0.45, 0.7), (0.8, 0.55), (0.62, 0.12)];
         vec![
             (Surface::Plane { frame: f }, interior.clone()),
-            (Surface::Cylinder { frame: f, radius: 2.0 }, interior.clone()),
-            (Surface::Cone { frame: f, radius: 2.0, semi_angle: 0.4 }, interior.clone()),
-            (Surface::Sphere { frame: f, radius: 3.0 }, vec![(0.3, 0.4), (1.2, -0.7), (2.5, 1.2), (4.0, -0.2)]),
-            (Surface::Torus { frame: f, major: 5.0, minor: 1.5 }, interior.clone()),
-            (Surface::Nurbs(BSplineFace::new(nurbs)), unit.clone()),
-            (Surface::Revolution { curve: Box::new(profile.clone()), origin: DVec3::new(0.0, 0.5, 0.0), axis: DVec3::new(0.0, 0.0, 1.0) }, unit.iter().map(|&(u, v)| (u * 6.0, v)).collect()),
-            (Surface::Extrusion { curve: Box::new(profile), dir: DVec3::new(0.2, 1.0, 0.3) }, unit.clone()),
             (
-                Surface::Offset { basis: Box::new(Surface::Torus { frame: f, major: 5.0, minor: 1.5 }), distance: 0.3 },
+                Surface::Cylinder {
+                    frame: f,
+                    radius: 2.0,
+                },
+                interior.clone(),
+            ),
+            (
+                Surface::Cone {
+                    frame: f,
+                    radius: 2.0,
+                    semi_angle: 0.4,
+                },
+                interior.clone(),
+            ),
+            (
+                Surface::Sphere {
+                    frame: f,
+                    radius: 3.0,
+                },
+                vec![(0.3, 0.4), (1.2, -0.7), (2.5, 1.2), (4.0, -0.2)],
+            ),
+            (
+                Surface::Torus {
+                    frame: f,
+                    major: 5.0,
+                    minor: 1.5,
+                },
+                interior.clone(),
+            ),
+            (Surface::Nurbs(BSplineFace::new(nurbs)), unit.clone()),
+            (
+                Surface::Revolution {
+                    curve: Box::new(profile.clone()),
+                    origin: DVec3::new(0.0, 0.5, 0.0),
+                    axis: DVec3::new(0.0, 0.0, 1.0),
+                },
+                unit.iter().map(|&(u, v)| (u * 6.0, v)).collect(),
+            ),
+            (
+                Surface::Extrusion {
+                    curve: Box::new(profile),
+                    dir: DVec3::new(0.2, 1.0, 0.3),
+                },
+                unit.clone(),
+            ),
+            (
+                Surface::Offset {
+                    basis: Box::new(Surface::Torus {
+                        frame: f,
+                        major: 5.0,
+                        minor: 1.5,
+                    }),
+                    distance: 0.3,
+                },
                 interior.clone(),
             ),
         ]
@@ -610,13 +922,34 @@ pub(crate) mod tests {
                 let (c, e) = (s.derivs(u, v + h), s.derivs(u, v - h));
                 let tol = |x: DVec3| 1e-4 * (1.0 + x.length());
                 let k = s.kind().name();
-                assert!((s.point(u, v) - d.p).length() < 1e-12 * (1.0 + d.p.length()), "{k} point");
-                assert!((d.su - (a.p - b.p) / (2.0 * h)).length() < tol(d.su), "{k} S_u");
-                assert!((d.sv - (c.p - e.p) / (2.0 * h)).length() < tol(d.sv), "{k} S_v");
-                assert!((d.suu - (a.su - b.su) / (2.0 * h)).length() < tol(d.suu), "{k} S_uu");
-                assert!((d.svv - (c.sv - e.sv) / (2.0 * h)).length() < tol(d.svv), "{k} S_vv");
-                assert!((d.suv - (a.sv - b.sv) / (2.0 * h)).length() < tol(d.suv), "{k} S_uv");
-                assert!((d.suv - (c.su - e.su) / (2.0 * h)).length() < tol(d.suv), "{k} S_vu");
+                assert!(
+                    (s.point(u, v) - d.p).length() < 1e-12 * (1.0 + d.p.length()),
+                    "{k} point"
+                );
+                assert!(
+                    (d.su - (a.p - b.p) / (2.0 * h)).length() < tol(d.su),
+                    "{k} S_u"
+                );
+                assert!(
+                    (d.sv - (c.p - e.p) / (2.0 * h)).length() < tol(d.sv),
+                    "{k} S_v"
+                );
+                assert!(
+                    (d.suu - (a.su - b.su) / (2.0 * h)).length() < tol(d.suu),
+                    "{k} S_uu"
+                );
+                assert!(
+                    (d.svv - (c.sv - e.sv) / (2.0 * h)).length() < tol(d.svv),
+                    "{k} S_vv"
+                );
+                assert!(
+                    (d.suv - (a.sv - b.sv) / (2.0 * h)).length() < tol(d.suv),
+                    "{k} S_uv"
+                );
+                assert!(
+                    (d.suv - (c.su - e.su) / (2.0 * h)).length() < tol(d.suv),
+                    "{k} S_vu"
+                );
             }
         }
     }
@@ -629,7 +962,11 @@ pub(crate) mod tests {
                 for hint in [None, Some(DVec2::new(u + 0.05, v - 0.03))] {
                     let q = s.project(p, hint);
                     let err = s.point(q.x, q.y).distance(p);
-                    assert!(err < 1e-8, "{} at ({u},{v}) hint {hint:?}: {err}", s.kind().name());
+                    assert!(
+                        err < 1e-8,
+                        "{} at ({u},{v}) hint {hint:?}: {err}",
+                        s.kind().name()
+                    );
                 }
             }
         }
@@ -638,11 +975,18 @@ pub(crate) mod tests {
     #[test]
     fn normals_are_finite_at_sphere_poles_and_cone_apex() {
         let f = Frame::WORLD;
-        let sphere = Surface::Sphere { frame: f, radius: 2.0 };
+        let sphere = Surface::Sphere {
+            frame: f,
+            radius: 2.0,
+        };
         assert!((sphere.normal(0.3, FRAC_PI_2) - DVec3::Z).length() < 1e-4);
         assert!((sphere.normal(1.3, -FRAC_PI_2) + DVec3::Z).length() < 1e-4);
         assert_eq!(sphere.degenerate_direction(0.3, FRAC_PI_2), Some(0));
-        let cone = Surface::Cone { frame: f, radius: 1.0, semi_angle: std::f64::consts::FRAC_PI_4 };
+        let cone = Surface::Cone {
+            frame: f,
+            radius: 1.0,
+            semi_angle: std::f64::consts::FRAC_PI_4,
+        };
         let apex_v = -1.0; // r + v tan(a) = 0
         assert!(cone.normal(0.7, apex_v).is_finite());
         assert_eq!(cone.degenerate_direction(0.7, apex_v), Some(0));

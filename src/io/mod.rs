@@ -28,8 +28,12 @@ impl InputFormat {
 /// Reads one input file into a model and checks it. Check violations become warnings (the
 /// model is still usable face by face); a file that cannot be read at all is an error.
 pub fn read_model(path: &Path) -> Result<Model, ImportError> {
-    let err = |message: String| ImportError { file: path.display().to_string(), message };
-    let format = InputFormat::of(path).ok_or_else(|| err("unknown input format (expected .step, .stp or .json)".into()))?;
+    let err = |message: String| ImportError {
+        file: path.display().to_string(),
+        message,
+    };
+    let format = InputFormat::of(path)
+        .ok_or_else(|| err("unknown input format (expected .step, .stp or .json)".into()))?;
     let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
     let mut model = match format {
         InputFormat::Step => step::read(&bytes),
@@ -37,10 +41,16 @@ pub fn read_model(path: &Path) -> Result<Model, ImportError> {
     }
     .map_err(err)?;
     if model.bodies.is_empty() && model.errors.is_empty() {
-        return Err(err("the file holds no surface geometry (no solid, shell or face)".into()));
+        return Err(err(
+            "the file holds no surface geometry (no solid, shell or face)".into(),
+        ));
     }
     for v in model.check() {
-        model.warnings.push(crate::model::Diagnostic { entity: None, entity_type: Some("check".into()), message: v });
+        model.warnings.push(crate::model::Diagnostic {
+            entity: None,
+            entity_type: Some("check".into()),
+            message: v,
+        });
     }
     Ok(model)
 }

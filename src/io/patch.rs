@@ -91,8 +91,12 @@ struct SegmentSpec {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 enum CurveSpec {
-    Line { points: [Vec<f64>; 2] },
-    Polyline { points: Vec<Vec<f64>> },
+    Line {
+        points: [Vec<f64>; 2],
+    },
+    Polyline {
+        points: Vec<Vec<f64>>,
+    },
     Bspline {
         degree: usize,
         knots: Vec<f64>,
@@ -131,36 +135,73 @@ fn vec3(v: &[f64], scale: f64, what: &str) -> Result<DVec3, String> {
     match v.len() {
         2 => Ok(DVec3::new(v[0], v[1], 0.0) * scale),
         3 => Ok(DVec3::new(v[0], v[1], v[2]) * scale),
-        n => Err(format!("{what}: a point has {n} coordinates (expected 2 or 3)")),
+        n => Err(format!(
+            "{what}: a point has {n} coordinates (expected 2 or 3)"
+        )),
     }
-    .and_then(|p| if p.is_finite() { Ok(p) } else { Err(format!("{what}: a coordinate is not finite")) })
+    .and_then(|p| {
+        if p.is_finite() {
+            Ok(p)
+        } else {
+            Err(format!("{what}: a coordinate is not finite"))
+        }
+    })
 }
 
 /// The curve and its parameter interval (start, end) in running order.
 fn make_curve(spec: &CurveSpec, scale: f64, what: &str) -> Result<(Curve, f64, f64), String> {
     match spec {
         CurveSpec::Line { points } => {
-            let (a, b) = (vec3(&points[0], scale, what)?, vec3(&points[1], scale, what)?);
+            let (a, b) = (
+                vec3(&points[0], scale, what)?,
+                vec3(&points[1], scale, what)?,
+            );
             if a.distance(b) == 0.0 {
                 return Err(format!("{what}: the line's two points coincide"));
             }
-            Ok((Curve::Line { origin: a, dir: b - a }, 0.0, 1.0))
+            Ok((
+                Curve::Line {
+                    origin: a,
+                    dir: b - a,
+                },
+                0.0,
+                1.0,
+            ))
         }
         CurveSpec::Polyline { points } => {
-            let pts: Vec<DVec3> = points.iter().map(|p| vec3(p, scale, what)).collect::<Result<_, _>>()?;
+            let pts: Vec<DVec3> = points
+                .iter()
+                .map(|p| vec3(p, scale, what))
+                .collect::<Result<_, _>>()?;
             if pts.len() < 2 {
                 return Err(format!("{what}: a polyline needs two points"));
             }
             let n = (pts.len() - 1) as f64;
             Ok((Curve::Polyline(pts), 0.0, n))
         }
-        CurveSpec::Bspline { degree, knots, points, weights } => {
-            let pts: Vec<DVec3> = points.iter().map(|p| vec3(p, scale, what)).collect::<Result<_, _>>()?;
-            let c = NurbsCurve::new(*degree, knots.clone(), &pts, weights).map_err(|e| format!("{what}: {e}"))?;
+        CurveSpec::Bspline {
+            degree,
+            knots,
+            points,
+            weights,
+        } => {
+            let pts: Vec<DVec3> = points
+                .iter()
+                .map(|p| vec3(p, scale, what))
+                .collect::<Result<_, _>>()?;
+            let c = NurbsCurve::new(*degree, knots.clone(), &pts, weights)
+                .map_err(|e| format!("{what}: {e}"))?;
             let (a, b) = c.range();
             Ok((Curve::Nurbs(c), a, b))
         }
-        CurveSpec::Circle { center, radius, normal, x_axis, start, end } => {
+        CurveSpec::Circle {
+            center,
+            radius,
+            normal,
+            x_axis,
+            start,
+            end,
+        } => {
             if !(*radius > 0.0) {
                 return Err(format!("{what}: the radius is not positive"));
             }
@@ -168,7 +209,14 @@ fn make_curve(spec: &CurveSpec, scale: f64, what: &str) -> Result<(Curve, f64, f
             let frame = Frame::from_axis_ref(o, normal.map(DVec3::from), x_axis.map(DVec3::from));
             let a = start.unwrap_or(0.0);
             let b = end.unwrap_or(a + std::f64::consts::TAU);
-            Ok((Curve::Circle { frame, radius: radius * scale }, a, b))
+            Ok((
+                Curve::Circle {
+                    frame,
+                    radius: radius * scale,
+                },
+                a,
+                b,
+            ))
         }
     }
 }
@@ -176,13 +224,18 @@ fn make_curve(spec: &CurveSpec, scale: f64, what: &str) -> Result<(Curve, f64, f
 fn unit_scale(v: &Option<serde_json::Value>) -> Result<f64, String> {
     match v {
         None => Ok(1.0),
-        Some(serde_json::Value::Number(n)) => n.as_f64().filter(|x| *x > 0.0).ok_or_else(|| "units: not a positive number".into()),
+        Some(serde_json::Value::Number(n)) => n
+            .as_f64()
+            .filter(|x| *x > 0.0)
+            .ok_or_else(|| "units: not a positive number".into()),
         Some(serde_json::Value::String(s)) => match s.as_str() {
             "mm" => Ok(1.0),
             "cm" => Ok(10.0),
             "m" => Ok(1000.0),
             "inch" | "in" => Ok(25.4),
-            other => Err(format!("units: unknown unit '{other}' (mm, cm, m, inch or a number)")),
+            other => Err(format!(
+                "units: unknown unit '{other}' (mm, cm, m, inch or a number)"
+            )),
         },
         Some(_) => Err("units: expected a string or a number".into()),
     }
@@ -190,7 +243,8 @@ fn unit_scale(v: &Option<serde_json::Value>) -> Result<f64, String> {
 
 /// Reads a patch file.
 pub fn read(bytes: &[u8]) -> Result<Model, String> {
-    let file: PatchFile = serde_json::from_slice(bytes).map_err(|e| format!("not a valid patch file: {e}"))?;
+    let file: PatchFile =
+        serde_json::from_slice(bytes).map_err(|e| format!("not a valid patch file: {e}"))?;
     if file.patches.is_empty() {
         return Err("the file holds no patches".into());
     }
@@ -209,19 +263,55 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
     // Surfaces first: they set the model size, which sets the vertex tolerance.
     let mut surfaces = Vec::new();
     for (pi, p) in file.patches.iter().enumerate() {
-        let what = format!("patch {pi}{}", p.name.as_ref().map(|n| format!(" '{n}'")).unwrap_or_default());
+        let what = format!(
+            "patch {pi}{}",
+            p.name
+                .as_ref()
+                .map(|n| format!(" '{n}'"))
+                .unwrap_or_default()
+        );
         let s = match &p.surface {
-            SurfaceSpec::Bspline { degree, knots_u, knots_v, points, weights } => {
-                let pts: Vec<Vec<DVec3>> = points.iter().map(|r| r.iter().map(|q| DVec3::from(*q) * scale).collect()).collect();
-                let n = NurbsSurface::new(degree[0], degree[1], knots_u.clone(), knots_v.clone(), &pts, weights).map_err(|e| format!("{what}: surface: {e}"))?;
+            SurfaceSpec::Bspline {
+                degree,
+                knots_u,
+                knots_v,
+                points,
+                weights,
+            } => {
+                let pts: Vec<Vec<DVec3>> = points
+                    .iter()
+                    .map(|r| r.iter().map(|q| DVec3::from(*q) * scale).collect())
+                    .collect();
+                let n = NurbsSurface::new(
+                    degree[0],
+                    degree[1],
+                    knots_u.clone(),
+                    knots_v.clone(),
+                    &pts,
+                    weights,
+                )
+                .map_err(|e| format!("{what}: surface: {e}"))?;
                 for q in pts.iter().flatten() {
-                    m.vertices.push(Vertex { point: *q, step_id: None });
+                    m.vertices.push(Vertex {
+                        point: *q,
+                        step_id: None,
+                    });
                 }
                 Surface::Nurbs(BSplineFace::new(n))
             }
-            SurfaceSpec::Plane { origin, normal, x_axis } => {
+            SurfaceSpec::Plane {
+                origin,
+                normal,
+                x_axis,
+            } => {
                 let o = origin.map(DVec3::from).unwrap_or(DVec3::ZERO) * scale;
-                Surface::Plane { frame: Frame::from_axis_ref(o, normal.map(DVec3::from), x_axis.map(DVec3::from)) }
+                Surface::Plane {
+                    frame: Frame::from_axis_ref(
+                        o,
+                        normal.map(DVec3::from),
+                        x_axis.map(DVec3::from),
+                    ),
+                }
             }
         };
         surfaces.push((m.add_surface(s), what));
@@ -248,38 +338,71 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         let (sid, what) = surfaces[pi].clone();
         let surface = m.surfaces[sid.index()].clone();
         // One edge per segment (shared curves: one edge for all patches).
-        let mut segment_edge = |m: &mut Model, seg: &SegmentSpec, where_: &str| -> Result<(EdgeId, bool), String> {
-            let given = [seg.uv.is_some(), seg.xyz.is_some(), seg.curve.is_some()].iter().filter(|x| **x).count();
-            if given != 1 {
-                return Err(format!("{where_}: give exactly one of uv, xyz or curve"));
-            }
-            if let Some(name) = &seg.curve {
-                let &(cid, a, b) = shared.get(name).ok_or_else(|| format!("{where_}: no curve named '{name}' in curves"))?;
-                if let Some(e) = shared_edges.get(name) {
-                    return Ok((*e, true));
+        let mut segment_edge =
+            |m: &mut Model, seg: &SegmentSpec, where_: &str| -> Result<(EdgeId, bool), String> {
+                let given = [seg.uv.is_some(), seg.xyz.is_some(), seg.curve.is_some()]
+                    .iter()
+                    .filter(|x| **x)
+                    .count();
+                if given != 1 {
+                    return Err(format!("{where_}: give exactly one of uv, xyz or curve"));
                 }
-                let c = m.curves[cid.index()].clone();
-                let (v0, v1) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
-                let e = m.add_edge(Edge { curve: cid, t_start: a, t_end: b, start: v0, end: v1, step_id: None, pcurves: vec![] });
-                shared_edges.insert(name.clone(), e);
-                return Ok((e, true));
-            }
-            let (curve, a, b) = if let Some(uv) = &seg.uv {
-                let (pc, a, b) = make_curve(uv, 1.0, where_)?;
-                (Curve::OnSurface { surface: surface.clone(), pcurve: Box::new(pc) }, a, b)
-            } else {
-                make_curve(seg.xyz.as_ref().unwrap(), scale, where_)?
+                if let Some(name) = &seg.curve {
+                    let &(cid, a, b) = shared
+                        .get(name)
+                        .ok_or_else(|| format!("{where_}: no curve named '{name}' in curves"))?;
+                    if let Some(e) = shared_edges.get(name) {
+                        return Ok((*e, true));
+                    }
+                    let c = m.curves[cid.index()].clone();
+                    let (v0, v1) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
+                    let e = m.add_edge(Edge {
+                        curve: cid,
+                        t_start: a,
+                        t_end: b,
+                        start: v0,
+                        end: v1,
+                        step_id: None,
+                        pcurves: vec![],
+                    });
+                    shared_edges.insert(name.clone(), e);
+                    return Ok((e, true));
+                }
+                let (curve, a, b) = if let Some(uv) = &seg.uv {
+                    let (pc, a, b) = make_curve(uv, 1.0, where_)?;
+                    (
+                        Curve::OnSurface {
+                            surface: surface.clone(),
+                            pcurve: Box::new(pc),
+                        },
+                        a,
+                        b,
+                    )
+                } else {
+                    make_curve(seg.xyz.as_ref().unwrap(), scale, where_)?
+                };
+                let (v0, v1) = (vertex_at(m, curve.point(a)), vertex_at(m, curve.point(b)));
+                let cid = m.add_curve(curve);
+                let e = m.add_edge(Edge {
+                    curve: cid,
+                    t_start: a,
+                    t_end: b,
+                    start: v0,
+                    end: v1,
+                    step_id: None,
+                    pcurves: vec![],
+                });
+                Ok((e, true))
             };
-            let (v0, v1) = (vertex_at(m, curve.point(a)), vertex_at(m, curve.point(b)));
-            let cid = m.add_curve(curve);
-            let e = m.add_edge(Edge { curve: cid, t_start: a, t_end: b, start: v0, end: v1, step_id: None, pcurves: vec![] });
-            Ok((e, true))
-        };
         let mut raw = Vec::new();
         for (li, l) in p.trims.iter().enumerate() {
             let mut uses = Vec::new();
             for (si, seg) in l.iter().enumerate() {
-                uses.push(segment_edge(&mut m, seg, &format!("{what} trim {li} segment {si}"))?);
+                uses.push(segment_edge(
+                    &mut m,
+                    seg,
+                    &format!("{what} trim {li} segment {si}"),
+                )?);
             }
             orient_chain(&m, &mut uses).map_err(|e| format!("{what} trim {li}: {e}"))?;
             raw.push(RawLoop::Edges(uses));
@@ -288,7 +411,15 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         // flips the whole face.
         let fl = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
         // Orientation is normalised below, so warnings about it do not apply.
-        let (mut loops, warnings) = (fl.loops, fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops") && !w.contains("runs the same way")).collect::<Vec<_>>());
+        let (mut loops, warnings) = (
+            fl.loops,
+            fl.warnings
+                .into_iter()
+                .filter(|w| {
+                    !w.contains("disagrees with its loops") && !w.contains("runs the same way")
+                })
+                .collect::<Vec<_>>(),
+        );
         for (li, l) in loops.iter_mut().enumerate() {
             if (l.uv_area > 0.0) != (li == 0) {
                 *l = reverse_loop(l);
@@ -300,7 +431,11 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             }
         }
         for w in warnings {
-            m.warnings.push(Diagnostic { entity: Some(pi as u64), entity_type: Some("patch".into()), message: w });
+            m.warnings.push(Diagnostic {
+                entity: Some(pi as u64),
+                entity_type: Some("patch".into()),
+                message: w,
+            });
         }
         // Inside curves: edges sampled into (u, v), not part of any loop.
         let mut inside_curves = Vec::new();
@@ -310,7 +445,9 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             let ed = m.edges[e.index()].clone();
             let curve = m.curves[ed.curve.index()].clone();
             let n = curve.sample_count(ed.t_start, ed.t_end).max(16);
-            let mut ts: Vec<f64> = (0..=n).map(|i| ed.t_start + (ed.t_end - ed.t_start) * i as f64 / n as f64).collect();
+            let mut ts: Vec<f64> = (0..=n)
+                .map(|i| ed.t_start + (ed.t_end - ed.t_start) * i as f64 / n as f64)
+                .collect();
             if !fwd {
                 ts.reverse();
             }
@@ -321,21 +458,41 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                 hint = Some(q);
                 uv.push(q);
             }
-            let off = uv.iter().zip(&ts).map(|(q, t)| surface.point(q.x, q.y).distance(curve.point(*t))).fold(0.0, f64::max);
+            let off = uv
+                .iter()
+                .zip(&ts)
+                .map(|(q, t)| surface.point(q.x, q.y).distance(curve.point(*t)))
+                .fold(0.0, f64::max);
             if off > 1e3 * tol {
-                return Err(format!("{where_}: the curve is {off:.3e} mm off the patch surface"));
+                return Err(format!(
+                    "{where_}: the curve is {off:.3e} mm off the patch surface"
+                ));
             }
-            inside_curves.push(Coedge { kind: CoedgeKind::Edge { edge: e, forward: fwd }, uv, t: ts });
+            inside_curves.push(Coedge {
+                kind: CoedgeKind::Edge {
+                    edge: e,
+                    forward: fwd,
+                },
+                uv,
+                t: ts,
+            });
         }
         let mut inside_vertices = Vec::new();
         for (vi, v) in p.inside_vertices.iter().enumerate() {
             let where_ = format!("{what} inside vertex {vi}");
             let (uv, p3) = match v {
-                PointSpec::Uv(q) | PointSpec::Tagged { uv: Some(q), xyz: None } => {
+                PointSpec::Uv(q)
+                | PointSpec::Tagged {
+                    uv: Some(q),
+                    xyz: None,
+                } => {
                     let q = DVec2::from(*q);
                     (q, surface.point(q.x, q.y))
                 }
-                PointSpec::Tagged { uv: None, xyz: Some(x) } => {
+                PointSpec::Tagged {
+                    uv: None,
+                    xyz: Some(x),
+                } => {
                     let p3 = DVec3::from(*x) * scale;
                     (surface.project(p3, None), p3)
                 }
@@ -361,10 +518,23 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         });
         faces.push(FaceId(m.faces.len() as u32 - 1));
     }
-    m.shells.push(Shell { faces, closed: false, step_id: None });
+    m.shells.push(Shell {
+        faces,
+        closed: false,
+        step_id: None,
+    });
     let name = file.name.unwrap_or_else(|| "patches".into());
-    m.parts.push(Part { name: name.clone(), shells: vec![ShellId(0)], step_id: None });
-    m.bodies.push(Body { name, instance: None, part: PartId(0), placement: DAffine3::IDENTITY });
+    m.parts.push(Part {
+        name: name.clone(),
+        shells: vec![ShellId(0)],
+        step_id: None,
+    });
+    m.bodies.push(Body {
+        name,
+        instance: None,
+        part: PartId(0),
+        placement: DAffine3::IDENTITY,
+    });
     Ok(m)
 }
 
@@ -373,7 +543,11 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
 fn orient_chain(m: &Model, uses: &mut [(EdgeId, bool)]) -> Result<(), String> {
     let ends = |u: (EdgeId, bool)| {
         let e = &m.edges[u.0.index()];
-        if u.1 { (e.start, e.end) } else { (e.end, e.start) }
+        if u.1 {
+            (e.start, e.end)
+        } else {
+            (e.end, e.start)
+        }
     };
     for first in [true, false] {
         uses[0].1 = first;
@@ -384,7 +558,10 @@ fn orient_chain(m: &Model, uses: &mut [(EdgeId, bool)]) -> Result<(), String> {
                 uses[i].1 = !uses[i].1;
                 if ends(uses[i]).0 != prev_end {
                     if !first {
-                        return Err(format!("segment {i} does not start or end where segment {} ends", i - 1));
+                        return Err(format!(
+                            "segment {i} does not start or end where segment {} ends",
+                            i - 1
+                        ));
                     }
                     ok = false;
                     break;

@@ -36,13 +36,20 @@ pub fn uv_tolerance(_s: &Surface, coedges: &[Coedge]) -> f64 {
         lo = lo.min(*q);
         hi = hi.max(*q);
     }
-    let ext = if lo.x.is_finite() { (hi - lo).max_element() } else { 1.0 };
+    let ext = if lo.x.is_finite() {
+        (hi - lo).max_element()
+    } else {
+        1.0
+    };
     1e-5 * ext.max(1e-6)
 }
 
 fn signed_area(poly: &[DVec2]) -> f64 {
     let n = poly.len();
-    (0..n).map(|i| poly[i].perp_dot(poly[(i + 1) % n])).sum::<f64>() * 0.5
+    (0..n)
+        .map(|i| poly[i].perp_dot(poly[(i + 1) % n]))
+        .sum::<f64>()
+        * 0.5
 }
 
 /// Even-odd point-in-polygon test.
@@ -72,15 +79,25 @@ fn shift(c: &mut Coedge, dir: usize, by: f64) {
 /// The same use of an edge run the other way.
 pub fn reverse_coedge(c: &Coedge) -> Coedge {
     let kind = match c.kind {
-        CoedgeKind::Edge { edge, forward } => CoedgeKind::Edge { edge, forward: !forward },
+        CoedgeKind::Edge { edge, forward } => CoedgeKind::Edge {
+            edge,
+            forward: !forward,
+        },
         k => k,
     };
-    Coedge { kind, uv: c.uv.iter().rev().copied().collect(), t: c.t.iter().rev().copied().collect() }
+    Coedge {
+        kind,
+        uv: c.uv.iter().rev().copied().collect(),
+        t: c.t.iter().rev().copied().collect(),
+    }
 }
 
 /// The same loop run the other way.
 pub fn reverse_loop(l: &Loop) -> Loop {
-    Loop { coedges: l.coedges.iter().rev().map(reverse_coedge).collect(), uv_area: -l.uv_area }
+    Loop {
+        coedges: l.coedges.iter().rev().map(reverse_coedge).collect(),
+        uv_area: -l.uv_area,
+    }
 }
 
 /// Working state of one loop while it is being placed.
@@ -113,18 +130,31 @@ impl Builder<'_> {
         if !matches!(surf, Surface::Plane { .. }) {
             n = n.max(8);
         }
-        if matches!(surf, Surface::Nurbs(_) | Surface::Offset { .. } | Surface::Revolution { .. } | Surface::Extrusion { .. }) {
+        if matches!(
+            surf,
+            Surface::Nurbs(_)
+                | Surface::Offset { .. }
+                | Surface::Revolution { .. }
+                | Surface::Extrusion { .. }
+        ) {
             n = n.max(16);
         }
-        let pcurve = e.pcurves.iter().find(|(s, _)| *s == self.surface_id).map(|(_, c)| c.clone());
-        let mut ts: Vec<f64> = (0..=n).map(|i| e.t_start + (e.t_end - e.t_start) * i as f64 / n as f64).collect();
+        let pcurve = e
+            .pcurves
+            .iter()
+            .find(|(s, _)| *s == self.surface_id)
+            .map(|(_, c)| c.clone());
+        let mut ts: Vec<f64> = (0..=n)
+            .map(|i| e.t_start + (e.t_end - e.t_start) * i as f64 / n as f64)
+            .collect();
         if !forward {
             ts.reverse();
         }
         let [pu, pv] = surf.periods();
         let project = |t: f64, prev: Option<DVec2>| -> DVec2 {
             let p = curve.point(t);
-            let mut start = prev;
+            // A pole is no hint: one of its coordinates is arbitrary.
+            let mut start = prev.filter(|h| surf.degenerate_direction(h.x, h.y).is_none());
             if let Some(pc) = &pcurve {
                 let q = pc.point2(t);
                 if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
@@ -150,8 +180,8 @@ impl Builder<'_> {
             prev = Some(q);
         }
         // Refine where the (u, v) polygon strays from the curve: the midpoint of a segment,
-        // mapped to the surface, must lie within 1/400 of the chord of the curve's midpoint, so
-        // that the polygon bounds the face's area to about 1e-4 (containment tests and areas
+        // mapped to the surface, must lie within 1/200 of the chord of the curve's midpoint, so
+        // that the polygon bounds the face's area to a few 1e-4 (containment tests and areas
         // depend on it).
         for _ in 0..6 {
             let mut refined = false;
@@ -161,9 +191,24 @@ impl Builder<'_> {
                 let (a, b) = (curve.point(ts[i]), curve.point(ts[i + 1]));
                 let mid = uv[i].lerp(uv[i + 1], 0.5);
                 let dev = surf.point(mid.x, mid.y).distance(curve.point(tm));
-                if dev > 2.5e-3 * a.distance(b) + 1e-9 * self.geo_tol.max(1.0) && a.distance(b) > 1e-3 * self.geo_tol {
+                if dev > 5e-3 * a.distance(b) + 1e-9 * self.geo_tol.max(1.0)
+                    && a.distance(b) > 1e-3 * self.geo_tol
+                {
                     t2.push(tm);
-                    uv2.push(project(tm, Some(uv[i])));
+                    let hint = if surf.degenerate_direction(uv[i].x, uv[i].y).is_some() {
+                        uv[i + 1]
+                    } else {
+                        uv[i]
+                    };
+                    let mut q = project(tm, Some(hint));
+                    // Keep the midpoint in the copy of the domain of its left neighbour.
+                    if let Some(per) = pu {
+                        q.x = unwrap_near(q.x, uv[i].x, per);
+                    }
+                    if let Some(per) = pv {
+                        q.y = unwrap_near(q.y, uv[i].y, per);
+                    }
+                    uv2.push(q);
                     refined = true;
                 }
                 t2.push(ts[i + 1]);
@@ -179,7 +224,11 @@ impl Builder<'_> {
         let m = uv.len();
         for i in 0..m {
             if let Some(d) = surf.degenerate_direction(uv[i].x, uv[i].y) {
-                let nb = if i + 1 < m && surf.degenerate_direction(uv[i + 1].x, uv[i + 1].y).is_none() {
+                let nb = if i + 1 < m
+                    && surf
+                        .degenerate_direction(uv[i + 1].x, uv[i + 1].y)
+                        .is_none()
+                {
                     Some(i + 1)
                 } else if i > 0 {
                     Some(i - 1)
@@ -191,7 +240,11 @@ impl Builder<'_> {
                 }
             }
         }
-        Coedge { kind: CoedgeKind::Edge { edge, forward }, uv, t: ts }
+        Coedge {
+            kind: CoedgeKind::Edge { edge, forward },
+            uv,
+            t: ts,
+        }
     }
 
     fn add_vertex_near(&mut self, p: DVec3) -> VertexId {
@@ -200,15 +253,32 @@ impl Builder<'_> {
 
     /// A synthetic edge along the straight (u, v) segment a -> b of this face's surface.
     fn add_uv_edge(&mut self, a: DVec2, b: DVec2, va: VertexId, vb: VertexId) -> EdgeId {
-        let line = Curve::Line { origin: a.extend(0.0), dir: (b - a).extend(0.0) };
-        let curve = self.model.add_curve(Curve::OnSurface { surface: self.surface.clone(), pcurve: Box::new(line) });
-        self.model.add_edge(Edge { curve, t_start: 0.0, t_end: 1.0, start: va, end: vb, step_id: None, pcurves: vec![] })
+        let line = Curve::Line {
+            origin: a.extend(0.0),
+            dir: (b - a).extend(0.0),
+        };
+        let curve = self.model.add_curve(Curve::OnSurface {
+            surface: self.surface.clone(),
+            pcurve: Box::new(line),
+        });
+        self.model.add_edge(Edge {
+            curve,
+            t_start: 0.0,
+            t_end: 1.0,
+            start: va,
+            end: vb,
+            step_id: None,
+            pcurves: vec![],
+        })
     }
 
     fn straight_coedge(&self, edge: EdgeId, forward: bool, a: DVec2, b: DVec2) -> Coedge {
         let n = 8;
         let mut c = Coedge {
-            kind: CoedgeKind::Edge { edge, forward: true },
+            kind: CoedgeKind::Edge {
+                edge,
+                forward: true,
+            },
             uv: (0..=n).map(|i| a.lerp(b, i as f64 / n as f64)).collect(),
             t: (0..=n).map(|i| i as f64 / n as f64).collect(),
         };
@@ -220,7 +290,11 @@ impl Builder<'_> {
     }
 
     fn pole_coedge(&self, v: VertexId, a: DVec2, b: DVec2) -> Coedge {
-        Coedge { kind: CoedgeKind::Pole { vertex: v }, uv: vec![a, b], t: vec![] }
+        Coedge {
+            kind: CoedgeKind::Pole { vertex: v },
+            uv: vec![a, b],
+            t: vec![],
+        }
     }
 
     fn is_pole(&self, q: DVec2) -> Option<usize> {
@@ -234,7 +308,10 @@ impl Builder<'_> {
         let [ru, rv] = s.natural_range();
         let [pu, pv] = s.periods();
         let (u0, v0) = match corner {
-            Some((_, q)) => (if pu.is_some() { q.x } else { ru.0 }, if pv.is_some() { q.y } else { rv.0 }),
+            Some((_, q)) => (
+                if pu.is_some() { q.x } else { ru.0 },
+                if pv.is_some() { q.y } else { rv.0 },
+            ),
             None => (ru.0, rv.0),
         };
         let u1 = u0 + pu.unwrap_or(ru.1 - ru.0);
@@ -242,7 +319,12 @@ impl Builder<'_> {
         if ![u0, u1, v0, v1].iter().all(|x| x.is_finite()) {
             return Err("the face has no boundary and its surface is unbounded".into());
         }
-        let corners = [DVec2::new(u0, v0), DVec2::new(u1, v0), DVec2::new(u1, v1), DVec2::new(u0, v1)];
+        let corners = [
+            DVec2::new(u0, v0),
+            DVec2::new(u1, v0),
+            DVec2::new(u1, v1),
+            DVec2::new(u0, v1),
+        ];
         // Corner vertices, merged where they coincide in 3D (periodic sides, poles).
         let mut verts: Vec<VertexId> = Vec::new();
         for (i, q) in corners.iter().enumerate() {
@@ -275,8 +357,17 @@ impl Builder<'_> {
                 Some(e) => {
                     // The twin was made running (its a -> b); this side runs the other way,
                     // shifted by one period.
-                    let mut c = reverse_coedge(&self.straight_coedge(e, true, corners[(side + 2) % 4], corners[(side + 3) % 4]));
-                    let (dir, by) = if side == 2 { (1, v1 - v0) } else { (0, u0 - u1) };
+                    let mut c = reverse_coedge(&self.straight_coedge(
+                        e,
+                        true,
+                        corners[(side + 2) % 4],
+                        corners[(side + 3) % 4],
+                    ));
+                    let (dir, by) = if side == 2 {
+                        (1, v1 - v0)
+                    } else {
+                        (0, u0 - u1)
+                    };
                     shift(&mut c, dir, by);
                     coedges.push(c);
                 }
@@ -287,7 +378,10 @@ impl Builder<'_> {
                 }
             }
         }
-        let mut l = Loop { coedges, uv_area: 0.0 };
+        let mut l = Loop {
+            coedges,
+            uv_area: 0.0,
+        };
         if self.sense < 0.0 {
             l.coedges = l.coedges.iter().rev().map(reverse_coedge).collect();
         }
@@ -309,10 +403,21 @@ pub struct FaceLoops {
 }
 
 /// Builds a face's loops in (u, v); see the module contract.
-pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bool, raw: &[RawLoop]) -> Result<FaceLoops, String> {
+pub fn build_face_loops(
+    model: &mut Model,
+    surface_id: SurfaceId,
+    same_sense: bool,
+    raw: &[RawLoop],
+) -> Result<FaceLoops, String> {
     let surface = model.surfaces[surface_id.index()].clone();
     let geo_tol = (100.0 * model.tolerance).max(1e-6 * model.size()).max(1e-5);
-    let mut b = Builder { model, surface_id, surface: surface.clone(), sense: if same_sense { 1.0 } else { -1.0 }, geo_tol };
+    let mut b = Builder {
+        model,
+        surface_id,
+        surface: surface.clone(),
+        sense: if same_sense { 1.0 } else { -1.0 },
+        geo_tol,
+    };
     let mut warnings = Vec::new();
     let periods = surface.periods();
 
@@ -333,13 +438,21 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
                     let ed = &b.model.edges[e.index()];
                     starts.push(if fwd { ed.start } else { ed.end });
                 }
-                works.push(Work { coedges, starts, pole: None });
+                works.push(Work {
+                    coedges,
+                    starts,
+                    pole: None,
+                });
             }
             RawLoop::Vertex(v) => {
                 let p = b.vertex_point(*v);
                 let q = surface.project(p, None);
                 if b.is_pole(q).is_some() {
-                    works.push(Work { coedges: vec![], starts: vec![*v], pole: Some(*v) });
+                    works.push(Work {
+                        coedges: vec![],
+                        starts: vec![*v],
+                        pole: Some(*v),
+                    });
                 } else {
                     natural_corner = Some(Some((*v, q)));
                 }
@@ -348,7 +461,11 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
     }
     if works.iter().all(|w| w.coedges.is_empty()) {
         let l = b.natural_bounds(natural_corner.flatten())?;
-        return Ok(FaceLoops { loops: vec![l], same_sense, warnings });
+        return Ok(FaceLoops {
+            loops: vec![l],
+            same_sense,
+            warnings,
+        });
     }
     if natural_corner.is_some() {
         warnings.push("a vertex loop off any pole was ignored (the face has other loops)".into());
@@ -373,7 +490,11 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
         for w in &works {
             for c in &w.coedges {
                 if let CoedgeKind::Edge { edge, .. } = c.kind {
-                    let (lo, hi) = c.uv.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), q| (a.min(q[dir]), z.max(q[dir])));
+                    let (lo, hi) =
+                        c.uv.iter()
+                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), q| {
+                                (a.min(q[dir]), z.max(q[dir]))
+                            });
                     if use_count[&edge] >= 2 && hi - lo < seam_tol.max(1e-9) && seam.is_none() {
                         seam = Some(crate::geom::wrap(lo, range_start, per));
                     }
@@ -396,7 +517,11 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
                         if c.uv.iter().all(|q| near_seam(q[dir])) {
                             let travel = c.uv.last().unwrap()[other] - c.uv[0][other];
                             let s = b.sense * attempt;
-                            let high = if dir == 0 { s * travel > 0.0 } else { s * travel < 0.0 };
+                            let high = if dir == 0 {
+                                s * travel > 0.0
+                            } else {
+                                s * travel < 0.0
+                            };
                             let target = if high { c0 + per } else { c0 };
                             let by = target - c.uv[0][dir];
                             shift(c, dir, by);
@@ -410,13 +535,19 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
                 let closes = works.iter().all(|w| {
                     let n = w.coedges.len();
                     (0..n).all(|i| {
-                        let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[(i + 1) % n].uv[0]);
+                        let (a, z) = (
+                            *w.coedges[i].uv.last().unwrap(),
+                            w.coedges[(i + 1) % n].uv[0],
+                        );
                         (a[dir] - z[dir]).abs() < 0.25 * per || collapses(&surface, a, z, b.geo_tol)
                     })
                 });
                 if closes {
                     if attempt < 0.0 {
-                        warnings.push("seam uses run against the face sense; placed where the loop closes".into());
+                        warnings.push(
+                            "seam uses run against the face sense; placed where the loop closes"
+                                .into(),
+                        );
                     }
                     break;
                 }
@@ -430,7 +561,8 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
                 winding.push(0);
                 continue;
             }
-            let first_mean = w.coedges[0].uv.iter().map(|q| q[dir]).sum::<f64>() / w.coedges[0].uv.len() as f64;
+            let first_mean =
+                w.coedges[0].uv.iter().map(|q| q[dir]).sum::<f64>() / w.coedges[0].uv.len() as f64;
             let by = crate::geom::wrap(first_mean, range_start, per) - first_mean;
             shift(&mut w.coedges[0], dir, by);
             for i in 1..w.coedges.len() {
@@ -443,21 +575,37 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
             // differ otherwise closes through a pole (step 3 inserts that segment).
             let total = w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
             let k = (total / per).round();
-            winding.push(if (total - k * per).abs() < 1e-6 * per { k as i64 } else { 0 });
+            winding.push(if (total - k * per).abs() < 1e-6 * per {
+                k as i64
+            } else {
+                0
+            });
         }
         let winders: Vec<usize> = (0..works.len()).filter(|&i| winding[i] != 0).collect();
         if winders.is_empty() {
             continue;
         }
-        let poles: Vec<usize> = (0..works.len()).filter(|&i| works[i].pole.is_some()).collect();
+        let poles: Vec<usize> = (0..works.len())
+            .filter(|&i| works[i].pole.is_some())
+            .collect();
         match (winders.len(), poles.len()) {
-            (2, _) if winding[winders[0]] == -winding[winders[1]] && winding[winders[0]].abs() == 1 => {
+            (2, _)
+                if winding[winders[0]] == -winding[winders[1]]
+                    && winding[winders[0]].abs() == 1 =>
+            {
                 join_two(&mut b, &mut works, winders[0], winders[1], dir, per)?;
             }
             (1, 1) if winding[winders[0]].abs() == 1 => {
                 let pole_v = works[poles[0]].pole.unwrap();
                 let pq = surface.project(b.vertex_point(pole_v), None);
-                close_to_boundary(&mut b, &mut works, winders[0], dir, per, Some((pole_v, pq[other])))?;
+                close_to_boundary(
+                    &mut b,
+                    &mut works,
+                    winders[0],
+                    dir,
+                    per,
+                    Some((pole_v, pq[other])),
+                )?;
                 works.remove(poles[0]);
             }
             (1, 0) if winding[winders[0]].abs() == 1 => {
@@ -482,7 +630,10 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
             let n = w.coedges.len();
             let junctions: Vec<usize> = (0..n)
                 .filter(|&i| {
-                    let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[(i + 1) % n].uv[0]);
+                    let (a, z) = (
+                        *w.coedges[i].uv.last().unwrap(),
+                        w.coedges[(i + 1) % n].uv[0],
+                    );
                     a.distance(z) > 1e-9 && collapses(&surface, a, z, b.geo_tol)
                 })
                 .collect();
@@ -492,7 +643,11 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
             for dir in 0..2 {
                 let Some(per) = periods[dir] else { continue };
                 for sign in [1.0, -1.0] {
-                    let mut trial = Work { coedges: w.coedges.clone(), starts: w.starts.clone(), pole: None };
+                    let mut trial = Work {
+                        coedges: w.coedges.clone(),
+                        starts: w.starts.clone(),
+                        pole: None,
+                    };
                     for c in &mut trial.coedges[junctions[0] + 1..=junctions[1]] {
                         shift(c, dir, sign * per);
                     }
@@ -521,7 +676,10 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
                     let v = w.starts[(i + 1) % n];
                     out.push(b.pole_coedge(v, a, z));
                 } else {
-                    warnings.push(format!("loop does not close in (u,v): gap {:.3e} after coedge {i}", a.distance(z)));
+                    warnings.push(format!(
+                        "loop does not close in (u,v): gap {:.3e} after coedge {i}",
+                        a.distance(z)
+                    ));
                 }
             }
         }
@@ -531,12 +689,18 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
         for i in 0..m {
             let end = *out[i].uv.last().unwrap();
             let next = &mut out[(i + 1) % m];
-            let close3 = surface.point(end.x, end.y).distance(surface.point(next.uv[0].x, next.uv[0].y)) < b.geo_tol;
+            let close3 = surface
+                .point(end.x, end.y)
+                .distance(surface.point(next.uv[0].x, next.uv[0].y))
+                < b.geo_tol;
             if next.uv[0].distance(end) <= tol || (close3 && next.uv[0].distance(end) < 1e3 * tol) {
                 next.uv[0] = end;
             }
         }
-        let mut l = Loop { coedges: out, uv_area: 0.0 };
+        let mut l = Loop {
+            coedges: out,
+            uv_area: 0.0,
+        };
         l.uv_area = signed_area(&l.polygon());
         loops.push(l);
     }
@@ -570,14 +734,26 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
         for (li, l) in loops.iter().enumerate().skip(1) {
             // A hole may touch the outer loop: judge by most of its points, not one.
             let poly = l.polygon();
-            let inside_with = |off: DVec2| poly.iter().filter(|q| point_in_polygon(**q + off, &outer_poly)).count() * 2 > poly.len();
+            let step = (poly.len() / 15).max(1);
+            let probes: Vec<DVec2> = poly.iter().step_by(step).copied().collect();
+            let inside_with = |off: DVec2| {
+                probes
+                    .iter()
+                    .filter(|q| point_in_polygon(**q + off, &outer_poly))
+                    .count()
+                    * 2
+                    > probes.len()
+            };
             if inside_with(DVec2::ZERO) {
                 continue;
             }
             let mut fixed = None;
             'search: for ku in -1i32..=1 {
                 for kv in -1i32..=1 {
-                    let off = DVec2::new(ku as f64 * periods[0].unwrap_or(0.0), kv as f64 * periods[1].unwrap_or(0.0));
+                    let off = DVec2::new(
+                        ku as f64 * periods[0].unwrap_or(0.0),
+                        kv as f64 * periods[1].unwrap_or(0.0),
+                    );
                     if off != DVec2::ZERO && inside_with(off) {
                         fixed = Some(off);
                         break 'search;
@@ -586,7 +762,9 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
             }
             match fixed {
                 Some(off) => moved.push((li, off)),
-                None => warnings.push(format!("hole loop {li} lies outside the outer loop in (u,v)")),
+                None => warnings.push(format!(
+                    "hole loop {li} lies outside the outer loop in (u,v)"
+                )),
             }
         }
         for (li, off) in moved {
@@ -602,12 +780,20 @@ pub fn build_face_loops(model: &mut Model, surface_id: SurfaceId, same_sense: bo
             }
         }
     }
-    Ok(FaceLoops { loops, same_sense, warnings })
+    Ok(FaceLoops {
+        loops,
+        same_sense,
+        warnings,
+    })
 }
 
 /// Signed (u, v) area of a loop being placed, closing each gap with a straight segment.
 fn work_area(w: &Work) -> f64 {
-    let poly: Vec<DVec2> = w.coedges.iter().flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied()).collect();
+    let poly: Vec<DVec2> = w
+        .coedges
+        .iter()
+        .flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied())
+        .collect();
     signed_area(&poly)
 }
 
@@ -634,7 +820,14 @@ fn rotate(w: &mut Work, k: usize, dir: usize, per: f64) {
 
 /// Joins two loops that wind in opposite senses around periodic direction `dir` with a
 /// synthetic cut edge between a vertex of each (the pair closest in `dir`).
-fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: usize, per: f64) -> Result<(), String> {
+fn join_two(
+    b: &mut Builder,
+    works: &mut Vec<Work>,
+    ia: usize,
+    ib: usize,
+    dir: usize,
+    per: f64,
+) -> Result<(), String> {
     let mut best = (f64::INFINITY, 0, 0);
     for i in 0..works[ia].coedges.len() {
         for j in 0..works[ib].coedges.len() {
@@ -685,7 +878,10 @@ fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: u
         coedges.push(b.straight_coedge(EdgeId(u32::MAX), true, a_end, b_start));
         coedges.extend(bb);
         coedges.push(b.straight_coedge(EdgeId(u32::MAX), false, a_start, b_end));
-        let poly: Vec<DVec2> = coedges.iter().flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied()).collect();
+        let poly: Vec<DVec2> = coedges
+            .iter()
+            .flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied())
+            .collect();
         if chosen.is_none() || signed_area(&poly) * b.sense > 0.0 {
             let right_way = signed_area(&poly) * b.sense > 0.0;
             chosen = Some(coedges);
@@ -697,7 +893,10 @@ fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: u
     let mut coedges = chosen.unwrap();
     // Now make the cut a real edge: from A's end to B's start in this copy of the domain.
     let n = coedges.len();
-    let (cut_a, cut_b) = (coedges[wa.coedges.len()].uv[0], *coedges[wa.coedges.len()].uv.last().unwrap());
+    let (cut_a, cut_b) = (
+        coedges[wa.coedges.len()].uv[0],
+        *coedges[wa.coedges.len()].uv.last().unwrap(),
+    );
     let cut = b.add_uv_edge(cut_a, cut_b, va, vb);
     for k in [wa.coedges.len(), n - 1] {
         if let CoedgeKind::Edge { forward, .. } = coedges[k].kind {
@@ -708,7 +907,11 @@ fn join_two(b: &mut Builder, works: &mut Vec<Work>, ia: usize, ib: usize, dir: u
     starts.push(va);
     starts.extend(wb.starts);
     starts.push(vb);
-    works.push(Work { coedges, starts, pole: None });
+    works.push(Work {
+        coedges,
+        starts,
+        pole: None,
+    });
     Ok(())
 }
 
@@ -729,7 +932,11 @@ fn close_to_boundary(
     let a_end = *w.coedges.last().unwrap().uv.last().unwrap();
     let travel = a_end[dir] - a_start[dir];
     // Interior lies left of travel (right when the face is reversed).
-    let toward_high = if dir == 0 { b.sense * travel > 0.0 } else { b.sense * travel < 0.0 };
+    let toward_high = if dir == 0 {
+        b.sense * travel > 0.0
+    } else {
+        b.sense * travel < 0.0
+    };
     let [ru, rv] = b.surface.natural_range();
     let range = if other == 0 { ru } else { rv };
     let bound = match pole {

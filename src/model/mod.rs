@@ -224,22 +224,33 @@ impl Model {
 
     /// Faces of a part, in order.
     pub fn part_faces(&self, part: PartId) -> impl Iterator<Item = FaceId> + '_ {
-        self.parts[part.index()].shells.iter().flat_map(|s| self.shells[s.index()].faces.iter().copied())
+        self.parts[part.index()]
+            .shells
+            .iter()
+            .flat_map(|s| self.shells[s.index()].faces.iter().copied())
     }
 
     /// Faces counted per placed instance, as OpenCASCADE counts them for assemblies.
     pub fn placed_face_count(&self) -> usize {
-        self.bodies.iter().map(|b| self.part_faces(b.part).count()).sum()
+        self.bodies
+            .iter()
+            .map(|b| self.part_faces(b.part).count())
+            .sum()
     }
 
     pub fn faces_by_kind(&self) -> Vec<(SurfaceKind, usize)> {
         let mut counts = std::collections::BTreeMap::new();
         for b in &self.bodies {
             for f in self.part_faces(b.part) {
-                *counts.entry(self.surface(&self.faces[f.index()]).kind()).or_insert(0) += 1;
+                *counts
+                    .entry(self.surface(&self.faces[f.index()]).kind())
+                    .or_insert(0) += 1;
             }
         }
-        SurfaceKind::ALL.iter().map(|k| (*k, counts.get(k).copied().unwrap_or(0))).collect()
+        SurfaceKind::ALL
+            .iter()
+            .map(|k| (*k, counts.get(k).copied().unwrap_or(0)))
+            .collect()
     }
 
     /// Area of a face in mm^2 by midpoint quadrature of |S_u x S_v| over an n x n grid of
@@ -247,7 +258,9 @@ impl Model {
     /// holes. An independent check of the loops: a wrong seam or pole shows up as a wrong area.
     pub fn approximate_area(&self, face: FaceId, n: usize) -> f64 {
         let f = &self.faces[face.index()];
-        let Some(outer) = f.loops.first() else { return 0.0 };
+        let Some(outer) = f.loops.first() else {
+            return 0.0;
+        };
         let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
         for q in outer.polygon() {
@@ -260,7 +273,8 @@ impl Model {
         for i in 0..n {
             for j in 0..n {
                 let q = lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
-                let inside = loops::point_in_polygon(q, &polys[0]) && !polys[1..].iter().any(|h| loops::point_in_polygon(q, h));
+                let inside = loops::point_in_polygon(q, &polys[0])
+                    && !polys[1..].iter().any(|h| loops::point_in_polygon(q, h));
                 if inside {
                     let d = s.derivs(q.x, q.y);
                     area += d.su.cross(d.sv).length() * cell.x * cell.y;
@@ -277,7 +291,11 @@ impl Model {
             lo = lo.min(v.point);
             hi = hi.max(v.point);
         }
-        if lo.x.is_finite() { (hi - lo).length() } else { 0.0 }
+        if lo.x.is_finite() {
+            (hi - lo).length()
+        } else {
+            0.0
+        }
     }
 
     /// The model's invariants. Returns every violation found (empty when valid):
@@ -310,7 +328,10 @@ impl Model {
             for (t, v) in [(e.t_start, e.start), (e.t_end, e.end)] {
                 let d = c.point(t).distance(self.vertices[v.index()].point);
                 if !(d <= geo_tol) {
-                    bad.push(format!("edge {i}{}: curve misses its vertex by {d:.3e} mm", step_ref(e.step_id)));
+                    bad.push(format!(
+                        "edge {i}{}: curve misses its vertex by {d:.3e} mm",
+                        step_ref(e.step_id)
+                    ));
                 }
             }
         }
@@ -338,13 +359,18 @@ impl Model {
                 let uv_tol = loops::uv_tolerance(s, &l.coedges);
                 for (ci, c) in l.coedges.iter().enumerate() {
                     if c.uv.is_empty() || c.uv.iter().any(|q| !q.is_finite()) {
-                        bad.push(format!("{name} loop {li} coedge {ci} has no or non-finite (u,v)"));
+                        bad.push(format!(
+                            "{name} loop {li} coedge {ci} has no or non-finite (u,v)"
+                        ));
                         continue;
                     }
                     let next = &l.coedges[(ci + 1) % l.coedges.len()];
                     if let (Some(a), Some(b)) = (c.uv.last(), next.uv.first()) {
                         if a.distance(*b) > uv_tol {
-                            bad.push(format!("{name} loop {li} is open in (u,v) after coedge {ci}: gap {:.3e}", a.distance(*b)));
+                            bad.push(format!(
+                                "{name} loop {li} is open in (u,v) after coedge {ci}: gap {:.3e}",
+                                a.distance(*b)
+                            ));
                         }
                     }
                     if let CoedgeKind::Edge { edge, forward } = c.kind {
@@ -363,14 +389,19 @@ impl Model {
                         }
                         let b = if forward { e.end } else { e.start };
                         let next_start = match next.kind {
-                            CoedgeKind::Edge { edge: n, forward: nf } => {
+                            CoedgeKind::Edge {
+                                edge: n,
+                                forward: nf,
+                            } => {
                                 let ne = &self.edges[n.index()];
                                 Some(if nf { ne.start } else { ne.end })
                             }
                             CoedgeKind::Pole { vertex } => Some(vertex),
                         };
                         if let Some(ns) = next_start {
-                            let d = self.vertices[b.index()].point.distance(self.vertices[ns.index()].point);
+                            let d = self.vertices[b.index()]
+                                .point
+                                .distance(self.vertices[ns.index()].point);
                             if !(d <= geo_tol) {
                                 bad.push(format!("{name} loop {li} is open in 3D after edge {}{}: gap {d:.3e} mm", edge.0, step_ref(e.step_id)));
                             }
@@ -401,7 +432,11 @@ impl Model {
                     }
                 }
             }
-            let mut unpaired: Vec<_> = uses.iter().filter(|(_, (a, b))| !(*a == 1 && *b == 1)).map(|(e, u)| (*e, *u)).collect();
+            let mut unpaired: Vec<_> = uses
+                .iter()
+                .filter(|(_, (a, b))| !(*a == 1 && *b == 1))
+                .map(|(e, u)| (*e, *u))
+                .collect();
             unpaired.sort();
             if !unpaired.is_empty() {
                 let (e, (a, b)) = unpaired[0];

@@ -20,7 +20,10 @@ pub fn corpus() -> Option<PathBuf> {
 }
 
 pub fn bubblemesh(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bubblemesh")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_bubblemesh"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 /// `bubblemesh info --json` on the inputs: (exit code, parsed reports, stderr).
@@ -30,8 +33,13 @@ pub fn info_json(inputs: &[&Path]) -> (i32, Vec<serde_json::Value>, String) {
     let refs: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let out = bubblemesh(&refs);
     let stdout = String::from_utf8(out.stdout).expect("utf-8 output");
-    let reports: Vec<serde_json::Value> = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("info --json is not JSON ({e}): {stdout}"));
-    (out.status.code().unwrap_or(-1), reports, String::from_utf8_lossy(&out.stderr).into_owned())
+    let reports: Vec<serde_json::Value> = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("info --json is not JSON ({e}): {stdout}"));
+    (
+        out.status.code().unwrap_or(-1),
+        reports,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// Rows of a tab-separated manifest, keyed by the `name` column.
@@ -42,10 +50,24 @@ pub fn read_tsv(path: &Path) -> HashMap<String, HashMap<String, String>> {
     lines
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
-            let row: HashMap<String, String> = header.iter().zip(l.split('\t')).map(|(k, v)| (k.to_string(), v.to_string())).collect();
+            let row: HashMap<String, String> = header
+                .iter()
+                .zip(l.split('\t'))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
             (row["name"].clone(), row)
         })
         .collect()
 }
 
-pub const SURFACE_KINDS: [&str; 9] = ["plane", "cylinder", "cone", "sphere", "torus", "bspline", "revolution", "extrusion", "offset"];
+pub const SURFACE_KINDS: [&str; 9] = [
+    "plane",
+    "cylinder",
+    "cone",
+    "sphere",
+    "torus",
+    "bspline",
+    "revolution",
+    "extrusion",
+    "offset",
+];

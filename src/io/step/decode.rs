@@ -22,7 +22,11 @@ use std::sync::Arc;
 type R<T> = Result<T, Diagnostic>;
 
 fn diag(e: &RawEntity, msg: impl Into<String>) -> Diagnostic {
-    Diagnostic { entity: Some(e.id), entity_type: Some(e.type_name()), message: msg.into() }
+    Diagnostic {
+        entity: Some(e.id),
+        entity_type: Some(e.type_name()),
+        message: msg.into(),
+    }
 }
 
 /// Types counted as faces in the file text (for the never-drop accounting).
@@ -56,7 +60,8 @@ impl<'f> Decoder<'f> {
 
     /// Parameters of the (first matching) part `name`, or of a simple instance.
     fn args(&self, e: &'f RawEntity, name: &str) -> R<&'f [Param]> {
-        e.part(name).ok_or_else(|| diag(e, format!("expected {name}")))
+        e.part(name)
+            .ok_or_else(|| diag(e, format!("expected {name}")))
     }
 
     /// Parameters of part `name` laid out as in a simple instance: in a complex instance a
@@ -65,7 +70,11 @@ impl<'f> Decoder<'f> {
     fn geo_args(&self, e: &'f RawEntity, name: &str) -> R<Cow<'f, [Param]>> {
         let a = self.args(e, name)?;
         if e.parts.len() > 1 && e.has("REPRESENTATION_ITEM") {
-            let label = e.part("REPRESENTATION_ITEM").and_then(|r| r.first()).cloned().unwrap_or(Param::Str(String::new()));
+            let label = e
+                .part("REPRESENTATION_ITEM")
+                .and_then(|r| r.first())
+                .cloned()
+                .unwrap_or(Param::Str(String::new()));
             let mut v = Vec::with_capacity(a.len() + 1);
             v.push(label);
             v.extend_from_slice(a);
@@ -75,12 +84,15 @@ impl<'f> Decoder<'f> {
     }
 
     fn arg<'a>(&self, e: &RawEntity, a: &'a [Param], i: usize) -> R<&'a Param> {
-        a.get(i).ok_or_else(|| diag(e, format!("too few parameters (wanted #{})", i + 1)))
+        a.get(i)
+            .ok_or_else(|| diag(e, format!("too few parameters (wanted #{})", i + 1)))
     }
 
     fn real(&self, e: &RawEntity, a: &[Param], i: usize) -> R<f64> {
         let p = self.arg(e, a, i)?;
-        p.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, format!("parameter {} is not a number", i + 1)))
+        p.as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| diag(e, format!("parameter {} is not a number", i + 1)))
     }
 
     fn int(&self, e: &RawEntity, a: &[Param], i: usize) -> R<i64> {
@@ -92,22 +104,31 @@ impl<'f> Decoder<'f> {
     }
 
     fn rf(&self, e: &RawEntity, a: &[Param], i: usize) -> R<u64> {
-        self.arg(e, a, i)?.as_ref().ok_or_else(|| diag(e, format!("parameter {} is not a reference", i + 1)))
+        self.arg(e, a, i)?
+            .as_ref()
+            .ok_or_else(|| diag(e, format!("parameter {} is not a reference", i + 1)))
     }
 
     fn list<'a>(&self, e: &RawEntity, a: &'a [Param], i: usize) -> R<&'a [Param]> {
-        self.arg(e, a, i)?.as_list().ok_or_else(|| diag(e, format!("parameter {} is not a list", i + 1)))
+        self.arg(e, a, i)?
+            .as_list()
+            .ok_or_else(|| diag(e, format!("parameter {} is not a list", i + 1)))
     }
 
     fn refs(&self, e: &RawEntity, a: &[Param], i: usize) -> R<Vec<u64>> {
         self.list(e, a, i)?
             .iter()
-            .map(|p| p.as_ref().ok_or_else(|| diag(e, format!("parameter {} holds a non-reference", i + 1))))
+            .map(|p| {
+                p.as_ref()
+                    .ok_or_else(|| diag(e, format!("parameter {} holds a non-reference", i + 1)))
+            })
             .collect()
     }
 
     fn boolean(&self, e: &RawEntity, a: &[Param], i: usize) -> R<bool> {
-        self.arg(e, a, i)?.as_bool().ok_or_else(|| diag(e, format!("parameter {} is not .T. or .F.", i + 1)))
+        self.arg(e, a, i)?
+            .as_bool()
+            .ok_or_else(|| diag(e, format!("parameter {} is not .T. or .F.", i + 1)))
     }
 
     // ---- points, directions, placements -------------------------------------------------
@@ -122,7 +143,10 @@ impl<'f> Decoder<'f> {
             return Err(diag(e, "a point needs 1 to 3 coordinates"));
         }
         for (k, x) in c.iter().enumerate() {
-            v[k] = x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, "coordinate is not a number"))?;
+            v[k] = x
+                .as_f64()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| diag(e, "coordinate is not a number"))?;
         }
         let p = DVec3::from(v);
         Ok(if length { p * self.scale } else { p })
@@ -134,7 +158,10 @@ impl<'f> Decoder<'f> {
         let c = self.list(e, a, 1)?;
         let mut v = [0.0; 3];
         for (k, x) in c.iter().take(3).enumerate() {
-            v[k] = x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| diag(e, "ratio is not a number"))?;
+            v[k] = x
+                .as_f64()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| diag(e, "ratio is not a number"))?;
         }
         let d = DVec3::from(v);
         if d.length() < 1e-300 {
@@ -186,7 +213,17 @@ impl<'f> Decoder<'f> {
             (a, e.part("B_SPLINE_CURVE_WITH_KNOTS").map(|k| (k, 0usize)))
         } else if let Some(a) = e.part("B_SPLINE_CURVE_WITH_KNOTS") {
             (&a[1..], Some((a, 6usize)))
-        } else if let Some(a) = e.parts.iter().find(|(n, _)| matches!(n.as_str(), "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE")).map(|p| p.1.as_slice()) {
+        } else if let Some(a) = e
+            .parts
+            .iter()
+            .find(|(n, _)| {
+                matches!(
+                    n.as_str(),
+                    "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE"
+                )
+            })
+            .map(|p| p.1.as_slice())
+        {
             (&a[1..], None)
         } else {
             return Err(diag(e, "not a B-spline curve"));
@@ -197,12 +234,28 @@ impl<'f> Decoder<'f> {
             return Err(diag(e, format!("degree {degree} is out of range")));
         }
         let degree = degree as usize;
-        let pts: Vec<DVec3> = self.refs(e, base, 1)?.iter().map(|&r| self.point(r, length)).collect::<R<_>>()?;
+        let pts: Vec<DVec3> = self
+            .refs(e, base, 1)?
+            .iter()
+            .map(|&r| self.point(r, length))
+            .collect::<R<_>>()?;
         let n = pts.len();
         let knots = match knots_part {
             Some((k, off)) => {
-                let mults: Vec<i64> = self.list(e, k, off)?.iter().map(|m| m.as_f64().map(|x| x as i64).ok_or_else(|| diag(e, "bad multiplicity"))).collect::<R<_>>()?;
-                let vals: Vec<f64> = self.list(e, k, off + 1)?.iter().map(|m| m.as_f64().ok_or_else(|| diag(e, "bad knot"))).collect::<R<_>>()?;
+                let mults: Vec<i64> = self
+                    .list(e, k, off)?
+                    .iter()
+                    .map(|m| {
+                        m.as_f64()
+                            .map(|x| x as i64)
+                            .ok_or_else(|| diag(e, "bad multiplicity"))
+                    })
+                    .collect::<R<_>>()?;
+                let vals: Vec<f64> = self
+                    .list(e, k, off + 1)?
+                    .iter()
+                    .map(|m| m.as_f64().ok_or_else(|| diag(e, "bad knot")))
+                    .collect::<R<_>>()?;
                 if mults.len() != vals.len() {
                     return Err(diag(e, "knot and multiplicity lists differ in length"));
                 }
@@ -211,10 +264,16 @@ impl<'f> Decoder<'f> {
             None => implicit_knots(e, degree, n)?,
         };
         let weights: Vec<f64> = match e.part("RATIONAL_B_SPLINE_CURVE") {
-            Some(w) => self.list(e, w, 0)?.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight"))).collect::<R<_>>()?,
+            Some(w) => self
+                .list(e, w, 0)?
+                .iter()
+                .map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight")))
+                .collect::<R<_>>()?,
             None => vec![],
         };
-        NurbsCurve::new(degree, knots, &pts, &weights).map(Curve::Nurbs).map_err(|m| diag(e, m))
+        NurbsCurve::new(degree, knots, &pts, &weights)
+            .map(Curve::Nurbs)
+            .map_err(|m| diag(e, m))
     }
 
     /// Any curve, in mm (`length`) or in parameter space.
@@ -223,9 +282,24 @@ impl<'f> Decoder<'f> {
         if depth > 16 {
             return Err(diag(e, "curve definitions nest too deeply"));
         }
-        let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| *n != "BOUNDED_CURVE" && *n != "CURVE" && *n != "GEOMETRIC_REPRESENTATION_ITEM" && *n != "REPRESENTATION_ITEM").unwrap_or("");
+        let name = e
+            .parts
+            .iter()
+            .map(|p| p.0.as_str())
+            .find(|n| {
+                *n != "BOUNDED_CURVE"
+                    && *n != "CURVE"
+                    && *n != "GEOMETRIC_REPRESENTATION_ITEM"
+                    && *n != "REPRESENTATION_ITEM"
+            })
+            .unwrap_or("");
         let s = if length { self.scale } else { 1.0 };
-        let owned = if name.is_empty() || name.starts_with("B_SPLINE") || name.ends_with("UNIFORM_CURVE") || name == "BEZIER_CURVE" || name == "RATIONAL_B_SPLINE_CURVE" {
+        let owned = if name.is_empty()
+            || name.starts_with("B_SPLINE")
+            || name.ends_with("UNIFORM_CURVE")
+            || name == "BEZIER_CURVE"
+            || name == "RATIONAL_B_SPLINE_CURVE"
+        {
             Cow::Borrowed(&[][..])
         } else {
             self.geo_args(e, name)?
@@ -250,26 +324,43 @@ impl<'f> Decoder<'f> {
                 if r <= 0.0 {
                     return Err(diag(e, "radius is not positive"));
                 }
-                Ok(Curve::Circle { frame: self.frame(self.rf(e, a, 1)?, length)?, radius: r })
+                Ok(Curve::Circle {
+                    frame: self.frame(self.rf(e, a, 1)?, length)?,
+                    radius: r,
+                })
             }
             "ELLIPSE" => {
                 let (ra, rb) = (self.real(e, a, 2)? * s, self.real(e, a, 3)? * s);
                 if ra <= 0.0 || rb <= 0.0 {
                     return Err(diag(e, "semi-axis is not positive"));
                 }
-                Ok(Curve::Ellipse { frame: self.frame(self.rf(e, a, 1)?, length)?, a: ra, b: rb })
+                Ok(Curve::Ellipse {
+                    frame: self.frame(self.rf(e, a, 1)?, length)?,
+                    a: ra,
+                    b: rb,
+                })
             }
-            "HYPERBOLA" => {
-                Ok(Curve::Hyperbola { frame: self.frame(self.rf(e, a, 1)?, length)?, a: self.real(e, a, 2)? * s, b: self.real(e, a, 3)? * s })
-            }
-            "PARABOLA" => {
-                Ok(Curve::Parabola { frame: self.frame(self.rf(e, a, 1)?, length)?, focal: self.real(e, a, 2)? * s })
-            }
-            "B_SPLINE_CURVE" | "B_SPLINE_CURVE_WITH_KNOTS" | "QUASI_UNIFORM_CURVE" | "UNIFORM_CURVE" | "BEZIER_CURVE" | "RATIONAL_B_SPLINE_CURVE" => {
-                self.bspline_curve(e, length)
-            }
+            "HYPERBOLA" => Ok(Curve::Hyperbola {
+                frame: self.frame(self.rf(e, a, 1)?, length)?,
+                a: self.real(e, a, 2)? * s,
+                b: self.real(e, a, 3)? * s,
+            }),
+            "PARABOLA" => Ok(Curve::Parabola {
+                frame: self.frame(self.rf(e, a, 1)?, length)?,
+                focal: self.real(e, a, 2)? * s,
+            }),
+            "B_SPLINE_CURVE"
+            | "B_SPLINE_CURVE_WITH_KNOTS"
+            | "QUASI_UNIFORM_CURVE"
+            | "UNIFORM_CURVE"
+            | "BEZIER_CURVE"
+            | "RATIONAL_B_SPLINE_CURVE" => self.bspline_curve(e, length),
             "POLYLINE" => {
-                let pts: Vec<DVec3> = self.refs(e, a, 1)?.iter().map(|&r| self.point(r, length)).collect::<R<_>>()?;
+                let pts: Vec<DVec3> = self
+                    .refs(e, a, 1)?
+                    .iter()
+                    .map(|&r| self.point(r, length))
+                    .collect::<R<_>>()?;
                 if pts.len() < 2 {
                     return Err(diag(e, "a polyline needs two points"));
                 }
@@ -282,24 +373,42 @@ impl<'f> Decoder<'f> {
                 let sense = self.boolean(e, a, 4)?;
                 if let Some(p) = basis.period() {
                     // A trimmed circle runs from t1 to t2 in its sense, wrapping at most once.
-                    t2 = if sense { t1 + (t2 - t1).rem_euclid(p) } else { t1 - (t1 - t2).rem_euclid(p) };
+                    t2 = if sense {
+                        t1 + (t2 - t1).rem_euclid(p)
+                    } else {
+                        t1 - (t1 - t2).rem_euclid(p)
+                    };
                     if (t2 - t1).abs() < 1e-12 {
                         t2 = t1 + if sense { p } else { -p };
                     }
                 }
                 // The trimmed curve runs from t1 to t2.
                 let (lo, hi, fwd) = (t1.min(t2), t1.max(t2), t1 <= t2);
-                Ok(Curve::Composite(vec![CompositeSegment { curve: basis, t0: lo, t1: hi, forward: fwd }]))
+                Ok(Curve::Composite(vec![CompositeSegment {
+                    curve: basis,
+                    t0: lo,
+                    t1: hi,
+                    forward: fwd,
+                }]))
             }
-            "COMPOSITE_CURVE" | "BOUNDARY_CURVE" | "OUTER_BOUNDARY_CURVE" | "COMPOSITE_CURVE_ON_SURFACE" => {
+            "COMPOSITE_CURVE"
+            | "BOUNDARY_CURVE"
+            | "OUTER_BOUNDARY_CURVE"
+            | "COMPOSITE_CURVE_ON_SURFACE" => {
                 let mut segs = Vec::new();
                 for sid in self.refs(e, a, 1)? {
                     let se = self.ent(sid)?;
                     let sa = self.args(se, "COMPOSITE_CURVE_SEGMENT")?;
                     let same = self.boolean(se, sa, 1)?;
                     let c = self.curve(self.rf(se, sa, 2)?, length, depth + 1)?;
-                    let (t0, t1) = bounded_range(&c).ok_or_else(|| diag(se, "segment curve is unbounded"))?;
-                    segs.push(CompositeSegment { curve: c, t0, t1, forward: same });
+                    let (t0, t1) =
+                        bounded_range(&c).ok_or_else(|| diag(se, "segment curve is unbounded"))?;
+                    segs.push(CompositeSegment {
+                        curve: c,
+                        t0,
+                        t1,
+                        forward: same,
+                    });
                 }
                 if segs.is_empty() {
                     return Err(diag(e, "composite curve without segments"));
@@ -312,7 +421,10 @@ impl<'f> Decoder<'f> {
             "PCURVE" => {
                 let surf = self.surface_arc(self.rf(e, a, 1)?)?;
                 let pc = self.pcurve_2d(self.rf(e, a, 2)?)?;
-                Ok(Curve::OnSurface { surface: surf, pcurve: Box::new(pc) })
+                Ok(Curve::OnSurface {
+                    surface: surf,
+                    pcurve: Box::new(pc),
+                })
             }
             "" => Err(diag(e, "entity is not a curve")),
             other => Err(diag(e, format!("unsupported curve type {other}"))),
@@ -324,9 +436,16 @@ impl<'f> Decoder<'f> {
         for p in sel {
             if let Param::Typed(n, v) = p {
                 if n == "PARAMETER_VALUE" {
-                    let x = v.first().and_then(|x| x.as_f64()).ok_or_else(|| diag(e, "bad PARAMETER_VALUE"))?;
+                    let x = v
+                        .first()
+                        .and_then(|x| x.as_f64())
+                        .ok_or_else(|| diag(e, "bad PARAMETER_VALUE"))?;
                     // Circle and ellipse parameters are angles, in the context's angle unit.
-                    return Ok(if basis.period().is_some() { x * self.angle } else { x });
+                    return Ok(if basis.period().is_some() {
+                        x * self.angle
+                    } else {
+                        x
+                    });
                 }
             }
         }
@@ -342,9 +461,13 @@ impl<'f> Decoder<'f> {
     /// The 2D curve of a DEFINITIONAL_REPRESENTATION (a pcurve), in parameter space.
     fn pcurve_2d(&self, rep: u64) -> R<Curve> {
         let e = self.ent(rep)?;
-        let a = self.args(e, "REPRESENTATION").or_else(|_| self.args(e, "DEFINITIONAL_REPRESENTATION"))?;
+        let a = self
+            .args(e, "REPRESENTATION")
+            .or_else(|_| self.args(e, "DEFINITIONAL_REPRESENTATION"))?;
         let items = self.refs(e, a, 1)?;
-        let first = *items.first().ok_or_else(|| diag(e, "empty pcurve representation"))?;
+        let first = *items
+            .first()
+            .ok_or_else(|| diag(e, "empty pcurve representation"))?;
         self.curve(first, false, 1)
     }
 
@@ -353,7 +476,10 @@ impl<'f> Decoder<'f> {
         let e = self.ent(id)?;
         let mut pcurves = Vec::new();
         let mut cid = id;
-        if let Some(kind) = ["SURFACE_CURVE", "SEAM_CURVE", "INTERSECTION_CURVE"].into_iter().find(|k| e.has(k)) {
+        if let Some(kind) = ["SURFACE_CURVE", "SEAM_CURVE", "INTERSECTION_CURVE"]
+            .into_iter()
+            .find(|k| e.has(k))
+        {
             let a = &*self.geo_args(e, kind)?;
             cid = self.rf(e, a, 1)?;
             if let Ok(assoc) = self.list(e, a, 2) {
@@ -407,10 +533,23 @@ impl<'f> Decoder<'f> {
 
     fn bspline_surface(&self, e: &'f RawEntity) -> R<Surface> {
         let (base, knots_part) = if let Some(a) = e.part("B_SPLINE_SURFACE") {
-            (a, e.part("B_SPLINE_SURFACE_WITH_KNOTS").map(|k| (k, 0usize)))
+            (
+                a,
+                e.part("B_SPLINE_SURFACE_WITH_KNOTS").map(|k| (k, 0usize)),
+            )
         } else if let Some(a) = e.part("B_SPLINE_SURFACE_WITH_KNOTS") {
             (&a[1..], Some((a, 8usize)))
-        } else if let Some(a) = e.parts.iter().find(|(n, _)| matches!(n.as_str(), "QUASI_UNIFORM_SURFACE" | "UNIFORM_SURFACE" | "BEZIER_SURFACE")).map(|p| p.1.as_slice()) {
+        } else if let Some(a) = e
+            .parts
+            .iter()
+            .find(|(n, _)| {
+                matches!(
+                    n.as_str(),
+                    "QUASI_UNIFORM_SURFACE" | "UNIFORM_SURFACE" | "BEZIER_SURFACE"
+                )
+            })
+            .map(|p| p.1.as_slice())
+        {
             (&a[1..], None)
         } else {
             return Err(diag(e, "not a B-spline surface"));
@@ -423,14 +562,29 @@ impl<'f> Decoder<'f> {
         let rows = self.list(e, base, 2)?;
         let mut pts: Vec<Vec<DVec3>> = Vec::with_capacity(rows.len());
         for row in rows {
-            let row = row.as_list().ok_or_else(|| diag(e, "control net row is not a list"))?;
-            pts.push(row.iter().map(|p| p.as_ref().ok_or_else(|| diag(e, "bad control point")).and_then(|r| self.point(r, true))).collect::<R<_>>()?);
+            let row = row
+                .as_list()
+                .ok_or_else(|| diag(e, "control net row is not a list"))?;
+            pts.push(
+                row.iter()
+                    .map(|p| {
+                        p.as_ref()
+                            .ok_or_else(|| diag(e, "bad control point"))
+                            .and_then(|r| self.point(r, true))
+                    })
+                    .collect::<R<_>>()?,
+            );
         }
         let nu = pts.len();
         let nv = pts.first().map_or(0, |r| r.len());
         let (ku, kv) = match knots_part {
             Some((k, off)) => {
-                let nums = |i: usize| -> R<Vec<f64>> { self.list(e, k, off + i)?.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad knot data"))).collect() };
+                let nums = |i: usize| -> R<Vec<f64>> {
+                    self.list(e, k, off + i)?
+                        .iter()
+                        .map(|x| x.as_f64().ok_or_else(|| diag(e, "bad knot data")))
+                        .collect()
+                };
                 let (um, vm, uk, vk) = (nums(0)?, nums(1)?, nums(2)?, nums(3)?);
                 if um.len() != uk.len() || vm.len() != vk.len() {
                     return Err(diag(e, "knot and multiplicity lists differ in length"));
@@ -444,7 +598,15 @@ impl<'f> Decoder<'f> {
             Some(w) => self
                 .list(e, w, 0)?
                 .iter()
-                .map(|row| row.as_list().ok_or_else(|| diag(e, "bad weights")).and_then(|r| r.iter().map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight"))).collect()))
+                .map(|row| {
+                    row.as_list()
+                        .ok_or_else(|| diag(e, "bad weights"))
+                        .and_then(|r| {
+                            r.iter()
+                                .map(|x| x.as_f64().ok_or_else(|| diag(e, "bad weight")))
+                                .collect()
+                        })
+                })
                 .collect::<R<_>>()?,
             None => vec![],
         };
@@ -457,47 +619,77 @@ impl<'f> Decoder<'f> {
         if depth > 8 {
             return Err(diag(e, "surface definitions nest too deeply"));
         }
-        let skip = ["BOUNDED_SURFACE", "SURFACE", "GEOMETRIC_REPRESENTATION_ITEM", "REPRESENTATION_ITEM"];
-        let name = e.parts.iter().map(|p| p.0.as_str()).find(|n| !skip.contains(n)).unwrap_or("");
+        let skip = [
+            "BOUNDED_SURFACE",
+            "SURFACE",
+            "GEOMETRIC_REPRESENTATION_ITEM",
+            "REPRESENTATION_ITEM",
+        ];
+        let name = e
+            .parts
+            .iter()
+            .map(|p| p.0.as_str())
+            .find(|n| !skip.contains(n))
+            .unwrap_or("");
         let s = self.scale;
-        let positive = |x: f64, what: &str| if x > 0.0 { Ok(x) } else { Err(diag(e, format!("{what} is not positive"))) };
-        let owned = if name.is_empty() || name.contains("B_SPLINE") || name.ends_with("UNIFORM_SURFACE") || name == "BEZIER_SURFACE" {
+        let positive = |x: f64, what: &str| {
+            if x > 0.0 {
+                Ok(x)
+            } else {
+                Err(diag(e, format!("{what} is not positive")))
+            }
+        };
+        let owned = if name.is_empty()
+            || name.contains("B_SPLINE")
+            || name.ends_with("UNIFORM_SURFACE")
+            || name == "BEZIER_SURFACE"
+        {
             Cow::Borrowed(&[][..])
         } else {
             self.geo_args(e, name)?
         };
         let a: &[Param] = &owned;
         match name {
-            "PLANE" => {
-                Ok(Surface::Plane { frame: self.frame(self.rf(e, a, 1)?, true)? })
-            }
-            "CYLINDRICAL_SURFACE" => {
-                Ok(Surface::Cylinder { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
-            }
+            "PLANE" => Ok(Surface::Plane {
+                frame: self.frame(self.rf(e, a, 1)?, true)?,
+            }),
+            "CYLINDRICAL_SURFACE" => Ok(Surface::Cylinder {
+                frame: self.frame(self.rf(e, a, 1)?, true)?,
+                radius: positive(self.real(e, a, 2)? * s, "radius")?,
+            }),
             "CONICAL_SURFACE" => {
                 let semi = self.real(e, a, 3)? * self.angle;
                 if !(semi > 0.0 && semi < std::f64::consts::FRAC_PI_2) {
-                    return Err(diag(e, format!("semi-angle {semi} rad is not in (0, pi/2)")));
+                    return Err(diag(
+                        e,
+                        format!("semi-angle {semi} rad is not in (0, pi/2)"),
+                    ));
                 }
                 let r = self.real(e, a, 2)? * s;
                 if r < 0.0 {
                     return Err(diag(e, "radius is negative"));
                 }
-                Ok(Surface::Cone { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: r, semi_angle: semi })
-            }
-            "SPHERICAL_SURFACE" => {
-                Ok(Surface::Sphere { frame: self.frame(self.rf(e, a, 1)?, true)?, radius: positive(self.real(e, a, 2)? * s, "radius")? })
-            }
-            "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
-                Ok(Surface::Torus {
+                Ok(Surface::Cone {
                     frame: self.frame(self.rf(e, a, 1)?, true)?,
-                    major: self.real(e, a, 2)? * s,
-                    minor: positive(self.real(e, a, 3)? * s, "minor radius")?,
+                    radius: r,
+                    semi_angle: semi,
                 })
             }
-            "B_SPLINE_SURFACE" | "B_SPLINE_SURFACE_WITH_KNOTS" | "QUASI_UNIFORM_SURFACE" | "UNIFORM_SURFACE" | "BEZIER_SURFACE" | "RATIONAL_B_SPLINE_SURFACE" => {
-                self.bspline_surface(e)
-            }
+            "SPHERICAL_SURFACE" => Ok(Surface::Sphere {
+                frame: self.frame(self.rf(e, a, 1)?, true)?,
+                radius: positive(self.real(e, a, 2)? * s, "radius")?,
+            }),
+            "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => Ok(Surface::Torus {
+                frame: self.frame(self.rf(e, a, 1)?, true)?,
+                major: self.real(e, a, 2)? * s,
+                minor: positive(self.real(e, a, 3)? * s, "minor radius")?,
+            }),
+            "B_SPLINE_SURFACE"
+            | "B_SPLINE_SURFACE_WITH_KNOTS"
+            | "QUASI_UNIFORM_SURFACE"
+            | "UNIFORM_SURFACE"
+            | "BEZIER_SURFACE"
+            | "RATIONAL_B_SPLINE_SURFACE" => self.bspline_surface(e),
             "SURFACE_OF_REVOLUTION" => {
                 let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
                 let ax = self.ent(self.rf(e, a, 2)?)?;
@@ -507,20 +699,28 @@ impl<'f> Decoder<'f> {
                     Some(Param::Ref(r)) => self.direction(*r)?,
                     _ => DVec3::Z,
                 };
-                Ok(Surface::Revolution { curve: Box::new(curve), origin, axis })
+                Ok(Surface::Revolution {
+                    curve: Box::new(curve),
+                    origin,
+                    axis,
+                })
             }
             "SURFACE_OF_LINEAR_EXTRUSION" => {
                 let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
                 let dir = self.vector(self.rf(e, a, 2)?)?;
-                Ok(Surface::Extrusion { curve: Box::new(curve), dir })
+                Ok(Surface::Extrusion {
+                    curve: Box::new(curve),
+                    dir,
+                })
             }
             "OFFSET_SURFACE" => {
                 let basis = self.surface(self.rf(e, a, 1)?, depth + 1)?;
-                Ok(Surface::Offset { basis: Box::new(basis), distance: self.real(e, a, 2)? * s })
+                Ok(Surface::Offset {
+                    basis: Box::new(basis),
+                    distance: self.real(e, a, 2)? * s,
+                })
             }
-            "RECTANGULAR_TRIMMED_SURFACE" => {
-                self.surface(self.rf(e, a, 1)?, depth + 1)
-            }
+            "RECTANGULAR_TRIMMED_SURFACE" => self.surface(self.rf(e, a, 1)?, depth + 1),
             "" => Err(diag(e, "entity is not a surface")),
             other => Err(diag(e, format!("unsupported surface type {other}"))),
         }
@@ -551,7 +751,10 @@ impl<'f> Decoder<'f> {
         let (curve, pcurves) = self.edge_geometry(self.rf(e, a, 3)?)?;
         let same_sense = self.boolean(e, a, 4)?;
         let c = self.m.curves[curve.index()].clone();
-        let (p1, p2) = (self.m.vertices[v1.index()].point, self.m.vertices[v2.index()].point);
+        let (p1, p2) = (
+            self.m.vertices[v1.index()].point,
+            self.m.vertices[v2.index()].point,
+        );
         let (t1, t2) = edge_params(&c, p1, p2, v1 == v2, same_sense);
         let mut pcs = Vec::new();
         for (s, pc) in pcurves {
@@ -562,9 +765,20 @@ impl<'f> Decoder<'f> {
         let gap = c.point(t1).distance(p1).max(c.point(t2).distance(p2));
         let tol = (100.0 * self.m.tolerance).max(1e-6 * self.scale).max(1e-4);
         if gap > tol {
-            self.m.warnings.push(diag(e, format!("edge curve misses its vertices by {gap:.3e} mm")));
+            self.m.warnings.push(diag(
+                e,
+                format!("edge curve misses its vertices by {gap:.3e} mm"),
+            ));
         }
-        let x = self.m.add_edge(Edge { curve, t_start: t1, t_end: t2, start: v1, end: v2, step_id: Some(id), pcurves: pcs });
+        let x = self.m.add_edge(Edge {
+            curve,
+            t_start: t1,
+            t_end: t2,
+            start: v1,
+            end: v2,
+            step_id: Some(id),
+            pcurves: pcs,
+        });
         self.edges.insert(id, x);
         Ok(x)
     }
@@ -572,7 +786,9 @@ impl<'f> Decoder<'f> {
     /// Raw loops of a face bound; `flip` reverses them.
     fn bound(&mut self, id: u64, flip: bool) -> R<RawLoop> {
         let e = self.ent(id)?;
-        let a = self.args(e, "FACE_BOUND").or_else(|_| self.args(e, "FACE_OUTER_BOUND"))?;
+        let a = self
+            .args(e, "FACE_BOUND")
+            .or_else(|_| self.args(e, "FACE_OUTER_BOUND"))?;
         let orientation = self.boolean(e, a, 2)? ^ flip;
         let le = self.ent(self.rf(e, a, 1)?)?;
         if let Some(la) = le.part("EDGE_LOOP") {
@@ -593,13 +809,28 @@ impl<'f> Decoder<'f> {
         } else if let Some(la) = le.part("VERTEX_LOOP") {
             Ok(RawLoop::Vertex(self.vertex(self.rf(le, la, 1)?)?))
         } else if let Some(la) = le.part("POLY_LOOP") {
-            let pts: Vec<DVec3> = self.refs(le, la, 1)?.iter().map(|&r| self.point(r, true)).collect::<R<_>>()?;
+            let pts: Vec<DVec3> = self
+                .refs(le, la, 1)?
+                .iter()
+                .map(|&r| self.point(r, true))
+                .collect::<R<_>>()?;
             let vs: Vec<VertexId> = pts.iter().map(|p| self.m.add_vertex(*p, None)).collect();
             let mut uses = Vec::new();
             for i in 0..pts.len() {
                 let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
-                let c = self.m.add_curve(Curve::Line { origin: a, dir: b - a });
-                let x = self.m.add_edge(Edge { curve: c, t_start: 0.0, t_end: 1.0, start: vs[i], end: vs[(i + 1) % pts.len()], step_id: Some(le.id), pcurves: vec![] });
+                let c = self.m.add_curve(Curve::Line {
+                    origin: a,
+                    dir: b - a,
+                });
+                let x = self.m.add_edge(Edge {
+                    curve: c,
+                    t_start: 0.0,
+                    t_end: 1.0,
+                    start: vs[i],
+                    end: vs[(i + 1) % pts.len()],
+                    step_id: Some(le.id),
+                    pcurves: vec![],
+                });
                 uses.push((x, true));
             }
             if !orientation {
@@ -625,7 +856,13 @@ impl<'f> Decoder<'f> {
         let mut surface = None;
         let (name, result) = match self.ent(id) {
             Ok(e) => {
-                let name = e.parts.iter().flat_map(|p| p.1.first()).find_map(|p| p.as_str()).unwrap_or("").to_string();
+                let name = e
+                    .parts
+                    .iter()
+                    .flat_map(|p| p.1.first())
+                    .find_map(|p| p.as_str())
+                    .unwrap_or("")
+                    .to_string();
                 (name, self.face_inner(e, flip, &mut surface))
             }
             Err(d) => (String::new(), Err(d)),
@@ -633,18 +870,56 @@ impl<'f> Decoder<'f> {
         let face = match result {
             Ok((surface, same_sense, loops, warnings)) => {
                 for w in warnings {
-                    self.m.warnings.push(Diagnostic { entity: Some(id), entity_type: Some("face".into()), message: w });
+                    self.m.warnings.push(Diagnostic {
+                        entity: Some(id),
+                        entity_type: Some("face".into()),
+                        message: w,
+                    });
                 }
-                Face { surface, same_sense, loops, inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: None, metric: None }
+                Face {
+                    surface,
+                    same_sense,
+                    loops,
+                    inside_curves: vec![],
+                    inside_vertices: vec![],
+                    step_id: Some(id),
+                    name,
+                    color,
+                    error: None,
+                    metric: None,
+                }
             }
             Err(d) => {
                 let type_name = self.f.get(id).map(|e| e.type_name()).unwrap_or_default();
-                let msg = if d.entity == Some(id) { d.message.clone() } else { d.to_string() };
-                self.m.errors.push(Diagnostic { entity: Some(id), entity_type: Some(type_name), message: msg.clone() });
+                let msg = if d.entity == Some(id) {
+                    d.message.clone()
+                } else {
+                    d.to_string()
+                };
+                self.m.errors.push(Diagnostic {
+                    entity: Some(id),
+                    entity_type: Some(type_name),
+                    message: msg.clone(),
+                });
                 // Keep the face (never drop it), with the error for the mesher to report; on
                 // a placeholder plane when not even its surface could be read.
-                let surface = surface.unwrap_or_else(|| self.m.add_surface(Surface::Plane { frame: Frame::WORLD }));
-                Face { surface, same_sense: true, loops: vec![], inside_curves: vec![], inside_vertices: vec![], step_id: Some(id), name, color, error: Some(msg), metric: None }
+                let surface = surface.unwrap_or_else(|| {
+                    self.m.add_surface(Surface::Plane {
+                        frame: Frame::WORLD,
+                    })
+                });
+                Face {
+                    surface,
+                    same_sense: true,
+                    loops: vec![],
+                    inside_curves: vec![],
+                    inside_vertices: vec![],
+                    step_id: Some(id),
+                    name,
+                    color,
+                    error: Some(msg),
+                    metric: None,
+                }
             }
         };
         self.m.faces.push(face);
@@ -656,12 +931,19 @@ impl<'f> Decoder<'f> {
     /// The face's surface (read first, so a face whose boundary fails keeps its real
     /// surface) and then its boundary.
     #[allow(clippy::type_complexity)]
-    fn face_inner(&mut self, e: &'f RawEntity, flip: bool, surface: &mut Option<SurfaceId>) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+    fn face_inner(
+        &mut self,
+        e: &'f RawEntity,
+        flip: bool,
+        surface: &mut Option<SurfaceId>,
+    ) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
         if let Some(a) = e.part("CURVE_BOUNDED_SURFACE") {
             *surface = Some(self.surface_id(self.rf(e, a, 1)?)?);
             return self.curve_bounded_surface(e, a, flip);
         }
-        let a = self.args(e, "ADVANCED_FACE").or_else(|_| self.args(e, "FACE_SURFACE"))?;
+        let a = self
+            .args(e, "ADVANCED_FACE")
+            .or_else(|_| self.args(e, "FACE_SURFACE"))?;
         let sid = self.surface_id(self.rf(e, a, 2)?)?;
         *surface = Some(sid);
         let same_sense = self.boolean(e, a, 3)? ^ flip;
@@ -675,7 +957,12 @@ impl<'f> Decoder<'f> {
 
     /// A loose trimmed surface: each boundary curve's segments become edges of this face only.
     #[allow(clippy::type_complexity)]
-    fn curve_bounded_surface(&mut self, e: &'f RawEntity, a: &'f [Param], flip: bool) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+    fn curve_bounded_surface(
+        &mut self,
+        e: &'f RawEntity,
+        a: &'f [Param],
+        flip: bool,
+    ) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
         let surface = self.surface_id(self.rf(e, a, 1)?)?;
         let implicit_outer = self.boolean(e, a, 3).unwrap_or(false);
         let mut raw = Vec::new();
@@ -687,11 +974,18 @@ impl<'f> Decoder<'f> {
             };
             let mut uses = Vec::new();
             for seg in segs {
-                let (t0, t1) = if seg.forward { (seg.t0, seg.t1) } else { (seg.t1, seg.t0) };
+                let (t0, t1) = if seg.forward {
+                    (seg.t0, seg.t1)
+                } else {
+                    (seg.t1, seg.t0)
+                };
                 let (p0, p1) = (seg.curve.point(t0), seg.curve.point(t1));
                 let tol = (100.0 * self.m.tolerance).max(1e-6);
                 let mut vertex_at = |m: &mut Model, p: DVec3| {
-                    if let Some(v) = made.iter().find(|v| m.vertices[v.index()].point.distance(p) < tol) {
+                    if let Some(v) = made
+                        .iter()
+                        .find(|v| m.vertices[v.index()].point.distance(p) < tol)
+                    {
                         *v
                     } else {
                         let v = m.add_vertex(p, None);
@@ -702,7 +996,15 @@ impl<'f> Decoder<'f> {
                 let v0 = vertex_at(&mut self.m, p0);
                 let v1 = vertex_at(&mut self.m, p1);
                 let cid = self.m.add_curve(seg.curve);
-                let x = self.m.add_edge(Edge { curve: cid, t_start: t0, t_end: t1, start: v0, end: v1, step_id: Some(b), pcurves: vec![] });
+                let x = self.m.add_edge(Edge {
+                    curve: cid,
+                    t_start: t0,
+                    t_end: t1,
+                    start: v0,
+                    end: v1,
+                    step_id: Some(b),
+                    pcurves: vec![],
+                });
                 uses.push((x, true));
             }
             raw.push(RawLoop::Edges(uses));
@@ -712,7 +1014,11 @@ impl<'f> Decoder<'f> {
         }
         // STEP does not orient these boundaries about a normal: the loops decide the sense.
         let fl = build_face_loops(&mut self.m, surface, !flip, &raw).map_err(|m| diag(e, m))?;
-        let warnings = fl.warnings.into_iter().filter(|w| !w.contains("disagrees with its loops")).collect();
+        let warnings = fl
+            .warnings
+            .into_iter()
+            .filter(|w| !w.contains("disagrees with its loops"))
+            .collect();
         Ok((surface, fl.same_sense, fl.loops, warnings))
     }
 
@@ -724,7 +1030,10 @@ impl<'f> Decoder<'f> {
             (self.refs(e, a, 1)?, false, flip)
         } else if let Some(a) = e.part("CONNECTED_FACE_SET") {
             (self.refs(e, a, 1)?, false, flip)
-        } else if let Some(a) = e.part("ORIENTED_CLOSED_SHELL").or_else(|| e.part("ORIENTED_OPEN_SHELL")) {
+        } else if let Some(a) = e
+            .part("ORIENTED_CLOSED_SHELL")
+            .or_else(|| e.part("ORIENTED_OPEN_SHELL"))
+        {
             let inner = self.rf(e, a, 2)?;
             let orientation = self.boolean(e, a, 3)?;
             return self.shell(inner, flip ^ !orientation);
@@ -732,7 +1041,11 @@ impl<'f> Decoder<'f> {
             return Err(diag(e, "not a shell"));
         };
         let faces = faces_ids.iter().map(|&f| self.face(f, flip)).collect();
-        self.m.shells.push(Shell { faces, closed, step_id: Some(id) });
+        self.m.shells.push(Shell {
+            faces,
+            closed,
+            step_id: Some(id),
+        });
         Ok(ShellId(self.m.shells.len() as u32 - 1))
     }
 
@@ -755,11 +1068,17 @@ impl<'f> Decoder<'f> {
             }
             "SHELL_BASED_SURFACE_MODEL" => {
                 let a = self.args(e, ty)?;
-                self.refs(e, a, 1)?.iter().map(|&s| self.shell(s, false)).collect::<R<_>>()?
+                self.refs(e, a, 1)?
+                    .iter()
+                    .map(|&s| self.shell(s, false))
+                    .collect::<R<_>>()?
             }
             "FACE_BASED_SURFACE_MODEL" => {
                 let a = self.args(e, ty)?;
-                self.refs(e, a, 1)?.iter().map(|&s| self.shell(s, false)).collect::<R<_>>()?
+                self.refs(e, a, 1)?
+                    .iter()
+                    .map(|&s| self.shell(s, false))
+                    .collect::<R<_>>()?
             }
             "CLOSED_SHELL" | "OPEN_SHELL" | "ORIENTED_CLOSED_SHELL" => vec![self.shell(id, false)?],
             "GEOMETRIC_SET" | "GEOMETRIC_CURVE_SET" => {
@@ -774,12 +1093,20 @@ impl<'f> Decoder<'f> {
                 if faces.is_empty() {
                     return Ok(None);
                 }
-                self.m.shells.push(Shell { faces, closed: false, step_id: Some(id) });
+                self.m.shells.push(Shell {
+                    faces,
+                    closed: false,
+                    step_id: Some(id),
+                });
                 vec![ShellId(self.m.shells.len() as u32 - 1)]
             }
             _ if FACE_TYPES.iter().any(|t| e.has(t)) => {
                 let f = self.face(id, false);
-                self.m.shells.push(Shell { faces: vec![f], closed: false, step_id: Some(id) });
+                self.m.shells.push(Shell {
+                    faces: vec![f],
+                    closed: false,
+                    step_id: Some(id),
+                });
                 vec![ShellId(self.m.shells.len() as u32 - 1)]
             }
             _ => return Ok(None),
@@ -795,7 +1122,9 @@ fn implicit_knots(e: &RawEntity, degree: usize, n: usize) -> R<Vec<f64>> {
         return Err(diag(e, "too few control points for the degree"));
     }
     if e.has("UNIFORM_CURVE") || e.has("UNIFORM_SURFACE") {
-        return Ok((0..n + degree + 1).map(|i| i as f64 - degree as f64).collect());
+        return Ok((0..n + degree + 1)
+            .map(|i| i as f64 - degree as f64)
+            .collect());
     }
     let spans = n - degree;
     let mut k = vec![0.0; degree + 1];
@@ -816,12 +1145,24 @@ pub fn edge_params(c: &Curve, p1: DVec3, p2: DVec3, closed: bool, same_sense: bo
     if let Some(per) = c.period() {
         let t1 = c.project(p1, None);
         let t2 = c.project(p2, None);
-        let d = if same_sense { (t2 - t1).rem_euclid(per) } else { -(t1 - t2).rem_euclid(per) };
-        let d = if closed || d.abs() < 1e-9 * per { if same_sense { per } else { -per } } else { d };
+        let d = if same_sense {
+            (t2 - t1).rem_euclid(per)
+        } else {
+            -(t1 - t2).rem_euclid(per)
+        };
+        let d = if closed || d.abs() < 1e-9 * per {
+            if same_sense { per } else { -per }
+        } else {
+            d
+        };
         return (t1, t1 + d);
     }
     let (a, b) = c.range();
-    if closed && a.is_finite() && b.is_finite() && c.point(a).distance(c.point(b)) < 1e-6 * (1.0 + c.point(a).length()) {
+    if closed
+        && a.is_finite()
+        && b.is_finite()
+        && c.point(a).distance(c.point(b)) < 1e-6 * (1.0 + c.point(a).length())
+    {
         return if same_sense { (a, b) } else { (b, a) };
     }
     let t1 = c.project(p1, None);
@@ -832,8 +1173,22 @@ pub fn edge_params(c: &Curve, p1: DVec3, p2: DVec3, closed: bool, same_sense: bo
 // ---- units, contexts, products, colours --------------------------------------------------
 
 const SI_PREFIX: [(&str, f64); 16] = [
-    ("EXA", 1e18), ("PETA", 1e15), ("TERA", 1e12), ("GIGA", 1e9), ("MEGA", 1e6), ("KILO", 1e3), ("HECTO", 1e2), ("DECA", 1e1),
-    ("DECI", 1e-1), ("CENTI", 1e-2), ("MILLI", 1e-3), ("MICRO", 1e-6), ("NANO", 1e-9), ("PICO", 1e-12), ("FEMTO", 1e-15), ("ATTO", 1e-18),
+    ("EXA", 1e18),
+    ("PETA", 1e15),
+    ("TERA", 1e12),
+    ("GIGA", 1e9),
+    ("MEGA", 1e6),
+    ("KILO", 1e3),
+    ("HECTO", 1e2),
+    ("DECA", 1e1),
+    ("DECI", 1e-1),
+    ("CENTI", 1e-2),
+    ("MILLI", 1e-3),
+    ("MICRO", 1e-6),
+    ("NANO", 1e-9),
+    ("PICO", 1e-12),
+    ("FEMTO", 1e-15),
+    ("ATTO", 1e-18),
 ];
 
 /// Size of a unit entity: (is length, is plane angle, in mm or rad, display name).
@@ -846,7 +1201,10 @@ fn unit_size(f: &StepFile, id: u64, depth: u32) -> Option<(bool, bool, f64, Stri
     let angle = e.has("PLANE_ANGLE_UNIT");
     if let Some(si) = e.part("SI_UNIT") {
         let prefix = si.first().and_then(|p| p.as_enum()).unwrap_or("");
-        let p = SI_PREFIX.iter().find(|(n, _)| *n == prefix).map_or(1.0, |x| x.1);
+        let p = SI_PREFIX
+            .iter()
+            .find(|(n, _)| *n == prefix)
+            .map_or(1.0, |x| x.1);
         let name = si.get(1).and_then(|p| p.as_enum()).unwrap_or("");
         let base = match name {
             "METRE" => 1000.0,
@@ -862,10 +1220,18 @@ fn unit_size(f: &StepFile, id: u64, depth: u32) -> Option<(bool, bool, f64, Stri
         return Some((length, angle, p * base, display));
     }
     if let Some(cb) = e.part("CONVERSION_BASED_UNIT") {
-        let name = cb.first().and_then(|p| p.as_str()).unwrap_or("").to_lowercase();
+        let name = cb
+            .first()
+            .and_then(|p| p.as_str())
+            .unwrap_or("")
+            .to_lowercase();
         let m = f.get(cb.get(1)?.as_ref()?)?;
         // Simple, or complex as (LENGTH_MEASURE_WITH_UNIT() MEASURE_WITH_UNIT(value, unit)).
-        let ma = m.parts.iter().find(|(n, a)| n.ends_with("MEASURE_WITH_UNIT") && a.len() >= 2).map(|p| &p.1)?;
+        let ma = m
+            .parts
+            .iter()
+            .find(|(n, a)| n.ends_with("MEASURE_WITH_UNIT") && a.len() >= 2)
+            .map(|p| &p.1)?;
         let value = ma.first()?.as_f64()?;
         let (_, _, base, _) = unit_size(f, ma.get(1)?.as_ref()?, depth + 1)?;
         return Some((length, angle, value * base, name));
@@ -878,7 +1244,11 @@ fn unit_size(f: &StepFile, id: u64, depth: u32) -> Option<(bool, bool, f64, Stri
 fn context_units(f: &StepFile, ctx: u64) -> (f64, String, f64, Option<f64>) {
     let mut out = (1.0, "mm".to_string(), 1.0, None);
     let Some(e) = f.get(ctx) else { return out };
-    if let Some(units) = e.part("GLOBAL_UNIT_ASSIGNED_CONTEXT").and_then(|a| a.first()).and_then(|p| p.as_list()) {
+    if let Some(units) = e
+        .part("GLOBAL_UNIT_ASSIGNED_CONTEXT")
+        .and_then(|a| a.first())
+        .and_then(|p| p.as_list())
+    {
         for u in units {
             if let Some((len, ang, size, name)) = u.as_ref().and_then(|r| unit_size(f, r, 0)) {
                 if len {
@@ -890,12 +1260,20 @@ fn context_units(f: &StepFile, ctx: u64) -> (f64, String, f64, Option<f64>) {
             }
         }
     }
-    if let Some(unc) = e.part("GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT").and_then(|a| a.first()).and_then(|p| p.as_list()) {
+    if let Some(unc) = e
+        .part("GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT")
+        .and_then(|a| a.first())
+        .and_then(|p| p.as_list())
+    {
         for u in unc {
             if let Some(ue) = u.as_ref().and_then(|r| f.get(r)) {
                 if let Some(a) = ue.part("UNCERTAINTY_MEASURE_WITH_UNIT") {
                     if let Some(v) = a.first().and_then(|p| p.as_f64()) {
-                        let scale = a.get(1).and_then(|p| p.as_ref()).and_then(|r| unit_size(f, r, 0)).map_or(out.0, |x| x.2);
+                        let scale = a
+                            .get(1)
+                            .and_then(|p| p.as_ref())
+                            .and_then(|r| unit_size(f, r, 0))
+                            .map_or(out.0, |x| x.2);
                         out.3 = Some(v * scale);
                     }
                 }
@@ -953,10 +1331,16 @@ fn find_colour(f: &StepFile, id: u64, depth: u32) -> Option<[f32; 4]> {
 // ---- the whole file -------------------------------------------------------------------------
 
 fn header_string(f: &StepFile, entry: &str, index: usize) -> String {
-    let Some(a) = f.header_entry(entry) else { return String::new() };
+    let Some(a) = f.header_entry(entry) else {
+        return String::new();
+    };
     match a.get(index) {
         Some(Param::Str(s)) => s.clone(),
-        Some(Param::List(l)) => l.iter().filter_map(|p| p.as_str()).collect::<Vec<_>>().join(", "),
+        Some(Param::List(l)) => l
+            .iter()
+            .filter_map(|p| p.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
         _ => String::new(),
     }
 }
@@ -985,11 +1369,18 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     d.m.provenance.schema = header_string(f, "FILE_SCHEMA", 0);
     d.m.provenance.originating_system = header_string(f, "FILE_NAME", 5);
     d.m.provenance.preprocessor = header_string(f, "FILE_NAME", 4);
-    d.m.provenance.faces_in_file = f.entities.iter().filter(|e| FACE_TYPES.iter().any(|t| e.has(t))).count();
+    d.m.provenance.faces_in_file = f
+        .entities
+        .iter()
+        .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)))
+        .count();
 
     // Colours: STYLED_ITEM (and OVER_RIDING_STYLED_ITEM) -> item.
     for e in &f.entities {
-        if let Some(a) = e.part("STYLED_ITEM").or_else(|| e.part("OVER_RIDING_STYLED_ITEM")) {
+        if let Some(a) = e
+            .part("STYLED_ITEM")
+            .or_else(|| e.part("OVER_RIDING_STYLED_ITEM"))
+        {
             if let (Some(styles), Some(Param::Ref(item))) = (a.get(1), a.get(2)) {
                 let mut colour = None;
                 for s in styles.as_list().unwrap_or(&[]) {
@@ -1010,13 +1401,20 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     // Representations: items and context.
     let mut rep_items: HashMap<u64, (Vec<u64>, u64)> = HashMap::new();
     for e in &f.entities {
-        let rep = e.parts.iter().find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION") || n == "REPRESENTATION");
+        let rep = e
+            .parts
+            .iter()
+            .find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION") || n == "REPRESENTATION");
         if let Some((_, a)) = rep {
             if e.has("DEFINITIONAL_REPRESENTATION") {
                 continue;
             }
             let args = e.part("REPRESENTATION").unwrap_or(a);
-            let items: Vec<u64> = args.get(1).and_then(|p| p.as_list()).map(|l| l.iter().filter_map(|p| p.as_ref()).collect()).unwrap_or_default();
+            let items: Vec<u64> = args
+                .get(1)
+                .and_then(|p| p.as_list())
+                .map(|l| l.iter().filter_map(|p| p.as_ref()).collect())
+                .unwrap_or_default();
             let ctx = args.get(2).and_then(|p| p.as_ref()).unwrap_or(0);
             rep_items.insert(e.id, (items, ctx));
         }
@@ -1025,17 +1423,36 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     // Products: PRODUCT_DEFINITION -> name; SHAPE_DEFINITION_REPRESENTATION -> reps.
     let mut products: HashMap<u64, Product> = HashMap::new();
     let pd_name = |pd: &RawEntity| -> String {
-        let form = pd.part("PRODUCT_DEFINITION").and_then(|a| a.get(2)).and_then(|p| p.as_ref()).and_then(|r| f.get(r));
-        let prod = form.and_then(|fe| fe.parts[0].1.get(2)).and_then(|p| p.as_ref()).and_then(|r| f.get(r));
-        prod.and_then(|p| p.part("PRODUCT")).map(|a| {
-            let id = a.first().and_then(|x| x.as_str()).unwrap_or("");
-            let name = a.get(1).and_then(|x| x.as_str()).unwrap_or("");
-            if name.is_empty() { id.to_string() } else { name.to_string() }
-        }).unwrap_or_default()
+        let form = pd
+            .part("PRODUCT_DEFINITION")
+            .and_then(|a| a.get(2))
+            .and_then(|p| p.as_ref())
+            .and_then(|r| f.get(r));
+        let prod = form
+            .and_then(|fe| fe.parts[0].1.get(2))
+            .and_then(|p| p.as_ref())
+            .and_then(|r| f.get(r));
+        prod.and_then(|p| p.part("PRODUCT"))
+            .map(|a| {
+                let id = a.first().and_then(|x| x.as_str()).unwrap_or("");
+                let name = a.get(1).and_then(|x| x.as_str()).unwrap_or("");
+                if name.is_empty() {
+                    id.to_string()
+                } else {
+                    name.to_string()
+                }
+            })
+            .unwrap_or_default()
     };
     for e in &f.entities {
         if e.has("PRODUCT_DEFINITION") {
-            products.insert(e.id, Product { name: pd_name(e), reps: vec![] });
+            products.insert(
+                e.id,
+                Product {
+                    name: pd_name(e),
+                    reps: vec![],
+                },
+            );
         }
     }
     // What a PRODUCT_DEFINITION_SHAPE defines (a product definition or an assembly usage); a
@@ -1062,8 +1479,15 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     let mut aspect_reps: Vec<(u64, u64)> = Vec::new();
     for e in &f.entities {
         if let Some(a) = e.part("SHAPE_DEFINITION_REPRESENTATION") {
-            let (Some(pds), Some(rep)) = (a.first().and_then(|p| p.as_ref()), a.get(1).and_then(|p| p.as_ref())) else { continue };
-            let direct = f.get(pds).is_some_and(|x| x.has("PRODUCT_DEFINITION_SHAPE"));
+            let (Some(pds), Some(rep)) = (
+                a.first().and_then(|p| p.as_ref()),
+                a.get(1).and_then(|p| p.as_ref()),
+            ) else {
+                continue;
+            };
+            let direct = f
+                .get(pds)
+                .is_some_and(|x| x.has("PRODUCT_DEFINITION_SHAPE"));
             if let Some(def) = pds_def(pds) {
                 if direct {
                     if let Some(p) = products.get_mut(&def) {
@@ -1084,9 +1508,21 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     let mut same_space: HashMap<u64, Vec<u64>> = HashMap::new();
     let mut transformed: Vec<(u64, u64, u64, u64)> = Vec::new(); // (srr, rep1, rep2, transform)
     for e in &f.entities {
-        if let Some(a) = e.part("REPRESENTATION_RELATIONSHIP").or_else(|| e.part("SHAPE_REPRESENTATION_RELATIONSHIP")) {
-            let (Some(r1), Some(r2)) = (a.get(2).and_then(|p| p.as_ref()), a.get(3).and_then(|p| p.as_ref())) else { continue };
-            if let Some(t) = e.part("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION").and_then(|t| t.first()).and_then(|p| p.as_ref()) {
+        if let Some(a) = e
+            .part("REPRESENTATION_RELATIONSHIP")
+            .or_else(|| e.part("SHAPE_REPRESENTATION_RELATIONSHIP"))
+        {
+            let (Some(r1), Some(r2)) = (
+                a.get(2).and_then(|p| p.as_ref()),
+                a.get(3).and_then(|p| p.as_ref()),
+            ) else {
+                continue;
+            };
+            if let Some(t) = e
+                .part("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION")
+                .and_then(|t| t.first())
+                .and_then(|p| p.as_ref())
+            {
                 transformed.push((e.id, r1, r2, t));
             } else {
                 same_space.entry(r1).or_default().push(r2);
@@ -1112,21 +1548,58 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     let mut is_child: HashSet<u64> = HashSet::new();
     let mut placed_by_transform: HashSet<u64> = HashSet::new();
     for e in &f.entities {
-        let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else { continue };
-        let (Some(rel), Some(pds)) = (a.first().and_then(|p| p.as_ref()), a.get(1).and_then(|p| p.as_ref())) else { continue };
-        let Some(nauo) = pds_def(pds).and_then(|n| f.get(n)) else { continue };
-        let Some(na) = nauo.part("NEXT_ASSEMBLY_USAGE_OCCURRENCE").or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE")) else { continue };
-        let (Some(parent), Some(child)) = (na.get(3).and_then(|p| p.as_ref()), na.get(4).and_then(|p| p.as_ref())) else { continue };
+        let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else {
+            continue;
+        };
+        let (Some(rel), Some(pds)) = (
+            a.first().and_then(|p| p.as_ref()),
+            a.get(1).and_then(|p| p.as_ref()),
+        ) else {
+            continue;
+        };
+        let Some(nauo) = pds_def(pds).and_then(|n| f.get(n)) else {
+            continue;
+        };
+        let Some(na) = nauo
+            .part("NEXT_ASSEMBLY_USAGE_OCCURRENCE")
+            .or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE"))
+        else {
+            continue;
+        };
+        let (Some(parent), Some(child)) = (
+            na.get(3).and_then(|p| p.as_ref()),
+            na.get(4).and_then(|p| p.as_ref()),
+        ) else {
+            continue;
+        };
         // The occurrence's name (else its id), as CAD systems show instances.
-        let instance = [na.get(1), na.first()].into_iter().flatten().filter_map(|p| p.as_str()).find(|s| !s.is_empty()).map(str::to_string);
+        let instance = [na.get(1), na.first()]
+            .into_iter()
+            .flatten()
+            .filter_map(|p| p.as_str())
+            .find(|s| !s.is_empty())
+            .map(str::to_string);
         let Some(&(_, r1, r2, t)) = transformed.iter().find(|x| x.0 == rel) else {
-            d.m.warnings.push(diag(e, "assembly link without a transformation: placed at the origin"));
-            children.entry(parent).or_default().push((child, DAffine3::IDENTITY, instance));
+            d.m.warnings.push(diag(
+                e,
+                "assembly link without a transformation: placed at the origin",
+            ));
+            children
+                .entry(parent)
+                .or_default()
+                .push((child, DAffine3::IDENTITY, instance));
             is_child.insert(child);
             continue;
         };
-        let child_reps: Vec<u64> = products.get(&child).map(|p| p.reps.iter().flat_map(|r| group(*r)).collect()).unwrap_or_default();
-        let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) { (r2, r1) } else { (r1, r2) };
+        let child_reps: Vec<u64> = products
+            .get(&child)
+            .map(|p| p.reps.iter().flat_map(|r| group(*r)).collect())
+            .unwrap_or_default();
+        let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) {
+            (r2, r1)
+        } else {
+            (r1, r2)
+        };
         placed_by_transform.insert(child_rep);
         let xf = match transform_of(&mut d, &rep_items, t, child_rep, parent_rep) {
             Ok(x) => x,
@@ -1135,24 +1608,45 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
                 DAffine3::IDENTITY
             }
         };
-        children.entry(parent).or_default().push((child, xf, instance));
+        children
+            .entry(parent)
+            .or_default()
+            .push((child, xf, instance));
         is_child.insert(child);
     }
 
     // Walk from the roots, making one body per geometric item per placed product.
-    let mut roots: Vec<u64> = products.keys().copied().filter(|p| !is_child.contains(p)).collect();
+    let mut roots: Vec<u64> = products
+        .keys()
+        .copied()
+        .filter(|p| !is_child.contains(p))
+        .collect();
     roots.sort();
     let mut part_of_item: HashMap<u64, Vec<PartId>> = HashMap::new();
     let mut used_reps: HashSet<u64> = HashSet::new();
-    let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots.iter().rev().map(|r| (*r, DAffine3::IDENTITY, 0, None)).collect();
+    let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots
+        .iter()
+        .rev()
+        .map(|r| (*r, DAffine3::IDENTITY, 0, None))
+        .collect();
     let mut unit_name = String::new();
     while let Some((pd, xf, depth, instance)) = stack.pop() {
         if depth > 32 {
-            d.m.warnings.push(Diagnostic { entity: Some(pd), entity_type: Some("PRODUCT_DEFINITION".into()), message: "assembly nests too deeply (a cycle?)".into() });
+            d.m.warnings.push(Diagnostic {
+                entity: Some(pd),
+                entity_type: Some("PRODUCT_DEFINITION".into()),
+                message: "assembly nests too deeply (a cycle?)".into(),
+            });
             continue;
         }
-        let name = products.get(&pd).map(|p| p.name.clone()).unwrap_or_default();
-        let reps: Vec<u64> = products.get(&pd).map(|p| p.reps.iter().flat_map(|r| group(*r)).collect()).unwrap_or_default();
+        let name = products
+            .get(&pd)
+            .map(|p| p.name.clone())
+            .unwrap_or_default();
+        let reps: Vec<u64> = products
+            .get(&pd)
+            .map(|p| p.reps.iter().flat_map(|r| group(*r)).collect())
+            .unwrap_or_default();
         let mut reps_ordered: Vec<u64> = Vec::new();
         for r in reps {
             if !reps_ordered.contains(&r) {
@@ -1165,14 +1659,28 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         let mut placed_faces: HashSet<FaceId> = HashSet::new();
         for rep in reps_ordered {
             used_reps.insert(rep);
-            for p in make_parts(&mut d, &rep_items, rep, &mut part_of_item, &name, &mut unit_name) {
+            for p in make_parts(
+                &mut d,
+                &rep_items,
+                rep,
+                &mut part_of_item,
+                &name,
+                &mut unit_name,
+            ) {
                 let faces: Vec<FaceId> = d.m.part_faces(p).collect();
-                if placed.contains(&p) || (!faces.is_empty() && faces.iter().all(|f| placed_faces.contains(f))) {
+                if placed.contains(&p)
+                    || (!faces.is_empty() && faces.iter().all(|f| placed_faces.contains(f)))
+                {
                     continue;
                 }
                 placed.push(p);
                 placed_faces.extend(faces);
-                d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), instance: instance.clone(), part: p, placement: xf });
+                d.m.bodies.push(Body {
+                    name: d.m.parts[p.index()].name.clone(),
+                    instance: instance.clone(),
+                    part: p,
+                    placement: xf,
+                });
             }
         }
         let mut kids = children.get(&pd).cloned().unwrap_or_default();
@@ -1182,22 +1690,53 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         }
     }
     // Shape representations no product reaches: still meshed, at the origin, with a warning.
-    let mut orphan_reps: Vec<u64> = rep_items.keys().copied().filter(|r| !used_reps.contains(r) && !placed_by_transform.contains(r)).collect();
+    let mut orphan_reps: Vec<u64> = rep_items
+        .keys()
+        .copied()
+        .filter(|r| !used_reps.contains(r) && !placed_by_transform.contains(r))
+        .collect();
     orphan_reps.sort();
     for rep in orphan_reps {
         let before = d.m.bodies.len();
-        let parts = make_parts(&mut d, &rep_items, rep, &mut part_of_item, "", &mut unit_name);
-        let fresh: Vec<PartId> = parts.into_iter().filter(|p| d.m.bodies.iter().all(|b| b.part != *p)).collect();
+        let parts = make_parts(
+            &mut d,
+            &rep_items,
+            rep,
+            &mut part_of_item,
+            "",
+            &mut unit_name,
+        );
+        let fresh: Vec<PartId> = parts
+            .into_iter()
+            .filter(|p| d.m.bodies.iter().all(|b| b.part != *p))
+            .collect();
         for p in fresh {
-            d.m.bodies.push(Body { name: d.m.parts[p.index()].name.clone(), instance: None, part: p, placement: DAffine3::IDENTITY });
+            d.m.bodies.push(Body {
+                name: d.m.parts[p.index()].name.clone(),
+                instance: None,
+                part: p,
+                placement: DAffine3::IDENTITY,
+            });
         }
         if d.m.bodies.len() > before {
-            d.m.warnings.push(Diagnostic { entity: Some(rep), entity_type: Some("SHAPE_REPRESENTATION".into()), message: "geometry not attached to any product: placed at the origin".into() });
+            d.m.warnings.push(Diagnostic {
+                entity: Some(rep),
+                entity_type: Some("SHAPE_REPRESENTATION".into()),
+                message: "geometry not attached to any product: placed at the origin".into(),
+            });
         }
     }
-    d.m.provenance.unit_name = if unit_name.is_empty() { "mm".into() } else { unit_name };
+    d.m.provenance.unit_name = if unit_name.is_empty() {
+        "mm".into()
+    } else {
+        unit_name
+    };
     d.m.provenance.unit_mm = d.scale;
-    let unreached = f.entities.iter().filter(|e| FACE_TYPES.iter().any(|t| e.has(t)) && !d.reached_faces.contains(&e.id)).count();
+    let unreached = f
+        .entities
+        .iter()
+        .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)) && !d.reached_faces.contains(&e.id))
+        .count();
     if unreached > 0 {
         d.m.warnings.push(Diagnostic {
             entity: None,
@@ -1210,14 +1749,30 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
 
 /// The placement (child rep coordinates -> parent rep coordinates) of an
 /// ITEM_DEFINED_TRANSFORMATION, in mm.
-fn transform_of(d: &mut Decoder, reps: &HashMap<u64, (Vec<u64>, u64)>, t: u64, child_rep: u64, parent_rep: u64) -> R<DAffine3> {
+fn transform_of(
+    d: &mut Decoder,
+    reps: &HashMap<u64, (Vec<u64>, u64)>,
+    t: u64,
+    child_rep: u64,
+    parent_rep: u64,
+) -> R<DAffine3> {
     let te = d.ent(t)?;
     let a = d.args(te, "ITEM_DEFINED_TRANSFORMATION")?;
     let (i1, i2) = (d.rf(te, a, 2)?, d.rf(te, a, 3)?);
-    let in_rep = |rep: u64, item: u64| reps.get(&rep).is_some_and(|(items, _)| items.contains(&item));
+    let in_rep = |rep: u64, item: u64| {
+        reps.get(&rep)
+            .is_some_and(|(items, _)| items.contains(&item))
+    };
     // item 1 belongs to rep 1 by the standard; some writers swap them.
-    let (from, to) = if in_rep(parent_rep, i1) && !in_rep(parent_rep, i2) { (i2, i1) } else { (i1, i2) };
-    let scale_of = |rep: u64| reps.get(&rep).map_or(1.0, |(_, ctx)| context_units(d.f, *ctx).0);
+    let (from, to) = if in_rep(parent_rep, i1) && !in_rep(parent_rep, i2) {
+        (i2, i1)
+    } else {
+        (i1, i2)
+    };
+    let scale_of = |rep: u64| {
+        reps.get(&rep)
+            .map_or(1.0, |(_, ctx)| context_units(d.f, *ctx).0)
+    };
     let old = d.scale;
     d.scale = scale_of(child_rep);
     let f1 = d.frame(from, true);
@@ -1236,7 +1791,9 @@ fn make_parts(
     product: &str,
     unit_name: &mut String,
 ) -> Vec<PartId> {
-    let Some((items, ctx)) = reps.get(&rep) else { return vec![] };
+    let Some((items, ctx)) = reps.get(&rep) else {
+        return vec![];
+    };
     let (scale, uname, angle, tol) = context_units(d.f, *ctx);
     let mut out = Vec::new();
     let mut geometric: Vec<u64> = Vec::new();
@@ -1268,7 +1825,13 @@ fn make_parts(
         match d.item_shells(it) {
             Ok(Some(shells)) => {
                 let name = match (product.is_empty(), made) {
-                    (true, _) => d.f.get(it).and_then(|e| e.parts[0].1.first()).and_then(|p| p.as_str()).unwrap_or("").to_string(),
+                    (true, _) => {
+                        d.f.get(it)
+                            .and_then(|e| e.parts[0].1.first())
+                            .and_then(|p| p.as_str())
+                            .unwrap_or("")
+                            .to_string()
+                    }
                     (false, 0) => product.to_string(),
                     (false, k) => format!("{product} ({})", k + 1),
                 };
@@ -1280,7 +1843,11 @@ fn make_parts(
                         }
                     }
                 }
-                d.m.parts.push(Part { name, shells, step_id: Some(it) });
+                d.m.parts.push(Part {
+                    name,
+                    shells,
+                    step_id: Some(it),
+                });
                 let pid = PartId(d.m.parts.len() as u32 - 1);
                 part_of_item.insert(it, vec![pid]);
                 out.push(pid);
@@ -1306,10 +1873,19 @@ mod tests {
     fn one_face_file(curve: &str, points: &[DVec3], vertex: DVec3) -> String {
         let mut d = String::new();
         for (i, p) in points.iter().enumerate() {
-            d += &format!("#{}=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n", 100 + i, p.x, p.y, p.z);
+            d += &format!(
+                "#{}=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n",
+                100 + i,
+                p.x,
+                p.y,
+                p.z
+            );
         }
         d += &format!("#10={curve};\n");
-        d += &format!("#21=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n#20=VERTEX_POINT('',#21);\n", vertex.x, vertex.y, vertex.z);
+        d += &format!(
+            "#21=CARTESIAN_POINT('',({:.17e},{:.17e},{:.17e}));\n#20=VERTEX_POINT('',#21);\n",
+            vertex.x, vertex.y, vertex.z
+        );
         d += "#30=EDGE_CURVE('',#20,#20,#10,.T.);\n#31=ORIENTED_EDGE('',*,*,#30,.T.);\n#32=EDGE_LOOP('',(#31));\n\
               #33=FACE_OUTER_BOUND('',#32,.T.);\n#40=CARTESIAN_POINT('',(0.,0.,0.));\n#41=DIRECTION('',(0.,0.,1.));\n\
               #42=DIRECTION('',(1.,0.,0.));\n#43=AXIS2_PLACEMENT_3D('',#40,#41,#42);\n#44=PLANE('',#43);\n\
@@ -1317,11 +1893,16 @@ mod tests {
               #50=( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );\n\
               #51=( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNIT_ASSIGNED_CONTEXT((#50)) REPRESENTATION_CONTEXT('','') );\n\
               #52=MANIFOLD_SURFACE_SHAPE_REPRESENTATION('',(#47),#51);\n";
-        format!("ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{d}ENDSEC;\nEND-ISO-10303-21;\n")
+        format!(
+            "ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{d}ENDSEC;\nEND-ISO-10303-21;\n"
+        )
     }
 
     fn refs(n: usize) -> String {
-        (0..n).map(|i| format!("#{}", 100 + i)).collect::<Vec<_>>().join(",")
+        (0..n)
+            .map(|i| format!("#{}", 100 + i))
+            .collect::<Vec<_>>()
+            .join(",")
     }
 
     /// A full circle as a rational quadratic B-spline (complex instance, nine points): the
@@ -1329,17 +1910,38 @@ mod tests {
     #[test]
     fn rational_bspline_edge_bounds_a_disc() {
         let r = 10.0;
-        let pts: Vec<DVec3> = [(1., 0.), (1., 1.), (0., 1.), (-1., 1.), (-1., 0.), (-1., -1.), (0., -1.), (1., -1.), (1., 0.)]
-            .iter()
-            .map(|&(x, y)| DVec3::new(x * r, y * r, 0.0))
-            .collect();
+        let pts: Vec<DVec3> = [
+            (1., 0.),
+            (1., 1.),
+            (0., 1.),
+            (-1., 1.),
+            (-1., 0.),
+            (-1., -1.),
+            (0., -1.),
+            (1., -1.),
+            (1., 0.),
+        ]
+        .iter()
+        .map(|&(x, y)| DVec3::new(x * r, y * r, 0.0))
+        .collect();
         let w = std::f64::consts::FRAC_1_SQRT_2;
-        let weights = (0..9).map(|i| if i % 2 == 1 { format!("{w:.17}") } else { "1.".into() }).collect::<Vec<_>>().join(",");
+        let weights = (0..9)
+            .map(|i| {
+                if i % 2 == 1 {
+                    format!("{w:.17}")
+                } else {
+                    "1.".into()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(",");
         let curve = format!(
             "( BOUNDED_CURVE() B_SPLINE_CURVE(2,({}),.CIRCULAR_ARC.,.T.,.F.) B_SPLINE_CURVE_WITH_KNOTS((3,2,2,2,3),(0.,0.25,0.5,0.75,1.),.UNSPECIFIED.) CURVE() GEOMETRIC_REPRESENTATION_ITEM() RATIONAL_B_SPLINE_CURVE(({weights})) REPRESENTATION_ITEM('') )",
             refs(9)
         );
-        let m = crate::io::step::read(one_face_file(&curve, &pts, DVec3::new(r, 0.0, 0.0)).as_bytes()).unwrap();
+        let m =
+            crate::io::step::read(one_face_file(&curve, &pts, DVec3::new(r, 0.0, 0.0)).as_bytes())
+                .unwrap();
         assert!(m.check().is_empty(), "{:?}", m.check());
         let area = m.approximate_area(FaceId(0), 400);
         let exact = std::f64::consts::PI * r * r;
@@ -1350,25 +1952,45 @@ mod tests {
     /// on [t_3, t_11]; its face's area equals the area enclosed by the curve itself.
     #[test]
     fn unclamped_bspline_edge_bounds_its_enclosed_area() {
-        let base: Vec<DVec3> = (0..8).map(|i| {
-            let a = i as f64 * std::f64::consts::TAU / 8.0;
-            DVec3::new(12.0 * a.cos(), 8.0 * a.sin(), 0.0)
-        }).collect();
+        let base: Vec<DVec3> = (0..8)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 8.0;
+                DVec3::new(12.0 * a.cos(), 8.0 * a.sin(), 0.0)
+            })
+            .collect();
         let pts: Vec<DVec3> = (0..11).map(|i| base[i % 8]).collect();
-        let knots = (0..15).map(|i| format!("{i}.")).collect::<Vec<_>>().join(",");
+        let knots = (0..15)
+            .map(|i| format!("{i}."))
+            .collect::<Vec<_>>()
+            .join(",");
         let mults = vec!["1"; 15].join(",");
-        let curve = format!("B_SPLINE_CURVE_WITH_KNOTS('',3,({}),.UNSPECIFIED.,.T.,.F.,({mults}),({knots}),.UNSPECIFIED.)", refs(11));
+        let curve = format!(
+            "B_SPLINE_CURVE_WITH_KNOTS('',3,({}),.UNSPECIFIED.,.T.,.F.,({mults}),({knots}),.UNSPECIFIED.)",
+            refs(11)
+        );
         let start = (pts[0] + 4.0 * pts[1] + pts[2]) / 6.0;
         let m = crate::io::step::read(one_face_file(&curve, &pts, start).as_bytes()).unwrap();
         assert!(m.check().is_empty(), "{:?}", m.check());
         let e = &m.edges[0];
-        assert_eq!((e.t_start, e.t_end), (3.0, 11.0), "the valid span of the unclamped knots");
+        assert_eq!(
+            (e.t_start, e.t_end),
+            (3.0, 11.0),
+            "the valid span of the unclamped knots"
+        );
         let c = &m.curves[e.curve.index()];
         let n = 4000;
-        let poly: Vec<DVec3> = (0..n).map(|i| c.point(3.0 + 8.0 * i as f64 / n as f64)).collect();
-        let enclosed: f64 = (0..n).map(|i| poly[i].truncate().perp_dot(poly[(i + 1) % n].truncate())).sum::<f64>() / 2.0;
+        let poly: Vec<DVec3> = (0..n)
+            .map(|i| c.point(3.0 + 8.0 * i as f64 / n as f64))
+            .collect();
+        let enclosed: f64 = (0..n)
+            .map(|i| poly[i].truncate().perp_dot(poly[(i + 1) % n].truncate()))
+            .sum::<f64>()
+            / 2.0;
         let area = m.approximate_area(FaceId(0), 400);
-        assert!((area - enclosed).abs() < 5e-3 * enclosed, "{area} vs {enclosed}");
+        assert!(
+            (area - enclosed).abs() < 5e-3 * enclosed,
+            "{area} vs {enclosed}"
+        );
     }
 
     /// Units: the same disc in a file whose unit is the inch is 25.4 times larger.
@@ -1390,10 +2012,21 @@ mod tests {
     /// A dangling reference in a face names the face and the missing entity.
     #[test]
     fn dangling_reference_fails_the_face_with_its_id() {
-        let text = one_face_file("CIRCLE('',#43,2.)", &[DVec3::ZERO], DVec3::new(2.0, 0.0, 0.0)).replace("#45=ADVANCED_FACE('',(#33),#44,.T.);", "#45=ADVANCED_FACE('',(#33),#999,.T.);");
+        let text = one_face_file(
+            "CIRCLE('',#43,2.)",
+            &[DVec3::ZERO],
+            DVec3::new(2.0, 0.0, 0.0),
+        )
+        .replace(
+            "#45=ADVANCED_FACE('',(#33),#44,.T.);",
+            "#45=ADVANCED_FACE('',(#33),#999,.T.);",
+        );
         let m = crate::io::step::read(text.as_bytes()).unwrap();
         assert_eq!(m.faces.len(), 1, "kept, not dropped");
         let e = m.errors[0].to_string();
-        assert!(e.contains("#45") && e.contains("#999") && e.contains("dangling"), "{e}");
+        assert!(
+            e.contains("#45") && e.contains("#999") && e.contains("dangling"),
+            "{e}"
+        );
     }
 }

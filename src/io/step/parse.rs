@@ -80,7 +80,10 @@ pub struct RawEntity {
 impl RawEntity {
     /// The parameters of the part named `name` (for complex instances), or of the only part.
     pub fn part(&self, name: &str) -> Option<&[Param]> {
-        self.parts.iter().find(|(n, _)| n == name).map(|(_, p)| p.as_slice())
+        self.parts
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| p.as_slice())
     }
     pub fn has(&self, name: &str) -> bool {
         self.parts.iter().any(|(n, _)| n == name)
@@ -90,7 +93,14 @@ impl RawEntity {
         if self.parts.len() == 1 {
             self.parts[0].0.clone()
         } else {
-            format!("({})", self.parts.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(" "))
+            format!(
+                "({})",
+                self.parts
+                    .iter()
+                    .map(|p| p.0.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
         }
     }
 }
@@ -107,7 +117,10 @@ impl StepFile {
         self.index.get(&id).map(|&i| &self.entities[i])
     }
     pub fn header_entry(&self, name: &str) -> Option<&[Param]> {
-        self.header.iter().find(|(n, _)| n == name).map(|(_, p)| p.as_slice())
+        self.header
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| p.as_slice())
     }
 }
 
@@ -126,7 +139,10 @@ struct Cursor<'a> {
 
 impl<'a> Cursor<'a> {
     fn err<T>(&self, message: impl Into<String>) -> Result<T, ParseError> {
-        Err(ParseError { line: self.line, message: message.into() })
+        Err(ParseError {
+            line: self.line,
+            message: message.into(),
+        })
     }
 
     fn skip(&mut self) -> Result<(), ParseError> {
@@ -142,7 +158,10 @@ impl<'a> Cursor<'a> {
                 self.i += 2;
                 loop {
                     if self.i + 1 >= self.b.len() {
-                        return Err(ParseError { line: start_line, message: "comment is never closed".into() });
+                        return Err(ParseError {
+                            line: start_line,
+                            message: "comment is never closed".into(),
+                        });
                     }
                     if self.b[self.i] == b'*' && self.b[self.i + 1] == b'/' {
                         self.i += 2;
@@ -171,7 +190,10 @@ impl<'a> Cursor<'a> {
                 Ok(())
             }
             Some(x) => self.err(format!("expected '{}', found '{}'", c as char, x as char)),
-            None => self.err(format!("expected '{}', found the end of the file (truncated?)", c as char)),
+            None => self.err(format!(
+                "expected '{}', found the end of the file (truncated?)",
+                c as char
+            )),
         }
     }
 
@@ -181,7 +203,11 @@ impl<'a> Cursor<'a> {
         if self.i < self.b.len() && self.b[self.i] == b'!' {
             self.i += 1; // user-defined keyword
         }
-        while self.i < self.b.len() && (self.b[self.i].is_ascii_alphanumeric() || self.b[self.i] == b'_' || self.b[self.i] == b'-') {
+        while self.i < self.b.len()
+            && (self.b[self.i].is_ascii_alphanumeric()
+                || self.b[self.i] == b'_'
+                || self.b[self.i] == b'-')
+        {
             self.i += 1;
         }
         if self.i == s {
@@ -197,7 +223,10 @@ impl<'a> Cursor<'a> {
         let mut raw: Vec<u8> = Vec::new();
         loop {
             let Some(&c) = self.b.get(self.i) else {
-                return Err(ParseError { line: start_line, message: "string is never closed (truncated file?)".into() });
+                return Err(ParseError {
+                    line: start_line,
+                    message: "string is never closed (truncated file?)".into(),
+                });
             };
             self.i += 1;
             match c {
@@ -243,7 +272,11 @@ impl<'a> Cursor<'a> {
         if real {
             // "1." and "1.E5" are legal Part 21 reals.
             let fixed = text.replace(".E", ".0E").replace(".e", ".0e");
-            let fixed = if fixed.ends_with('.') { format!("{fixed}0") } else { fixed };
+            let fixed = if fixed.ends_with('.') {
+                format!("{fixed}0")
+            } else {
+                fixed
+            };
             match fixed.parse::<f64>() {
                 Ok(x) => Ok(Param::Real(x)),
                 Err(_) => self.err(format!("bad real number '{text}'")),
@@ -303,7 +336,9 @@ impl<'a> Cursor<'a> {
             Some(b'.') => {
                 self.i += 1;
                 let s = self.i;
-                while self.i < self.b.len() && (self.b[self.i].is_ascii_alphanumeric() || self.b[self.i] == b'_') {
+                while self.i < self.b.len()
+                    && (self.b[self.i].is_ascii_alphanumeric() || self.b[self.i] == b'_')
+                {
                     self.i += 1;
                 }
                 if self.b.get(self.i) != Some(&b'.') {
@@ -390,7 +425,10 @@ fn decode_string(raw: &[u8]) -> String {
             i += 4; // code page switch: ignored
         } else {
             // Plain bytes; accept UTF-8 written directly by lax writers.
-            let end = raw[i..].iter().position(|&c| c == b'\\').map_or(raw.len(), |p| i + p.max(1));
+            let end = raw[i..]
+                .iter()
+                .position(|&c| c == b'\\')
+                .map_or(raw.len(), |p| i + p.max(1));
             out.push_str(&String::from_utf8_lossy(&raw[i..end]));
             i = end;
         }
@@ -400,16 +438,25 @@ fn decode_string(raw: &[u8]) -> String {
 
 /// Parses a whole exchange structure.
 pub fn parse(bytes: &[u8]) -> Result<StepFile, ParseError> {
-    let mut c = Cursor { b: bytes, i: 0, line: 1 };
+    let mut c = Cursor {
+        b: bytes,
+        i: 0,
+        line: 1,
+    };
     if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {
         c.i = 3;
     }
     if c.peek()?.is_none() {
         return c.err("the file is empty");
     }
-    let magic = c.keyword().map_err(|_| ParseError { line: c.line, message: "not a STEP file (no ISO-10303-21 header)".into() })?;
+    let magic = c.keyword().map_err(|_| ParseError {
+        line: c.line,
+        message: "not a STEP file (no ISO-10303-21 header)".into(),
+    })?;
     if magic != "ISO-10303-21" {
-        return c.err(format!("not a STEP file (starts with '{magic}', expected ISO-10303-21)"));
+        return c.err(format!(
+            "not a STEP file (starts with '{magic}', expected ISO-10303-21)"
+        ));
     }
     c.expect(b';')?;
     let mut file = StepFile::default();
@@ -431,7 +478,9 @@ pub fn parse(bytes: &[u8]) -> Result<StepFile, ParseError> {
     loop {
         let kw = match c.keyword() {
             Ok(k) => k,
-            Err(_) if c.peek()?.is_none() => return c.err("the file ends without END-ISO-10303-21 (truncated?)"),
+            Err(_) if c.peek()?.is_none() => {
+                return c.err("the file ends without END-ISO-10303-21 (truncated?)");
+            }
             Err(e) => return Err(e),
         };
         match kw.as_str() {
@@ -458,7 +507,10 @@ pub fn parse(bytes: &[u8]) -> Result<StepFile, ParseError> {
     file.index.reserve(file.entities.len());
     for (i, e) in file.entities.iter().enumerate() {
         if file.index.insert(e.id, i).is_some() {
-            return Err(ParseError { line: e.line, message: format!("entity #{} is defined twice", e.id) });
+            return Err(ParseError {
+                line: e.line,
+                message: format!("entity #{} is defined twice", e.id),
+            });
         }
     }
     Ok(file)
@@ -501,7 +553,9 @@ fn data_section(c: &mut Cursor, file: &mut StepFile) -> Result<(), ParseError> {
                     c.expect(b';')?;
                     return Ok(());
                 }
-                return c.err(format!("expected an entity instance or ENDSEC, found '{kw}'"));
+                return c.err(format!(
+                    "expected an entity instance or ENDSEC, found '{kw}'"
+                ));
             }
         }
     }
@@ -512,18 +566,22 @@ mod tests {
     use super::*;
 
     fn wrap(data: &str) -> String {
-        format!("ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{data}\nENDSEC;\nEND-ISO-10303-21;\n")
+        format!(
+            "ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{data}\nENDSEC;\nEND-ISO-10303-21;\n"
+        )
     }
 
     /// Complex instances, comments between tokens, typed values, `$` and `*`.
     #[test]
     fn parses_complex_instances_comments_and_typed_values() {
-        let f = parse(wrap(
-            "#1 = ( LENGTH_UNIT() NAMED_UNIT(*) /* c */ SI_UNIT(.MILLI.,.METRE.) );\n\
+        let f = parse(
+            wrap(
+                "#1 = ( LENGTH_UNIT() NAMED_UNIT(*) /* c */ SI_UNIT(.MILLI.,.METRE.) );\n\
              #2=UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#1,'d',$);\n\
              #3 = CARTESIAN_POINT ( '' , ( 1. , -2.5E+01 , 3 ) ) ;",
+            )
+            .as_bytes(),
         )
-        .as_bytes())
         .unwrap();
         let u = f.get(1).unwrap();
         assert_eq!(u.parts.len(), 3);
@@ -532,7 +590,12 @@ mod tests {
         let m = f.get(2).unwrap();
         assert_eq!(m.parts[0].1[0].as_f64(), Some(1e-7));
         assert_eq!(m.parts[0].1[3], Param::Null);
-        let p = f.get(3).unwrap().parts[0].1[1].as_list().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+        let p = f.get(3).unwrap().parts[0].1[1]
+            .as_list()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect::<Vec<_>>();
         assert_eq!(p, vec![1.0, -25.0, 3.0]);
     }
 
@@ -540,7 +603,10 @@ mod tests {
     /// break inside the string, \X\ and \S\.
     #[test]
     fn decodes_string_encodings() {
-        let f = parse(wrap("#1=PRODUCT('\\X2\\04140435\\X0\\ta''l\nx','\\X\\E9\\S\\i',$,());").as_bytes()).unwrap();
+        let f = parse(
+            wrap("#1=PRODUCT('\\X2\\04140435\\X0\\ta''l\nx','\\X\\E9\\S\\i',$,());").as_bytes(),
+        )
+        .unwrap();
         let p = &f.get(1).unwrap().parts[0].1;
         assert_eq!(p[0].as_str(), Some("Деta'lx"));
         assert_eq!(p[1].as_str(), Some("éé"));
@@ -551,8 +617,16 @@ mod tests {
         let full = wrap("#1=CARTESIAN_POINT('',(1.,2.,3.));\n#2=DIRECTION('',(0.,0.,1.));");
         let cut = &full[..full.find("#2=DIR").unwrap() + 10];
         let e = parse(cut.as_bytes()).unwrap_err();
-        assert!(e.message.contains("truncated") || e.message.contains("end of file"), "{e}");
-        assert!(parse(b"\x00\x01garbage").unwrap_err().message.contains("not a STEP file"));
+        assert!(
+            e.message.contains("truncated") || e.message.contains("end of file"),
+            "{e}"
+        );
+        assert!(
+            parse(b"\x00\x01garbage")
+                .unwrap_err()
+                .message
+                .contains("not a STEP file")
+        );
         assert!(parse(b"").unwrap_err().message.contains("empty"));
         let e = parse(wrap("#1=A(1);\n#1=B(2);").as_bytes()).unwrap_err();
         assert!(e.message.contains("twice"));
