@@ -22,8 +22,53 @@ pub enum Command {
         /// Number of worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+
         /// STEP (.step, .stp) or patch (.json) files, or directories to search for them.
         #[arg(required = true)]
         inputs: Vec<PathBuf>,
     },
+    /// Print per face the metric the mesh will follow, before meshing: ranges of the bubble
+    /// diameters d1 >= d2 (mm), the anisotropy d1/d2, and an estimate of the bubble count.
+    Metric {
+        /// Print machine-readable JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Number of worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        #[command(flatten)]
+        sizing: SizingArgs,
+        /// STEP (.step, .stp) or patch (.json) files, or directories to search for them.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
+}
+
+/// Sizing options shared by the commands that compute a metric.
+#[derive(Debug, clap::Args)]
+pub struct SizingArgs {
+    /// Chord tolerance e in mm: the mesh stays within e of the surface.
+    #[arg(short = 't', long, default_value_t = 0.1)]
+    pub tolerance: f64,
+    /// Largest bubble diameter in mm (default: a quarter of the model's diagonal).
+    #[arg(long)]
+    pub max_size: Option<f64>,
+    /// Smallest bubble diameter in mm (default: the tolerance).
+    #[arg(long)]
+    pub min_size: Option<f64>,
+    /// Size field: `curvature` (anisotropic, principal curvatures), `isotropic` (smallest
+    /// radius), or a JSON file with a user field (see README, "Metric fields").
+    #[arg(
+        long = "metric",
+        default_value = "curvature",
+        value_name = "curvature|isotropic|FILE"
+    )]
+    pub field: String,
+    /// Largest ratio of neighbouring sizes per element.
+    #[arg(long, default_value_t = 1.5)]
+    pub gradation: f64,
+    /// What the tolerance bounds: `face` (deviation at triangle centroids) or `edge` (the
+    /// paper's eq. 11: the sagitta of each edge).
+    #[arg(long, default_value = "face", value_parser = ["face", "edge"])]
+    pub chord_rule: String,
 }

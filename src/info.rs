@@ -317,3 +317,166 @@ pub fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
         .or_else(|| p.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "unknown panic".into())
 }
+
+/// What `bubblemesh metric` reports for one file.
+#[derive(Debug, Serialize)]
+pub struct MetricReport {
+    pub input: String,
+    pub status: String,
+    pub tolerance: f64,
+    pub max_size: f64,
+    pub min_size: f64,
+    pub faces: Vec<crate::metric::FaceMetricSummary>,
+    pub errors: Vec<String>,
+}
+
+impl MetricReport {
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(s, "{}", self.input);
+        if self.status == "failed" {
+            for e in &self.errors {
+                let _ = writeln!(s, "  error: {e}");
+            }
+            return s;
+        }
+        let _ = writeln!(
+            s,
+            "  tolerance {} mm, sizes in [{:.4}, {:.4}] mm",
+            self.tolerance, self.min_size, self.max_size
+        );
+        let _ = writeln!(
+            s,
+            "  {:>6} {:>9} {:>10} {:>21} {:>21} {:>8} {:>10}",
+            "face", "entity", "surface", "d1 range (mm)", "d2 range (mm)", "d1/d2", "bubbles"
+        );
+        for f in &self.faces {
+            let id = f.step_id.map(|i| format!("#{i}")).unwrap_or_default();
+            match &f.error {
+                Some(e) => {
+                    let _ = writeln!(s, "  {:>6} {:>9} {:>10} error: {e}", f.face, id, f.surface);
+                }
+                None if f.d1[0].is_finite() => {
+                    let _ = writeln!(
+                        s,
+                        "  {:>6} {:>9} {:>10} {:>10.4}-{:<10.4} {:>10.4}-{:<10.4} {:>8.2} {:>10.0}",
+                        f.face,
+                        id,
+                        f.surface,
+                        f.d1[0],
+                        f.d1[1],
+                        f.d2[0],
+                        f.d2[1],
+                        f.anisotropy,
+                        f.bubbles_estimate
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "  {:>6} {:>9} {:>10} (no sample inside the face)",
+                        f.face, id, f.surface
+                    );
+                }
+            }
+        }
+        let total: f64 = self.faces.iter().map(|f| f.bubbles_estimate).sum();
+        let _ = writeln!(s, "  about {total:.0} bubbles in all");
+        for e in &self.errors {
+            let _ = writeln!(s, "  error: {e}");
+        }
+        s
+    }
+}
+
+/// The metric summary of every input, in input order. `field` is `curvature`, `isotropic`
+/// or a JSON file holding a user field.
+pub fn metric(
+    inputs: &[PathBuf],
+    opts: &crate::metric::MetricOptions,
+    field: &str,
+) -> Result<Vec<MetricReport>, String> {
+    use crate::metric::{MetricKind, MetricOptions, UserField};
+    opts.validate()?;
+    let (opts, user) = match field {
+        "curvature" => (
+            MetricOptions {
+                kind: MetricKind::Curvature,
+                ..*opts
+            },
+            None,
+        ),
+        "isotropic" => (
+            MetricOptions {
+                kind: MetricKind::Isotropic,
+                ..*opts
+            },
+            None,
+        ),
+        file => {
+            let text = std::fs::read_to_string(file).map_err(|e| format!("{file}: {e}"))?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| format!("{file}: {e}"))?;
+            (
+                *opts,
+                Some(UserField::parse(&v).map_err(|e| format!("{file}: {e}"))?),
+            )
+        }
+    };
+    Ok(inputs
+        .par_iter()
+        .map(|p| {
+            let read = std::panic::catch_unwind(|| read_model(p));
+            match read {
+                Ok(Ok(m)) => {
+                    let (d_min, d_max) = opts.bounds(m.extent());
+                    let faces = crate::metric::summarize(&m, &opts, user.as_ref());
+                    let errors: Vec<String> = faces
+                        .iter()
+                        .filter_map(|f| {
+                            f.error.as_ref().map(|e| {
+                                format!(
+                                    "face {}{}: {e}",
+                                    f.face,
+                                    f.step_id.map(|i| format!(" (#{i})")).unwrap_or_default()
+                                )
+                            })
+                        })
+                        .collect();
+                    MetricReport {
+                        input: p.display().to_string(),
+                        status: if errors.is_empty() { "ok" } else { "errors" }.into(),
+                        tolerance: opts.tolerance,
+                        max_size: d_max,
+                        min_size: d_min,
+                        faces,
+                        errors,
+                    }
+                }
+                Ok(Err(e)) => MetricReport {
+                    input: p.display().to_string(),
+                    status: "failed".into(),
+                    tolerance: opts.tolerance,
+                    max_size: 0.0,
+                    min_size: 0.0,
+                    faces: vec![],
+                    errors: vec![e.to_string()],
+                },
+                Err(panic) => MetricReport {
+                    input: p.display().to_string(),
+                    status: "failed".into(),
+                    tolerance: opts.tolerance,
+                    max_size: 0.0,
+                    min_size: 0.0,
+                    faces: vec![],
+                    errors: vec![format!(
+                        "{}: internal error (a bug, please report it): {}",
+                        p.display(),
+                        panic_message(&panic)
+                    )],
+                },
+            }
+        })
+        .collect())
+}

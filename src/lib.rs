@@ -12,4 +12,5 @@ pub mod error;
 pub mod geom;
 pub mod info;
 pub mod io;
+pub mod metric;
 pub mod model;

@@ -1,0 +1,913 @@
+//! Metric tensor fields (paper Section 4): what size, shape and direction every bubble has.
+//!
+//! Pipeline per face: a [`Sizing`] rule (curvature, isotropic curvature or a user field) gives
+//! a tangent-plane metric at any (u, v) (eqs. 6, 11, 22); it is sampled on a background grid in
+//! (u, v) as log M_uv, refined until interpolation reproduces the field, and graded so that
+//! neighbouring sizes differ by at most `gradation` per element ([`FaceMetric`]). Evaluation
+//! interpolates the log-metric and returns M_uv (eqs. 7-9) and the 3x3 ellipsoid tensor M_xyz
+//! with the normal diameter min(d1, d2) (eq. 12).
+//!
+//! Conventions: a metric M has unit ball x^T M x = 1 of radius d/2 (eq. 4), so two bubbles of
+//! diameter d touch at distance d; [`PointMetric::length`] measures a step in units of the
+//! local diameter (1 = neighbouring bubble centres).
+
+pub mod curvature;
+pub mod sizing;
+pub mod tensor;
+pub mod user;
+
+use crate::geom::Surface;
+use crate::model::{FaceId, Model};
+use glam::{DMat2, DMat3, DVec2, DVec3};
+use serde::Serialize;
+pub use sizing::ChordRule;
+use tensor::{eigen2, from_diameters2, outer3};
+pub use user::UserField;
+
+/// How sizes are derived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MetricKind {
+    /// Anisotropic: d1, d2 from the two principal radii (eqs. 6, 11, 12).
+    Curvature,
+    /// Isotropic: d1 = d2 = d3 from the smallest radius (eq. 22).
+    Isotropic,
+}
+
+/// Options of the metric stage (lyon style: `Copy`, documented defaults, `validate`).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MetricOptions {
+    /// Chord tolerance e, mm. Default: 0.1.
+    pub tolerance: f64,
+    /// Largest bubble diameter D_max, mm. Default: infinity, meaning a quarter of the model's
+    /// bounding-box diagonal.
+    pub max_size: f64,
+    /// Smallest bubble diameter D_min, mm, so tiny fillets cannot explode the node count.
+    /// Default: 0, meaning the tolerance e (a chord no longer than e never deviates by more than
+    /// e/2 from its arc, so no finer size is ever needed).
+    pub min_size: f64,
+    /// Curvature-based sizing. Default: `Curvature`. A user field replaces it where given.
+    pub kind: MetricKind,
+    /// What the tolerance bounds. Default: `Face` (see [`sizing`]).
+    pub rule: ChordRule,
+    /// Largest ratio of neighbouring sizes per element length. Default: 1.5.
+    pub gradation: f64,
+}
+
+impl MetricOptions {
+    pub const DEFAULT: MetricOptions = MetricOptions {
+        tolerance: 0.1,
+        max_size: f64::INFINITY,
+        min_size: 0.0,
+        kind: MetricKind::Curvature,
+        rule: ChordRule::Face,
+        gradation: 1.5,
+    };
+
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
+            return Err(format!(
+                "tolerance must be positive, not {}",
+                self.tolerance
+            ));
+        }
+        if !(self.max_size > 0.0) {
+            return Err(format!("max size must be positive, not {}", self.max_size));
+        }
+        if !(self.min_size >= 0.0) || self.min_size > self.max_size {
+            return Err(format!(
+                "min size {} must be in [0, max size]",
+                self.min_size
+            ));
+        }
+        if !(self.gradation > 1.0) {
+            return Err(format!("gradation must exceed 1, not {}", self.gradation));
+        }
+        Ok(())
+    }
+
+    /// (D_min, D_max) for a model of bounding-box diagonal `size`.
+    pub fn bounds(&self, model_size: f64) -> (f64, f64) {
+        let d_max = if self.max_size.is_finite() {
+            self.max_size
+        } else {
+            (0.25 * model_size).max(self.tolerance)
+        };
+        let d_min = if self.min_size > 0.0 {
+            self.min_size
+        } else {
+            self.tolerance
+        };
+        (d_min.min(d_max), d_max)
+    }
+}
+
+impl Default for MetricOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The metric at one point of a face.
+#[derive(Debug, Clone, Copy)]
+pub struct PointMetric {
+    /// Parameter-space tensor (eqs. 8-9).
+    pub m_uv: DMat2,
+    /// Ellipsoid tensor (eq. 12), mm^-2.
+    pub m_xyz: DMat3,
+    /// Tangent diameters, d[0] >= d[1], mm, along `dir[0]`, `dir[1]`.
+    pub d: [f64; 2],
+    pub dir: [DVec3; 2],
+}
+
+impl PointMetric {
+    /// Length of a 3D step in units of the local bubble diameter: 1 means "neighbours".
+    pub fn length(&self, step: DVec3) -> f64 {
+        0.5 * step.dot(self.m_xyz * step).max(0.0).sqrt()
+    }
+    /// The same for a step in (u, v).
+    pub fn length_uv(&self, step: DVec2) -> f64 {
+        0.5 * step.dot(self.m_uv * step).max(0.0).sqrt()
+    }
+}
+
+/// Tangent-plane metric at (u, v) straight from the rule (no cache): diameters and the unit
+/// direction of the first.
+fn raw_tangent(
+    s: &Surface,
+    uv: DVec2,
+    opts: &MetricOptions,
+    bounds: (f64, f64),
+    user: Option<&UserField>,
+) -> Result<(f64, f64, DVec3), String> {
+    let (d_min, d_max) = bounds;
+    let Some(field) = user else {
+        let c = curvature::principal(s, uv.x, uv.y);
+        let size =
+            |k: f64| sizing::chord_size(1.0 / k.abs(), opts.tolerance, opts.rule, d_min, d_max);
+        // d along the direction of each principal curvature comes from that curvature.
+        let (da, db) = (size(c.k[0]), size(c.k[1]));
+        return Ok(match opts.kind {
+            MetricKind::Curvature => (da, db, c.dir[0]),
+            MetricKind::Isotropic => {
+                let d = da.min(db);
+                (d, d, c.dir[0])
+            }
+        });
+    };
+    let d = s.derivs(uv.x, uv.y);
+    let n = s.normal(uv.x, uv.y);
+    let tangent = |m: DMat2, su: DVec3, sv: DVec3| -> (f64, f64, DVec3) {
+        // A tangent-plane tensor (in the frame t1 = S_u/|S_u|) from a (u, v) one: M_t = A^-T M_uv A^-1.
+        let a = tensor::tangent_map(su, sv);
+        let ai = a.inverse();
+        let mt = ai.transpose() * m * ai;
+        let (l, e) = eigen2(mt);
+        let t1 = su.normalize();
+        let t2 = n.cross(t1);
+        (
+            2.0 / l[0].sqrt(),
+            2.0 / l[1].sqrt(),
+            (t1 * e[0].x + t2 * e[0].y).normalize(),
+        )
+    };
+    match field.eval(d.p, uv)? {
+        user::UserValue::Xyz(m) => Ok(tangent(tensor::pull_back(m, d.su, d.sv), d.su, d.sv)),
+        user::UserValue::Uv(m) => Ok(tangent(m, d.su, d.sv)),
+        user::UserValue::Diameters { d1, d2, dir } => {
+            let t = dir - n * dir.dot(n);
+            let t = if t.length() > 1e-9 {
+                t.normalize()
+            } else {
+                d.su.normalize()
+            };
+            Ok((d1, d2, t))
+        }
+        user::UserValue::DiametersUv { d1, d2, dir } => {
+            Ok(tangent(from_diameters2(d1, d2, dir), d.su, d.sv))
+        }
+    }
+}
+
+/// The tangent metric as a parameter-space tensor: M_uv = J^T M_t J (the pull-back).
+fn uv_tensor(s: &Surface, uv: DVec2, d1: f64, d2: f64, e1: DVec3) -> DMat2 {
+    let d = s.derivs(uv.x, uv.y);
+    let n = s.normal(uv.x, uv.y);
+    let e2 = n.cross(e1);
+    let m3 = outer3(e1, e1) * (0.5 * d1).powi(-2) + outer3(e2, e2) * (0.5 * d2).powi(-2);
+    tensor::pull_back(m3, d.su, d.sv)
+}
+
+/// log of a symmetric positive-definite 2x2 tensor, as (a, b, c) of [[a, b], [b, c]].
+fn log2(m: DMat2) -> [f64; 3] {
+    let (l, e) = eigen2(m);
+    let (l0, l1) = (l[0].max(1e-300).ln(), l[1].max(1e-300).ln());
+    let r = tensor::outer2(e[0], e[0]) * l0 + tensor::outer2(e[1], e[1]) * l1;
+    [r.x_axis.x, r.x_axis.y, r.y_axis.y]
+}
+
+fn exp2(x: [f64; 3]) -> DMat2 {
+    let m = DMat2::from_cols(DVec2::new(x[0], x[1]), DVec2::new(x[1], x[2]));
+    let (l, e) = eigen2(m);
+    tensor::outer2(e[0], e[0]) * l[0].exp() + tensor::outer2(e[1], e[1]) * l[1].exp()
+}
+
+/// A face's metric field, cached on a background grid of log M_uv over the face's (u, v) box.
+#[derive(Debug)]
+pub struct FaceMetric {
+    lo: DVec2,
+    hi: DVec2,
+    n: usize,
+    /// (n + 1)^2 nodes, row-major in u: log M_uv.
+    logm: Vec<[f64; 3]>,
+    /// Grid refinement steps taken (the field's variation decides).
+    pub refinements: usize,
+    /// Nodes whose sizes the gradation reduced.
+    pub graded_nodes: usize,
+}
+
+/// Largest grid resolution per direction.
+const MAX_GRID: usize = 128;
+
+impl FaceMetric {
+    /// Builds the cache for a face. `user` overrides the curvature rule where given.
+    /// `bounds` is (D_min, D_max), from [`MetricOptions::bounds`] for the model.
+    pub fn new(
+        model: &Model,
+        face: FaceId,
+        opts: &MetricOptions,
+        bounds: (f64, f64),
+        user: Option<&UserField>,
+    ) -> Result<Self, String> {
+        opts.validate()?;
+        let f = &model.faces[face.index()];
+        let s = model.surface(f);
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for l in &f.loops {
+            for q in l.polygon() {
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err("the face has no boundary in (u, v)".into());
+        }
+        let pad = (hi - lo).max(DVec2::splat(1e-9)) * 1e-6;
+        let (lo, hi) = (lo - pad, hi + pad);
+        let sample = |q: DVec2| -> Result<[f64; 3], String> {
+            let (d1, d2, e1) = raw_tangent(s, q, opts, bounds, user)?;
+            let m = uv_tensor(s, q, d1, d2, e1);
+            // At a pole M_uv is singular (moving along the collapsed direction costs nothing
+            // in 3D): floor its eigenvalues relative to the largest so the log stays finite.
+            // The floor (1e-6 of the largest eigenvalue: a stretch of 1000) is where the field
+            // is clamped near a pole.
+            let (l, e) = eigen2(m);
+            let floor = (l[1] * 1e-6).max(1e-300);
+            let m = tensor::outer2(e[0], e[0]) * l[0].max(floor)
+                + tensor::outer2(e[1], e[1]) * l[1].max(floor);
+            let r = log2(m);
+            if r.iter().all(|x| x.is_finite()) {
+                Ok(r)
+            } else {
+                Err(format!(
+                    "the metric is not finite at (u, v) = ({:.6}, {:.6})",
+                    q.x, q.y
+                ))
+            }
+        };
+        // Refine the whole grid until bilinear interpolation of the log-metric reproduces the
+        // field at (a sample of) cell centres within 0.05 in log, about 2.5% in size.
+        let mut n = 8;
+        let mut refinements = 0;
+        let node = |n: usize, i: usize, j: usize| {
+            lo + (hi - lo) * DVec2::new(i as f64, j as f64) / n as f64
+        };
+        let grid = |n: usize| -> Result<Vec<[f64; 3]>, String> {
+            let mut g = Vec::with_capacity((n + 1) * (n + 1));
+            for i in 0..=n {
+                for j in 0..=n {
+                    g.push(sample(node(n, i, j))?);
+                }
+            }
+            Ok(g)
+        };
+        let mut logm = grid(n)?;
+        loop {
+            let mut worst: f64 = 0.0;
+            let stride = (n / 8).max(1);
+            for i in (0..n).step_by(stride) {
+                for j in (0..n).step_by(stride) {
+                    let c = sample(
+                        lo + (hi - lo) * DVec2::new(i as f64 + 0.5, j as f64 + 0.5) / n as f64,
+                    )?;
+                    let at = |a: usize, b: usize| logm[a * (n + 1) + b];
+                    let (p, q, r, t) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+                    for k in 0..3 {
+                        worst = worst.max((0.25 * (p[k] + q[k] + r[k] + t[k]) - c[k]).abs());
+                    }
+                }
+            }
+            if worst < 0.05 || n >= MAX_GRID {
+                break;
+            }
+            n *= 2;
+            refinements += 1;
+            logm = grid(n)?;
+        }
+        let mut fm = FaceMetric {
+            lo,
+            hi,
+            n,
+            logm,
+            refinements,
+            graded_nodes: 0,
+        };
+        fm.grade(s, opts.gradation);
+        Ok(fm)
+    }
+
+    /// Size gradation: between neighbouring grid nodes the smaller diameter may grow by at most
+    /// (gradation - 1) per unit of 3D distance (h_i <= h_j + (beta - 1) |x_i - x_j|); where a
+    /// node's size must shrink, its whole tensor is scaled (anisotropy kept). Sweeps until
+    /// nothing changes.
+    fn grade(&mut self, s: &Surface, beta: f64) {
+        let n = self.n;
+        let idx = |i: usize, j: usize| i * (n + 1) + j;
+        let cell = (self.hi - self.lo) / n as f64;
+        let pos: Vec<DVec3> = (0..=n)
+            .flat_map(|i| (0..=n).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let q = self.lo + cell * DVec2::new(i as f64, j as f64);
+                s.point(q.x, q.y)
+            })
+            .collect();
+        // Each node's size along the u and v grid lines (3D step over its metric length); a
+        // node scaled by k (M -> k M) has its sizes divided by sqrt(k).
+        let mut h: Vec<[f64; 2]> = self
+            .logm
+            .iter()
+            .map(|lm| {
+                let m = exp2(*lm);
+                let len = |d: DVec2| 0.5 * d.dot(m * d).max(1e-300).sqrt();
+                [
+                    1.0 / len(DVec2::new(cell.x, 0.0)),
+                    1.0 / len(DVec2::new(0.0, cell.y)),
+                ]
+            })
+            .collect();
+        let mut scale = vec![0.0f64; h.len()];
+        for sweep in 0..64 {
+            let mut changed = false;
+            for k in 0..=n * (n + 1) + n {
+                // Alternate the sweep direction so fronts cross the grid quickly.
+                let k = if sweep % 2 == 0 {
+                    k
+                } else {
+                    (n + 1) * (n + 1) - 1 - k
+                };
+                let (i, j) = (k / (n + 1), k % (n + 1));
+                for (di, dj, dir) in [(1i64, 0i64, 0usize), (-1, 0, 0), (0, 1, 1), (0, -1, 1)] {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a < 0 || b < 0 || a > n as i64 || b > n as i64 {
+                        continue;
+                    }
+                    let (p, q) = (idx(i, j), idx(a as usize, b as usize));
+                    let dist = pos[p].distance(pos[q]);
+                    // Sizes in mm: the grid step in 3D times the per-step size factor.
+                    let (hp, hq) = (h[p][dir] * dist, h[q][dir] * dist);
+                    let limit = hq + (beta - 1.0) * dist;
+                    if dist > 0.0 && hp > limit * (1.0 + 1e-9) {
+                        let r = hp / limit;
+                        h[p][0] /= r;
+                        h[p][1] /= r;
+                        scale[p] += 2.0 * r.ln();
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for (lm, k) in self.logm.iter_mut().zip(&scale) {
+            lm[0] += k;
+            lm[2] += k;
+        }
+        self.graded_nodes = scale.iter().filter(|k| **k > 0.0).count();
+    }
+
+    /// M_uv at (u, v): bilinear interpolation of the log-metric, then exp.
+    pub fn m_uv(&self, uv: DVec2) -> DMat2 {
+        let t =
+            ((uv - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE) * self.n as f64;
+        let (i, j) = (
+            (t.x.floor() as usize).min(self.n - 1),
+            (t.y.floor() as usize).min(self.n - 1),
+        );
+        let (fx, fy) = (t.x - i as f64, t.y - j as f64);
+        let at = |a: usize, b: usize| self.logm[a * (self.n + 1) + b];
+        let (p, q, r, s) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+        let mut x = [0.0; 3];
+        for k in 0..3 {
+            x[k] = p[k] * (1.0 - fx) * (1.0 - fy)
+                + q[k] * fx * (1.0 - fy)
+                + r[k] * (1.0 - fx) * fy
+                + s[k] * fx * fy;
+        }
+        exp2(x)
+    }
+
+    /// The full metric at (u, v) of `surface`: M_uv, the tangent diameters and directions, and
+    /// the ellipsoid M_xyz with the normal diameter min(d1, d2) (eq. 12). At a pole the tangent
+    /// frame is taken a little way into the domain, so nothing is NaN.
+    pub fn at(&self, surface: &Surface, uv: DVec2) -> PointMetric {
+        let d = surface.derivs(uv.x, uv.y);
+        let n = d.su.cross(d.sv);
+        let scale = d.su.length().max(d.sv.length());
+        if n.length() > 1e-9 * scale * scale && scale > 0.0 {
+            return self.at_derivs(&d, n.normalize(), uv);
+        }
+        // At a pole the tangent frame is taken a little way into the domain.
+        let mid = (self.lo + self.hi) * 0.5;
+        for k in 1..8 {
+            let c = uv + (mid - uv) * (1e-6 * 10f64.powi(k));
+            let dc = surface.derivs(c.x, c.y);
+            let nc = dc.su.cross(dc.sv);
+            if nc.length() > 1e-9 * dc.su.length().max(dc.sv.length()).powi(2) {
+                let mut pm = self.at_derivs(&dc, nc.normalize(), c);
+                pm.m_uv = self.m_uv(uv);
+                return pm;
+            }
+        }
+        self.at_derivs(&d, surface.normal(uv.x, uv.y), uv)
+    }
+
+    /// [`FaceMetric::at`] for a caller that has the surface derivatives and unit normal at
+    /// `uv` already (packing does): no surface evaluation here.
+    pub fn at_derivs(&self, d: &crate::geom::SurfaceDerivs, n: DVec3, uv: DVec2) -> PointMetric {
+        let m_uv = self.m_uv(uv);
+        // Tangent metric M_t = A^-T M_uv A^-1 in the frame (t1 = S_u/|S_u|, t2 = n x t1).
+        let a = tensor::tangent_map(d.su, d.sv);
+        let (mt, t1) = if a.determinant().abs() > 1e-300 {
+            let ai = a.inverse();
+            (ai.transpose() * m_uv * ai, d.su.normalize())
+        } else {
+            (m_uv, d.su.normalize_or(DVec3::X))
+        };
+        let t2 = n.cross(t1);
+        let (l, e) = eigen2(mt);
+        let d_major = 2.0 / l[0].max(1e-300).sqrt();
+        let d_minor = 2.0 / l[1].max(1e-300).sqrt();
+        let dir0 = (t1 * e[0].x + t2 * e[0].y).normalize_or(t1);
+        let dir1 = n.cross(dir0);
+        let m_xyz = tensor::from_diameters3([d_major, d_minor, d_minor], [dir0, dir1, n]);
+        PointMetric {
+            m_uv,
+            m_xyz,
+            d: [d_major, d_minor],
+            dir: [dir0, dir1],
+        }
+    }
+
+    pub fn grid_size(&self) -> usize {
+        self.n
+    }
+}
+
+/// Metric length of a curve piece (in units of the local diameter, so the number of
+/// bubbles that fit), measured in each face's metric: the finest wins, so both faces of an
+/// edge agree on its nodes. `faces` pairs each face's metric and surface with the (u, v) of
+/// the curve at the sample parameters `ts` (from the face's coedge).
+pub fn curve_metric_length(
+    curve: &crate::geom::Curve,
+    ts: &[f64],
+    faces: &[(&FaceMetric, &Surface, Vec<DVec2>)],
+) -> f64 {
+    let mut total = 0.0;
+    for w in 0..ts.len().saturating_sub(1) {
+        let (a, b) = (curve.point(ts[w]), curve.point(ts[w + 1]));
+        let step = b - a;
+        let mut finest: f64 = 0.0;
+        for (fm, s, uvs) in faces {
+            let mid = (uvs[w] + uvs[w + 1]) * 0.5;
+            finest = finest.max(fm.at(s, mid).length(step));
+        }
+        if faces.is_empty() {
+            finest = step.length();
+        }
+        total += finest;
+    }
+    total
+}
+
+/// Per-face summary for `bubblemesh info --metric`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaceMetricSummary {
+    pub face: usize,
+    pub step_id: Option<u64>,
+    pub surface: String,
+    /// Range of the major tangent diameter over samples inside the face, mm.
+    pub d1: [f64; 2],
+    /// Range of the minor tangent diameter, mm.
+    pub d2: [f64; 2],
+    /// Largest d1 / d2.
+    pub anisotropy: f64,
+    /// Background grid resolution and graded nodes.
+    pub grid: usize,
+    pub graded_nodes: usize,
+    /// Bubbles the face needs, estimated: area over the area of one (hexagonally packed) bubble.
+    pub bubbles_estimate: f64,
+    pub error: Option<String>,
+}
+
+/// Summaries of every face of a model.
+pub fn summarize(
+    model: &Model,
+    opts: &MetricOptions,
+    user: Option<&UserField>,
+) -> Vec<FaceMetricSummary> {
+    use rayon::prelude::*;
+    let bounds = opts.bounds(model.extent());
+    (0..model.faces.len())
+        .into_par_iter()
+        .map(|fi| {
+            let f = &model.faces[fi];
+            let s = model.surface(f);
+            let mut sum = FaceMetricSummary {
+                face: fi,
+                step_id: f.step_id,
+                surface: s.kind().name().to_string(),
+                d1: [f64::INFINITY, 0.0],
+                d2: [f64::INFINITY, 0.0],
+                anisotropy: 1.0,
+                grid: 0,
+                graded_nodes: 0,
+                bubbles_estimate: 0.0,
+                error: f.error.clone(),
+            };
+            if f.error.is_some() || f.loops.is_empty() {
+                return sum;
+            }
+            let face_user = match (&f.metric, user) {
+                (Some(spec), _) => match UserField::parse(spec) {
+                    Ok(u) => Some(u),
+                    Err(e) => {
+                        sum.error = Some(e);
+                        return sum;
+                    }
+                },
+                (None, _) => None,
+            };
+            let field = face_user.as_ref().or(user);
+            match FaceMetric::new(model, FaceId(fi as u32), opts, bounds, field) {
+                Err(e) => sum.error = Some(e),
+                Ok(fm) => {
+                    sum.grid = fm.grid_size();
+                    sum.graded_nodes = fm.graded_nodes;
+                    let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
+                    let k = 24;
+                    let cell = (fm.hi - fm.lo) / k as f64;
+                    for i in 0..k {
+                        for j in 0..k {
+                            let q = fm.lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                            let inside = crate::model::loops::point_in_polygon(q, &polys[0])
+                                && !polys[1..]
+                                    .iter()
+                                    .any(|h| crate::model::loops::point_in_polygon(q, h));
+                            if !inside {
+                                continue;
+                            }
+                            let pm = fm.at(s, q);
+                            sum.d1 = [sum.d1[0].min(pm.d[0]), sum.d1[1].max(pm.d[0])];
+                            sum.d2 = [sum.d2[0].min(pm.d[1]), sum.d2[1].max(pm.d[1])];
+                            sum.anisotropy = sum.anisotropy.max(pm.d[0] / pm.d[1]);
+                            let dd = s.derivs(q.x, q.y);
+                            let area = dd.su.cross(dd.sv).length() * cell.x * cell.y;
+                            // A hexagonally packed bubble of diameters d1, d2 covers sqrt(3)/2 d1 d2.
+                            sum.bubbles_estimate += area / (0.75f64.sqrt() * pm.d[0] * pm.d[1]);
+                        }
+                    }
+                }
+            }
+            sum
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Frame;
+
+    fn one_face_model(s: Surface, lo: DVec2, hi: DVec2) -> Model {
+        use crate::model::*;
+        let mut m = Model::default();
+        let sid = m.add_surface(s);
+        let corners = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+        let coedges = (0..4)
+            .map(|k| {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                Coedge {
+                    kind: CoedgeKind::Pole {
+                        vertex: VertexId(0),
+                    },
+                    uv: vec![a, b],
+                    t: vec![],
+                }
+            })
+            .collect();
+        m.add_vertex(DVec3::ZERO, None);
+        m.faces.push(Face {
+            surface: sid,
+            same_sense: true,
+            loops: vec![Loop {
+                coedges,
+                uv_area: 1.0,
+            }],
+            inside_curves: vec![],
+            inside_vertices: vec![],
+            step_id: None,
+            name: String::new(),
+            color: None,
+            error: None,
+            metric: None,
+        });
+        m
+    }
+
+    fn opts(e: f64, dmax: f64) -> MetricOptions {
+        MetricOptions {
+            tolerance: e,
+            max_size: dmax,
+            ..MetricOptions::DEFAULT
+        }
+    }
+
+    /// Sphere of radius R: isotropic, d = sqrt(3)/2 * 2 sqrt(2 e R - e^2) (face rule), and
+    /// the third diameter along the normal equals it (eq. 12).
+    #[test]
+    fn sphere_is_isotropic_with_closed_form_size() {
+        let (r, e) = (10.0, 0.05);
+        let m = one_face_model(
+            Surface::Sphere {
+                frame: Frame::WORLD,
+                radius: r,
+            },
+            DVec2::new(0.0, -1.2),
+            DVec2::new(std::f64::consts::TAU, 1.2),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(e, 100.0),
+            opts(e, 100.0).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let want = 0.75f64.sqrt() * 2.0 * (2.0 * e * r - e * e).sqrt();
+        let s = m.surface(&m.faces[0]);
+        for uv in [
+            DVec2::new(0.3, 0.2),
+            DVec2::new(4.0, -1.0),
+            DVec2::new(2.0, 1.1),
+        ] {
+            let pm = fm.at(s, uv);
+            assert!(
+                (pm.d[0] - want).abs() < 0.03 * want && (pm.d[1] - want).abs() < 0.03 * want,
+                "{:?} vs {want}",
+                pm.d
+            );
+            let n = s.normal(uv.x, uv.y);
+            assert!(
+                (2.0 / n.dot(pm.m_xyz * n).sqrt() - pm.d[1]).abs() < 1e-9 * want,
+                "eq. 12 normal diameter"
+            );
+        }
+    }
+
+    /// Cylinder radius R: D_max along the axis, the chord size from R around it.
+    #[test]
+    fn cylinder_is_long_along_its_axis() {
+        let (r, e, dmax) = (5.0, 0.02, 8.0);
+        let m = one_face_model(
+            Surface::Cylinder {
+                frame: Frame::WORLD,
+                radius: r,
+            },
+            DVec2::new(0.0, 0.0),
+            DVec2::new(3.0, 20.0),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(e, dmax),
+            opts(e, dmax).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(1.0, 10.0));
+        let around = 0.75f64.sqrt() * 2.0 * (2.0 * e * r - e * e).sqrt();
+        assert!((pm.d[0] - dmax).abs() < 0.03 * dmax, "{:?}", pm.d);
+        assert!(
+            (pm.d[1] - around).abs() < 0.03 * around,
+            "{:?} vs {around}",
+            pm.d
+        );
+        assert!(
+            pm.dir[0].cross(DVec3::Z).length() < 0.02,
+            "major axis along the cylinder axis"
+        );
+        // The parameter-space tensor measures a step around the circle as its arc length.
+        let step = DVec2::new(0.01, 0.0);
+        assert!((pm.length_uv(step) - r * 0.01 / around).abs() < 0.03 * r * 0.01 / around);
+    }
+
+    /// Torus: both sizes vary with the minor angle v as the closed forms say.
+    #[test]
+    fn torus_sizes_follow_both_radii() {
+        let (rr, r, e) = (20.0, 4.0, 0.01);
+        let m = one_face_model(
+            Surface::Torus {
+                frame: Frame::WORLD,
+                major: rr,
+                minor: r,
+            },
+            DVec2::new(0.0, 0.0),
+            DVec2::new(std::f64::consts::TAU, std::f64::consts::TAU),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &MetricOptions {
+                gradation: 100.0,
+                ..opts(e, 50.0)
+            },
+            opts(e, 50.0).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let s = m.surface(&m.faces[0]);
+        let size = |rho: f64| sizing::chord_size(rho, e, ChordRule::Face, e, 50.0);
+        for v in [0.3, 2.0, 3.0, 5.0] {
+            let pm = fm.at(s, DVec2::new(1.0, v));
+            let rho_u = ((rr + r * f64::cos(v)) / f64::cos(v)).abs();
+            let mut want = [size(r), size(rho_u)];
+            want.sort_by(|a, b| b.total_cmp(a));
+            assert!(
+                (pm.d[0] - want[0]).abs() < 0.05 * want[0]
+                    && (pm.d[1] - want[1]).abs() < 0.05 * want[1],
+                "v {v}: {:?} vs {want:?}",
+                pm.d
+            );
+        }
+    }
+
+    #[test]
+    fn plane_is_d_max_everywhere() {
+        let m = one_face_model(
+            Surface::Plane {
+                frame: Frame::WORLD,
+            },
+            DVec2::ZERO,
+            DVec2::new(50.0, 30.0),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(0.1, 7.0),
+            opts(0.1, 7.0).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(20.0, 10.0));
+        assert!((pm.d[0] - 7.0).abs() < 1e-9 && (pm.d[1] - 7.0).abs() < 1e-9);
+        assert_eq!(fm.refinements, 0, "a constant field needs no refinement");
+    }
+
+    /// Poles: at a sphere pole and a cone apex every value is finite.
+    #[test]
+    fn poles_give_finite_metrics() {
+        let m = one_face_model(
+            Surface::Sphere {
+                frame: Frame::WORLD,
+                radius: 3.0,
+            },
+            DVec2::new(0.0, -std::f64::consts::FRAC_PI_2),
+            DVec2::new(std::f64::consts::TAU, std::f64::consts::FRAC_PI_2),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(0.01, 5.0),
+            opts(0.01, 5.0).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let pm = fm.at(
+            m.surface(&m.faces[0]),
+            DVec2::new(1.0, std::f64::consts::FRAC_PI_2),
+        );
+        assert!(pm.m_xyz.is_finite() && pm.m_uv.is_finite() && pm.d[0].is_finite());
+        let cone = Surface::Cone {
+            frame: Frame::WORLD,
+            radius: 1.0,
+            semi_angle: 0.4,
+        };
+        let apex = -1.0 / 0.4f64.tan();
+        let m = one_face_model(
+            cone,
+            DVec2::new(0.0, apex),
+            DVec2::new(std::f64::consts::TAU, 0.0),
+        );
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(0.01, 5.0),
+            opts(0.01, 5.0).bounds(1.0),
+            None,
+        )
+        .unwrap();
+        let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(2.0, apex));
+        assert!(pm.m_xyz.is_finite() && pm.d[1] > 0.0);
+    }
+
+    /// Metric length along an edge: a full circle on a cylinder of radius R holds 2 pi R / d
+    /// bubbles of the around-size d; next to a plane (D_max) the cylinder, finer, wins.
+    #[test]
+    fn edge_metric_length_takes_the_finest_face() {
+        let (r, e) = (5.0, 0.02);
+        let m = one_face_model(
+            Surface::Cylinder {
+                frame: Frame::WORLD,
+                radius: r,
+            },
+            DVec2::new(0.0, 0.0),
+            DVec2::new(6.3, 20.0),
+        );
+        let o = opts(e, 8.0);
+        let cyl = FaceMetric::new(&m, FaceId(0), &o, o.bounds(1.0), None).unwrap();
+        let plane_model = one_face_model(
+            Surface::Plane {
+                frame: Frame::WORLD,
+            },
+            DVec2::new(-10.0, -10.0),
+            DVec2::new(10.0, 10.0),
+        );
+        let plane = FaceMetric::new(&plane_model, FaceId(0), &o, o.bounds(1.0), None).unwrap();
+        let circle = crate::geom::Curve::Circle {
+            frame: Frame::WORLD,
+            radius: r,
+        };
+        let ts: Vec<f64> = (0..=400)
+            .map(|i| std::f64::consts::TAU * i as f64 / 400.0)
+            .collect();
+        let cyl_uv: Vec<DVec2> = ts.iter().map(|t| DVec2::new(*t, 0.0)).collect();
+        let plane_uv: Vec<DVec2> = ts
+            .iter()
+            .map(|t| DVec2::new(r * t.cos(), r * t.sin()))
+            .collect();
+        let (cs, ps) = (
+            m.surface(&m.faces[0]),
+            plane_model.surface(&plane_model.faces[0]),
+        );
+        let around = 0.75f64.sqrt() * 2.0 * (2.0 * e * r - e * e).sqrt();
+        let want = std::f64::consts::TAU * r / around;
+        let both = curve_metric_length(
+            &circle,
+            &ts,
+            &[(&plane, ps, plane_uv.clone()), (&cyl, cs, cyl_uv)],
+        );
+        assert!((both - want).abs() < 0.02 * want, "{both} vs {want}");
+        let plane_only = curve_metric_length(&circle, &ts, &[(&plane, ps, plane_uv)]);
+        assert!((plane_only - std::f64::consts::TAU * r / 8.0).abs() < 0.02 * plane_only);
+    }
+
+    /// Gradation: a tiny source in a coarse background may not make sizes jump.
+    #[test]
+    fn gradation_limits_size_jumps() {
+        let m = one_face_model(
+            Surface::Plane {
+                frame: Frame::WORLD,
+            },
+            DVec2::ZERO,
+            DVec2::new(100.0, 100.0),
+        );
+        let spec = serde_json::json!({"type": "sources", "points": [{"at": [50, 50, 0], "size": 0.5, "growth": 5.0}], "background": 20});
+        let user = UserField::parse(&spec).unwrap();
+        let o = MetricOptions {
+            gradation: 1.2,
+            ..opts(0.1, 20.0)
+        };
+        let fm = FaceMetric::new(&m, FaceId(0), &o, o.bounds(1.0), Some(&user)).unwrap();
+        assert!(fm.graded_nodes > 0);
+        let s = m.surface(&m.faces[0]);
+        // 10 mm from the source the ungraded size is 20 (capped); graded it is at most
+        // (size near the source) + 0.2 * 10 mm, with the grid's interpolation slack.
+        let near = fm.at(s, DVec2::new(50.0, 50.0)).d[0];
+        let far = fm.at(s, DVec2::new(60.0, 50.0)).d[0];
+        assert!(
+            far <= near + 0.2 * 10.0 + 2.0,
+            "near {near}, 10 mm away {far}"
+        );
+    }
+}
