@@ -107,7 +107,7 @@ fn user_fields_from_patches_and_files() {
     // Mesh 5: d1 = 4 + 0.1 * (distance to the nearest source), within the domain's reach.
     let (lo, hi) = face_range(&r[0], "d1");
     assert!(
-        lo >= 4.0 - 0.2 && lo < 4.6 && hi > 6.0 && hi < 10.0,
+        (3.8..4.6).contains(&lo) && (6.0..10.0).contains(&hi),
         "{lo}..{hi}"
     );
     assert!(r[0]["faces"][0]["anisotropy"].as_f64().unwrap() > 2.0);
