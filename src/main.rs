@@ -3,107 +3,112 @@
 
 mod cli;
 
+use bubblemesh::metric::{ChordRule, MetricOptions};
 use clap::Parser;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-fn threads(n: Option<usize>) {
-    if let Some(n) = n {
+/// Thread count, then the input files (directories expanded); None (after a message) when no
+/// input file is left.
+fn prepare(threads: Option<usize>, inputs: &[PathBuf]) -> Option<Vec<PathBuf>> {
+    if let Some(n) = threads {
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build_global();
+    }
+    let files = bubblemesh::info::expand_inputs(inputs);
+    if files.is_empty() {
+        eprintln!("error: no .step, .stp or .json file among the inputs");
+        return None;
+    }
+    Some(files)
+}
+
+/// Prints the reports as JSON or text; exit 1 when any of them failed.
+fn finish<R: serde::Serialize>(
+    reports: &[R],
+    json: bool,
+    text: impl Fn(&R) -> String,
+    failed: impl Fn(&R) -> Option<String>,
+) -> ExitCode {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(reports).expect("reports serialise")
+        );
+    } else {
+        for r in reports {
+            print!("{}", text(r));
+        }
+    }
+    let mut any = false;
+    for r in reports {
+        if let Some(why) = failed(r) {
+            any = true;
+            if json && !why.is_empty() {
+                eprintln!("error: {why}");
+            }
+        }
+    }
+    if any {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match args.command {
-        cli::Command::Metric {
-            json,
-            threads: t,
-            sizing,
-            inputs,
-        } => {
-            threads(t);
-            let files = bubblemesh::info::expand_inputs(&inputs);
-            if files.is_empty() {
-                eprintln!("error: no .step, .stp or .json file among the inputs");
-                return ExitCode::from(2);
-            }
-            let opts = bubblemesh::metric::MetricOptions {
-                tolerance: sizing.tolerance,
-                max_size: sizing.max_size.unwrap_or(f64::INFINITY),
-                min_size: sizing.min_size.unwrap_or(0.0),
-                gradation: sizing.gradation,
-                rule: if sizing.chord_rule == "edge" {
-                    bubblemesh::metric::ChordRule::Edge
-                } else {
-                    bubblemesh::metric::ChordRule::Face
-                },
-                ..bubblemesh::metric::MetricOptions::DEFAULT
-            };
-            let reports = match bubblemesh::info::metric(&files, &opts, &sizing.field) {
-                Ok(r) => r,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&reports).expect("reports serialise")
-                );
-            } else {
-                for r in &reports {
-                    print!("{}", r.to_text());
-                }
-            }
-            if reports.iter().any(|r| r.status != "ok") {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
         cli::Command::Info {
             json,
             threads,
             inputs,
         } => {
-            if let Some(n) = threads {
-                let _ = rayon::ThreadPoolBuilder::new()
-                    .num_threads(n.max(1))
-                    .build_global();
-            }
-            let files = bubblemesh::info::expand_inputs(&inputs);
-            if files.is_empty() {
-                eprintln!("error: no .step, .stp or .json file among the inputs");
+            let Some(files) = prepare(threads, &inputs) else {
                 return ExitCode::from(2);
-            }
+            };
             let reports = bubblemesh::info::info(&files);
-            if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&reports).expect("reports serialise")
-                );
-            } else {
-                for r in &reports {
-                    print!("{}", r.to_text());
-                }
-            }
             // A file that could not be read, or with faces that could not be built, fails.
-            let mut failed = false;
-            for r in &reports {
-                if r.status == "failed" || !r.errors.is_empty() {
-                    failed = true;
-                    if json {
-                        eprintln!("error: {}", r.errors.join("; "));
-                    }
+            finish(
+                &reports,
+                json,
+                |r| r.to_text(),
+                |r| (r.status == "failed" || !r.errors.is_empty()).then(|| r.errors.join("; ")),
+            )
+        }
+        cli::Command::Metric {
+            json,
+            threads,
+            sizing,
+            inputs,
+        } => {
+            let Some(files) = prepare(threads, &inputs) else {
+                return ExitCode::from(2);
+            };
+            let opts = MetricOptions {
+                tolerance: sizing.tolerance,
+                max_size: sizing.max_size.unwrap_or(f64::INFINITY),
+                min_size: sizing.min_size.unwrap_or(0.0),
+                gradation: sizing.gradation,
+                rule: if sizing.chord_rule == "edge" {
+                    ChordRule::Edge
+                } else {
+                    ChordRule::Face
+                },
+                ..MetricOptions::DEFAULT
+            };
+            match bubblemesh::info::metric(&files, &opts, &sizing.field) {
+                Ok(reports) => finish(
+                    &reports,
+                    json,
+                    |r| r.to_text(),
+                    |r| (r.status != "ok").then(|| r.errors.join("; ")),
+                ),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
                 }
-            }
-            if failed {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
             }
         }
     }

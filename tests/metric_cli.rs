@@ -183,3 +183,32 @@ fn corpus_metric_is_finite_everywhere() {
         }
     }
 }
+
+/// --min-size floors every diameter; --gradation must exceed 1; the thread count changes
+/// nothing in the output.
+#[test]
+fn min_size_gradation_and_threads() {
+    let boxf = fixture("fillet_box.step");
+    let (code, r, _) = metric_json(&["-t", "0.01", "--min-size", "2", boxf.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    let (lo, _) = face_range(&r[0], "d2");
+    assert!(lo >= 2.0 - 1e-6, "{lo}");
+    let out = bubblemesh(&["metric", "--gradation", "1.0", boxf.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gradation"));
+    let a = bubblemesh(&[
+        "metric",
+        "--json",
+        "--threads",
+        "1",
+        fixture("").to_str().unwrap(),
+    ]);
+    let b = bubblemesh(&[
+        "metric",
+        "--json",
+        "--threads",
+        "2",
+        fixture("").to_str().unwrap(),
+    ]);
+    assert_eq!(a.stdout, b.stdout);
+}

@@ -25,8 +25,10 @@ pub fn expand_knots(knots: &[f64], mults: &[i64]) -> Vec<f64> {
 
 /// Checks a knot vector against a degree and a control point count.
 pub fn validate_knots(degree: usize, n_ctrl: usize, knots: &[f64]) -> Result<(), String> {
-    if degree == 0 {
-        return Err("degree 0 is not supported".into());
+    if degree == 0 || degree > MAX_DEGREE {
+        return Err(format!(
+            "degree {degree} is not supported (1 to {MAX_DEGREE})"
+        ));
     }
     if n_ctrl < degree + 1 {
         return Err(format!(
@@ -85,29 +87,24 @@ fn find_span(degree: usize, n_ctrl: usize, t: f64, knots: &[f64]) -> usize {
     mid
 }
 
-/// Degrees up to this are evaluated with stack arrays (no allocation); higher ones (rare in
-/// CAD data) fall back to the allocating version.
-const STACK_DEGREE: usize = 15;
-const NB: usize = STACK_DEGREE + 1;
+/// The highest degree evaluated (OpenCASCADE's limit too); basis arrays live on the stack.
+pub const MAX_DEGREE: usize = 25;
+const NB: usize = MAX_DEGREE + 1;
 
 /// Basis function values and derivatives up to order 2 at `t` on `span`:
 /// `out[k][j]` = k-th derivative of N_{span-p+j, p}.
 struct Basis {
     d: [[f64; NB]; 3],
-    heap: Option<[Vec<f64>; 3]>,
 }
 
 impl Basis {
     #[inline]
     fn get(&self, k: usize, j: usize) -> f64 {
-        match &self.heap {
-            Some(h) => h[k][j],
-            None => self.d[k][j],
-        }
+        self.d[k][j]
     }
 }
 
-/// Basis functions only (A2.2), stack arrays; degree <= STACK_DEGREE.
+/// Basis functions only (A2.2).
 fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
     let mut left = [0.0; NB];
     let mut right = [0.0; NB];
@@ -126,15 +123,9 @@ fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
     }
 }
 
-/// Basis functions and their derivatives up to order 2 (A2.3), without allocation for the
-/// degrees CAD uses.
+/// Basis functions and their derivatives up to order 2 (A2.3): `d[k][j]` is the k-th
+/// derivative of N_{span-p+j, p}. Only the (p+1)^2 corner of the table is used.
 fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
-    if p > STACK_DEGREE {
-        return Basis {
-            d: [[0.0; NB]; 3],
-            heap: Some(basis_ders(span, t, p, knots)),
-        };
-    }
     let mut ndu = [[0.0f64; NB]; NB];
     let mut left = [0.0; NB];
     let mut right = [0.0; NB];
@@ -198,78 +189,7 @@ fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
         }
         factor *= p.saturating_sub(k) as f64;
     }
-    Basis { d, heap: None }
-}
-
-/// Basis functions and their derivatives up to order 2 at t on `span` (A2.3), allocating.
-/// Returns ders[k][j] = k-th derivative of N_{span-p+j, p}.
-fn basis_ders(span: usize, t: f64, degree: usize, knots: &[f64]) -> [Vec<f64>; 3] {
-    let p = degree;
-    let mut ndu = vec![vec![0.0; p + 1]; p + 1];
-    let mut left = vec![0.0; p + 1];
-    let mut right = vec![0.0; p + 1];
-    ndu[0][0] = 1.0;
-    for j in 1..=p {
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        let mut saved = 0.0;
-        for r in 0..j {
-            ndu[j][r] = right[r + 1] + left[j - r];
-            let temp = if ndu[j][r] != 0.0 {
-                ndu[r][j - 1] / ndu[j][r]
-            } else {
-                0.0
-            };
-            ndu[r][j] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        ndu[j][j] = saved;
-    }
-    let nd = 2usize;
-    let mut ders = [vec![0.0; p + 1], vec![0.0; p + 1], vec![0.0; p + 1]];
-    for j in 0..=p {
-        ders[0][j] = ndu[j][p];
-    }
-    let mut a = [vec![0.0; p + 1], vec![0.0; p + 1]];
-    for r in 0..=p {
-        let (mut s1, mut s2) = (0usize, 1usize);
-        a[0][0] = 1.0;
-        for k in 1..=nd.min(p) {
-            let mut d = 0.0;
-            let rk = r as isize - k as isize;
-            let pk = p - k;
-            if r >= k {
-                let rk = rk as usize;
-                a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
-                d = a[s2][0] * ndu[rk][pk];
-            }
-            let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-            let j2 = if (r as isize) - 1 <= pk as isize {
-                k - 1
-            } else {
-                p - r
-            };
-            for j in j1..=j2 {
-                let idx = (rk + j as isize) as usize;
-                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
-                d += a[s2][j] * ndu[idx][pk];
-            }
-            if r <= pk {
-                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-                d += a[s2][k] * ndu[r][pk];
-            }
-            ders[k][r] = d;
-            std::mem::swap(&mut s1, &mut s2);
-        }
-    }
-    let mut factor = p as f64;
-    for (k, row) in ders.iter_mut().enumerate().skip(1) {
-        for v in row.iter_mut() {
-            *v *= factor;
-        }
-        factor *= p.saturating_sub(k) as f64;
-    }
-    ders
+    Basis { d }
 }
 
 /// A (possibly rational) B-spline curve in 3D. Control points are stored homogeneous
@@ -489,9 +409,6 @@ impl NurbsSurface {
     /// line searches.
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
         let (p, q) = (self.degree_u, self.degree_v);
-        if p > STACK_DEGREE || q > STACK_DEGREE {
-            return self.derivs(u, v).p;
-        }
         let (u0, u1) = self.range_u();
         let (v0, v1) = self.range_v();
         let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));

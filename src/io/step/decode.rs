@@ -230,7 +230,7 @@ impl<'f> Decoder<'f> {
         };
         // base = (degree, control points, form, closed, self_intersect)
         let degree = self.int(e, base, 0)?;
-        if !(1..=32).contains(&degree) {
+        if !(1..=crate::geom::nurbs::MAX_DEGREE as i64).contains(&degree) {
             return Err(diag(e, format!("degree {degree} is out of range")));
         }
         let degree = degree as usize;
@@ -555,7 +555,9 @@ impl<'f> Decoder<'f> {
             return Err(diag(e, "not a B-spline surface"));
         };
         let (du, dv) = (self.int(e, base, 0)?, self.int(e, base, 1)?);
-        if !(1..=32).contains(&du) || !(1..=32).contains(&dv) {
+        if !(1..=crate::geom::nurbs::MAX_DEGREE as i64).contains(&du)
+            || !(1..=crate::geom::nurbs::MAX_DEGREE as i64).contains(&dv)
+        {
             return Err(diag(e, "degree out of range"));
         }
         let (du, dv) = (du as usize, dv as usize);
