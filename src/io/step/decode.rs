@@ -47,9 +47,32 @@ struct Decoder<'f> {
     faces: HashMap<(u64, bool), FaceId>,
     colors: HashMap<u64, [f32; 4]>,
     reached_faces: HashSet<u64>,
+    /// Nesting of curve, surface and shell definitions being decoded: a reference cycle in a
+    /// broken file must end in an error, not a stack overflow.
+    nesting: std::cell::Cell<u32>,
+}
+
+/// Holds one level of [`Decoder::nesting`] while alive.
+struct Nest<'a>(&'a std::cell::Cell<u32>);
+impl Drop for Nest<'_> {
+    fn drop(&mut self) {
+        self.0.set(self.0.get() - 1);
+    }
 }
 
 impl<'f> Decoder<'f> {
+    fn nest(&self, id: u64) -> R<Nest<'_>> {
+        if self.nesting.get() > 48 {
+            return Err(Diagnostic {
+                entity: Some(id),
+                entity_type: None,
+                message: "definitions nest too deeply (a reference cycle?)".into(),
+            });
+        }
+        self.nesting.set(self.nesting.get() + 1);
+        Ok(Nest(&self.nesting))
+    }
+
     fn ent(&self, id: u64) -> R<&'f RawEntity> {
         self.f.get(id).ok_or_else(|| Diagnostic {
             entity: Some(id),
@@ -278,6 +301,7 @@ impl<'f> Decoder<'f> {
 
     /// Any curve, in mm (`length`) or in parameter space.
     fn curve(&self, id: u64, length: bool, depth: u32) -> R<Curve> {
+        let _nest = self.nest(id)?;
         let e = self.ent(id)?;
         if depth > 16 {
             return Err(diag(e, "curve definitions nest too deeply"));
@@ -617,6 +641,7 @@ impl<'f> Decoder<'f> {
     }
 
     fn surface(&self, id: u64, depth: u32) -> R<Surface> {
+        let _nest = self.nest(id)?;
         let e = self.ent(id)?;
         if depth > 8 {
             return Err(diag(e, "surface definitions nest too deeply"));
@@ -1025,6 +1050,20 @@ impl<'f> Decoder<'f> {
     }
 
     fn shell(&mut self, id: u64, flip: bool) -> R<ShellId> {
+        if self.nesting.get() > 48 {
+            return Err(Diagnostic {
+                entity: Some(id),
+                entity_type: None,
+                message: "shells nest too deeply (a reference cycle?)".into(),
+            });
+        }
+        self.nesting.set(self.nesting.get() + 1);
+        let r = self.shell_inner(id, flip);
+        self.nesting.set(self.nesting.get() - 1);
+        r
+    }
+
+    fn shell_inner(&mut self, id: u64, flip: bool) -> R<ShellId> {
         let e = self.ent(id)?;
         let (faces_ids, closed, flip) = if let Some(a) = e.part("CLOSED_SHELL") {
             (self.refs(e, a, 1)?, true, flip)
@@ -1366,6 +1405,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         faces: HashMap::new(),
         colors: HashMap::new(),
         reached_faces: HashSet::new(),
+        nesting: std::cell::Cell::new(0),
     };
     d.m.provenance.format = "step".into();
     d.m.provenance.schema = header_string(f, "FILE_SCHEMA", 0);
@@ -2009,6 +2049,42 @@ mod tests {
         let area = m.approximate_area(FaceId(0), 400);
         let exact = std::f64::consts::PI * 50.8 * 50.8;
         assert!((area - exact).abs() < 5e-3 * exact);
+    }
+
+    /// Reference cycles (a curve trimmed from itself, a shell oriented from itself) end in an
+    /// error naming the entity, not a stack overflow (found by tests/mutation_smoke.rs).
+    #[test]
+    fn reference_cycles_are_errors() {
+        let text = one_face_file(
+            "TRIMMED_CURVE('',#10,(PARAMETER_VALUE(0.)),(PARAMETER_VALUE(1.)),.T.,.PARAMETER.)",
+            &[DVec3::ZERO],
+            DVec3::new(2.0, 0.0, 0.0),
+        );
+        let m = crate::io::step::read(text.as_bytes()).unwrap();
+        assert!(
+            m.errors
+                .iter()
+                .any(|e| e.to_string().contains("nest too deeply")),
+            "{:?}",
+            m.errors
+        );
+        let text = one_face_file(
+            "CIRCLE('',#43,2.)",
+            &[DVec3::ZERO],
+            DVec3::new(2.0, 0.0, 0.0),
+        )
+        .replace(
+            "#46=OPEN_SHELL('',(#45));",
+            "#46=ORIENTED_CLOSED_SHELL('',*,#46,.F.);",
+        );
+        let m = crate::io::step::read(text.as_bytes()).unwrap();
+        assert!(
+            m.errors
+                .iter()
+                .any(|e| e.to_string().contains("nest too deeply")),
+            "{:?}",
+            m.errors
+        );
     }
 
     /// A dangling reference in a face names the face and the missing entity.

@@ -153,7 +153,11 @@ impl<'a> Cursor<'a> {
                 }
                 self.i += 1;
             }
-            if self.b[self.i..].starts_with(b"/*") {
+            if self
+                .b
+                .get(self.i..)
+                .is_some_and(|rest| rest.starts_with(b"/*"))
+            {
                 let start_line = self.line;
                 self.i += 2;
                 loop {
@@ -499,7 +503,7 @@ pub fn parse(bytes: &[u8]) -> Result<StepFile, ParseError> {
                         c.expect(b';')?;
                         break;
                     }
-                    c.i += 1;
+                    c.i = (c.i + 1).min(c.b.len());
                 }
             }
         }
