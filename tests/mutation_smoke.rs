@@ -53,30 +53,37 @@ fn mutate(base: &[u8], rng: &mut Rng) -> Vec<u8> {
     b
 }
 
-fn no_panic(name: &str, read: impl Fn(&[u8]) + std::panic::RefUnwindSafe, cases: usize) {
-    let base = std::fs::read(fixture(name)).unwrap();
-    // BUBBLEMESH_MUTATION_CASES=N runs a longer campaign.
+/// Mutates `base` `cases` times (BUBBLEMESH_MUTATION_CASES overrides) and checks `read`
+/// never panics on the results.
+fn no_panic_on(
+    label: &str,
+    base: &[u8],
+    seed: u64,
+    read: impl Fn(&[u8]) + std::panic::RefUnwindSafe,
+    cases: usize,
+) {
     let cases = std::env::var("BUBBLEMESH_MUTATION_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(cases);
-    let mut rng = Rng(0x9E3779B97F4A7C15 ^ name.len() as u64);
+    let dump = std::env::var("BUBBLEMESH_DUMP_FAILURES").ok();
+    let mut rng = Rng(seed ^ label.len() as u64);
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let mut failures = Vec::new();
     for case in 0..cases {
-        let bytes = mutate(&base, &mut rng);
-        if let Ok(dir) = std::env::var("BUBBLEMESH_DUMP_FAILURES") {
+        let bytes = mutate(base, &mut rng);
+        if let Some(dir) = &dump {
             // Written first, so an abort (not a panic) leaves the culprit behind.
             let _ = std::fs::write(
-                std::path::Path::new(&dir).join(format!("{name}.current")),
+                std::path::Path::new(dir).join(format!("{label}.current")),
                 &bytes,
             );
         }
         if std::panic::catch_unwind(|| read(&bytes)).is_err() {
-            if let Ok(dir) = std::env::var("BUBBLEMESH_DUMP_FAILURES") {
+            if let Some(dir) = &dump {
                 let _ = std::fs::write(
-                    std::path::Path::new(&dir).join(format!("{name}.{case}")),
+                    std::path::Path::new(dir).join(format!("{label}.{case}")),
                     &bytes,
                 );
             }
@@ -86,8 +93,13 @@ fn no_panic(name: &str, read: impl Fn(&[u8]) + std::panic::RefUnwindSafe, cases:
     std::panic::set_hook(hook);
     assert!(
         failures.is_empty(),
-        "{name}: panics in mutation cases {failures:?} (deterministic: rerun to reproduce)"
+        "{label}: panics in mutation cases {failures:?} (deterministic: rerun to reproduce)"
     );
+}
+
+fn no_panic(name: &str, read: impl Fn(&[u8]) + std::panic::RefUnwindSafe, cases: usize) {
+    let base = std::fs::read(fixture(name)).unwrap();
+    no_panic_on(name, &base, 0x9E3779B97F4A7C15, read, cases);
 }
 
 #[test]
@@ -123,6 +135,36 @@ fn mutated_patch_files_never_panic() {
                 let _ = bubblemesh::io::patch::read(b);
             },
             1000,
+        );
+    }
+}
+
+/// The same on small real files from the corpus, when present: their writers' habits reach
+/// code paths our fixtures do not.
+#[test]
+fn mutated_corpus_files_never_panic() {
+    let Some(dir) = common::corpus() else {
+        eprintln!("skipped: ../shared/step-corpus not found");
+        return;
+    };
+    for name in [
+        "sphere_fusion",
+        "cone_fusion",
+        "cubefillet_occ",
+        "roundcube_freecad",
+        "periodic_fusion",
+        "torus_freecad",
+        "dm1_asm_ideas9",
+    ] {
+        let base = std::fs::read(dir.join(format!("{name}.step"))).unwrap();
+        no_panic_on(
+            name,
+            &base,
+            0xD1B54A32D192ED03,
+            |b| {
+                let _ = bubblemesh::io::step::read(b);
+            },
+            150,
         );
     }
 }
