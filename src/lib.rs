@@ -12,5 +12,6 @@ pub mod error;
 pub mod geom;
 pub mod info;
 pub mod io;
+pub mod mesh;
 pub mod metric;
 pub mod model;
