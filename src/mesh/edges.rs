@@ -225,6 +225,17 @@ fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> 
     iterations
 }
 
+/// l / l0 between the bubbles at parameters a and b.
+fn gap_ratio(curve: &Curve, uses: &[EdgeUse], a: f64, b: f64) -> f64 {
+    let d = curve.point(b) - curve.point(a);
+    let l = d.length();
+    if l <= 0.0 {
+        return 0.0;
+    }
+    let u = d / l;
+    l / (radius(curve, uses, a, u) + radius(curve, uses, b, -u))
+}
+
 /// Population control: a gap much longer than its stable distance (w > 1.5, where the force
 /// ends) gets a bubble at its middle; of a pair much closer (w < 0.5) the interior one goes.
 /// Returns whether anything changed.
@@ -258,7 +269,9 @@ fn control_population(
                 continue;
             } else if w < 0.5 && t.len() > 2 {
                 let r = if k + 1 == t.len() - 1 { k } else { k + 1 };
-                if r != 0 {
+                // Remove only if the gap it leaves is within reach, or a split would put the
+                // bubble straight back (ping-pong where the metric changes fast, at poles).
+                if r != 0 && gap_ratio(curve, uses, t[r - 1], t[r + 1]) <= 1.5 {
                     t.remove(r);
                     result.removed += 1;
                     changed = true;
@@ -429,15 +442,17 @@ mod tests {
     }
 
     /// Every edge of every STEP fixture (seams, poles' neighbours, B-spline edges, synthetic
-    /// cuts) packs with its ends fixed and its nodes strictly monotone.
+    /// cuts) packs with its ends fixed and its nodes strictly monotone. (The sphere's seam
+    /// once made population control split and merge the same gap forever, where the metric
+    /// changes fast at a pole.)
     #[test]
     fn every_fixture_edge_packs_monotone_with_fixed_ends() {
-        // Fixtures with poles (sphere, cone, fillet_box) are left out: near a pole the metric
-        // shrinks the stable distance along the seam and population control floods the edge
-        // (open for the packing issue).
         for f in [
             "holed_plate.step",
+            "sphere.step",
             "torus.step",
+            "cone.step",
+            "fillet_box.step",
             "lofted.step",
             "open_shell.step",
             "assembly.step",
