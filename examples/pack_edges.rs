@@ -16,14 +16,7 @@ fn main() {
         .collect();
     for e in 0..m.edges.len() {
         let id = EdgeId(e as u32);
-        let uses: Vec<EdgeUse> = edge_uses(&m, id)
-            .into_iter()
-            .map(|(f, l, c)| EdgeUse {
-                metric: &metrics[f.index()],
-                surface: m.surface(&m.faces[f.index()]),
-                coedge: &m.faces[f.index()].loops[l].coedges[c],
-            })
-            .collect();
+        let uses = uses_of(&m, &metrics, id);
         let start = std::time::Instant::now();
         let p = pack_edge(&m, id, &uses, &EdgePacking::DEFAULT);
         let kind = m.curves[m.edges[e].curve.index()].kind();

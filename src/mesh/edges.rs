@@ -69,6 +69,18 @@ pub fn edge_uses(model: &Model, edge: EdgeId) -> Vec<(FaceId, usize, usize)> {
     out
 }
 
+/// The uses of `edge` with their faces' metrics (`metrics[f]` is face f's).
+pub fn uses_of<'a>(model: &'a Model, metrics: &'a [FaceMetric], edge: EdgeId) -> Vec<EdgeUse<'a>> {
+    edge_uses(model, edge)
+        .into_iter()
+        .map(|(f, l, c)| EdgeUse {
+            metric: &metrics[f.index()],
+            surface: model.surface(&model.faces[f.index()]),
+            coedge: &model.faces[f.index()].loops[l].coedges[c],
+        })
+        .collect()
+}
+
 /// (u, v) on a face of the curve point at `t`, from the coedge's samples as a hint.
 fn uv_at(curve: &Curve, u: &EdgeUse, t: f64) -> DVec2 {
     let (ts, uvs) = (&u.coedge.t, &u.coedge.uv);
@@ -306,14 +318,7 @@ mod tests {
         let mut out = vec![];
         for e in 0..m.edges.len() {
             let id = EdgeId(e as u32);
-            let uses: Vec<EdgeUse> = edge_uses(&m, id)
-                .into_iter()
-                .map(|(f, l, c)| EdgeUse {
-                    metric: &metrics[f.index()],
-                    surface: m.surface(&m.faces[f.index()]),
-                    coedge: &m.faces[f.index()].loops[l].coedges[c],
-                })
-                .collect();
+            let uses = uses_of(&m, &metrics, id);
             out.push(pack_edge(&m, id, &uses, &EdgePacking::DEFAULT));
         }
         (m, out)
@@ -382,14 +387,7 @@ mod tests {
             .max_by(|&a, &b| length(a).total_cmp(&length(b)))
             .unwrap();
         let id = EdgeId(line as u32);
-        let uses: Vec<EdgeUse> = edge_uses(&m, id)
-            .into_iter()
-            .map(|(f, l, c)| EdgeUse {
-                metric: &metrics[f.index()],
-                surface: m.surface(&m.faces[f.index()]),
-                coedge: &m.faces[f.index()].loops[l].coedges[c],
-            })
-            .collect();
+        let uses = uses_of(&m, &metrics, id);
         let e = &m.edges[line];
         let curve = &m.curves[e.curve.index()];
         let (a, b) = (e.t_start, e.t_end);
