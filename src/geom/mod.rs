@@ -80,6 +80,20 @@ impl Frame {
     }
 }
 
+/// Diagonal of the axis-aligned bounding box of `points` (0 for none).
+pub fn bbox_diagonal(points: impl Iterator<Item = DVec3>) -> f64 {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x.is_finite() {
+        (hi - lo).length()
+    } else {
+        0.0
+    }
+}
+
 /// Wraps `x` into `[lo, lo + period)`.
 pub fn wrap(x: f64, lo: f64, period: f64) -> f64 {
     let r = (x - lo).rem_euclid(period);

@@ -132,7 +132,8 @@ impl BSplineFace {
     pub fn new(nurbs: NurbsSurface) -> Self {
         let (u0, u1) = nurbs.range_u();
         let (v0, v1) = nurbs.range_v();
-        let scale = bbox_diag(nurbs.ctrl.iter().flatten().map(|c| c.truncate() / c.w)).max(1e-300);
+        let scale = super::bbox_diagonal(nurbs.ctrl.iter().flatten().map(|c| c.truncate() / c.w))
+            .max(1e-300);
         let tol = 1e-7 * scale;
         let closed_u = (0..=8).all(|i| {
             let v = v0 + (v1 - v0) * i as f64 / 8.0;
@@ -197,19 +198,6 @@ fn bounded(r: (f64, f64)) -> (f64, f64) {
         r
     } else {
         (-1e3, 1e3)
-    }
-}
-
-fn bbox_diag(points: impl Iterator<Item = DVec3>) -> f64 {
-    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    for p in points {
-        lo = lo.min(p);
-        hi = hi.max(p);
-    }
-    if lo.x.is_finite() {
-        (hi - lo).length()
-    } else {
-        0.0
     }
 }
 

@@ -284,42 +284,22 @@ impl Model {
         area
     }
 
-    /// Diagonal of the bounding box of all vertices and loop samples, in model coordinates.
+    /// Diagonal of the bounding box of all vertices (in part coordinates), mm.
     pub fn size(&self) -> f64 {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        for v in &self.vertices {
-            lo = lo.min(v.point);
-            hi = hi.max(v.point);
-        }
-        if lo.x.is_finite() {
-            (hi - lo).length()
-        } else {
-            0.0
-        }
+        crate::geom::bbox_diagonal(self.vertices.iter().map(|v| v.point))
     }
+
     /// Diagonal of the bounding box of the geometry itself, mm: vertices and every loop's
     /// samples mapped to 3D (a full torus has one vertex but a size). Part coordinates.
     pub fn extent(&self) -> f64 {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        for v in &self.vertices {
-            lo = lo.min(v.point);
-            hi = hi.max(v.point);
-        }
-        for f in &self.faces {
+        let samples = self.faces.iter().flat_map(|f| {
             let s = &self.surfaces[f.surface.index()];
-            for c in f.loops.iter().flat_map(|l| &l.coedges) {
-                for q in c.uv.iter().step_by(4) {
-                    let p = s.point(q.x, q.y);
-                    lo = lo.min(p);
-                    hi = hi.max(p);
-                }
-            }
-        }
-        if lo.x.is_finite() {
-            (hi - lo).length()
-        } else {
-            0.0
-        }
+            f.loops
+                .iter()
+                .flat_map(|l| &l.coedges)
+                .flat_map(move |c| c.uv.iter().step_by(4).map(move |q| s.point(q.x, q.y)))
+        });
+        crate::geom::bbox_diagonal(self.vertices.iter().map(|v| v.point).chain(samples))
     }
 
     /// The model's invariants. Returns every violation found (empty when valid):
