@@ -326,7 +326,21 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             return VertexId(i as u32);
         }
         m.add_vertex(p, None)
+    }; // An edge on curve `cid` from t = a to t = b, its ends joined to the file's vertices.
+    let new_edge = |m: &mut Model, cid: CurveId, a: f64, b: f64| -> EdgeId {
+        let c = m.curves[cid.index()].clone();
+        let (start, end) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
+        m.add_edge(Edge {
+            curve: cid,
+            t_start: a,
+            t_end: b,
+            start,
+            end,
+            step_id: None,
+            pcurves: vec![],
+        })
     };
+
     let mut shared: HashMap<String, (CurveId, f64, f64)> = HashMap::new();
     for (name, spec) in &file.curves {
         let (c, a, b) = make_curve(spec, scale, &format!("curve '{name}'"))?;
@@ -354,17 +368,7 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                     if let Some(e) = shared_edges.get(name) {
                         return Ok((*e, true));
                     }
-                    let c = m.curves[cid.index()].clone();
-                    let (v0, v1) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
-                    let e = m.add_edge(Edge {
-                        curve: cid,
-                        t_start: a,
-                        t_end: b,
-                        start: v0,
-                        end: v1,
-                        step_id: None,
-                        pcurves: vec![],
-                    });
+                    let e = new_edge(m, cid, a, b);
                     shared_edges.insert(name.clone(), e);
                     return Ok((e, true));
                 }
@@ -381,18 +385,8 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                 } else {
                     make_curve(seg.xyz.as_ref().unwrap(), scale, where_)?
                 };
-                let (v0, v1) = (vertex_at(m, curve.point(a)), vertex_at(m, curve.point(b)));
                 let cid = m.add_curve(curve);
-                let e = m.add_edge(Edge {
-                    curve: cid,
-                    t_start: a,
-                    t_end: b,
-                    start: v0,
-                    end: v1,
-                    step_id: None,
-                    pcurves: vec![],
-                });
-                Ok((e, true))
+                Ok((new_edge(m, cid, a, b), true))
             };
         let mut raw = Vec::new();
         for (li, l) in p.trims.iter().enumerate() {
