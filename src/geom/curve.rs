@@ -5,7 +5,7 @@
 //! 2D parameter-space curves (pcurves), with z = 0.
 
 use super::nurbs::NurbsCurve;
-use super::{Frame, unwrap_near, wrap};
+use super::{Frame, wrap};
 use glam::{DVec2, DVec3};
 use std::f64::consts::TAU;
 use std::sync::Arc;
@@ -293,14 +293,6 @@ impl Curve {
     /// The curve as a 2D parameter-space curve value (pcurves only use x and y).
     pub fn point2(&self, t: f64) -> DVec2 {
         self.point(t).truncate()
-    }
-
-    /// Continuous unwrapping helper for periodic curves.
-    pub fn unwrap_param(&self, t: f64, near: f64) -> f64 {
-        match self.period() {
-            Some(p) => unwrap_near(t, near, p),
-            None => t,
-        }
     }
 }
 

@@ -30,7 +30,7 @@ pub enum RawLoop {
 }
 
 /// Tolerance for closure in (u, v) of a set of coedges.
-pub fn uv_tolerance(_s: &Surface, coedges: &[Coedge]) -> f64 {
+pub fn uv_tolerance(coedges: &[Coedge]) -> f64 {
     let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
     for q in coedges.iter().flat_map(|c| c.uv.iter()) {
         lo = lo.min(*q);
@@ -247,10 +247,6 @@ impl Builder<'_> {
         }
     }
 
-    fn add_vertex_near(&mut self, p: DVec3) -> VertexId {
-        self.model.add_vertex(p, None)
-    }
-
     /// A synthetic edge along the straight (u, v) segment a -> b of this face's surface.
     fn add_uv_edge(&mut self, a: DVec2, b: DVec2, va: VertexId, vb: VertexId) -> EdgeId {
         let line = Curve::Line {
@@ -333,7 +329,7 @@ impl Builder<'_> {
             let v = match (found, i, corner) {
                 (Some(j), _, _) => verts[j],
                 (None, 0, Some((v, _))) => v,
-                _ => self.add_vertex_near(p),
+                _ => self.model.add_vertex(p, None),
             };
             verts.push(v);
         }
@@ -603,13 +599,12 @@ pub fn build_face_loops(
                     &mut works,
                     winders[0],
                     dir,
-                    per,
                     Some((pole_v, pq[other])),
                 )?;
                 works.remove(poles[0]);
             }
             (1, 0) if winding[winders[0]].abs() == 1 => {
-                close_to_boundary(&mut b, &mut works, winders[0], dir, per, None)?;
+                close_to_boundary(&mut b, &mut works, winders[0], dir, None)?;
             }
             _ => {
                 return Err(format!(
@@ -665,7 +660,7 @@ pub fn build_face_loops(
     for w in works {
         let mut out: Vec<Coedge> = Vec::new();
         let n = w.coedges.len();
-        let tol = uv_tolerance(&surface, &w.coedges);
+        let tol = uv_tolerance(&w.coedges);
         for (i, c) in w.coedges.iter().enumerate() {
             out.push(c.clone());
             let next = &w.coedges[(i + 1) % n];
@@ -923,7 +918,6 @@ fn close_to_boundary(
     works: &mut [Work],
     ia: usize,
     dir: usize,
-    _per: f64,
     pole: Option<(VertexId, f64)>,
 ) -> Result<(), String> {
     let other = 1 - dir;
@@ -959,7 +953,7 @@ fn close_to_boundary(
     let is_pole = b.is_pole(up_end.lerp(back_end, 0.37)).is_some();
     let vb = match pole {
         Some((v, _)) => v,
-        None => b.add_vertex_near(p_bound),
+        None => b.model.add_vertex(p_bound, None),
     };
     let cut = b.add_uv_edge(a_start, back_end, va, vb);
     let up = {

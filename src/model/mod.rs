@@ -360,7 +360,7 @@ impl Model {
                 if !l.uv_area.is_finite() {
                     bad.push(format!("{name} loop {li} has a non-finite area"));
                 }
-                let uv_tol = loops::uv_tolerance(s, &l.coedges);
+                let uv_tol = loops::uv_tolerance(&l.coedges);
                 for (ci, c) in l.coedges.iter().enumerate() {
                     if c.uv.is_empty() || c.uv.iter().any(|q| !q.is_finite()) {
                         bad.push(format!(
