@@ -132,10 +132,12 @@ impl PointMetric {
 }
 
 /// Tangent-plane metric at (u, v) straight from the rule (no cache): diameters and the unit
-/// direction of the first.
+/// direction of the first. `d` and `n` are the surface's derivatives and unit normal there.
 fn raw_tangent(
     s: &Surface,
     uv: DVec2,
+    d: &crate::geom::SurfaceDerivs,
+    n: DVec3,
     opts: &MetricOptions,
     bounds: (f64, f64),
     user: Option<&UserField>,
@@ -155,8 +157,6 @@ fn raw_tangent(
             }
         });
     };
-    let d = s.derivs(uv.x, uv.y);
-    let n = s.normal(uv.x, uv.y);
     let tangent = |m: DMat2, su: DVec3, sv: DVec3| -> (f64, f64, DVec3) {
         // A tangent-plane tensor (in the frame t1 = S_u/|S_u|) from a (u, v) one: M_t = A^-T M_uv A^-1.
         let a = tensor::tangent_map(su, sv);
@@ -190,9 +190,7 @@ fn raw_tangent(
 }
 
 /// The tangent metric as a parameter-space tensor: M_uv = J^T M_t J (the pull-back).
-fn uv_tensor(s: &Surface, uv: DVec2, d1: f64, d2: f64, e1: DVec3) -> DMat2 {
-    let d = s.derivs(uv.x, uv.y);
-    let n = s.normal(uv.x, uv.y);
+fn uv_tensor(d: &crate::geom::SurfaceDerivs, n: DVec3, d1: f64, d2: f64, e1: DVec3) -> DMat2 {
     let e2 = n.cross(e1);
     let m3 = outer3(e1, e1) * (0.5 * d1).powi(-2) + outer3(e2, e2) * (0.5 * d2).powi(-2);
     tensor::pull_back(m3, d.su, d.sv)
@@ -255,8 +253,10 @@ impl FaceMetric {
         let pad = (hi - lo).max(DVec2::splat(1e-9)) * 1e-6;
         let (lo, hi) = (lo - pad, hi + pad);
         let sample = |q: DVec2| -> Result<[f64; 3], String> {
-            let (d1, d2, e1) = raw_tangent(s, q, opts, bounds, user)?;
-            let m = uv_tensor(s, q, d1, d2, e1);
+            // One surface evaluation serves the rule and the pull-back.
+            let (d, n) = (s.derivs(q.x, q.y), s.normal(q.x, q.y));
+            let (d1, d2, e1) = raw_tangent(s, q, &d, n, opts, bounds, user)?;
+            let m = uv_tensor(&d, n, d1, d2, e1);
             // At a pole M_uv is singular (moving along the collapsed direction costs nothing
             // in 3D): floor its eigenvalues relative to the largest so the log stays finite.
             // The floor (1e-6 of the largest eigenvalue: a stretch of 1000) is where the field
