@@ -42,6 +42,37 @@ pub enum Command {
         #[arg(required = true)]
         inputs: Vec<PathBuf>,
     },
+    /// Mesh each input and write the mesh (OBJ) with the nodes shared along edges, so each
+    /// body is watertight; print a line per file (or JSON with --report).
+    Mesh {
+        /// Output file (one input) or directory (several inputs; names mirror the inputs).
+        /// Default: beside each input, with the format's extension.
+        #[arg(short = 'o', long)]
+        output: Option<PathBuf>,
+        /// Output format.
+        #[arg(short = 'f', long, default_value = "obj", value_parser = ["obj"])]
+        format: String,
+        #[command(flatten)]
+        sizing: SizingArgs,
+        /// Relaxation iterations per face (default 60; the paper uses 30 to 100).
+        #[arg(long)]
+        iterations: Option<usize>,
+        /// Number of worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write the per-file report (JSON) to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Write one SVG picture per face in parameter space into this directory.
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        /// No per-file lines on standard output.
+        #[arg(short = 'q', long)]
+        quiet: bool,
+        /// STEP (.step, .stp) or patch (.json) files, or directories to search for them.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
 }
 
 /// Sizing options shared by the commands that compute a metric.

@@ -392,11 +392,17 @@ impl MetricReport {
 
 /// The metric summary of every input, in input order. `field` is `curvature`, `isotropic`
 /// or a JSON file holding a user field.
-pub fn metric(
-    inputs: &[PathBuf],
+/// The metric options and user field for `--metric curvature|isotropic|FILE`.
+pub fn resolve_field(
     opts: &crate::metric::MetricOptions,
     field: &str,
-) -> Result<Vec<MetricReport>, String> {
+) -> Result<
+    (
+        crate::metric::MetricOptions,
+        Option<crate::metric::UserField>,
+    ),
+    String,
+> {
     use crate::metric::{MetricKind, MetricOptions, UserField};
     opts.validate()?;
     let (opts, user) = match field {
@@ -424,6 +430,15 @@ pub fn metric(
             )
         }
     };
+    Ok((opts, user))
+}
+
+pub fn metric(
+    inputs: &[PathBuf],
+    opts: &crate::metric::MetricOptions,
+    field: &str,
+) -> Result<Vec<MetricReport>, String> {
+    let (opts, user) = resolve_field(opts, field)?;
     Ok(inputs
         .par_iter()
         .map(|p| {

@@ -8,10 +8,13 @@
 // kernels index several arrays by one loop variable.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+pub mod batch;
 pub mod error;
+pub mod export;
 pub mod geom;
 pub mod info;
 pub mod io;
 pub mod mesh;
 pub mod metric;
 pub mod model;
+pub mod svg;

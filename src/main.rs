@@ -57,6 +57,21 @@ fn finish<R: serde::Serialize>(
     }
 }
 
+fn metric_options(sizing: &cli::SizingArgs) -> MetricOptions {
+    MetricOptions {
+        tolerance: sizing.tolerance,
+        max_size: sizing.max_size.unwrap_or(f64::INFINITY),
+        min_size: sizing.min_size.unwrap_or(0.0),
+        gradation: sizing.gradation,
+        rule: if sizing.chord_rule == "edge" {
+            ChordRule::Edge
+        } else {
+            ChordRule::Face
+        },
+        ..MetricOptions::DEFAULT
+    }
+}
+
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match args.command {
@@ -86,18 +101,7 @@ fn main() -> ExitCode {
             let Some(files) = prepare(threads, &inputs) else {
                 return ExitCode::from(2);
             };
-            let opts = MetricOptions {
-                tolerance: sizing.tolerance,
-                max_size: sizing.max_size.unwrap_or(f64::INFINITY),
-                min_size: sizing.min_size.unwrap_or(0.0),
-                gradation: sizing.gradation,
-                rule: if sizing.chord_rule == "edge" {
-                    ChordRule::Edge
-                } else {
-                    ChordRule::Face
-                },
-                ..MetricOptions::DEFAULT
-            };
+            let opts = metric_options(&sizing);
             match bubblemesh::info::metric(&files, &opts, &sizing.field) {
                 Ok(reports) => finish(
                     &reports,
@@ -109,6 +113,76 @@ fn main() -> ExitCode {
                     eprintln!("error: {e}");
                     ExitCode::from(2)
                 }
+            }
+        }
+        cli::Command::Mesh {
+            output,
+            format,
+            sizing,
+            iterations,
+            threads,
+            report,
+            svg,
+            quiet,
+            inputs,
+        } => {
+            let Some(files) = prepare(threads, &inputs) else {
+                return ExitCode::from(2);
+            };
+            let (metric, user) =
+                match bubblemesh::info::resolve_field(&metric_options(&sizing), &sizing.field) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+            let _ = format;
+            let mut mesh = bubblemesh::mesh::tessellate::MeshOptions {
+                metric,
+                ..bubblemesh::mesh::tessellate::MeshOptions::DEFAULT
+            };
+            if let Some(n) = iterations {
+                mesh.faces.max_iterations = n;
+            }
+            if files.len() > 1 {
+                if let Some(dir) = &output {
+                    if let Err(e) = std::fs::create_dir_all(dir) {
+                        eprintln!("error: {}: {e}", dir.display());
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            let opts = bubblemesh::batch::BatchOptions {
+                mesh,
+                user,
+                format: bubblemesh::batch::Format::Obj,
+                output,
+                svg,
+            };
+            let reports = bubblemesh::batch::mesh_files(&files, &opts, |r| {
+                if !quiet {
+                    print!("{}", r.to_text());
+                }
+                if r.status == "failed" {
+                    if let Some(e) = &r.error {
+                        eprintln!("error: {e}");
+                    }
+                }
+            });
+            if let Some(path) = report {
+                let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
+                if let Err(e) =
+                    bubblemesh::export::write_atomic(&path, |w| w.write_all(text.as_bytes()))
+                {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            }
+            if reports.iter().any(|r| r.status == "failed") {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
             }
         }
     }

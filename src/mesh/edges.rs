@@ -44,6 +44,9 @@ pub struct EdgePacking {
     pub tolerance: f64,
     /// Damping ratio of each spring (1 = critical). Default: 0.7.
     pub damping: f64,
+    /// Chord tolerance (mm) that also bounds the spacing by the curve's own curvature
+    /// (eq. 11); 0 leaves the faces' metrics alone. Default: 0.
+    pub chord: f64,
 }
 
 impl EdgePacking {
@@ -51,39 +54,60 @@ impl EdgePacking {
         max_iterations: 200,
         tolerance: 1e-3,
         damping: 0.7,
+        chord: 0.0,
     };
 }
 
-/// Every (face, loop, coedge) that uses `edge`.
-pub fn edge_uses(model: &Model, edge: EdgeId) -> Vec<(FaceId, usize, usize)> {
-    let mut out = Vec::new();
+/// Every face coedge (in a loop or an inside curve) that uses an edge, per edge: one pass
+/// over the model.
+pub fn edge_uses(model: &Model) -> Vec<Vec<(FaceId, &Coedge)>> {
+    let mut out = vec![Vec::new(); model.edges.len()];
     for (fi, f) in model.faces.iter().enumerate() {
-        for (li, l) in f.loops.iter().enumerate() {
-            for (ci, c) in l.coedges.iter().enumerate() {
-                if matches!(c.kind, CoedgeKind::Edge { edge: e, .. } if e == edge) {
-                    out.push((FaceId(fi as u32), li, ci));
-                }
+        let coedges = f
+            .loops
+            .iter()
+            .flat_map(|l| &l.coedges)
+            .chain(&f.inside_curves);
+        for c in coedges {
+            if let CoedgeKind::Edge { edge, .. } = c.kind {
+                out[edge.index()].push((FaceId(fi as u32), c));
             }
         }
     }
     out
 }
 
-/// The uses of `edge` with their faces' metrics (`metrics[f]` is face f's).
-pub fn uses_of<'a>(model: &'a Model, metrics: &'a [FaceMetric], edge: EdgeId) -> Vec<EdgeUse<'a>> {
-    edge_uses(model, edge)
-        .into_iter()
-        .map(|(f, l, c)| EdgeUse {
+/// The uses of one edge with their faces' metrics (`metrics[f]` is face f's), from
+/// [`edge_uses`].
+pub fn uses_with_metrics<'a>(
+    model: &'a Model,
+    metrics: &'a [FaceMetric],
+    uses: &[(FaceId, &'a Coedge)],
+) -> Vec<EdgeUse<'a>> {
+    uses.iter()
+        .map(|(f, c)| EdgeUse {
             metric: &metrics[f.index()],
             surface: model.surface(&model.faces[f.index()]),
-            coedge: &model.faces[f.index()].loops[l].coedges[c],
+            coedge: c,
         })
         .collect()
 }
 
+/// The uses of `edge` with their faces' metrics (`metrics[f]` is face f's).
+pub fn uses_of<'a>(model: &'a Model, metrics: &'a [FaceMetric], edge: EdgeId) -> Vec<EdgeUse<'a>> {
+    let all = edge_uses(model);
+    uses_with_metrics(model, metrics, &all[edge.index()])
+}
+
 /// (u, v) on a face of the curve point at `t`, from the coedge's samples as a hint.
 fn uv_at(curve: &Curve, u: &EdgeUse, t: f64) -> DVec2 {
-    let (ts, uvs) = (&u.coedge.t, &u.coedge.uv);
+    uv_on_coedge(curve, u.surface, u.coedge, t)
+}
+
+/// (u, v) on `surface` of the curve point at `t`, in the copy of a periodic domain the coedge
+/// runs in, from the coedge's samples as a hint.
+pub fn uv_on_coedge(curve: &Curve, surface: &Surface, coedge: &Coedge, t: f64) -> DVec2 {
+    let (ts, uvs) = (&coedge.t, &coedge.uv);
     let mut hint = uvs[0];
     for k in 0..ts.len().saturating_sub(1) {
         let (a, b) = (ts[k], ts[k + 1]);
@@ -92,9 +116,9 @@ fn uv_at(curve: &Curve, u: &EdgeUse, t: f64) -> DVec2 {
             break;
         }
     }
-    let q = u.surface.project(curve.point(t), Some(hint));
+    let q = surface.project(curve.point(t), Some(hint));
     // Stay in the coedge's copy of a periodic domain.
-    let [pu, pv] = u.surface.periods();
+    let [pu, pv] = surface.periods();
     DVec2::new(
         pu.map_or(q.x, |p| crate::geom::unwrap_near(q.x, hint.x, p)),
         pv.map_or(q.y, |p| crate::geom::unwrap_near(q.y, hint.y, p)),
@@ -103,8 +127,25 @@ fn uv_at(curve: &Curve, u: &EdgeUse, t: f64) -> DVec2 {
 
 /// The bubble radius (centre to boundary) at curve parameter `t` along 3D direction `dir`:
 /// the smallest over the faces (the finest metric wins).
-fn radius(curve: &Curve, uses: &[EdgeUse], t: f64, dir: DVec3) -> f64 {
+fn radius(curve: &Curve, uses: &[EdgeUse], chord: f64, t: f64, dir: DVec3) -> f64 {
     let mut r = f64::INFINITY;
+    if chord > 0.0 {
+        // The curve's own bend (eq. 11 with its radius of curvature): a trimming curve on a
+        // plane is curved where the plane's metric is not.
+        let [_, d1, d2] = curve.eval2(t);
+        let speed = d1.length();
+        if speed > 0.0 {
+            let kappa = d1.cross(d2).length() / (speed * speed * speed);
+            if kappa > 0.0 {
+                let rho = 1.0 / kappa;
+                r = if rho > chord {
+                    (2.0 * chord * rho - chord * chord).sqrt()
+                } else {
+                    rho
+                };
+            }
+        }
+    }
     for u in uses {
         let uv = uv_at(curve, u, t);
         r = r.min(radius_along(&u.metric.at(u.surface, uv).m_xyz, dir));
@@ -118,6 +159,7 @@ fn radius(curve: &Curve, uses: &[EdgeUse], t: f64, dir: DVec3) -> f64 {
 
 /// Packs one edge; see the module contract.
 pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacking) -> EdgeNodes {
+    let chord = opts.chord;
     let e = &model.edges[edge.index()];
     let curve = &model.curves[e.curve.index()];
     let (t0, t1) = (e.t_start, e.t_end);
@@ -132,7 +174,7 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         let d = b - a;
         let len = d.length();
         let r = if len > 0.0 {
-            radius(curve, uses, 0.5 * (ts[i - 1] + ts[i]), d / len)
+            radius(curve, uses, chord, 0.5 * (ts[i - 1] + ts[i]), d / len)
         } else {
             1.0
         };
@@ -160,7 +202,7 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
     };
     for _round in 0..5 {
         result.iterations += relax(curve, uses, &mut t, opts);
-        if !control_population(curve, uses, &mut t, &mut result) {
+        if !control_population(curve, uses, opts.chord, &mut t, &mut result) {
             break;
         }
     }
@@ -172,6 +214,7 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
 /// neighbours, eq. 18 with RK4, until no bubble moves more than `opts.tolerance` of the mean
 /// spacing in an iteration; keeps their order. Returns the iterations run.
 fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> usize {
+    let chord = opts.chord;
     let m = t.len();
     if m <= 2 {
         return 0;
@@ -202,7 +245,8 @@ fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> 
                         continue;
                     }
                     let u = d / l;
-                    let l0 = radius(curve, uses, all[k], -u) + radius(curve, uses, all[j], u);
+                    let l0 = radius(curve, uses, chord, all[k], -u)
+                        + radius(curve, uses, chord, all[j], u);
                     // k0 = l0^2 gives every spring unit stiffness in parameter units (per unit
                     // of l/l0), so one time step suits every scale.
                     let f = force(l, l0, l0 * l0) * l0 / l;
@@ -238,14 +282,14 @@ fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> 
 }
 
 /// l / l0 between the bubbles at parameters a and b.
-fn gap_ratio(curve: &Curve, uses: &[EdgeUse], a: f64, b: f64) -> f64 {
+fn gap_ratio(curve: &Curve, uses: &[EdgeUse], chord: f64, a: f64, b: f64) -> f64 {
     let d = curve.point(b) - curve.point(a);
     let l = d.length();
     if l <= 0.0 {
         return 0.0;
     }
     let u = d / l;
-    l / (radius(curve, uses, a, u) + radius(curve, uses, b, -u))
+    l / (radius(curve, uses, chord, a, u) + radius(curve, uses, chord, b, -u))
 }
 
 /// Population control: a gap much longer than its stable distance (w > 1.5, where the force
@@ -254,6 +298,7 @@ fn gap_ratio(curve: &Curve, uses: &[EdgeUse], a: f64, b: f64) -> f64 {
 fn control_population(
     curve: &Curve,
     uses: &[EdgeUse],
+    chord: f64,
     t: &mut Vec<f64>,
     result: &mut EdgeNodes,
 ) -> bool {
@@ -272,7 +317,8 @@ fn control_population(
         let l = d.length();
         if l > 0.0 {
             let u = d / l;
-            let w = l / (radius(curve, uses, t[k], u) + radius(curve, uses, t[k + 1], -u));
+            let w = l
+                / (radius(curve, uses, chord, t[k], u) + radius(curve, uses, chord, t[k + 1], -u));
             if w > 1.5 {
                 // Split, and look at the left half again (halving until within reach).
                 t.insert(k + 1, 0.5 * (t[k] + t[k + 1]));
@@ -283,7 +329,7 @@ fn control_population(
                 let r = if k + 1 == t.len() - 1 { k } else { k + 1 };
                 // Remove only if the gap it leaves is within reach, or a split would put the
                 // bubble straight back (ping-pong where the metric changes fast, at poles).
-                if r != 0 && gap_ratio(curve, uses, t[r - 1], t[r + 1]) <= 1.5 {
+                if r != 0 && gap_ratio(curve, uses, chord, t[r - 1], t[r + 1]) <= 1.5 {
                     t.remove(r);
                     result.removed += 1;
                     changed = true;
@@ -423,7 +469,13 @@ mod tests {
         };
         let mut sparse = vec![a, b];
         assert!(len > 1.5 * d);
-        assert!(control_population(curve, &uses, &mut sparse, &mut result));
+        assert!(control_population(
+            curve,
+            &uses,
+            0.0,
+            &mut sparse,
+            &mut result
+        ));
         // Split at midpoints until every gap is within the force's reach.
         assert!(sparse.len() >= 3, "the long gap got a bubble at its middle");
         for w in sparse.windows(2) {
@@ -431,7 +483,7 @@ mod tests {
         }
         let q = |f: f64| a + f * (b - a);
         let mut crowded = vec![a, q(1e-3), q(0.25), q(0.5), q(0.75), b];
-        control_population(curve, &uses, &mut crowded, &mut result);
+        control_population(curve, &uses, 0.0, &mut crowded, &mut result);
         assert_eq!(
             crowded,
             vec![a, q(0.25), q(0.5), q(0.75), b],

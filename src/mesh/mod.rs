@@ -1,5 +1,14 @@
-//! Meshing by bubble packing (paper Sections 5-6), in dimension order: vertices, edges, faces.
-//! This module holds the stages as they land; `bubble` is the kernel they share.
+//! Meshing by bubble packing (paper Sections 5-6), in dimension order: vertices (fixed nodes,
+//! `boundary`), edges (`edges`), faces (`faces`), then triangulation (`delaunay`), chord
+//! control (`refine`), quality (`quality`) and watertight assembly (`assemble`);
+//! `tessellate` runs them. `bubble` is the kernel the packing stages share.
 
+pub mod assemble;
+pub mod boundary;
 pub mod bubble;
+pub mod delaunay;
 pub mod edges;
+pub mod faces;
+pub mod quality;
+pub mod refine;
+pub mod tessellate;

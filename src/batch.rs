@@ -1,0 +1,318 @@
+//! `bubblemesh mesh`: a parallel batch of files, each read, meshed and written on its own,
+//! with an ordered outcome per file (oxipng's habit); one bad file never stops the others.
+
+use crate::export::write_atomic;
+use crate::io::read_model;
+use crate::mesh::assemble::{BodyMesh, assemble};
+use crate::mesh::quality::{Quality, combine};
+use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate};
+use crate::metric::UserField;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    Obj,
+}
+
+impl Format {
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Obj => "obj",
+        }
+    }
+}
+
+/// What a batch is asked to do.
+#[derive(Debug)]
+pub struct BatchOptions {
+    pub mesh: MeshOptions,
+    pub user: Option<UserField>,
+    pub format: Format,
+    /// Output file (one input) or directory (several); None: beside each input.
+    pub output: Option<PathBuf>,
+    /// Directory for per-face SVG pictures in (u, v).
+    pub svg: Option<PathBuf>,
+}
+
+/// Seconds per stage of one file.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Seconds {
+    pub read: f64,
+    pub metric: f64,
+    pub edges: f64,
+    pub faces: f64,
+    pub export: f64,
+}
+
+/// Per-face lines of the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaceReport {
+    pub face: usize,
+    pub step_id: Option<u64>,
+    pub surface: String,
+    #[serde(flatten)]
+    pub status: FaceStatus,
+    pub nodes: usize,
+    pub triangles: usize,
+    #[serde(flatten)]
+    pub stats: crate::mesh::tessellate::FaceStats,
+    #[serde(flatten)]
+    pub quality: Quality,
+}
+
+/// The outcome of one input file.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeshReport {
+    pub input: String,
+    pub output: Option<String>,
+    /// ok, degraded (some face degraded or failed) or failed (nothing written).
+    pub status: String,
+    pub error: Option<String>,
+    pub tolerance: f64,
+    pub bodies: usize,
+    pub faces: usize,
+    pub faces_degraded: usize,
+    pub faces_failed: usize,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub watertight: bool,
+    pub boundary_edges: usize,
+    pub nonmanifold_edges: usize,
+    pub degenerate_triangles: usize,
+    pub max_chord_error: f64,
+    pub eps_t: f64,
+    pub eps_g: f64,
+    pub min_angle_metric_deg: f64,
+    pub seconds: Seconds,
+    pub face_reports: Vec<FaceReport>,
+}
+
+impl MeshReport {
+    fn failed(input: &Path, tolerance: f64, error: String) -> Self {
+        MeshReport {
+            input: input.display().to_string(),
+            output: None,
+            status: "failed".into(),
+            error: Some(error),
+            tolerance,
+            bodies: 0,
+            faces: 0,
+            faces_degraded: 0,
+            faces_failed: 0,
+            vertices: 0,
+            triangles: 0,
+            watertight: false,
+            boundary_edges: 0,
+            nonmanifold_edges: 0,
+            degenerate_triangles: 0,
+            max_chord_error: 0.0,
+            eps_t: 0.0,
+            eps_g: 0.0,
+            min_angle_metric_deg: 0.0,
+            seconds: Seconds::default(),
+            face_reports: vec![],
+        }
+    }
+
+    pub fn to_text(&self) -> String {
+        match &self.error {
+            Some(e) if self.status == "failed" => format!("{}: FAILED: {e}\n", self.input),
+            _ => format!(
+                "{} -> {}: {} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {}, max chord {:.3e} mm (tolerance {}), eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
+                self.input,
+                self.output.as_deref().unwrap_or("-"),
+                self.bodies,
+                self.faces,
+                self.faces_degraded,
+                self.faces_failed,
+                self.vertices,
+                self.triangles,
+                if self.watertight {
+                    "watertight".to_string()
+                } else {
+                    format!(
+                        "NOT watertight ({} boundary, {} non-manifold edges)",
+                        self.boundary_edges, self.nonmanifold_edges
+                    )
+                },
+                self.max_chord_error,
+                self.tolerance,
+                self.eps_t,
+                self.eps_g,
+                self.seconds.read
+                    + self.seconds.metric
+                    + self.seconds.edges
+                    + self.seconds.faces
+                    + self.seconds.export
+            ),
+        }
+    }
+}
+
+/// The output path of one input.
+pub fn output_path(input: &Path, opts: &BatchOptions, batch: bool) -> PathBuf {
+    let name =
+        Path::new(input.file_name().unwrap_or_default()).with_extension(opts.format.extension());
+    match &opts.output {
+        Some(o) if !batch => o.clone(),
+        Some(dir) => dir.join(name),
+        None => input.with_extension(opts.format.extension()),
+    }
+}
+
+/// Meshes one file and writes its output.
+pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport {
+    let tol = opts.mesh.metric.tolerance;
+    if same_file(input, output) {
+        return MeshReport::failed(
+            input,
+            tol,
+            format!("{}: the output would overwrite the input", input.display()),
+        );
+    }
+    let t0 = std::time::Instant::now();
+    let model = match read_model(input) {
+        Ok(m) => m,
+        Err(e) => return MeshReport::failed(input, tol, e.to_string()),
+    };
+    let read = t0.elapsed().as_secs_f64();
+    let tess = tessellate(&model, &opts.mesh, opts.user.as_ref());
+    let bodies = assemble(&model, &tess);
+    let t1 = std::time::Instant::now();
+    if let Some(dir) = &opts.svg {
+        if let Err(e) = crate::svg::write_faces(&model, &tess, input, dir) {
+            return MeshReport::failed(input, tol, e);
+        }
+    }
+    let written = match opts.format {
+        Format::Obj => write_atomic(output, |w| {
+            crate::export::obj::write_obj(&model, &bodies, w)
+        }),
+    };
+    if let Err(e) = written {
+        return MeshReport::failed(input, tol, e);
+    }
+    let export = t1.elapsed().as_secs_f64();
+    let face_reports: Vec<FaceReport> = tess
+        .faces
+        .iter()
+        .map(|f| {
+            let face = &model.faces[f.face.index()];
+            FaceReport {
+                face: f.face.index(),
+                step_id: face.step_id,
+                surface: model.surface(face).kind().name().to_string(),
+                status: f.status.clone(),
+                nodes: f.uv.len(),
+                triangles: f.triangles.len(),
+                stats: f.stats.clone(),
+                quality: f.quality.clone(),
+            }
+        })
+        .collect();
+    let degraded = tess
+        .faces
+        .iter()
+        .filter(|f| matches!(f.status, FaceStatus::Degraded(_)))
+        .count();
+    let failed = tess
+        .faces
+        .iter()
+        .filter(|f| matches!(f.status, FaceStatus::Failed(_)))
+        .count();
+    let q = combine(tess.faces.iter().map(|f| &f.quality));
+    let sum = |g: fn(&BodyMesh) -> usize| bodies.iter().map(g).sum::<usize>();
+    let reasons: Vec<String> = tess
+        .faces
+        .iter()
+        .filter_map(|f| match &f.status {
+            FaceStatus::Ok => None,
+            FaceStatus::Degraded(r) | FaceStatus::Failed(r) => {
+                let id = model.faces[f.face.index()]
+                    .step_id
+                    .map(|i| format!(" (#{i})"))
+                    .unwrap_or_default();
+                Some(format!("face {}{id}: {r}", f.face.index()))
+            }
+        })
+        .collect();
+    MeshReport {
+        input: input.display().to_string(),
+        output: Some(output.display().to_string()),
+        status: if degraded + failed > 0 {
+            "degraded"
+        } else {
+            "ok"
+        }
+        .into(),
+        error: (!reasons.is_empty()).then(|| reasons.join("; ")),
+        tolerance: tol,
+        bodies: bodies.len(),
+        faces: model.faces.len(),
+        faces_degraded: degraded,
+        faces_failed: failed,
+        vertices: sum(|b| b.positions.len()),
+        triangles: sum(|b| b.triangles.len()),
+        watertight: bodies.iter().all(|b| b.edges.watertight()),
+        boundary_edges: sum(|b| b.edges.boundary_edges),
+        nonmanifold_edges: sum(|b| b.edges.nonmanifold_edges),
+        degenerate_triangles: sum(|b| b.edges.degenerate_triangles),
+        max_chord_error: tess
+            .faces
+            .iter()
+            .map(|f| f.stats.max_chord_error)
+            .fold(0.0, f64::max),
+        eps_t: q.eps_t,
+        eps_g: q.eps_g,
+        min_angle_metric_deg: q.min_angle_metric_deg,
+        seconds: Seconds {
+            read,
+            metric: tess.seconds[0],
+            edges: tess.seconds[1],
+            faces: tess.seconds[2],
+            export,
+        },
+        face_reports,
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Meshes every file; the reports come back in input order. Files are taken one at a time
+/// (each file's faces run in parallel), so memory holds one model at a time per worker.
+pub fn mesh_files(
+    files: &[PathBuf],
+    opts: &BatchOptions,
+    progress: impl Fn(&MeshReport) + Sync,
+) -> Vec<MeshReport> {
+    let batch = files.len() > 1;
+    files
+        .iter()
+        .map(|f| {
+            let out = output_path(f, opts, batch);
+            let r =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| mesh_file(f, &out, opts)))
+                    .unwrap_or_else(|p| {
+                        MeshReport::failed(
+                            f,
+                            opts.mesh.metric.tolerance,
+                            format!(
+                                "{}: internal error (a bug, please report it): {}",
+                                f.display(),
+                                crate::info::panic_message(&p)
+                            ),
+                        )
+                    });
+            progress(&r);
+            r
+        })
+        .collect()
+}

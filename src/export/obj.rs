@@ -1,0 +1,58 @@
+//! Wavefront OBJ: `o` per body, `g` per face (named after its STEP id), positions welded per
+//! body (the watertight topology), millimetres, CAD axes.
+//!
+//! Contract: the output is a pure function of the meshes (fixed float formatting), so equal
+//! meshes give byte-identical files.
+
+use crate::mesh::assemble::BodyMesh;
+use crate::model::Model;
+use std::io::Write;
+
+fn clean(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_whitespace() || c.is_control() {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    if s.is_empty() { "unnamed".into() } else { s }
+}
+
+/// Writes all bodies into one OBJ stream.
+pub fn write_obj(model: &Model, bodies: &[BodyMesh], w: &mut dyn Write) -> std::io::Result<()> {
+    writeln!(w, "# bubblemesh {} (mm)", env!("CARGO_PKG_VERSION"))?;
+    let mut offset = 1usize;
+    for (bi, b) in bodies.iter().enumerate() {
+        let name = match &b.instance {
+            Some(i) if *i != b.name => format!("{}:{}", b.name, i),
+            _ => b.name.clone(),
+        };
+        writeln!(w, "o {}", clean(&format!("{bi}_{name}")))?;
+        for p in &b.positions {
+            writeln!(w, "v {:.9} {:.9} {:.9}", p.x, p.y, p.z)?;
+        }
+        for f in &b.faces {
+            let face = &model.faces[f.face.index()];
+            let label = match face.step_id {
+                Some(id) => format!("face{}_#{id}", f.face.0),
+                None => format!("face{}", f.face.0),
+            };
+            writeln!(w, "g {}", clean(&label))?;
+            for t in &b.triangles[f.triangles.clone()] {
+                writeln!(
+                    w,
+                    "f {} {} {}",
+                    t[0] as usize + offset,
+                    t[1] as usize + offset,
+                    t[2] as usize + offset
+                )?;
+            }
+        }
+        offset += b.positions.len();
+    }
+    Ok(())
+}

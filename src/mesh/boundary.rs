@@ -1,0 +1,169 @@
+//! Global node numbering (paper Section 3.1 steps 1-2) and each face's fixed nodes in (u, v).
+//!
+//! Contract: every model vertex is node `v` (its own index); the interior nodes of packed edge
+//! `e` follow, edge by edge, in the edge's direction. [`face_boundary`] lists a face's fixed
+//! nodes (its loops, inside curves and inside vertices) with their global ids and (u, v), and
+//! the constraint segments between them. Both faces of an edge therefore reference the very
+//! same nodes: the mesh is watertight by construction, with no welding by distance.
+
+use super::edges::{EdgeNodes, uv_on_coedge};
+use crate::model::{CoedgeKind, EdgeId, FaceId, Model};
+use glam::{DVec2, DVec3};
+
+/// Node ids and positions of the vertices and packed edges of a model.
+#[derive(Debug, Clone)]
+pub struct NodeTable {
+    /// Position of every vertex and edge node, model coordinates (mm).
+    pub points: Vec<DVec3>,
+    /// Curve parameters of each edge's nodes (ends included), from `EdgeNodes`.
+    pub edge_t: Vec<Vec<f64>>,
+    /// Id of each edge's first interior node.
+    edge_base: Vec<u32>,
+}
+
+impl NodeTable {
+    pub fn new(model: &Model, edges: &[EdgeNodes]) -> NodeTable {
+        let mut points: Vec<DVec3> = model.vertices.iter().map(|v| v.point).collect();
+        let mut edge_base = Vec::with_capacity(edges.len());
+        let mut edge_t = Vec::with_capacity(edges.len());
+        for (i, en) in edges.iter().enumerate() {
+            debug_assert_eq!(en.edge.index(), i);
+            let e = &model.edges[i];
+            let curve = &model.curves[e.curve.index()];
+            edge_base.push(points.len() as u32);
+            for &t in &en.t[1..en.t.len().saturating_sub(1)] {
+                points.push(curve.point(t));
+            }
+            edge_t.push(en.t.clone());
+        }
+        NodeTable {
+            points,
+            edge_t,
+            edge_base,
+        }
+    }
+
+    /// Global id of node k (0 = start vertex, last = end vertex) of edge `e`.
+    pub fn edge_node(&self, model: &Model, e: EdgeId, k: usize) -> u32 {
+        let last = self.edge_t[e.index()].len() - 1;
+        let edge = &model.edges[e.index()];
+        if k == 0 {
+            edge.start.0
+        } else if k == last {
+            edge.end.0
+        } else {
+            self.edge_base[e.index()] + k as u32 - 1
+        }
+    }
+}
+
+/// A face's fixed nodes and constraints, ready for packing and triangulation.
+#[derive(Debug, Clone, Default)]
+pub struct FaceBoundary {
+    pub uv: Vec<DVec2>,
+    /// Global node id of each fixed node.
+    pub global: Vec<u32>,
+    /// Segments of the boundary loops (they bound the region).
+    pub loop_segments: Vec<[u32; 2]>,
+    /// Segments of inside curves (kept as mesh edges, not bounding).
+    pub inner_segments: Vec<[u32; 2]>,
+}
+
+impl FaceBoundary {
+    /// Local index of a node, reusing one with the same global id at the same (u, v) (an
+    /// inside curve ending on a loop vertex).
+    fn node(&mut self, global: u32, uv: DVec2, merge: f64) -> u32 {
+        for (i, g) in self.global.iter().enumerate().rev() {
+            if *g == global && self.uv[i].distance(uv) <= merge {
+                return i as u32;
+            }
+        }
+        self.uv.push(uv);
+        self.global.push(global);
+        self.uv.len() as u32 - 1
+    }
+}
+
+/// The nodes along one coedge (from its start, its end excluded when `open_end` is false), as
+/// (global id, uv).
+fn coedge_nodes(
+    model: &Model,
+    nodes: &NodeTable,
+    face: FaceId,
+    c: &crate::model::Coedge,
+    include_end: bool,
+) -> Vec<(u32, DVec2)> {
+    let f = &model.faces[face.index()];
+    let surface = model.surface(f);
+    match c.kind {
+        CoedgeKind::Pole { vertex } => {
+            let mut out = vec![(vertex.0, c.uv[0])];
+            if include_end {
+                out.push((vertex.0, *c.uv.last().unwrap()));
+            }
+            out
+        }
+        CoedgeKind::Edge { edge, forward } => {
+            let ts = &nodes.edge_t[edge.index()];
+            let n = ts.len();
+            let curve = &model.curves[model.edges[edge.index()].curve.index()];
+            let order: Vec<usize> = if forward {
+                (0..n).collect()
+            } else {
+                (0..n).rev().collect()
+            };
+            let take = if include_end { n } else { n - 1 };
+            order[..take]
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| {
+                    let uv = if i == 0 {
+                        c.uv[0]
+                    } else if i == n - 1 {
+                        *c.uv.last().unwrap()
+                    } else {
+                        uv_on_coedge(curve, surface, c, ts[k])
+                    };
+                    (nodes.edge_node(model, edge, k), uv)
+                })
+                .collect()
+        }
+    }
+}
+
+/// The fixed nodes of a face (module contract).
+pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoundary {
+    let f = &model.faces[face.index()];
+    let mut b = FaceBoundary::default();
+    let tol = crate::model::loops::uv_tolerance(
+        &f.loops
+            .iter()
+            .flat_map(|l| l.coedges.iter().cloned())
+            .collect::<Vec<_>>(),
+    );
+    for l in &f.loops {
+        let start = b.uv.len() as u32;
+        for c in &l.coedges {
+            for (g, uv) in coedge_nodes(model, nodes, face, c, false) {
+                b.uv.push(uv);
+                b.global.push(g);
+            }
+        }
+        let end = b.uv.len() as u32;
+        for i in start..end {
+            let j = if i + 1 == end { start } else { i + 1 };
+            b.loop_segments.push([i, j]);
+        }
+    }
+    for c in &f.inside_curves {
+        let list = coedge_nodes(model, nodes, face, c, true);
+        let ids: Vec<u32> = list.iter().map(|(g, uv)| b.node(*g, *uv, tol)).collect();
+        for w in ids.windows(2) {
+            b.inner_segments.push([w[0], w[1]]);
+        }
+    }
+    for (v, uv) in &f.inside_vertices {
+        b.node(v.0, *uv, tol);
+    }
+    b
+}

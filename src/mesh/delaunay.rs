@@ -1,0 +1,568 @@
+//! Constrained Delaunay triangulation of a face's nodes in (u, v), then the anisotropic
+//! circumcircle test of the paper's Section 6 (eq. 19). The only user of spade.
+//!
+//! Contract: [`triangulate`] takes nodes in (u, v), constraint segments (boundary loops and
+//! inside curves) and a linear map `to_plane` under which spade works (a face-wide metric
+//! transform, so spade's Euclidean Delaunay is already close to the metric one). It returns
+//! the triangles inside the trimmed region (even-odd over the loop segments), counter-clockwise
+//! in (u, v), with their neighbours, every constraint kept as a triangle edge. Crossing
+//! constraints and coincident nodes are errors, never panics. [`anisotropic_flips`] then flips
+//! non-constrained edges of convex quadrilaterals whose fourth node lies inside the
+//! circumcircle after the four nodes are mapped by the metric at their barycentre (eq. 19),
+//! until none is left; it never flips a constraint and never makes a triangle inverted.
+
+use glam::{DMat2, DVec2};
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
+
+/// No neighbour (a boundary of the triangulated region).
+pub const NONE: u32 = u32::MAX;
+
+/// Triangles over nodes in (u, v), with adjacency: `nbr[t][k]` is the triangle across the edge
+/// opposite vertex k (from `tri[t][(k+1)%3]` to `tri[t][(k+2)%3]`), `fixed[t]` bit k marks that
+/// edge as a constraint.
+#[derive(Debug, Clone, Default)]
+pub struct TriMesh {
+    pub uv: Vec<DVec2>,
+    pub tri: Vec<[u32; 3]>,
+    pub nbr: Vec<[u32; 3]>,
+    pub fixed: Vec<u8>,
+}
+
+/// (u, v) into the plane spade triangulates: `to_plane * (uv - origin)`.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneMap {
+    pub origin: DVec2,
+    pub to_plane: DMat2,
+}
+
+impl PlaneMap {
+    pub fn apply(&self, uv: DVec2) -> DVec2 {
+        self.to_plane * (uv - self.origin)
+    }
+    fn point(&self, uv: DVec2) -> Point2<f64> {
+        // spade refuses subnormal coordinates; such values are zero for any purpose here.
+        let q = self.apply(uv);
+        let clean = |x: f64| if x.abs() < 1e-30 { 0.0 } else { x };
+        Point2::new(clean(q.x), clean(q.y))
+    }
+}
+
+/// Upper-triangular L with L^T L = M, so |L x| is the metric length of x (Cholesky).
+pub fn metric_root(m: DMat2) -> DMat2 {
+    let a = m.x_axis.x.max(1e-300);
+    let b = m.y_axis.x;
+    let c = (m.y_axis.y - b * b / a).max(1e-300 * m.y_axis.y.abs().max(1e-300));
+    let ra = a.sqrt();
+    DMat2::from_cols(DVec2::new(ra, 0.0), DVec2::new(b / ra, c.sqrt()))
+}
+
+fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    (b - a).perp_dot(c - a)
+}
+
+fn undirected(a: u32, b: u32) -> (u32, u32) {
+    (a.min(b), a.max(b))
+}
+
+/// A constrained Delaunay triangulation with every triangle classified inside or outside the
+/// trimmed region; answers point-in-region queries for packing.
+pub struct Cdt {
+    cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
+    map: PlaneMap,
+    /// Inside flag per spade face index (the outer face, index 0, is outside).
+    inside_face: Vec<bool>,
+    /// The inside triangles, with adjacency and constraint bits.
+    pub mesh: TriMesh,
+}
+
+impl Cdt {
+    /// Whether `uv` lies strictly inside a triangle of the region (a point on an edge or node
+    /// counts as outside: bubbles stay off the boundary).
+    pub fn contains(&self, uv: DVec2) -> bool {
+        if !uv.is_finite() {
+            return false;
+        }
+        match self.cdt.locate(self.map.point(uv)) {
+            spade::PositionInTriangulation::OnFace(f) => {
+                self.inside_face.get(f.index()).copied().unwrap_or(false)
+            }
+            _ => false,
+        }
+    }
+
+    /// The node indices of the inside triangle holding `uv`, if any.
+    pub fn triangle_at(&self, uv: DVec2) -> Option<[u32; 3]> {
+        if !uv.is_finite() {
+            return None;
+        }
+        match self.cdt.locate(self.map.point(uv)) {
+            spade::PositionInTriangulation::OnFace(f) if self.inside_face[f.index()] => {
+                Some(self.cdt.face(f).vertices().map(|v| v.fix().index() as u32))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The constrained Delaunay triangulation of a face (module contract). `loop_segments` bound
+/// the region (even-odd; none: the convex hull); `inner_segments` (inside curves) are kept as
+/// edges but do not bound.
+pub fn triangulate(
+    uv: &[DVec2],
+    loop_segments: &[[u32; 2]],
+    inner_segments: &[[u32; 2]],
+    map: &PlaneMap,
+) -> Result<TriMesh, String> {
+    Ok(Cdt::new(uv, loop_segments, inner_segments, map)?.mesh)
+}
+
+impl Cdt {
+    pub fn new(
+        uv: &[DVec2],
+        loop_segments: &[[u32; 2]],
+        inner_segments: &[[u32; 2]],
+        map: &PlaneMap,
+    ) -> Result<Cdt, String> {
+        if uv.len() < 3 {
+            return Err(format!("{} nodes cannot make a triangle", uv.len()));
+        }
+        if let Some(i) = uv.iter().position(|q| !q.is_finite()) {
+            return Err(format!("node {i} has a non-finite (u, v)"));
+        }
+        let points: Vec<Point2<f64>> = uv.iter().map(|q| map.point(*q)).collect();
+        let mut seen = std::collections::HashMap::with_capacity(points.len());
+        for (i, p) in points.iter().enumerate() {
+            if let Some(j) = seen.insert((p.x.to_bits(), p.y.to_bits()), i) {
+                return Err(format!(
+                    "nodes {j} and {i} coincide at (u, v) = ({:.9}, {:.9})",
+                    uv[i].x, uv[i].y
+                ));
+            }
+        }
+        let mut edges: Vec<[usize; 2]> = loop_segments
+            .iter()
+            .chain(inner_segments)
+            .filter(|s| s[0] != s[1])
+            .map(|s| [s[0] as usize, s[1] as usize])
+            .collect();
+        edges.sort_unstable_by_key(|e| (e[0].min(e[1]), e[0].max(e[1])));
+        edges.dedup_by_key(|e| (e[0].min(e[1]), e[0].max(e[1])));
+        if let Some(bad) = edges.iter().find(|e| e[0] >= uv.len() || e[1] >= uv.len()) {
+            return Err(format!("constraint {bad:?} names a missing node"));
+        }
+        let mut conflicts = Vec::new();
+        let cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+            points,
+            edges.clone(),
+            |e| conflicts.push(e),
+        )
+        .map_err(|e| format!("triangulation refused the nodes: {e:?}"))?;
+        if let Some(e) = conflicts.first() {
+            return Err(format!(
+                "boundary segments cross: segment ({:.6}, {:.6})-({:.6}, {:.6}) meets another ({} crossing)",
+                uv[e[0]].x,
+                uv[e[0]].y,
+                uv[e[1]].x,
+                uv[e[1]].y,
+                conflicts.len()
+            ));
+        }
+        if cdt.num_vertices() != uv.len() {
+            return Err("nodes were merged by the triangulation".into());
+        }
+        // A node lying on a constraint splits it; then the constraint is not an edge.
+        let mut face_index = Vec::new();
+        let mut tri: Vec<[u32; 3]> = Vec::new();
+        for f in cdt.inner_faces() {
+            face_index.push(f.fix().index());
+            tri.push(f.vertices().map(|v| v.fix().index() as u32));
+        }
+        for t in &mut tri {
+            if orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) < 0.0 {
+                t.swap(1, 2);
+            }
+        }
+        let loop_set: std::collections::HashSet<(u32, u32)> = loop_segments
+            .iter()
+            .map(|s| undirected(s[0], s[1]))
+            .collect();
+        let all_set: std::collections::HashSet<(u32, u32)> = loop_segments
+            .iter()
+            .chain(inner_segments)
+            .map(|s| undirected(s[0], s[1]))
+            .collect();
+        let mut mesh = TriMesh {
+            uv: uv.to_vec(),
+            nbr: vec![[NONE; 3]; tri.len()],
+            fixed: vec![0; tri.len()],
+            tri,
+        };
+        mesh.link();
+        let mut present = std::collections::HashSet::new();
+        for t in 0..mesh.tri.len() {
+            for k in 0..3 {
+                let (a, b) = mesh.edge(t, k);
+                present.insert(undirected(a, b));
+            }
+        }
+        if let Some(s) = all_set.iter().find(|s| !present.contains(s)) {
+            return Err(format!(
+                "a node lies on the boundary segment between nodes {} and {}",
+                s.0, s.1
+            ));
+        }
+        // Even-odd flood fill from the convex hull: crossing a loop segment toggles inside.
+        let n = mesh.tri.len();
+        let mut state = vec![u8::MAX; n];
+        let mut stack = Vec::new();
+        for t in 0..n {
+            for k in 0..3 {
+                if mesh.nbr[t][k] == NONE && state[t] == u8::MAX {
+                    let (a, b) = mesh.edge(t, k);
+                    // Without loops the region is the convex hull.
+                    state[t] = (loop_set.is_empty() || loop_set.contains(&undirected(a, b))) as u8;
+                    stack.push(t);
+                }
+            }
+        }
+        while let Some(t) = stack.pop() {
+            for k in 0..3 {
+                let o = mesh.nbr[t][k];
+                if o == NONE || state[o as usize] != u8::MAX {
+                    continue;
+                }
+                let (a, b) = mesh.edge(t, k);
+                state[o as usize] = state[t] ^ loop_set.contains(&undirected(a, b)) as u8;
+                stack.push(o as usize);
+            }
+        }
+        let keep: Vec<usize> = (0..n).filter(|&t| state[t] == 1).collect();
+        let mut inside_face = vec![false; cdt.num_all_faces()];
+        for &t in &keep {
+            inside_face[face_index[t]] = true;
+        }
+        let mut out = TriMesh {
+            uv: mesh.uv,
+            tri: keep.iter().map(|&t| mesh.tri[t]).collect(),
+            nbr: vec![],
+            fixed: vec![],
+        };
+        out.nbr = vec![[NONE; 3]; out.tri.len()];
+        out.fixed = vec![0; out.tri.len()];
+        out.link();
+        for t in 0..out.tri.len() {
+            for k in 0..3 {
+                let (a, b) = out.edge(t, k);
+                if all_set.contains(&undirected(a, b)) {
+                    out.fixed[t] |= 1 << k;
+                }
+            }
+        }
+        Ok(Cdt {
+            cdt,
+            map: *map,
+            inside_face,
+            mesh: out,
+        })
+    }
+}
+
+impl TriMesh {
+    /// The edge of triangle t opposite its vertex k.
+    pub fn edge(&self, t: usize, k: usize) -> (u32, u32) {
+        (self.tri[t][(k + 1) % 3], self.tri[t][(k + 2) % 3])
+    }
+
+    /// Fills `nbr` from `tri` (shared edges, by sorting).
+    pub fn link(&mut self) {
+        let mut half: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(self.tri.len() * 3);
+        for t in 0..self.tri.len() {
+            for k in 0..3 {
+                let (a, b) = self.edge(t, k);
+                half.push((a.min(b), a.max(b), t as u32, k as u8));
+            }
+        }
+        half.sort_unstable();
+        self.nbr = vec![[NONE; 3]; self.tri.len()];
+        let mut i = 0;
+        while i < half.len() {
+            let mut j = i + 1;
+            while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
+                j += 1;
+            }
+            if j - i == 2 {
+                let (p, q) = (half[i], half[i + 1]);
+                self.nbr[p.2 as usize][p.3 as usize] = q.2;
+                self.nbr[q.2 as usize][q.3 as usize] = p.2;
+            }
+            i = j;
+        }
+    }
+
+    /// Undirected edges, each once, as (a, b, constrained).
+    pub fn edges(&self) -> Vec<(u32, u32, bool)> {
+        let mut out = Vec::new();
+        for t in 0..self.tri.len() {
+            for k in 0..3 {
+                let o = self.nbr[t][k];
+                if o == NONE || (o as usize) > t {
+                    let (a, b) = self.edge(t, k);
+                    out.push((a, b, self.fixed[t] & (1 << k) != 0));
+                }
+            }
+        }
+        out
+    }
+
+    /// Number of edges at each node.
+    pub fn degrees(&self) -> Vec<u32> {
+        let mut d = vec![0u32; self.uv.len()];
+        for (a, b, _) in self.edges() {
+            d[a as usize] += 1;
+            d[b as usize] += 1;
+        }
+        d
+    }
+}
+
+/// In-circle predicate after mapping by L: > 0 when d lies inside the circle through a, b, c
+/// (counter-clockwise). Scaled by the squared size so the tie threshold is relative.
+fn incircle(l: DMat2, a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> f64 {
+    let (a, b, c) = (l * (a - d), l * (b - d), l * (c - d));
+    let det = (a.length_squared()) * b.perp_dot(c) - (b.length_squared()) * a.perp_dot(c)
+        + (c.length_squared()) * a.perp_dot(b);
+    let s = a
+        .length_squared()
+        .max(b.length_squared())
+        .max(c.length_squared());
+    det / (s * s).max(1e-300)
+}
+
+/// Eq. 19 edge flipping (module contract); `metric(uv)` is M_uv. Returns the flips made.
+pub fn anisotropic_flips(mesh: &mut TriMesh, metric: impl Fn(DVec2) -> DMat2) -> usize {
+    let mut queue: Vec<(u32, u8)> = Vec::new();
+    for t in 0..mesh.tri.len() {
+        for k in 0..3 {
+            queue.push((t as u32, k as u8));
+        }
+    }
+    let mut flips = 0;
+    // Flips of a varying metric need not reach a fixed point in theory; bound the work.
+    let budget = 20 * mesh.tri.len() + 100;
+    while let Some((t, k)) = queue.pop() {
+        if flips >= budget {
+            break;
+        }
+        if let Some(new) = try_flip(mesh, t as usize, k as usize, &metric) {
+            flips += 1;
+            for (tt, kk) in new {
+                queue.push((tt, kk));
+            }
+        }
+    }
+    flips
+}
+
+/// Flips the edge of t opposite k when eq. 19 asks; returns the four outer edges to recheck.
+fn try_flip(
+    mesh: &mut TriMesh,
+    t: usize,
+    k: usize,
+    metric: &impl Fn(DVec2) -> DMat2,
+) -> Option<[(u32, u8); 4]> {
+    let o = mesh.nbr[t][k];
+    if o == NONE || mesh.fixed[t] & (1 << k) != 0 {
+        return None;
+    }
+    let o = o as usize;
+    // t = (c, a, b) with c = tri[t][k]; o = (d, b, a).
+    let c = mesh.tri[t][k];
+    let a = mesh.tri[t][(k + 1) % 3];
+    let b = mesh.tri[t][(k + 2) % 3];
+    let ko = (0..3).find(|&j| mesh.nbr[o][j] == t as u32)?;
+    let d = mesh.tri[o][ko];
+    if mesh.tri[o][(ko + 1) % 3] != b || mesh.tri[o][(ko + 2) % 3] != a {
+        return None;
+    }
+    let p = |i: u32| mesh.uv[i as usize];
+    let (pa, pb, pc, pd) = (p(a), p(b), p(c), p(d));
+    // Convex quadrilateral: the new triangles (c, a, d) and (c, d, b) both counter-clockwise.
+    let scale = (pa - pb).length_squared().max((pc - pd).length_squared());
+    if !(orient(pc, pa, pd) > 1e-12 * scale && orient(pc, pd, pb) > 1e-12 * scale) {
+        return None;
+    }
+    let l = metric_root(metric((pa + pb + pc + pd) * 0.25));
+    if !(incircle(l, pc, pa, pb, pd) > 1e-10) {
+        return None;
+    }
+    // Outer neighbours and constraint bits before the flip.
+    let t_ca = (mesh.nbr[t][(k + 2) % 3], mesh.fixed[t] >> ((k + 2) % 3) & 1); // edge c-a
+    let t_bc = (mesh.nbr[t][(k + 1) % 3], mesh.fixed[t] >> ((k + 1) % 3) & 1); // edge b-c
+    let o_ad = (
+        mesh.nbr[o][(ko + 1) % 3],
+        mesh.fixed[o] >> ((ko + 1) % 3) & 1,
+    ); // edge a-d
+    let o_db = (
+        mesh.nbr[o][(ko + 2) % 3],
+        mesh.fixed[o] >> ((ko + 2) % 3) & 1,
+    ); // edge d-b
+    // New t = (c, a, d): opposite c is a-d, opposite a is d-c (shared), opposite d is c-a.
+    mesh.tri[t] = [c, a, d];
+    mesh.nbr[t] = [o_ad.0, o as u32, t_ca.0];
+    mesh.fixed[t] = o_ad.1 | t_ca.1 << 2;
+    // New o = (c, d, b): opposite c is d-b, opposite d is b-c, opposite b is c-d (shared).
+    mesh.tri[o] = [c, d, b];
+    mesh.nbr[o] = [o_db.0, t_bc.0, t as u32];
+    mesh.fixed[o] = o_db.1 | t_bc.1 << 1;
+    // The outer triangles that changed sides now point at their new neighbour.
+    let mut relink = |n: u32, from: usize, to: usize| {
+        if n != NONE {
+            for j in 0..3 {
+                if mesh.nbr[n as usize][j] == from as u32 {
+                    mesh.nbr[n as usize][j] = to as u32;
+                }
+            }
+        }
+    };
+    relink(o_ad.0, o, t);
+    relink(t_bc.0, t, o);
+    Some([(t as u32, 0), (t as u32, 2), (o as u32, 0), (o as u32, 1)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity() -> PlaneMap {
+        PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: DMat2::IDENTITY,
+        }
+    }
+
+    /// The one invariant checker of a triangulation: counter-clockwise non-degenerate
+    /// triangles, symmetric adjacency over shared edges, constraint bits equal on both sides.
+    pub fn check(mesh: &TriMesh) {
+        for t in 0..mesh.tri.len() {
+            let [a, b, c] = mesh.tri[t].map(|i| mesh.uv[i as usize]);
+            assert!(orient(a, b, c) > 0.0, "triangle {t} not counter-clockwise");
+            for k in 0..3 {
+                let o = mesh.nbr[t][k];
+                if o == NONE {
+                    continue;
+                }
+                let (p, q) = mesh.edge(t, k);
+                let ko = (0..3)
+                    .find(|&j| mesh.nbr[o as usize][j] == t as u32)
+                    .expect("adjacency is symmetric");
+                assert_eq!(mesh.edge(o as usize, ko), (q, p), "shared edge reversed");
+                assert_eq!(
+                    mesh.fixed[t] >> k & 1,
+                    mesh.fixed[o as usize] >> ko & 1,
+                    "constraint bit on both sides"
+                );
+            }
+        }
+    }
+
+    /// Paper Fig. 6: four nodes where the isotropic test picks one diagonal and the
+    /// anisotropic test with M_uv = diag(1, 4) picks the other.
+    #[test]
+    fn fig6_metric_changes_the_diagonal() {
+        // A rhombus long in u: isotropic Delaunay joins the short (v) diagonal x2-x4; with
+        // M = diag(1, 4) v-lengths double, so the u diagonal x1-x3 becomes the shorter one.
+        let uv = vec![
+            DVec2::new(-1.5, 0.0),
+            DVec2::new(0.0, -1.0),
+            DVec2::new(1.5, 0.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        let mut mesh = triangulate(&uv, &[], &[], &identity()).unwrap();
+        assert_eq!(mesh.tri.len(), 2);
+        let has = |m: &TriMesh, a: u32, b: u32| {
+            m.edges()
+                .iter()
+                .any(|e| undirected(e.0, e.1) == undirected(a, b))
+        };
+        assert!(has(&mesh, 1, 3), "isotropic Delaunay: the short diagonal");
+        let mut iso = mesh.clone();
+        assert_eq!(anisotropic_flips(&mut iso, |_| DMat2::IDENTITY), 0);
+        let flips = anisotropic_flips(&mut mesh, |_| DMat2::from_diagonal(DVec2::new(1.0, 4.0)));
+        assert_eq!(flips, 1);
+        assert!(has(&mesh, 0, 2), "anisotropic: the other diagonal");
+        check(&mesh);
+    }
+
+    /// Paper Fig. 7: a regular triangular grid flipped under a tensor field stretched along
+    /// one direction gives triangles whose longest edges follow the major eigenvector.
+    #[test]
+    fn fig7_regular_grid_stretches_along_major_eigenvector() {
+        let n = 12;
+        let mut uv = vec![];
+        for j in 0..n {
+            for i in 0..n {
+                let x = i as f64 + if j % 2 == 1 { 0.5 } else { 0.0 };
+                uv.push(DVec2::new(x, j as f64 * 0.75f64.sqrt()));
+            }
+        }
+        let mut mesh = triangulate(&uv, &[], &[], &identity()).unwrap();
+        // Major axis along (1, 1)/sqrt2 with diameters ratio 3: small eigenvalue along it.
+        let e1 = DVec2::new(1.0, 1.0).normalize();
+        let m = crate::metric::tensor::from_diameters2(3.0, 1.0, e1);
+        let flips = anisotropic_flips(&mut mesh, |_| m);
+        assert!(flips > 0);
+        check(&mesh);
+        // Count interior edges by direction: those within 25 degrees of e1 must dominate the
+        // ones within 25 degrees of the minor direction.
+        let (mut along, mut across) = (0, 0);
+        for (a, b, _) in mesh.edges() {
+            let d = (mesh.uv[b as usize] - mesh.uv[a as usize]).normalize();
+            let c = d.dot(e1).abs();
+            if c > 25f64.to_radians().cos() {
+                along += 1;
+            } else if c < 65f64.to_radians().cos() {
+                across += 1;
+            }
+        }
+        assert!(along > 2 * across.max(1), "along {along}, across {across}");
+        // The flipped triangulation is Delaunay in the metric: no edge wants to flip again.
+        assert_eq!(anisotropic_flips(&mut mesh, |_| m), 0);
+    }
+
+    /// A square with a square hole: the hole's triangles are removed, constraints kept; a
+    /// crossing pair of constraints is an error, not a panic; so are coincident nodes.
+    #[test]
+    fn holes_are_removed_and_bad_constraints_reported() {
+        let outer = [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)];
+        let hole = [(1.0, 1.0), (1.0, 3.0), (3.0, 3.0), (3.0, 1.0)];
+        let uv: Vec<DVec2> = outer
+            .iter()
+            .chain(&hole)
+            .map(|p| DVec2::new(p.0, p.1))
+            .collect();
+        let seg = |base: u32| (0..4).map(move |i| [base + i, base + (i + 1) % 4]);
+        let loops: Vec<[u32; 2]> = seg(0).chain(seg(4)).collect();
+        let mesh = triangulate(&uv, &loops, &[], &identity()).unwrap();
+        check(&mesh);
+        let area: f64 = mesh
+            .tri
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| mesh.uv[i as usize]);
+                0.5 * orient(a, b, c)
+            })
+            .sum();
+        assert!((area - 12.0).abs() < 1e-12, "16 - 4 = {area}");
+        let constrained = mesh.edges().iter().filter(|e| e.2).count();
+        assert_eq!(constrained, 8);
+        let crossing = triangulate(&uv, &[[0, 2], [1, 3]], &[], &identity());
+        assert!(crossing.unwrap_err().contains("cross"));
+        let mut dup = uv.clone();
+        dup.push(dup[0]);
+        assert!(
+            triangulate(&dup, &loops, &[], &identity())
+                .unwrap_err()
+                .contains("coincide")
+        );
+    }
+}

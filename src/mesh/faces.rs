@@ -1,0 +1,401 @@
+//! Face packing (paper Section 3.1 step 3, Sections 2.3 and 5): mobile bubbles inside a
+//! trimmed face, between the fixed bubbles of its boundary, moved in (u, v) by the proximity
+//! force of eq. 14 with the stable distance of eq. 16, under m x'' + c x' = f (eq. 18)
+//! integrated by fourth-order Runge-Kutta, with adjacency from a Delaunay triangulation
+//! refreshed every few iterations and population control by metric edge length.
+//!
+//! Forces in the tangent plane. For bubbles i, j at (u, v) offset D = x_i - x_j, the 3D
+//! ellipsoid of eq. 12 met along the line of centres S_u D_u + S_v D_v has centre-to-boundary
+//! length |J D| / sqrt(D^T M_uv D) (M_uv = J^T M_xyz J, the pull-back), so eq. 16 gives
+//! l0 = |J D| (1/rho_i + 1/rho_j) with rho = sqrt(D^T M_uv D) at each centre, and
+//! w = l / l0 = 1 / (1/rho_i + 1/rho_j) with the chord l ~ |J D|. The 3D force of eq. 14,
+//! projected on the tangent vectors and mapped back to (u, v) (paper Section 5.2), is then
+//! f(w) l0 D / |D|: no surface evaluation in the inner loop. The chord differs from |J D| by
+//! (d / R)^2 / 24 for bubbles of diameter d on curvature radius R, under 0.5% for any
+//! bubble the chord tolerance allows (tested against the 3D formula on a cylinder).
+//! With k0 = l0^2 every spring has unit stiffness, so one time step suits every face.
+//!
+//! Contract: [`pack_face`] returns the (u, v) of the mobile bubbles, every one strictly inside
+//! the trimmed region (checked against the constrained triangulation of the fixed nodes after
+//! every step; a bubble that would leave stays where it was). Deterministic: no randomness,
+//! no dependence on threads.
+
+use super::boundary::FaceBoundary;
+use super::bubble::{Rk4Scratch, rk4_step};
+use super::delaunay::{Cdt, PlaneMap};
+use crate::metric::FaceMetric;
+use glam::{DMat2, DVec2};
+
+/// Options of face packing. Defaults in `DEFAULT`.
+#[derive(Debug, Clone, Copy)]
+pub struct FacePacking {
+    /// Largest number of relaxation iterations (RK4 steps). Default: 60 (the paper: 30 give a
+    /// reasonable mesh, 100 a better one).
+    pub max_iterations: usize,
+    /// Iterations between adjacency refreshes (Delaunay of all bubbles). Default: 5.
+    pub adjacency_every: usize,
+    /// Stop when population control changes nothing and no bubble moved more than this many
+    /// bubble diameters in the last iteration. Default: 0.01.
+    pub settle: f64,
+    /// Time step (springs have unit stiffness and mass). Default: 0.5.
+    pub dt: f64,
+    /// Viscous damping c of eq. 18. Default: 1.5.
+    pub damping: f64,
+    /// Population control: a mesh edge longer than this many diameters (the metric length
+    /// at its midpoint) gets a bubble at its middle. Default: 1.6.
+    pub split_above: f64,
+    /// Population control: of an edge shorter than this many diameters, a mobile end bubble
+    /// is deleted. Default: 0.55.
+    pub merge_below: f64,
+    /// Largest number of bubbles in one face, so a metric far too fine for the face fails
+    /// with a message instead of exhausting memory. Default: 20 million.
+    pub max_bubbles: usize,
+}
+
+impl FacePacking {
+    pub const DEFAULT: FacePacking = FacePacking {
+        max_iterations: 60,
+        adjacency_every: 5,
+        settle: 0.01,
+        dt: 0.5,
+        damping: 1.5,
+        split_above: 1.6,
+        merge_below: 0.55,
+        max_bubbles: 20_000_000,
+    };
+}
+
+impl Default for FacePacking {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The packed bubbles of a face.
+#[derive(Debug, Clone, Default)]
+pub struct PackedFace {
+    /// Mobile bubble centres in (u, v).
+    pub uv: Vec<DVec2>,
+    /// Bubbles placed by the initial subdivision.
+    pub seeded: usize,
+    pub iterations: usize,
+    pub added: usize,
+    pub removed: usize,
+    /// Largest motion in the last iteration, in bubble diameters.
+    pub last_motion: f64,
+}
+
+/// Metric length of a (u, v) step in bubble diameters under M (unit ball = the bubble).
+pub fn metric_length(m: DMat2, d: DVec2) -> f64 {
+    0.5 * d.dot(m * d).max(0.0).sqrt()
+}
+
+/// Bubbles per unit of metric area (diameter units) in a hexagonal close packing.
+const HEX_DENSITY: f64 = 1.154_700_538_379_251_5; // 2 / sqrt(3)
+
+/// Initial placement by hierarchical subdivision of the (u, v) box (paper Section 2.3): a cell
+/// is halved across its metrically longer side while it would hold more than `LEAF_BUBBLES`
+/// bubbles, or more than one where the metric varies across it by more than `LEAF_VARIATION`
+/// in size. Each leaf is then filled with the points of a hexagonal lattice of unit metric
+/// spacing under the metric at its centre, all leaves anchored at the box corner, so where the
+/// metric is uniform the seed is already the close packing and relaxation only polishes it.
+/// Points outside the region, or closer than half a diameter to a fixed node of the triangle
+/// holding them, are left out.
+pub fn seed(
+    domain: &Cdt,
+    fixed: &[DVec2],
+    metric: &FaceMetric,
+    lo: DVec2,
+    hi: DVec2,
+    max_bubbles: usize,
+) -> Result<Vec<DVec2>, String> {
+    const LEAF_BUBBLES: f64 = 32.0;
+    const LEAF_VARIATION: f64 = 1.2;
+    let mut out = Vec::new();
+    let mut stack = vec![(lo, hi, 0u32)];
+    let size_of = |m: DMat2| m.determinant().max(1e-300).powf(-0.25);
+    while let Some((a, b, depth)) = stack.pop() {
+        let c = (a + b) * 0.5;
+        let m = metric.m_uv(c);
+        let size = b - a;
+        let (lu, lv) = (
+            metric_length(m, DVec2::new(size.x, 0.0)),
+            metric_length(m, DVec2::new(0.0, size.y)),
+        );
+        let count = 0.25 * m.determinant().max(0.0).sqrt() * size.x * size.y * HEX_DENSITY;
+        let varies = || {
+            let s0 = size_of(m);
+            [a, b, DVec2::new(a.x, b.y), DVec2::new(b.x, a.y)]
+                .iter()
+                .any(|q| {
+                    let r = size_of(metric.m_uv(*q)) / s0;
+                    r > LEAF_VARIATION || r < 1.0 / LEAF_VARIATION
+                })
+        };
+        if depth < 60 && (count > LEAF_BUBBLES || (count > 1.0 && varies())) {
+            let (first, second) = if lu >= lv {
+                ((a, DVec2::new(c.x, b.y)), (DVec2::new(c.x, a.y), b))
+            } else {
+                ((a, DVec2::new(b.x, c.y)), (DVec2::new(a.x, c.y), b))
+            };
+            stack.push((second.0, second.1, depth + 1));
+            stack.push((first.0, first.1, depth + 1));
+            continue;
+        }
+        // Lattice (radius units: neighbours 2 apart) p = lo + L^-1 (i e1 + j e2).
+        let l = super::delaunay::metric_root(m);
+        if l.determinant().abs() < 1e-300 {
+            continue;
+        }
+        let li = l.inverse();
+        let h = 3f64.sqrt();
+        let (mut imin, mut imax, mut jmin, mut jmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for q in [a, b, DVec2::new(a.x, b.y), DVec2::new(b.x, a.y)] {
+            let p = l * (q - lo);
+            let j = p.y / h;
+            let i = (p.x - j) / 2.0;
+            imin = imin.min(i);
+            imax = imax.max(i);
+            jmin = jmin.min(j);
+            jmax = jmax.max(j);
+        }
+        if (imax - imin) * (jmax - jmin) > 16.0 * max_bubbles as f64 {
+            return Err(format!(
+                "the metric asks for more than {max_bubbles} bubbles in this face"
+            ));
+        }
+        for j in (jmin.floor() as i64)..=(jmax.ceil() as i64) {
+            for i in (imin.floor() as i64)..=(imax.ceil() as i64) {
+                let p = lo + li * DVec2::new(2.0 * i as f64 + j as f64, h * j as f64);
+                if !(p.x >= a.x && p.x < b.x && p.y >= a.y && p.y < b.y) {
+                    continue;
+                }
+                let Some(t) = domain.triangle_at(p) else {
+                    continue;
+                };
+                let mp = metric.m_uv(p);
+                if t.iter()
+                    .any(|&k| metric_length(mp, p - fixed[k as usize]) < 0.5)
+                {
+                    continue;
+                }
+                out.push(p);
+                if out.len() > max_bubbles {
+                    return Err(format!(
+                        "the metric asks for more than {max_bubbles} bubbles in this face"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Packs one face (module contract). `domain` is the constrained triangulation of the fixed
+/// nodes; `map` the plane transform used for the adjacency triangulations.
+pub fn pack_face(
+    boundary: &FaceBoundary,
+    domain: &Cdt,
+    metric: &FaceMetric,
+    map: &PlaneMap,
+    opts: &FacePacking,
+) -> Result<PackedFace, String> {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in &boundary.uv {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    let mut mobile = seed(domain, &boundary.uv, metric, lo, hi, opts.max_bubbles)?;
+    let mut result = PackedFace {
+        seeded: mobile.len(),
+        ..Default::default()
+    };
+    let nf = boundary.uv.len();
+    let fixed_m: Vec<DMat2> = boundary.uv.iter().map(|q| metric.m_uv(*q)).collect();
+    let mut vel: Vec<DVec2> = vec![DVec2::ZERO; mobile.len()];
+    let mut scratch = Rk4Scratch::default();
+    let mut x: Vec<f64> = Vec::new();
+    let mut v: Vec<f64> = Vec::new();
+    let mut mob_m: Vec<DMat2> = Vec::new();
+    let mut since_population = 0;
+    let mut just_controlled = false;
+    loop {
+        // Adjacency: the Delaunay triangulation of all bubbles; pairs with a mobile end.
+        let all: Vec<DVec2> = boundary.uv.iter().chain(&mobile).copied().collect();
+        let tri = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?;
+        let edges = tri.mesh.edges();
+        if result.iterations >= opts.max_iterations {
+            break;
+        }
+        let settled = result.last_motion < 0.1 || since_population >= 4;
+        if settled && result.iterations > 0 && !just_controlled {
+            since_population = 0;
+            just_controlled = true;
+            let changed = control_population(
+                &all,
+                nf,
+                &edges,
+                metric,
+                opts,
+                &mut mobile,
+                &mut vel,
+                &mut result,
+            );
+            if changed {
+                continue; // re-triangulate with the new population, then relax
+            }
+            if result.last_motion < opts.settle {
+                break;
+            }
+        }
+        just_controlled = false;
+        since_population += 1;
+        let pairs: Vec<(u32, u32)> = edges
+            .iter()
+            .filter(|e| e.0 as usize >= nf || e.1 as usize >= nf)
+            .map(|e| (e.0, e.1))
+            .collect();
+        let n = mobile.len();
+        if n == 0 {
+            break;
+        }
+        x.clear();
+        v.clear();
+        for (p, q) in mobile.iter().zip(&vel) {
+            x.extend([p.x, p.y]);
+            v.extend([q.x, q.y]);
+        }
+        for _ in 0..opts.adjacency_every {
+            let before = x.clone();
+            rk4_step(&mut x, &mut v, opts.dt, &mut scratch, |x, v, acc| {
+                mob_m.clear();
+                mob_m.extend((0..n).map(|i| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]))));
+                for i in 0..2 * n {
+                    acc[i] = -opts.damping * v[i];
+                }
+                let pos = |k: usize| -> (DVec2, &DMat2) {
+                    if k < nf {
+                        (boundary.uv[k], &fixed_m[k])
+                    } else {
+                        let i = k - nf;
+                        (DVec2::new(x[2 * i], x[2 * i + 1]), &mob_m[i])
+                    }
+                };
+                for &(a, b) in &pairs {
+                    let (a, b) = (a as usize, b as usize);
+                    let ((pa, ma), (pb, mb)) = (pos(a), pos(b));
+                    let d = pa - pb;
+                    let (ra, rb) = (d.dot(*ma * d).sqrt(), d.dot(*mb * d).sqrt());
+                    if !(ra > 0.0 && rb > 0.0) {
+                        continue;
+                    }
+                    let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
+                    let w = 1.0 / s;
+                    if w >= 1.5 {
+                        continue;
+                    }
+                    // Eq. 14 with k0 = l0^2: f = l0 (1.25 w^3 - 2.375 w^2 + 1.125), along D.
+                    let f = (1.25 * w * w * w - 2.375 * w * w + 1.125) * s;
+                    let push = d * f;
+                    if a >= nf {
+                        acc[2 * (a - nf)] += push.x;
+                        acc[2 * (a - nf) + 1] += push.y;
+                    }
+                    if b >= nf {
+                        acc[2 * (b - nf)] -= push.x;
+                        acc[2 * (b - nf) + 1] -= push.y;
+                    }
+                }
+            });
+            // Keep every bubble inside the trimmed region.
+            let mut motion: f64 = 0.0;
+            for i in 0..n {
+                let p = DVec2::new(x[2 * i], x[2 * i + 1]);
+                let old = DVec2::new(before[2 * i], before[2 * i + 1]);
+                if !domain.contains(p) {
+                    x[2 * i] = old.x;
+                    x[2 * i + 1] = old.y;
+                    v[2 * i] = 0.0;
+                    v[2 * i + 1] = 0.0;
+                    continue;
+                }
+                motion = motion.max(metric_length(metric.m_uv(p), p - old));
+            }
+            result.iterations += 1;
+            result.last_motion = motion;
+            if result.iterations >= opts.max_iterations {
+                break;
+            }
+        }
+        for i in 0..n {
+            mobile[i] = DVec2::new(x[2 * i], x[2 * i + 1]);
+            vel[i] = DVec2::new(v[2 * i], v[2 * i + 1]);
+        }
+    }
+    result.uv = mobile;
+    Ok(result)
+}
+
+/// Population control (paper Section 5.2): on the triangulation's edges, a bubble at the
+/// middle of an edge longer than `split_above` diameters, and the removal of a mobile end of
+/// an edge shorter than `merge_below`; each bubble takes part in at most one change per pass.
+/// Returns whether anything changed.
+#[allow(clippy::too_many_arguments)]
+fn control_population(
+    all: &[DVec2],
+    nf: usize,
+    edges: &[(u32, u32, bool)],
+    metric: &FaceMetric,
+    opts: &FacePacking,
+    mobile: &mut Vec<DVec2>,
+    vel: &mut Vec<DVec2>,
+    result: &mut PackedFace,
+) -> bool {
+    let mut touched = vec![false; all.len()];
+    let mut remove = vec![false; all.len()];
+    let mut add = Vec::new();
+    for &(a, b, constrained) in edges {
+        let (a, b) = (a as usize, b as usize);
+        if touched[a] || touched[b] {
+            continue;
+        }
+        let mid = (all[a] + all[b]) * 0.5;
+        let len = metric_length(metric.m_uv(mid), all[b] - all[a]);
+        // A boundary segment is the edges' business: its middle is not inside the face.
+        if len > opts.split_above && !constrained {
+            add.push(mid);
+            touched[a] = true;
+            touched[b] = true;
+        } else if len < opts.merge_below {
+            let victim = if b >= nf {
+                b
+            } else if a >= nf {
+                a
+            } else {
+                continue;
+            };
+            remove[victim] = true;
+            touched[a] = true;
+            touched[b] = true;
+        }
+    }
+    if add.is_empty() && !remove.iter().any(|r| *r) {
+        return false;
+    }
+    let mut kept = Vec::with_capacity(mobile.len() + add.len());
+    let mut kept_v = Vec::with_capacity(mobile.len() + add.len());
+    for i in 0..mobile.len() {
+        if remove[nf + i] {
+            result.removed += 1;
+        } else {
+            kept.push(mobile[i]);
+            kept_v.push(vel[i]);
+        }
+    }
+    result.added += add.len();
+    kept_v.extend(std::iter::repeat_n(DVec2::ZERO, add.len()));
+    kept.extend(add);
+    *mobile = kept;
+    *vel = kept_v;
+    true
+}

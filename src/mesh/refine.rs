@@ -1,0 +1,119 @@
+//! Chord error control: after triangulation, the surface point at each triangle's (u, v)
+//! centroid and at each interior edge's (u, v) midpoint is compared with the flat triangle
+//! (or edge); where the distance exceeds the tolerance the metric was too coarse there, and a
+//! node is inserted at that centroid or midpoint before the face is triangulated again.
+//!
+//! Contract: [`refine`] adds nodes only strictly inside the face (never on a boundary
+//! segment, so neighbouring faces keep sharing their edge nodes) and stops when no sample is
+//! out of tolerance or after `max_rounds`. [`chord_error`] measures the largest distance from
+//! the mesh to the exact surface on samples of every triangle, by projecting each mesh point
+//! onto the surface (not only at the vertices).
+
+use super::delaunay::TriMesh;
+use crate::geom::Surface;
+use glam::{DVec2, DVec3};
+
+/// Distance from p to the segment a-b.
+pub fn point_segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let d = b - a;
+    let len2 = d.length_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(d) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + d * t)
+}
+
+/// Distance from p to the triangle a, b, c.
+pub fn point_triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let n = (b - a).cross(c - a);
+    let n2 = n.length_squared();
+    if n2 > 0.0 {
+        let h = (p - a).dot(n) / n2;
+        let q = p - n * h;
+        // Barycentric test of the foot point.
+        let inside = (b - a).cross(q - a).dot(n) >= 0.0
+            && (c - b).cross(q - b).dot(n) >= 0.0
+            && (a - c).cross(q - c).dot(n) >= 0.0;
+        if inside {
+            return (h * n2.sqrt()).abs();
+        }
+    }
+    point_segment_distance(p, a, b)
+        .min(point_segment_distance(p, b, c))
+        .min(point_segment_distance(p, c, a))
+}
+
+/// The (u, v) of the nodes where the mesh is out of tolerance (module contract).
+pub fn out_of_tolerance(
+    mesh: &TriMesh,
+    points: &[DVec3],
+    surface: &Surface,
+    tolerance: f64,
+) -> Vec<DVec2> {
+    let mut out = Vec::new();
+    let s = |q: DVec2| surface.point(q.x, q.y);
+    for t in 0..mesh.tri.len() {
+        let [a, b, c] = mesh.tri[t].map(|i| i as usize);
+        let (pa, pb, pc) = (points[a], points[b], points[c]);
+        let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
+        if point_triangle_distance(s(uc), pa, pb, pc) > tolerance {
+            out.push(uc);
+        }
+        for k in 0..3 {
+            let o = mesh.nbr[t][k];
+            // Each interior edge once (from its lower-numbered triangle); boundary segments
+            // belong to the edge packing.
+            if mesh.fixed[t] & (1 << k) != 0 || o == super::delaunay::NONE || (o as usize) < t {
+                continue;
+            }
+            let (i, j) = mesh.edge(t, k);
+            let um = (mesh.uv[i as usize] + mesh.uv[j as usize]) * 0.5;
+            if point_segment_distance(s(um), points[i as usize], points[j as usize]) > tolerance {
+                out.push(um);
+            }
+        }
+    }
+    out
+}
+
+/// Largest distance from the mesh to the surface, sampled at each triangle's centroid and
+/// edge midpoints, each mesh point projected onto the surface from its (u, v) as the hint.
+pub fn chord_error(mesh: &TriMesh, points: &[DVec3], surface: &Surface) -> f64 {
+    let mut worst: f64 = 0.0;
+    let dist = |p: DVec3, hint: DVec2| {
+        let q = surface.project(p, Some(hint));
+        p.distance(surface.point(q.x, q.y))
+    };
+    for t in &mesh.tri {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (pa, pb, pc) = (points[a], points[b], points[c]);
+        let (ua, ub, uc) = (mesh.uv[a], mesh.uv[b], mesh.uv[c]);
+        worst = worst.max(dist((pa + pb + pc) / 3.0, (ua + ub + uc) / 3.0));
+        worst = worst.max(dist((pa + pb) * 0.5, (ua + ub) * 0.5));
+        worst = worst.max(dist((pb + pc) * 0.5, (ub + uc) * 0.5));
+        worst = worst.max(dist((pc + pa) * 0.5, (uc + ua) * 0.5));
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distances to a right triangle in z = 0: above its inside (height), beside an edge
+    /// (distance to the edge), beyond a corner (distance to the corner).
+    #[test]
+    fn point_triangle_distance_cases() {
+        let (a, b, c) = (DVec3::ZERO, DVec3::X, DVec3::Y);
+        assert!((point_triangle_distance(DVec3::new(0.2, 0.2, 0.5), a, b, c) - 0.5).abs() < 1e-15);
+        assert!((point_triangle_distance(DVec3::new(0.5, -1.0, 0.0), a, b, c) - 1.0).abs() < 1e-15);
+        assert!(
+            (point_triangle_distance(DVec3::new(-3.0, -4.0, 0.0), a, b, c) - 5.0).abs() < 1e-15
+        );
+        assert!(
+            (point_segment_distance(DVec3::new(2.0, 1.0, 0.0), a, b) - 2f64.sqrt()).abs() < 1e-15
+        );
+    }
+}

@@ -1,0 +1,376 @@
+//! The meshing pipeline of one model in dimension order (paper Section 3.1): metric per face,
+//! edges packed once (in parallel), then faces packed, triangulated (constrained Delaunay,
+//! eq. 19 flips) and refined to the chord tolerance, in parallel, each on its own.
+//!
+//! Contract: [`tessellate`] never drops a face. A face whose packing or triangulation fails
+//! falls back to the triangulation of its boundary nodes refined to tolerance (status
+//! `Degraded` with the reason); only a face with no usable boundary is `Failed`. Results are
+//! gathered in face order, so the output does not depend on the thread count.
+
+use super::boundary::{FaceBoundary, NodeTable, face_boundary};
+use super::delaunay::{Cdt, PlaneMap, TriMesh, anisotropic_flips, metric_root};
+use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
+use super::faces::{FacePacking, PackedFace, pack_face};
+use super::quality::{Quality, measure};
+use super::refine::{chord_error, out_of_tolerance};
+use crate::metric::{FaceMetric, MetricOptions, UserField};
+use crate::model::{EdgeId, FaceId, Model};
+use glam::{DMat2, DVec2, DVec3};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Options of the whole mesher. Defaults in `DEFAULT`.
+#[derive(Debug, Clone)]
+pub struct MeshOptions {
+    pub metric: MetricOptions,
+    pub edges: EdgePacking,
+    pub faces: FacePacking,
+    /// Rounds of chord-error refinement per face. Default: 12.
+    pub refine_rounds: usize,
+}
+
+impl MeshOptions {
+    pub const DEFAULT: MeshOptions = MeshOptions {
+        metric: MetricOptions::DEFAULT,
+        edges: EdgePacking::DEFAULT,
+        faces: FacePacking::DEFAULT,
+        refine_rounds: 12,
+    };
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "status", content = "reason", rename_all = "lowercase")]
+pub enum FaceStatus {
+    Ok,
+    /// Meshed from its boundary nodes only (the reason says why packing was not used).
+    Degraded(String),
+    /// No triangles (the reason says why); the body has a hole there.
+    Failed(String),
+}
+
+/// Statistics of one face's meshing.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FaceStats {
+    pub seeded: usize,
+    pub iterations: usize,
+    pub added: usize,
+    pub removed: usize,
+    pub flips: usize,
+    /// Nodes inserted by chord-error control, and the rounds it took.
+    pub refined_nodes: usize,
+    pub refine_rounds: usize,
+    /// Largest sampled distance from the face's triangles to its surface (mm).
+    pub max_chord_error: f64,
+    /// Triangles dropped because two of their corners are one node (at poles).
+    pub collapsed: usize,
+}
+
+/// One face's mesh: its nodes in (u, v) (the first `fixed` are boundary nodes with global
+/// ids) and its triangles, oriented so their normals follow the face's.
+#[derive(Debug, Clone)]
+pub struct FaceMesh {
+    pub face: FaceId,
+    pub status: FaceStatus,
+    pub uv: Vec<DVec2>,
+    pub global: Vec<u32>,
+    pub points: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    /// The face's (u, v) triangulation before orientation (for quality and pictures).
+    pub uv_mesh: TriMesh,
+    pub stats: FaceStats,
+    pub quality: Quality,
+}
+
+impl FaceMesh {
+    pub fn fixed(&self) -> usize {
+        self.global.len()
+    }
+}
+
+/// Everything the mesher made of a model.
+pub struct Tessellation {
+    pub nodes: NodeTable,
+    pub edges: Vec<EdgeNodes>,
+    pub faces: Vec<FaceMesh>,
+    /// Per face: the metric (None where it could not be built; the face then failed).
+    pub metrics: Vec<Option<FaceMetric>>,
+    /// Seconds spent: metric, edges, faces.
+    pub seconds: [f64; 3],
+}
+
+/// A plane map for spade: the face's mean metric at the centre of its (u, v) box.
+fn plane_map(metric: &FaceMetric, uv: &[DVec2]) -> PlaneMap {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in uv {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    let mut m = DMat2::ZERO;
+    for i in 0..5 {
+        for j in 0..5 {
+            let q = lo + (hi - lo) * DVec2::new(0.1 + 0.2 * i as f64, 0.1 + 0.2 * j as f64);
+            m += metric.m_uv(q);
+        }
+    }
+    PlaneMap {
+        origin: (lo + hi) * 0.5,
+        to_plane: metric_root(m * (1.0 / 25.0)),
+    }
+}
+
+/// Triangulates nodes and flips to the metric (eq. 19).
+fn triangulate_flipped(
+    uv: &[DVec2],
+    b: &FaceBoundary,
+    map: &PlaneMap,
+    metric: &FaceMetric,
+) -> Result<(TriMesh, usize), String> {
+    let mut mesh = Cdt::new(uv, &b.loop_segments, &b.inner_segments, map)?.mesh;
+    let flips = anisotropic_flips(&mut mesh, |q| metric.m_uv(q));
+    Ok((mesh, flips))
+}
+
+/// Meshes one face (module contract).
+fn mesh_face(
+    model: &Model,
+    nodes: &NodeTable,
+    face: FaceId,
+    metric: Option<&FaceMetric>,
+    opts: &MeshOptions,
+) -> FaceMesh {
+    let f = &model.faces[face.index()];
+    let mut out = FaceMesh {
+        face,
+        status: FaceStatus::Ok,
+        uv: vec![],
+        global: vec![],
+        points: vec![],
+        triangles: vec![],
+        uv_mesh: TriMesh::default(),
+        stats: FaceStats::default(),
+        quality: Quality::default(),
+    };
+    if let Some(e) = &f.error {
+        out.status = FaceStatus::Failed(format!("no boundary: {e}"));
+        return out;
+    }
+    let Some(metric) = metric else {
+        out.status = FaceStatus::Failed("no metric".into());
+        return out;
+    };
+    let surface = model.surface(f);
+    let b = face_boundary(model, nodes, face);
+    let map = plane_map(metric, &b.uv);
+    let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, &map) {
+        Ok(d) => d,
+        Err(e) => {
+            out.status = FaceStatus::Failed(format!("boundary: {e}"));
+            return out;
+        }
+    };
+    // Packing, with a fallback to the boundary nodes alone.
+    let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        pack_face(&b, &domain, metric, &map, &opts.faces)
+    }))
+    .unwrap_or_else(|p| {
+        Err(format!(
+            "internal error in packing: {}",
+            crate::info::panic_message(&p)
+        ))
+    });
+    let packed = match packed {
+        Ok(p) => p,
+        Err(e) => {
+            out.status = FaceStatus::Degraded(format!("packing: {e}"));
+            PackedFace::default()
+        }
+    };
+    out.stats.seeded = packed.seeded;
+    out.stats.iterations = packed.iterations;
+    out.stats.added = packed.added;
+    out.stats.removed = packed.removed;
+    let mut uv: Vec<DVec2> = b.uv.iter().chain(&packed.uv).copied().collect();
+    let (mut mesh, flips) = match triangulate_flipped(&uv, &b, &map, metric) {
+        Ok(m) => m,
+        Err(e) => {
+            out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
+            uv.truncate(b.uv.len());
+            let mut m = domain.mesh.clone();
+            let fl = anisotropic_flips(&mut m, |q| metric.m_uv(q));
+            (m, fl)
+        }
+    };
+    out.stats.flips = flips;
+    let point = |i: usize, q: DVec2| -> DVec3 {
+        if i < b.global.len() {
+            nodes.points[b.global[i] as usize]
+        } else {
+            surface.point(q.x, q.y)
+        }
+    };
+    let mut points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
+    // Chord error control.
+    for _ in 0..opts.refine_rounds {
+        let extra = out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance);
+        if extra.is_empty() {
+            break;
+        }
+        let before = uv.len();
+        uv.extend(extra);
+        match triangulate_flipped(&uv, &b, &map, metric) {
+            Ok((m, fl)) => {
+                mesh = m;
+                out.stats.flips += fl;
+            }
+            Err(_) => {
+                uv.truncate(before);
+                break;
+            }
+        }
+        for i in before..uv.len() {
+            points.push(point(i, uv[i]));
+        }
+        out.stats.refined_nodes += uv.len() - before;
+        out.stats.refine_rounds += 1;
+    }
+    out.stats.max_chord_error = chord_error(&mesh, &points, surface);
+    out.quality = measure(&mesh, b.global.len(), |q| metric.m_uv(q));
+    // Orientation from the face's sense; drop triangles collapsed at a pole.
+    let gid = |i: u32| -> Option<u32> { b.global.get(i as usize).copied() };
+    for t in &mesh.tri {
+        let [p, q, r] = *t;
+        let same =
+            |x: u32, y: u32| x == y || matches!((gid(x), gid(y)), (Some(a), Some(b)) if a == b);
+        if same(p, q) || same(q, r) || same(r, p) {
+            out.stats.collapsed += 1;
+            continue;
+        }
+        out.triangles
+            .push(if f.same_sense { [p, q, r] } else { [p, r, q] });
+    }
+    out.uv = uv;
+    out.global = b.global;
+    out.points = points;
+    out.uv_mesh = mesh;
+    out
+}
+
+/// Meshes a model (module contract). `user` is a user metric field, if any.
+pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -> Tessellation {
+    let t0 = std::time::Instant::now();
+    let bounds = opts.metric.bounds(model.extent());
+    let metrics: Vec<Option<FaceMetric>> = (0..model.faces.len())
+        .into_par_iter()
+        .map(|f| {
+            let face = &model.faces[f];
+            if face.error.is_some() {
+                return None;
+            }
+            let face_user = face.metric.as_ref().and_then(|v| UserField::parse(v).ok());
+            FaceMetric::new(
+                model,
+                FaceId(f as u32),
+                &opts.metric,
+                bounds,
+                face_user.as_ref().or(user),
+            )
+            .ok()
+        })
+        .collect();
+    let t1 = std::time::Instant::now();
+    let uses = edge_uses(model);
+    let edge_opts = EdgePacking {
+        chord: opts.metric.tolerance,
+        ..opts.edges
+    };
+    let edges: Vec<EdgeNodes> = (0..model.edges.len())
+        .into_par_iter()
+        .map(|e| {
+            let usable: Vec<_> = uses[e]
+                .iter()
+                .filter(|(f, _)| metrics[f.index()].is_some())
+                .map(|(f, c)| EdgeUse {
+                    metric: metrics[f.index()].as_ref().unwrap(),
+                    surface: model.surface(&model.faces[f.index()]),
+                    coedge: c,
+                })
+                .collect();
+            pack_edge(model, EdgeId(e as u32), &usable, &edge_opts)
+        })
+        .collect();
+    let t2 = std::time::Instant::now();
+    let nodes = NodeTable::new(model, &edges);
+    let faces: Vec<FaceMesh> = (0..model.faces.len())
+        .into_par_iter()
+        .map(|f| mesh_face(model, &nodes, FaceId(f as u32), metrics[f].as_ref(), opts))
+        .collect();
+    let t3 = std::time::Instant::now();
+    Tessellation {
+        nodes,
+        edges,
+        faces,
+        metrics,
+        seconds: [
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            (t3 - t2).as_secs_f64(),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square plane patch of `side` mm with a constant isotropic metric of diameter 1 mm.
+    fn flat_square(side: f64) -> Model {
+        let json = serde_json::json!({
+            "units": "mm",
+            "patches": [{
+                "surface": {"type": "plane", "origin": [0, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]},
+                "trims": [[
+                    {"uv": {"type": "line", "points": [[0, 0], [side, 0]]}},
+                    {"uv": {"type": "line", "points": [[side, 0], [side, side]]}},
+                    {"uv": {"type": "line", "points": [[side, side], [0, side]]}},
+                    {"uv": {"type": "line", "points": [[0, side], [0, 0]]}}
+                ]],
+                "metric": {"type": "constant", "tensor_uv": [[4, 0], [0, 4]]}
+            }]
+        });
+        crate::io::patch::read(json.to_string().as_bytes()).unwrap()
+    }
+
+    /// Issue 4's lattice test: on a flat square with a uniform isotropic metric the packed
+    /// nodes form a near-hexagonal lattice: at least 90% of interior nodes have degree 6 and
+    /// 95% of the edges are within [0.8, 1.25] of the target length.
+    #[test]
+    fn flat_square_packs_to_a_hexagonal_lattice() {
+        let model = flat_square(40.0);
+        let tess = tessellate(&model, &MeshOptions::DEFAULT, None);
+        let f = &tess.faces[0];
+        assert_eq!(f.status, FaceStatus::Ok);
+        let q = &f.quality;
+        let six = q.degree_histogram[6] as f64 / q.interior_nodes as f64;
+        let edges = f.uv_mesh.edges();
+        let within = edges
+            .iter()
+            .filter(|(a, b, _)| {
+                let l = f.uv[*a as usize].distance(f.uv[*b as usize]);
+                (0.8..=1.25).contains(&l)
+            })
+            .count() as f64
+            / edges.len() as f64;
+        eprintln!(
+            "{} interior nodes, degree 6: {:.3}, edges within: {:.3}, eps_t {:.3} eps_g {:.4}, stats {:?}",
+            q.interior_nodes, six, within, q.eps_t, q.eps_g, f.stats
+        );
+        assert!(six >= 0.9, "degree-6 fraction {six}");
+        assert!(within >= 0.95, "edges within [0.8, 1.25]: {within}");
+    }
+}
