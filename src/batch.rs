@@ -35,6 +35,9 @@ pub struct BatchOptions {
     pub output: Option<PathBuf>,
     /// Directory for per-face SVG pictures in (u, v).
     pub svg: Option<PathBuf>,
+    /// Tolerance as this fraction of each model's bounding-box diagonal (overrides
+    /// `mesh.metric.tolerance`).
+    pub relative: Option<f64>,
 }
 
 /// Seconds per stage of one file.
@@ -179,7 +182,12 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
         Err(e) => return MeshReport::failed(input, tol, e.to_string()),
     };
     let read = t0.elapsed().as_secs_f64();
-    let tess = tessellate(&model, &opts.mesh, opts.user.as_ref());
+    let mut mesh_opts = opts.mesh.clone();
+    if let Some(frac) = opts.relative {
+        mesh_opts.metric.tolerance = frac * model.extent();
+    }
+    let tol = mesh_opts.metric.tolerance;
+    let tess = tessellate(&model, &mesh_opts, opts.user.as_ref());
     let bodies = assemble(&model, &tess);
     let t1 = std::time::Instant::now();
     if let Some(dir) = &opts.svg {

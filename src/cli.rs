@@ -54,6 +54,9 @@ pub enum Command {
         format: String,
         #[command(flatten)]
         sizing: SizingArgs,
+        /// Tolerance as a fraction of each model's bounding-box diagonal (instead of -t).
+        #[arg(long, value_name = "FRAC")]
+        relative: Option<f64>,
         /// Relaxation iterations per face (default 60; the paper uses 30 to 100).
         #[arg(long)]
         iterations: Option<usize>,

@@ -119,6 +119,7 @@ fn main() -> ExitCode {
             output,
             format,
             sizing,
+            relative,
             iterations,
             threads,
             report,
@@ -138,6 +139,12 @@ fn main() -> ExitCode {
                     }
                 };
             let _ = format;
+            if let Some(f) = relative {
+                if !(f > 0.0 && f < 1.0) {
+                    eprintln!("error: --relative must be in (0, 1), got {f}");
+                    return ExitCode::from(2);
+                }
+            }
             let mut mesh = bubblemesh::mesh::tessellate::MeshOptions {
                 metric,
                 ..bubblemesh::mesh::tessellate::MeshOptions::DEFAULT
@@ -159,6 +166,7 @@ fn main() -> ExitCode {
                 format: bubblemesh::batch::Format::Obj,
                 output,
                 svg,
+                relative,
             };
             let reports = bubblemesh::batch::mesh_files(&files, &opts, |r| {
                 if !quiet {

@@ -67,6 +67,9 @@ pub struct FaceBoundary {
     pub loop_segments: Vec<[u32; 2]>,
     /// Segments of inside curves (kept as mesh edges, not bounding).
     pub inner_segments: Vec<[u32; 2]>,
+    /// For each loop segment then each inner segment: the edge and the interval of its nodes
+    /// (k to k + 1 in the edge's direction) it follows; None along a pole.
+    pub segment_source: Vec<Option<(EdgeId, usize)>>,
 }
 
 impl FaceBoundary {
@@ -84,22 +87,24 @@ impl FaceBoundary {
     }
 }
 
-/// The nodes along one coedge (from its start, its end excluded when `open_end` is false), as
-/// (global id, uv).
+/// A node on a coedge: global id, (u, v), and the edge interval from it to the next node.
+type CoedgeNode = (u32, DVec2, Option<(EdgeId, usize)>);
+
+/// The nodes along one coedge (from its start, its end excluded unless `include_end`).
 fn coedge_nodes(
     model: &Model,
     nodes: &NodeTable,
     face: FaceId,
     c: &crate::model::Coedge,
     include_end: bool,
-) -> Vec<(u32, DVec2)> {
+) -> Vec<CoedgeNode> {
     let f = &model.faces[face.index()];
     let surface = model.surface(f);
     match c.kind {
         CoedgeKind::Pole { vertex } => {
-            let mut out = vec![(vertex.0, c.uv[0])];
+            let mut out = vec![(vertex.0, c.uv[0], None)];
             if include_end {
-                out.push((vertex.0, *c.uv.last().unwrap()));
+                out.push((vertex.0, *c.uv.last().unwrap(), None));
             }
             out
         }
@@ -124,7 +129,9 @@ fn coedge_nodes(
                     } else {
                         uv_on_coedge(curve, surface, c, ts[k])
                     };
-                    (nodes.edge_node(model, edge, k), uv)
+                    let interval = if forward { k } else { k.wrapping_sub(1) };
+                    let source = (interval < n - 1).then_some((edge, interval));
+                    (nodes.edge_node(model, edge, k), uv, source)
                 })
                 .collect()
         }
@@ -144,9 +151,10 @@ pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoun
     for l in &f.loops {
         let start = b.uv.len() as u32;
         for c in &l.coedges {
-            for (g, uv) in coedge_nodes(model, nodes, face, c, false) {
+            for (g, uv, source) in coedge_nodes(model, nodes, face, c, false) {
                 b.uv.push(uv);
                 b.global.push(g);
+                b.segment_source.push(source);
             }
         }
         let end = b.uv.len() as u32;
@@ -155,15 +163,18 @@ pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoun
             b.loop_segments.push([i, j]);
         }
     }
+    let mut inner_sources = Vec::new();
     for c in &f.inside_curves {
         let list = coedge_nodes(model, nodes, face, c, true);
-        let ids: Vec<u32> = list.iter().map(|(g, uv)| b.node(*g, *uv, tol)).collect();
-        for w in ids.windows(2) {
+        let ids: Vec<u32> = list.iter().map(|(g, uv, _)| b.node(*g, *uv, tol)).collect();
+        for (k, w) in ids.windows(2).enumerate() {
             b.inner_segments.push([w[0], w[1]]);
+            inner_sources.push(list[k].2);
         }
     }
     for (v, uv) in &f.inside_vertices {
         b.node(v.0, *uv, tol);
     }
+    b.segment_source.extend(inner_sources);
     b
 }

@@ -267,6 +267,37 @@ impl Cdt {
     }
 }
 
+/// The segments (indices into `segments`) that spade could not insert because they cross
+/// another; empty when the segments are compatible (or the nodes are unusable).
+pub fn crossing_segments(uv: &[DVec2], segments: &[[u32; 2]], map: &PlaneMap) -> Vec<usize> {
+    let points: Vec<Point2<f64>> = uv.iter().map(|q| map.point(*q)).collect();
+    if uv.iter().any(|q| !q.is_finite()) {
+        return vec![];
+    }
+    let index: std::collections::HashMap<(u32, u32), usize> = segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (undirected(s[0], s[1]), i))
+        .collect();
+    let edges: Vec<[usize; 2]> = segments
+        .iter()
+        .filter(|s| s[0] != s[1] && (s[0] as usize) < uv.len() && (s[1] as usize) < uv.len())
+        .map(|s| [s[0] as usize, s[1] as usize])
+        .collect();
+    let mut conflicts = Vec::new();
+    let built =
+        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(points, edges, |e| {
+            conflicts.push(e)
+        });
+    match built {
+        Ok(cdt) if cdt.num_vertices() == uv.len() => conflicts
+            .iter()
+            .filter_map(|e| index.get(&undirected(e[0] as u32, e[1] as u32)).copied())
+            .collect(),
+        _ => vec![],
+    }
+}
+
 impl TriMesh {
     /// The edge of triangle t opposite its vertex k.
     pub fn edge(&self, t: usize, k: usize) -> (u32, u32) {

@@ -12,7 +12,7 @@ use super::bubble::{Rk4Scratch, force, radius_along, rk4_step};
 use crate::geom::{Curve, Surface};
 use crate::metric::FaceMetric;
 use crate::model::{Coedge, CoedgeKind, EdgeId, FaceId, Model};
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 
 /// One face's use of the edge: its metric, its surface and the coedge (for (u, v) hints).
 pub struct EdgeUse<'a> {
@@ -37,7 +37,8 @@ pub struct EdgeNodes {
 /// Options of edge packing. Defaults in `DEFAULT`.
 #[derive(Debug, Clone, Copy)]
 pub struct EdgePacking {
-    /// Largest number of relaxation iterations. Default: 200.
+    /// Largest number of relaxation iterations per round (the initial placement at equal
+    /// metric arc length is already the 1D equilibrium up to sampling). Default: 40.
     pub max_iterations: usize,
     /// Stop when no bubble moves more than this fraction of its stable distance in one
     /// iteration. Default: 1e-3.
@@ -51,7 +52,7 @@ pub struct EdgePacking {
 
 impl EdgePacking {
     pub const DEFAULT: EdgePacking = EdgePacking {
-        max_iterations: 200,
+        max_iterations: 40,
         tolerance: 1e-3,
         damping: 0.7,
         chord: 0.0,
@@ -125,35 +126,86 @@ pub fn uv_on_coedge(curve: &Curve, surface: &Surface, coedge: &Coedge, t: f64) -
     )
 }
 
-/// The bubble radius (centre to boundary) at curve parameter `t` along 3D direction `dir`:
-/// the smallest over the faces (the finest metric wins).
-fn radius(curve: &Curve, uses: &[EdgeUse], chord: f64, t: f64, dir: DVec3) -> f64 {
-    let mut r = f64::INFINITY;
-    if chord > 0.0 {
-        // The curve's own bend (eq. 11 with its radius of curvature): a trimming curve on a
-        // plane is curved where the plane's metric is not.
-        let [_, d1, d2] = curve.eval2(t);
-        let speed = d1.length();
-        if speed > 0.0 {
-            let kappa = d1.cross(d2).length() / (speed * speed * speed);
-            if kappa > 0.0 {
-                let rho = 1.0 / kappa;
-                r = if rho > chord {
-                    (2.0 * chord * rho - chord * chord).sqrt()
-                } else {
-                    rho
-                };
+/// The sizing along one edge, sampled once: at each sample parameter the ellipsoid of every
+/// face that uses the edge (linearly interpolated in between, which keeps it positive
+/// definite) and the curve's own chord radius. Packing then needs no surface projection.
+pub struct EdgeField {
+    ts: Vec<f64>,
+    /// Per sample, per use: M_xyz.
+    m: Vec<Vec<DMat3>>,
+    /// Per sample: radius allowed by the curve's own bend (infinite when straight or off).
+    curve_r: Vec<f64>,
+    /// Fallback radius where no face gives one (half the parameter speed).
+    fallback: Vec<f64>,
+}
+
+impl EdgeField {
+    pub fn new(curve: &Curve, uses: &[EdgeUse], chord: f64, ts: &[f64]) -> EdgeField {
+        let mut m = Vec::with_capacity(ts.len());
+        let mut curve_r = Vec::with_capacity(ts.len());
+        let mut fallback = Vec::with_capacity(ts.len());
+        for &t in ts {
+            m.push(
+                uses.iter()
+                    .map(|u| u.metric.at(u.surface, uv_at(curve, u, t)).m_xyz)
+                    .collect(),
+            );
+            let [_, d1, d2] = curve.eval2(t);
+            let speed = d1.length();
+            let mut r = f64::INFINITY;
+            if chord > 0.0 && speed > 0.0 {
+                // The curve's own bend (eq. 11 with its radius of curvature): a trimming
+                // curve on a plane is curved where the plane's metric is not.
+                let kappa = d1.cross(d2).length() / (speed * speed * speed);
+                if kappa > 0.0 {
+                    let rho = 1.0 / kappa;
+                    r = if rho > chord {
+                        (2.0 * chord * rho - chord * chord).sqrt()
+                    } else {
+                        rho
+                    };
+                }
             }
+            curve_r.push(r);
+            fallback.push(0.5 * speed.max(1e-12));
+        }
+        EdgeField {
+            ts: ts.to_vec(),
+            m,
+            curve_r,
+            fallback,
         }
     }
-    for u in uses {
-        let uv = uv_at(curve, u, t);
-        r = r.min(radius_along(&u.metric.at(u.surface, uv).m_xyz, dir));
-    }
-    if r.is_finite() {
-        r
-    } else {
-        0.5 * curve.eval2(t)[1].length().max(1e-12)
+
+    /// The bubble radius (centre to boundary) at curve parameter `t` along 3D direction
+    /// `dir`: the smallest over the faces (the finest metric wins) and the curve's bend.
+    pub fn radius(&self, t: f64, dir: DVec3) -> f64 {
+        let n = self.ts.len();
+        let increasing = self.ts[n - 1] >= self.ts[0];
+        let k = if increasing {
+            self.ts.partition_point(|x| *x < t)
+        } else {
+            self.ts.partition_point(|x| *x > t)
+        }
+        .clamp(1, n - 1);
+        let (a, b) = (self.ts[k - 1], self.ts[k]);
+        let f = if b != a {
+            ((t - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let mut r = self.curve_r[k - 1] * (1.0 - f) + self.curve_r[k] * f;
+        if !r.is_finite() {
+            r = self.curve_r[k - 1].min(self.curve_r[k]);
+        }
+        for (ma, mb) in self.m[k - 1].iter().zip(&self.m[k]) {
+            r = r.min(radius_along(&(*ma * (1.0 - f) + *mb * f), dir));
+        }
+        if r.is_finite() {
+            r
+        } else {
+            self.fallback[k - 1] * (1.0 - f) + self.fallback[k] * f
+        }
     }
 }
 
@@ -168,13 +220,14 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
     let ts: Vec<f64> = (0..=n)
         .map(|i| t0 + (t1 - t0) * i as f64 / n as f64)
         .collect();
+    let field = EdgeField::new(curve, uses, chord, &ts);
     let mut s = vec![0.0; ts.len()];
     for i in 1..ts.len() {
         let (a, b) = (curve.point(ts[i - 1]), curve.point(ts[i]));
         let d = b - a;
         let len = d.length();
         let r = if len > 0.0 {
-            radius(curve, uses, chord, 0.5 * (ts[i - 1] + ts[i]), d / len)
+            field.radius(0.5 * (ts[i - 1] + ts[i]), d / len)
         } else {
             1.0
         };
@@ -200,21 +253,50 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         added: 0,
         removed: 0,
     };
-    for _round in 0..5 {
-        result.iterations += relax(curve, uses, &mut t, opts);
-        if !control_population(curve, uses, opts.chord, &mut t, &mut result) {
+    for _round in 0..3 {
+        result.iterations += relax(curve, &field, &mut t, opts);
+        if !control_population(curve, &field, &mut t, &mut result) {
             break;
         }
+    }
+    if opts.chord > 0.0 {
+        result.added += refine_chords(curve, &mut t, opts.chord);
     }
     result.t = t;
     result
 }
 
+/// Chord control on an edge: splits (at the parameter midpoint) every interval whose curve
+/// strays more than `tolerance` from its chord, sampled at the interval's quarter points, so
+/// the boundary of every face meets the tolerance whatever the packing's spacing (population
+/// control tolerates gaps up to 1.5 stable distances). Returns the nodes added.
+pub fn refine_chords(curve: &Curve, t: &mut Vec<f64>, tolerance: f64) -> usize {
+    let span = (t[t.len() - 1] - t[0]).abs();
+    let mut added = 0;
+    let mut k = 0;
+    while k + 1 < t.len() && t.len() < 1 << 20 {
+        let (a, b) = (t[k], t[k + 1]);
+        let (pa, pb) = (curve.point(a), curve.point(b));
+        let worst = [0.25, 0.5, 0.75]
+            .iter()
+            .map(|f| {
+                crate::mesh::refine::point_segment_distance(curve.point(a + (b - a) * f), pa, pb)
+            })
+            .fold(0.0, f64::max);
+        if worst > tolerance && (b - a).abs() > 1e-12 * span {
+            t.insert(k + 1, 0.5 * (a + b));
+            added += 1;
+        } else {
+            k += 1;
+        }
+    }
+    added
+}
+
 /// Moves the interior bubbles of `t` (the ends are fixed) by eq. 14 forces between
 /// neighbours, eq. 18 with RK4, until no bubble moves more than `opts.tolerance` of the mean
 /// spacing in an iteration; keeps their order. Returns the iterations run.
-fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> usize {
-    let chord = opts.chord;
+fn relax(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) -> usize {
     let m = t.len();
     if m <= 2 {
         return 0;
@@ -245,8 +327,7 @@ fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> 
                         continue;
                     }
                     let u = d / l;
-                    let l0 = radius(curve, uses, chord, all[k], -u)
-                        + radius(curve, uses, chord, all[j], u);
+                    let l0 = field.radius(all[k], -u) + field.radius(all[j], u);
                     // k0 = l0^2 gives every spring unit stiffness in parameter units (per unit
                     // of l/l0), so one time step suits every scale.
                     let f = force(l, l0, l0 * l0) * l0 / l;
@@ -282,14 +363,14 @@ fn relax(curve: &Curve, uses: &[EdgeUse], t: &mut [f64], opts: &EdgePacking) -> 
 }
 
 /// l / l0 between the bubbles at parameters a and b.
-fn gap_ratio(curve: &Curve, uses: &[EdgeUse], chord: f64, a: f64, b: f64) -> f64 {
+fn gap_ratio(curve: &Curve, field: &EdgeField, a: f64, b: f64) -> f64 {
     let d = curve.point(b) - curve.point(a);
     let l = d.length();
     if l <= 0.0 {
         return 0.0;
     }
     let u = d / l;
-    l / (radius(curve, uses, chord, a, u) + radius(curve, uses, chord, b, -u))
+    l / (field.radius(a, u) + field.radius(b, -u))
 }
 
 /// Population control: a gap much longer than its stable distance (w > 1.5, where the force
@@ -297,8 +378,7 @@ fn gap_ratio(curve: &Curve, uses: &[EdgeUse], chord: f64, a: f64, b: f64) -> f64
 /// Returns whether anything changed.
 fn control_population(
     curve: &Curve,
-    uses: &[EdgeUse],
-    chord: f64,
+    field: &EdgeField,
     t: &mut Vec<f64>,
     result: &mut EdgeNodes,
 ) -> bool {
@@ -317,8 +397,7 @@ fn control_population(
         let l = d.length();
         if l > 0.0 {
             let u = d / l;
-            let w = l
-                / (radius(curve, uses, chord, t[k], u) + radius(curve, uses, chord, t[k + 1], -u));
+            let w = l / (field.radius(t[k], u) + field.radius(t[k + 1], -u));
             if w > 1.5 {
                 // Split, and look at the left half again (halving until within reach).
                 t.insert(k + 1, 0.5 * (t[k] + t[k + 1]));
@@ -329,7 +408,7 @@ fn control_population(
                 let r = if k + 1 == t.len() - 1 { k } else { k + 1 };
                 // Remove only if the gap it leaves is within reach, or a split would put the
                 // bubble straight back (ping-pong where the metric changes fast, at poles).
-                if r != 0 && gap_ratio(curve, uses, chord, t[r - 1], t[r + 1]) <= 1.5 {
+                if r != 0 && gap_ratio(curve, field, t[r - 1], t[r + 1]) <= 1.5 {
                     t.remove(r);
                     result.removed += 1;
                     changed = true;
@@ -447,7 +526,9 @@ mod tests {
             a + 0.15 * (b - a),
             b,
         ];
-        let iters = relax(curve, &uses, &mut t, &EdgePacking::DEFAULT);
+        let ts: Vec<f64> = (0..=64).map(|i| a + (b - a) * i as f64 / 64.0).collect();
+        let field = EdgeField::new(curve, &uses, 0.0, &ts);
+        let iters = relax(curve, &field, &mut t, &EdgePacking::DEFAULT);
         let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]) / (b - a)).collect();
         // The outer gaps exceed the force's reach only if L / (k+1) > 1.5 l0; else all equal.
         let d = opts.bounds(m.extent()).1;
@@ -469,13 +550,7 @@ mod tests {
         };
         let mut sparse = vec![a, b];
         assert!(len > 1.5 * d);
-        assert!(control_population(
-            curve,
-            &uses,
-            0.0,
-            &mut sparse,
-            &mut result
-        ));
+        assert!(control_population(curve, &field, &mut sparse, &mut result));
         // Split at midpoints until every gap is within the force's reach.
         assert!(sparse.len() >= 3, "the long gap got a bubble at its middle");
         for w in sparse.windows(2) {
@@ -483,7 +558,7 @@ mod tests {
         }
         let q = |f: f64| a + f * (b - a);
         let mut crowded = vec![a, q(1e-3), q(0.25), q(0.5), q(0.75), b];
-        control_population(curve, &uses, 0.0, &mut crowded, &mut result);
+        control_population(curve, &field, &mut crowded, &mut result);
         assert_eq!(
             crowded,
             vec![a, q(0.25), q(0.5), q(0.75), b],
@@ -517,7 +592,7 @@ mod tests {
                     "{f}: {:?}",
                     p.t
                 );
-                assert!(p.iterations <= 5 * EdgePacking::DEFAULT.max_iterations);
+                assert!(p.iterations <= 3 * EdgePacking::DEFAULT.max_iterations);
             }
         }
     }

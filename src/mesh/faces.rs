@@ -129,7 +129,7 @@ pub fn seed(
                 .iter()
                 .any(|q| {
                     let r = size_of(metric.m_uv(*q)) / s0;
-                    r > LEAF_VARIATION || r < 1.0 / LEAF_VARIATION
+                    !(1.0 / LEAF_VARIATION..=LEAF_VARIATION).contains(&r)
                 })
         };
         if depth < 60 && (count > LEAF_BUBBLES || (count > 1.0 && varies())) {

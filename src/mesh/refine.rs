@@ -1,7 +1,7 @@
-//! Chord error control: after triangulation, the surface point at each triangle's (u, v)
-//! centroid and at each interior edge's (u, v) midpoint is compared with the flat triangle
-//! (or edge); where the distance exceeds the tolerance the metric was too coarse there, and a
-//! node is inserted at that centroid or midpoint before the face is triangulated again.
+//! Chord error control: after triangulation, each triangle's centroid and each interior
+//! edge's midpoint is projected onto the surface; where the distance exceeds the tolerance the
+//! metric was too coarse there, and a node is inserted at that (u, v) centroid or midpoint
+//! before the face is triangulated again.
 //!
 //! Contract: [`refine`] adds nodes only strictly inside the face (never on a boundary
 //! segment, so neighbouring faces keep sharing their edge nodes) and stops when no sample is
@@ -45,7 +45,15 @@ pub fn point_triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
         .min(point_segment_distance(p, c, a))
 }
 
-/// The (u, v) of the nodes where the mesh is out of tolerance (module contract).
+/// Distance from a mesh point to the surface, projecting from `hint`.
+fn deviation(surface: &Surface, p: DVec3, hint: DVec2) -> f64 {
+    let q = surface.project(p, Some(hint));
+    p.distance(surface.point(q.x, q.y))
+}
+
+/// The (u, v) where nodes should be inserted (module contract): the centroid of each triangle
+/// and the midpoint of each interior edge whose mesh point lies farther than `tolerance` from
+/// the surface (the same measure as [`chord_error`], so refinement ends within it).
 pub fn out_of_tolerance(
     mesh: &TriMesh,
     points: &[DVec3],
@@ -53,12 +61,11 @@ pub fn out_of_tolerance(
     tolerance: f64,
 ) -> Vec<DVec2> {
     let mut out = Vec::new();
-    let s = |q: DVec2| surface.point(q.x, q.y);
     for t in 0..mesh.tri.len() {
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
-        if point_triangle_distance(s(uc), pa, pb, pc) > tolerance {
+        if deviation(surface, (pa + pb + pc) / 3.0, uc) > tolerance {
             out.push(uc);
         }
         for k in 0..3 {
@@ -69,8 +76,9 @@ pub fn out_of_tolerance(
                 continue;
             }
             let (i, j) = mesh.edge(t, k);
-            let um = (mesh.uv[i as usize] + mesh.uv[j as usize]) * 0.5;
-            if point_segment_distance(s(um), points[i as usize], points[j as usize]) > tolerance {
+            let (i, j) = (i as usize, j as usize);
+            let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
+            if deviation(surface, (points[i] + points[j]) * 0.5, um) > tolerance {
                 out.push(um);
             }
         }
@@ -82,10 +90,7 @@ pub fn out_of_tolerance(
 /// edge midpoints, each mesh point projected onto the surface from its (u, v) as the hint.
 pub fn chord_error(mesh: &TriMesh, points: &[DVec3], surface: &Surface) -> f64 {
     let mut worst: f64 = 0.0;
-    let dist = |p: DVec3, hint: DVec2| {
-        let q = surface.project(p, Some(hint));
-        p.distance(surface.point(q.x, q.y))
-    };
+    let dist = |p: DVec3, hint: DVec2| deviation(surface, p, hint);
     for t in &mesh.tri {
         let [a, b, c] = t.map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);

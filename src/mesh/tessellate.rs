@@ -261,6 +261,58 @@ fn mesh_face(
     out
 }
 
+/// Where an edge's chords (straight in a face's (u, v)) cross another boundary segment of
+/// the face, splits the crossing intervals of the edges at their parameter midpoints, for
+/// every face that uses them, until no face has a crossing (at most 8 rounds).
+fn conform_edges(
+    model: &Model,
+    metrics: &[Option<FaceMetric>],
+    mut edges: Vec<EdgeNodes>,
+) -> (Vec<EdgeNodes>, NodeTable) {
+    for _round in 0..8 {
+        let nodes = NodeTable::new(model, &edges);
+        let mut splits: Vec<(EdgeId, usize)> = (0..model.faces.len())
+            .into_par_iter()
+            .flat_map_iter(|f| {
+                let Some(metric) = metrics[f].as_ref() else {
+                    return Vec::new();
+                };
+                if model.faces[f].error.is_some() {
+                    return Vec::new();
+                }
+                let b = face_boundary(model, &nodes, FaceId(f as u32));
+                let map = plane_map(metric, &b.uv);
+                let all: Vec<[u32; 2]> = b
+                    .loop_segments
+                    .iter()
+                    .chain(&b.inner_segments)
+                    .copied()
+                    .collect();
+                super::delaunay::crossing_segments(&b.uv, &all, &map)
+                    .into_iter()
+                    .filter_map(|i| b.segment_source[i])
+                    .collect()
+            })
+            .collect();
+        if splits.is_empty() {
+            return (edges, nodes);
+        }
+        splits.sort_unstable();
+        splits.dedup();
+        // Highest interval first, so the lower indices stay valid.
+        for &(e, k) in splits.iter().rev() {
+            let t = &mut edges[e.index()].t;
+            if k + 1 < t.len() {
+                let mid = 0.5 * (t[k] + t[k + 1]);
+                t.insert(k + 1, mid);
+                edges[e.index()].added += 1;
+            }
+        }
+    }
+    let nodes = NodeTable::new(model, &edges);
+    (edges, nodes)
+}
+
 /// Meshes a model (module contract). `user` is a user metric field, if any.
 pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -> Tessellation {
     let t0 = std::time::Instant::now();
@@ -304,8 +356,8 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts)
         })
         .collect();
+    let (edges, nodes) = conform_edges(model, &metrics, edges);
     let t2 = std::time::Instant::now();
-    let nodes = NodeTable::new(model, &edges);
     let faces: Vec<FaceMesh> = (0..model.faces.len())
         .into_par_iter()
         .map(|f| mesh_face(model, &nodes, FaceId(f as u32), metrics[f].as_ref(), opts))

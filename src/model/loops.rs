@@ -300,6 +300,17 @@ impl Builder<'_> {
     /// The natural-bounds rectangle (full periods where periodic), with `corner` as its
     /// first corner, reusing `vertex` there when given.
     fn natural_bounds(&mut self, corner: Option<(VertexId, DVec2)>) -> Result<Loop, String> {
+        self.natural_bounds_at(corner.map(|c| c.0), corner.map(|c| c.1))
+    }
+
+    /// [`Self::natural_bounds`] with its first corner at `at` (periodic directions only) and
+    /// `vertex` reused there.
+    fn natural_bounds_at(
+        &mut self,
+        vertex: Option<VertexId>,
+        at: Option<DVec2>,
+    ) -> Result<Loop, String> {
+        let corner = at.map(|q| (vertex, q));
         let s = self.surface.clone();
         let [ru, rv] = s.natural_range();
         let [pu, pv] = s.periods();
@@ -328,7 +339,7 @@ impl Builder<'_> {
             let found = (0..i).find(|&j| self.vertex_point(verts[j]).distance(p) < self.geo_tol);
             let v = match (found, i, corner) {
                 (Some(j), _, _) => verts[j],
-                (None, 0, Some((v, _))) => v,
+                (None, 0, Some((Some(v), _))) => v,
                 _ => self.model.add_vertex(p, None),
             };
             verts.push(v);
@@ -384,6 +395,50 @@ impl Builder<'_> {
         l.uv_area = signed_area(&l.polygon());
         Ok(l)
     }
+}
+
+/// The middle of the widest gap, modulo `period`, between the ranges the loops cover in
+/// direction `dir` (the loops' own parameter where there is no gap).
+fn widest_gap(loops: &[Loop], dir: usize, period: f64) -> f64 {
+    let mut spans: Vec<(f64, f64)> = loops
+        .iter()
+        .map(|l| {
+            let poly = l.polygon();
+            let lo = poly.iter().map(|q| q[dir]).fold(f64::INFINITY, f64::min);
+            let hi = poly
+                .iter()
+                .map(|q| q[dir])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let start = crate::geom::wrap(lo, 0.0, period);
+            (start, start + (hi - lo))
+        })
+        .filter(|s| s.0.is_finite() && s.1.is_finite())
+        .collect();
+    if spans.is_empty() {
+        return 0.0;
+    }
+    spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Merge overlapping spans, then look at the gaps, the last wrapping to the first.
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for s in spans {
+        match merged.last_mut() {
+            Some(m) if s.0 <= m.1 => m.1 = m.1.max(s.1),
+            _ => merged.push(s),
+        }
+    }
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    for i in 0..merged.len() {
+        let end = merged[i].1;
+        let next = if i + 1 < merged.len() {
+            merged[i + 1].0
+        } else {
+            merged[0].0 + period
+        };
+        if next - end > best.0 {
+            best = (next - end, 0.5 * (end + next));
+        }
+    }
+    if best.0 > 0.0 { best.1 } else { 0.0 }
 }
 
 /// What [`build_face_loops`] returns.
@@ -705,7 +760,18 @@ pub fn build_face_loops(
     let mut same_sense = same_sense;
     if !loops.iter().any(|l| l.uv_area * b.sense > 0.0) {
         let biggest = loops.iter().map(|l| l.uv_area.abs()).fold(0.0, f64::max);
-        let natural = b.natural_bounds(None);
+        // The seam of the natural bounds goes through the widest gap between the holes, so no
+        // hole straddles it.
+        let [pu, pv] = surface.periods();
+        let corner = DVec2::new(
+            pu.map_or(0.0, |p| widest_gap(&loops, 0, p)),
+            pv.map_or(0.0, |p| widest_gap(&loops, 1, p)),
+        );
+        let natural = if pu.is_some() || pv.is_some() {
+            b.natural_bounds_at(None, Some(corner))
+        } else {
+            b.natural_bounds(None)
+        };
         match natural {
             // A closed surface (finite natural bounds) with holes only: the natural bounds are
             // the outer loop when they hold the holes.
