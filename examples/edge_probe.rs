@@ -19,9 +19,52 @@ fn main() {
     let edge = &m.edges[e];
     let c = &m.curves[edge.curve.index()];
     println!("{:?} t {} {}", c, edge.t_start, edge.t_end);
+    let uses = uses_of(&m, &metrics, EdgeId(e as u32));
+    let ts: Vec<f64> = (0..=8)
+        .map(|i| edge.t_start + (edge.t_end - edge.t_start) * i as f64 / 8.0)
+        .collect();
+    let field = bubblemesh::mesh::edges::EdgeField::new(c, &uses, opts.tolerance, &ts);
+    for &t in &ts {
+        let d = c.eval2(t)[1].normalize();
+        println!("t {t:.4} radius along {:.3}", field.radius(t, d));
+    }
+    let p = bubblemesh::mesh::edges::pack_edge(
+        &m,
+        EdgeId(e as u32),
+        &uses,
+        &bubblemesh::mesh::edges::EdgePacking {
+            chord: opts.tolerance,
+            ..bubblemesh::mesh::edges::EdgePacking::DEFAULT
+        },
+    );
+    println!("packed {} nodes +{} -{}", p.t.len(), p.added, p.removed);
+    let gaps: Vec<String> =
+        p.t.windows(2)
+            .take(40)
+            .map(|w| format!("{:.4}", c.point(w[0]).distance(c.point(w[1]))))
+            .collect();
+    println!("gaps {}", gaps.join(" "));
+    println!("t first {:?} last {:?}", &p.t[..4], &p.t[p.t.len() - 3..]);
+    let p0 = bubblemesh::mesh::edges::pack_edge(
+        &m,
+        EdgeId(e as u32),
+        &uses,
+        &bubblemesh::mesh::edges::EdgePacking::DEFAULT,
+    );
+    println!(
+        "without chord: {} nodes +{} -{}",
+        p0.t.len(),
+        p0.added,
+        p0.removed
+    );
     for u in uses_of(&m, &metrics, EdgeId(e as u32)) {
         let uv = u.coedge.uv[0];
         let pm = u.metric.at(u.surface, uv);
-        println!("surface {:?} uv {uv:?} d {:?}", u.surface.kind(), pm.d);
+        println!(
+            "surface {:?} uv {uv:?} d {:?} dir {:?}",
+            u.surface.kind(),
+            pm.d,
+            pm.dir
+        );
     }
 }

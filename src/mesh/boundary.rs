@@ -7,6 +7,7 @@
 //! same nodes: the mesh is watertight by construction, with no welding by distance.
 
 use super::edges::{EdgeNodes, uv_on_coedge};
+use crate::metric::FaceMetric;
 use crate::model::{CoedgeKind, EdgeId, FaceId, Model};
 use glam::{DVec2, DVec3};
 
@@ -67,6 +68,8 @@ pub struct FaceBoundary {
     pub loop_segments: Vec<[u32; 2]>,
     /// Segments of inside curves (kept as mesh edges, not bounding).
     pub inner_segments: Vec<[u32; 2]>,
+    /// Node ranges of the loops.
+    pub loop_ranges: Vec<std::ops::Range<u32>>,
     /// For each loop segment then each inner segment: the edge and the interval of its nodes
     /// (k to k + 1 in the edge's direction) it follows; None along a pole.
     pub segment_source: Vec<Option<(EdgeId, usize)>>,
@@ -97,14 +100,22 @@ fn coedge_nodes(
     face: FaceId,
     c: &crate::model::Coedge,
     include_end: bool,
+    pole_spacing: &dyn Fn(DVec2, DVec2) -> usize,
 ) -> Vec<CoedgeNode> {
     let f = &model.faces[face.index()];
     let surface = model.surface(f);
     match c.kind {
         CoedgeKind::Pole { vertex } => {
-            let mut out = vec![(vertex.0, c.uv[0], None)];
+            // Nodes along the pole's (u, v) segment, all the pole vertex: the triangles of the
+            // first ring then fan from a pole node beside them instead of slivers reaching
+            // far along the boundary (the collapsed triangles between pole nodes are dropped).
+            let (a, b) = (c.uv[0], *c.uv.last().unwrap());
+            let n = pole_spacing(a, b).max(1);
+            let mut out: Vec<CoedgeNode> = (0..n)
+                .map(|k| (vertex.0, a.lerp(b, k as f64 / n as f64), None))
+                .collect();
             if include_end {
-                out.push((vertex.0, *c.uv.last().unwrap(), None));
+                out.push((vertex.0, b, None));
             }
             out
         }
@@ -138,10 +149,54 @@ fn coedge_nodes(
     }
 }
 
-/// The fixed nodes of a face (module contract).
-pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoundary {
+/// The fixed nodes of a face (module contract). `metric` spaces the nodes along poles.
+pub fn face_boundary(
+    model: &Model,
+    nodes: &NodeTable,
+    face: FaceId,
+    metric: Option<&FaceMetric>,
+) -> FaceBoundary {
     let f = &model.faces[face.index()];
     let mut b = FaceBoundary::default();
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in f
+        .loops
+        .iter()
+        .flat_map(|l| l.coedges.iter().flat_map(|c| c.uv.iter()))
+    {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    let centre = (lo + hi) * 0.5;
+    // Metric length of a pole segment measured where the first ring of bubbles will be,
+    // three quarters of a diameter into the face (at the pole itself the segment has no
+    // length in 3D).
+    let pole_spacing = |a: DVec2, b: DVec2| -> usize {
+        let Some(m) = metric else { return 1 };
+        let d = b - a;
+        let mut len = 0.0;
+        let steps = 16;
+        for k in 0..steps {
+            let q = a.lerp(b, (k as f64 + 0.5) / steps as f64);
+            let perp = if d.x.abs() >= d.y.abs() {
+                DVec2::new(0.0, (centre.y - q.y).signum())
+            } else {
+                DVec2::new((centre.x - q.x).signum(), 0.0)
+            };
+            let per_unit = crate::mesh::faces::metric_length(m.m_uv(q), perp);
+            let inset = if per_unit > 0.0 {
+                q + perp * (0.75 / per_unit).min((hi - lo).max_element())
+            } else {
+                q
+            };
+            len += crate::mesh::faces::metric_length(m.m_uv(inset), d / steps as f64);
+        }
+        if len.is_finite() {
+            (len.round() as usize).clamp(1, 2048)
+        } else {
+            1
+        }
+    };
     let tol = crate::model::loops::uv_tolerance(
         &f.loops
             .iter()
@@ -151,13 +206,14 @@ pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoun
     for l in &f.loops {
         let start = b.uv.len() as u32;
         for c in &l.coedges {
-            for (g, uv, source) in coedge_nodes(model, nodes, face, c, false) {
+            for (g, uv, source) in coedge_nodes(model, nodes, face, c, false, &pole_spacing) {
                 b.uv.push(uv);
                 b.global.push(g);
                 b.segment_source.push(source);
             }
         }
         let end = b.uv.len() as u32;
+        b.loop_ranges.push(start..end);
         for i in start..end {
             let j = if i + 1 == end { start } else { i + 1 };
             b.loop_segments.push([i, j]);
@@ -165,7 +221,7 @@ pub fn face_boundary(model: &Model, nodes: &NodeTable, face: FaceId) -> FaceBoun
     }
     let mut inner_sources = Vec::new();
     for c in &f.inside_curves {
-        let list = coedge_nodes(model, nodes, face, c, true);
+        let list = coedge_nodes(model, nodes, face, c, true, &pole_spacing);
         let ids: Vec<u32> = list.iter().map(|(g, uv, _)| b.node(*g, *uv, tol)).collect();
         for (k, w) in ids.windows(2).enumerate() {
             b.inner_segments.push([w[0], w[1]]);

@@ -145,9 +145,21 @@ impl EdgeField {
         let mut curve_r = Vec::with_capacity(ts.len());
         let mut fallback = Vec::with_capacity(ts.len());
         for &t in ts {
+            // The ellipsoid restricted to the tangent plane (no normal axis): a chord of a
+            // curved edge leaves the tangent plane by half its turning angle, and eq. 12's
+            // normal axis min(d1, d2) would then shrink its stable distance by up to the
+            // anisotropy d1/d2 (a 24 m circle on a cylinder got 40x its nodes). Faces pack
+            // in the tangent plane too (`mesh::faces`).
             m.push(
                 uses.iter()
-                    .map(|u| u.metric.at(u.surface, uv_at(curve, u, t)).m_xyz)
+                    .map(|u| {
+                        let pm = u.metric.at(u.surface, uv_at(curve, u, t));
+                        let n = pm.dir[0].cross(pm.dir[1]);
+                        crate::metric::tensor::from_diameters3(
+                            [pm.d[0], pm.d[1], f64::INFINITY],
+                            [pm.dir[0], pm.dir[1], n],
+                        )
+                    })
                     .collect(),
             );
             let [_, d1, d2] = curve.eval2(t);
@@ -234,7 +246,13 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         s[i] = s[i - 1] + if len > 0.0 { len / (2.0 * r) } else { 0.0 };
     }
     let total = *s.last().unwrap();
-    let count = (total.round() as usize).max(1);
+    // Bounded whatever the metric says (a NaN or absurd size gives few nodes, which chord
+    // control then refines).
+    let count = if total.is_finite() {
+        (total.round() as usize).clamp(1, 4095)
+    } else {
+        1
+    };
     let at_s = |x: f64| -> f64 {
         let k = s.partition_point(|v| *v < x).clamp(1, s.len() - 1);
         let (a, b) = (s[k - 1], s[k]);
@@ -337,15 +355,23 @@ fn relax(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) ->
                 acc[i] = f_t - c * v[i];
             }
         });
-        // No bubble may pass a neighbour or an end: put one that would back between them.
-        let eps = 1e-9 * (tb - ta).abs();
-        for i in 0..x.len() {
-            let a = if i == 0 { ta } else { x[i - 1] };
-            let b = if i + 1 == x.len() { tb } else { x[i + 1] };
-            let (lo, hi) = (a.min(b), a.max(b));
-            if !(x[i] > lo + eps && x[i] < hi - eps) {
-                x[i] = 0.5 * (lo + hi);
-                v[i] = 0.0;
+        // No bubble may pass a neighbour or an end: one that would goes back to where it was
+        // (the old positions are in order, so reverting always ends in order).
+        let dir = (tb - ta).signum();
+        loop {
+            let mut reverted = false;
+            for i in 0..x.len() {
+                let a = if i == 0 { ta } else { x[i - 1] };
+                let b = if i + 1 == x.len() { tb } else { x[i + 1] };
+                let in_order = (x[i] - a) * dir > 0.0 && (b - x[i]) * dir > 0.0;
+                if !in_order && x[i] != before[i] {
+                    x[i] = before[i];
+                    v[i] = 0.0;
+                    reverted = true;
+                }
+            }
+            if !reverted {
+                break;
             }
         }
         iterations += 1;

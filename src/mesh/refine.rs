@@ -65,7 +65,16 @@ pub fn out_of_tolerance(
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
-        if deviation(surface, (pa + pb + pc) / 3.0, uc) > tolerance {
+        // A triangle standing across the surface (its normal more than 75 degrees from the
+        // surface's) is a fold the chord test cannot see: near a pole or a seam, three nodes
+        // of one boundary curve can make a valid (u, v) triangle that is flat along the curve
+        // in 3D. Both get a node at the centroid.
+        let n = (pb - pa).cross(pc - pa);
+        let folded = n.length() > 0.0 && {
+            let ns = surface.normal(uc.x, uc.y);
+            n.normalize().dot(ns) < 0.25
+        };
+        if folded || deviation(surface, (pa + pb + pc) / 3.0, uc) > tolerance {
             out.push(uc);
         }
         for k in 0..3 {

@@ -165,7 +165,7 @@ fn mesh_face(
         return out;
     };
     let surface = model.surface(f);
-    let b = face_boundary(model, nodes, face);
+    let b = face_boundary(model, nodes, face, Some(metric));
     let map = plane_map(metric, &b.uv);
     let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, &map) {
         Ok(d) => d,
@@ -280,7 +280,7 @@ fn conform_edges(
                 if model.faces[f].error.is_some() {
                     return Vec::new();
                 }
-                let b = face_boundary(model, &nodes, FaceId(f as u32));
+                let b = face_boundary(model, &nodes, FaceId(f as u32), Some(metric));
                 let map = plane_map(metric, &b.uv);
                 let all: Vec<[u32; 2]> = b
                     .loop_segments
@@ -288,10 +288,19 @@ fn conform_edges(
                     .chain(&b.inner_segments)
                     .copied()
                     .collect();
-                super::delaunay::crossing_segments(&b.uv, &all, &map)
-                    .into_iter()
-                    .filter_map(|i| b.segment_source[i])
-                    .collect()
+                // A loop of fewer than three nodes cannot bound a triangle: split its edges.
+                let mut out: Vec<(EdgeId, usize)> = b
+                    .loop_ranges
+                    .iter()
+                    .filter(|r| r.len() < 3)
+                    .flat_map(|r| r.clone().filter_map(|i| b.segment_source[i as usize]))
+                    .collect();
+                out.extend(
+                    super::delaunay::crossing_segments(&b.uv, &all, &map)
+                        .into_iter()
+                        .filter_map(|i| b.segment_source[i]),
+                );
+                out
             })
             .collect();
         if splits.is_empty() {
