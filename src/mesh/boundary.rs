@@ -129,6 +129,8 @@ fn coedge_nodes(
                 (0..n).rev().collect()
             };
             let take = if include_end { n } else { n - 1 };
+            let periods = surface.periods();
+            let mut prev = c.uv[0];
             order[..take]
                 .iter()
                 .enumerate()
@@ -138,8 +140,20 @@ fn coedge_nodes(
                     } else if i == n - 1 {
                         *c.uv.last().unwrap()
                     } else {
-                        uv_on_coedge(curve, surface, c, ts[k])
+                        // Near a pole the samples' own copy of a periodic direction is not
+                        // reliable: keep to the previous node where it is a short step.
+                        let mut q = uv_on_coedge(curve, surface, c, ts[k]);
+                        for d in 0..2 {
+                            if let Some(p) = periods[d] {
+                                let near = crate::geom::unwrap_near(q[d], prev[d], p);
+                                if (near - prev[d]).abs() <= p / 3.0 {
+                                    q[d] = near;
+                                }
+                            }
+                        }
+                        q
                     };
+                    prev = uv;
                     let interval = if forward { k } else { k.wrapping_sub(1) };
                     let source = (interval < n - 1).then_some((edge, interval));
                     (nodes.edge_node(model, edge, k), uv, source)
@@ -232,5 +246,29 @@ pub fn face_boundary(
         b.node(v.0, *uv, tol);
     }
     b.segment_source.extend(inner_sources);
+    merge_synthetic_vertices(model, nodes, &mut b);
     b
+}
+
+/// A vertex the loop builder made (a pole it closed a loop at, the end of a cut) can land on
+/// a node of a real edge: a boundary through the pole. Within this face, which alone uses
+/// such a vertex, it becomes that node, so the triangles between the two collapse (and are
+/// dropped, as at any pole) instead of standing degenerate between two coincident vertices.
+fn merge_synthetic_vertices(model: &Model, nodes: &NodeTable, b: &mut FaceBoundary) {
+    let tol = model.tolerance.max(1e-12);
+    let synthetic = |g: u32| {
+        (g as usize) < model.vertices.len() && model.vertices[g as usize].step_id.is_none()
+    };
+    let ids: Vec<u32> = b.global.clone();
+    for g in ids.iter().copied().filter(|g| synthetic(*g)) {
+        let p = nodes.points[g as usize];
+        if let Some(&other) = ids
+            .iter()
+            .find(|&&o| o != g && !synthetic(o) && nodes.points[o as usize].distance(p) <= tol)
+        {
+            for x in b.global.iter_mut().filter(|x| **x == g) {
+                *x = other;
+            }
+        }
+    }
 }

@@ -279,6 +279,24 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
     }
     if opts.chord > 0.0 {
         result.added += refine_chords(curve, &mut t, opts.chord);
+        // No node within a hundredth of the tolerance of its neighbour (a bubble pushed
+        // against a pole, where the metric vanishes): it would only make a degenerate
+        // triangle in every face of the edge.
+        let min_gap = 0.01 * opts.chord;
+        let end = curve.point(t[t.len() - 1]);
+        let mut kept = vec![t[0]];
+        let mut last = curve.point(t[0]);
+        for &x in &t[1..t.len() - 1] {
+            let p = curve.point(x);
+            if p.distance(last) >= min_gap && p.distance(end) >= min_gap {
+                kept.push(x);
+                last = p;
+            } else {
+                result.removed += 1;
+            }
+        }
+        kept.push(t[t.len() - 1]);
+        t = kept;
     }
     result.t = t;
     result

@@ -195,7 +195,24 @@ fn mesh_face(
     out.stats.iterations = packed.iterations;
     out.stats.added = packed.added;
     out.stats.removed = packed.removed;
-    let mut uv: Vec<DVec2> = b.uv.iter().chain(&packed.uv).copied().collect();
+    // A bubble that ended within a tenth of the tolerance (in 3D) of a fixed node adds a
+    // near-degenerate triangle and nothing else; where the parametrisation collapses (a pole)
+    // the metric cannot see it, so the test is in 3D.
+    let too_close = 0.1 * opts.metric.tolerance;
+    let mobile: Vec<DVec2> = packed
+        .uv
+        .iter()
+        .copied()
+        .filter(|q| {
+            let p = surface.point(q.x, q.y);
+            domain.triangle_at(*q).is_none_or(|t| {
+                t.iter()
+                    .all(|&i| nodes.points[b.global[i as usize] as usize].distance(p) >= too_close)
+            })
+        })
+        .collect();
+    out.stats.removed += packed.uv.len() - mobile.len();
+    let mut uv: Vec<DVec2> = b.uv.iter().chain(&mobile).copied().collect();
     let (mut mesh, flips) = match triangulate_flipped(&uv, &b, &map, metric) {
         Ok(m) => m,
         Err(e) => {
