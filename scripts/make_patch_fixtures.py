@@ -76,7 +76,8 @@ def main():
             ],
             "inside_curves": [{"uv": uv_bspline([[0.2, 0.3], [0.3, 0.5], [0.4, 0.35], [0.5, 0.55]])}],
             "inside_vertices": [[0.3, 0.75]],
-            "metric": {"type": "constant", "tensor_uv": [[400.0, 100.0], [100.0, 200.0]]},
+            # A constant anisotropic field dense enough for about the paper's 415 nodes.
+            "metric": {"type": "constant", "tensor_uv": [[3200.0, 800.0], [800.0, 1600.0]]},
         }],
     })
 

@@ -81,7 +81,11 @@ pub struct MeshReport {
     pub faces_failed: usize,
     pub vertices: usize,
     pub triangles: usize,
+    /// Every body of closed shells is closed, oriented and 2-manifold with no degenerate
+    /// triangle; bodies of open shells are manifold.
     pub watertight: bool,
+    /// Bodies with an open shell (free edges expected there).
+    pub open_bodies: usize,
     pub boundary_edges: usize,
     pub nonmanifold_edges: usize,
     pub degenerate_triangles: usize,
@@ -108,6 +112,7 @@ impl MeshReport {
             vertices: 0,
             triangles: 0,
             watertight: false,
+            open_bodies: 0,
             boundary_edges: 0,
             nonmanifold_edges: 0,
             degenerate_triangles: 0,
@@ -264,7 +269,8 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
         faces_failed: failed,
         vertices: sum(|b| b.positions.len()),
         triangles: sum(|b| b.triangles.len()),
-        watertight: bodies.iter().all(|b| b.edges.watertight()),
+        watertight: bodies.iter().all(|b| b.watertight()),
+        open_bodies: bodies.iter().filter(|b| !b.closed).count(),
         boundary_edges: sum(|b| b.edges.boundary_edges),
         nonmanifold_edges: sum(|b| b.edges.nonmanifold_edges),
         degenerate_triangles: sum(|b| b.edges.degenerate_triangles),

@@ -365,13 +365,11 @@ fn corpus_closed_solids_mesh_watertight() {
         if KNOWN_INVALID.iter().any(|(n, _)| *n == name) {
             continue;
         }
-        let info = bubblemesh::io::read_model(Path::new(input)).unwrap();
-        let closed = info.shells.iter().all(|s| s.closed);
         if r["status"] != "ok" {
             problems.push(format!("{name}: {} {}", r["status"], r["error"]));
             continue;
         }
-        if closed && !r["watertight"].as_bool().unwrap() {
+        if !r["watertight"].as_bool().unwrap() {
             problems.push(format!(
                 "{name}: not watertight ({} boundary, {} non-manifold)",
                 r["boundary_edges"], r["nonmanifold_edges"]
@@ -388,3 +386,50 @@ fn corpus_closed_solids_mesh_watertight() {
 /// Corpus files whose B-rep OpenCASCADE itself finds invalid (MANIFEST's brep_valid) and what
 /// they get; issue 9 covers them.
 const KNOWN_INVALID: [(&str, &str); 0] = [];
+
+/// The paper's quality measures (eqs. 20-21) on its kinds of mesh, through the binary:
+/// Mesh 1 (a bicubic patch, isotropic graded by eq. 22, about 2,500 nodes), Mesh 3 (a trimmed
+/// patch with an inside curve and vertex under a constant anisotropic field, about 430 nodes),
+/// where the paper reached eps_t 0.269 and 0.247; and the graded 2D domain with three
+/// sources (its Mesh 2 kind, eps_g 0.0197 in the paper), where our eps_t is 0.285: held below
+/// 0.30 here, the gap to 0.25 stated in the README.
+#[test]
+fn paper_quality_measures() {
+    let cases: [(&str, &[&str], f64, f64); 3] = [
+        (
+            "bicubic.json",
+            &["--metric", "isotropic", "-t", "0.01"],
+            0.25,
+            0.02,
+        ),
+        ("mesh3_trimmed.json", &[], 0.25, 0.02),
+        ("mesh5_domain.json", &[], 0.30, 0.02),
+    ];
+    for (name, extra, max_t, max_g) in cases {
+        let out = tmp(&format!("q-{name}.obj"));
+        let report = tmp(&format!("q-{name}.report.json"));
+        let mut args = vec![
+            "mesh",
+            fixture(name).to_str().unwrap().to_string().leak(),
+            "-o",
+            out.to_str().unwrap().to_string().leak(),
+            "--report",
+            report.to_str().unwrap().to_string().leak(),
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        let o = bubblemesh(&args);
+        assert!(o.status.success(), "{name}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let (et, eg) = (
+            r[0]["eps_t"].as_f64().unwrap(),
+            r[0]["eps_g"].as_f64().unwrap(),
+        );
+        assert!(et <= max_t && eg <= max_g, "{name}: eps_t {et}, eps_g {eg}");
+        assert!(
+            r[0]["vertices"].as_u64().unwrap() > 300,
+            "{name}: a mesh of the paper's size"
+        );
+    }
+}

@@ -30,6 +30,20 @@ pub struct BodyMesh {
     pub triangles: Vec<[u32; 3]>,
     pub faces: Vec<BodyFace>,
     pub edges: EdgeCheck,
+    /// Every shell of the body is declared closed (so its mesh must be).
+    pub closed: bool,
+}
+
+impl BodyMesh {
+    /// Closed bodies: closed, oriented, 2-manifold, no degenerate triangle. Open bodies (loose
+    /// faces, open shells) have free edges by design; they must still be manifold.
+    pub fn watertight(&self) -> bool {
+        if self.closed {
+            self.edges.watertight()
+        } else {
+            self.edges.nonmanifold_edges == 0 && self.edges.degenerate_triangles == 0
+        }
+    }
 }
 
 /// Edge-use figures of a triangle list.
@@ -136,7 +150,9 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
             }
         }
         let edges = edge_check(&positions, &triangles);
+        let closed = part.shells.iter().all(|s| model.shells[s.index()].closed);
         out.push(BodyMesh {
+            closed,
             name: body.name.clone(),
             instance: body.instance.clone(),
             positions,

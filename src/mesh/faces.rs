@@ -222,8 +222,11 @@ pub fn pack_face(
     loop {
         // Adjacency: the Delaunay triangulation of all bubbles; pairs with a mobile end.
         let all: Vec<DVec2> = boundary.uv.iter().chain(&mobile).copied().collect();
-        let tri = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?;
-        let edges = tri.mesh.edges();
+        // Flipped to the local metric (eq. 19): the face-wide transform alone leaves edges
+        // that are long in a rotating or growing field, which population control would split.
+        let mut tri = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh;
+        super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q));
+        let edges = tri.edges();
         if result.iterations >= opts.max_iterations {
             break;
         }
@@ -235,7 +238,7 @@ pub fn pack_face(
                 &all,
                 nf,
                 &edges,
-                metric,
+                |q| metric.m_uv(q),
                 opts,
                 &mut mobile,
                 &mut vel,
@@ -345,7 +348,7 @@ fn control_population(
     all: &[DVec2],
     nf: usize,
     edges: &[(u32, u32, bool)],
-    metric: &FaceMetric,
+    metric: impl Fn(DVec2) -> DMat2,
     opts: &FacePacking,
     mobile: &mut Vec<DVec2>,
     vel: &mut Vec<DVec2>,
@@ -360,7 +363,7 @@ fn control_population(
             continue;
         }
         let mid = (all[a] + all[b]) * 0.5;
-        let len = metric_length(metric.m_uv(mid), all[b] - all[a]);
+        let len = metric_length(metric(mid), all[b] - all[a]);
         // A boundary segment is the edges' business: its middle is not inside the face.
         if len > opts.split_above && !constrained {
             add.push(mid);
@@ -398,4 +401,89 @@ fn control_population(
     *mobile = kept;
     *vel = kept_v;
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Population control adds a bubble in the middle of an edge far longer than its metric
+    /// length, never on a boundary segment, and removes the mobile end of an edge far
+    /// shorter; a bubble takes part in one change per pass.
+    #[test]
+    fn population_control_adds_and_removes_where_it_should() {
+        // Metric of diameter 1 everywhere (unit ball of radius 1/2).
+        let m = |_: DVec2| DMat2::from_diagonal(DVec2::splat(4.0));
+        let all = vec![
+            DVec2::new(0.0, 0.0),  // fixed 0
+            DVec2::new(10.0, 0.0), // fixed 1
+            DVec2::new(5.0, 3.0),  // mobile 2
+            DVec2::new(5.2, 3.0),  // mobile 3: 0.2 diameters from 2
+            DVec2::new(9.0, 4.0),  // mobile 4
+        ];
+        let edges = vec![
+            (0, 1, true),  // boundary segment, 10 diameters: left alone
+            (2, 3, false), // 0.2 diameters: 3 goes
+            (1, 4, false), // 4.1 diameters: a bubble at (9.5, 2)
+            (0, 2, false), // long, but 2 already took part
+        ];
+        let nf = 2;
+        let mut mobile = all[nf..].to_vec();
+        let mut vel = vec![DVec2::ZERO; mobile.len()];
+        let mut r = PackedFace::default();
+        let opts = FacePacking::DEFAULT;
+        assert!(control_population(
+            &all,
+            nf,
+            &edges,
+            m,
+            &opts,
+            &mut mobile,
+            &mut vel,
+            &mut r
+        ));
+        assert_eq!((r.added, r.removed), (1, 1));
+        assert_eq!(
+            mobile,
+            vec![
+                DVec2::new(5.0, 3.0),
+                DVec2::new(9.0, 4.0),
+                DVec2::new(9.5, 2.0)
+            ]
+        );
+        assert_eq!(vel.len(), mobile.len());
+        // A settled population (every edge within bounds) is left as it is.
+        let calm = vec![DVec2::ZERO, DVec2::new(1.0, 0.0), DVec2::new(0.5, 0.9)];
+        let mut mob = calm[2..].to_vec();
+        let mut v = vec![DVec2::ZERO];
+        let e = vec![(0, 1, true), (1, 2, false), (2, 0, false)];
+        assert!(!control_population(
+            &calm, 2, &e, m, &opts, &mut mob, &mut v, &mut r
+        ));
+    }
+
+    /// The tangent-plane force of this module against eq. 16 evaluated in 3D on a cylinder
+    /// of radius 10 with bubbles of diameter 1 (d / R = 0.1, what a chord tolerance of about
+    /// 0.017 mm gives there): the two w agree within 0.5%.
+    #[test]
+    fn tangent_plane_w_matches_3d_on_a_cylinder() {
+        let r = 10.0;
+        // u is the angle, v the height; bubbles of diameter 1 mm: M_uv = J^T (4 I) J.
+        let m_uv = DMat2::from_diagonal(DVec2::new(4.0 * r * r, 4.0));
+        let m3 = glam::DMat3::IDENTITY * 4.0;
+        for dir in [
+            DVec2::new(1.0 / r, 0.0),
+            DVec2::new(0.7 / r, 0.7),
+            DVec2::new(0.0, 1.0),
+        ] {
+            let d = dir * 0.9; // about one diameter apart
+            let rho = d.dot(m_uv * d).sqrt();
+            let w_plane = 1.0 / (2.0 / rho);
+            let p = |q: DVec2| glam::DVec3::new(r * q.x.cos(), r * q.x.sin(), q.y);
+            let (a, b) = (p(DVec2::ZERO), p(d));
+            let l0 = super::super::bubble::stable_distance(a, &m3, b, &m3);
+            let w_3d = a.distance(b) / l0;
+            assert!((w_plane / w_3d - 1.0).abs() < 5e-3, "{w_plane} vs {w_3d}");
+        }
+    }
 }

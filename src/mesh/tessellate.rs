@@ -69,6 +69,8 @@ pub struct FaceStats {
     pub max_chord_error: f64,
     /// Triangles dropped because two of their corners are one node (at poles).
     pub collapsed: usize,
+    /// Times the face was packed again with its metric shrunk where the tolerance was missed.
+    pub repacks: usize,
 }
 
 /// One face's mesh: its nodes in (u, v) (the first `fixed` are boundary nodes with global
@@ -174,55 +176,85 @@ fn mesh_face(
             return out;
         }
     };
-    // Packing, with a fallback to the boundary nodes alone.
-    let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        pack_face(&b, &domain, metric, &map, &opts.faces)
-    }))
-    .unwrap_or_else(|p| {
-        Err(format!(
-            "internal error in packing: {}",
-            crate::info::panic_message(&p)
-        ))
-    });
-    let packed = match packed {
-        Ok(p) => p,
-        Err(e) => {
-            out.status = FaceStatus::Degraded(format!("packing: {e}"));
-            PackedFace::default()
-        }
-    };
-    out.stats.seeded = packed.seeded;
-    out.stats.iterations = packed.iterations;
-    out.stats.added = packed.added;
-    out.stats.removed = packed.removed;
-    // A bubble that ended within a tenth of the tolerance (in 3D) of a fixed node adds a
-    // near-degenerate triangle and nothing else; where the parametrisation collapses (a pole)
-    // the metric cannot see it, so the test is in 3D.
-    let too_close = 0.1 * opts.metric.tolerance;
-    let mobile: Vec<DVec2> = packed
-        .uv
-        .iter()
-        .copied()
-        .filter(|q| {
-            let p = surface.point(q.x, q.y);
-            domain.triangle_at(*q).is_none_or(|t| {
-                t.iter()
-                    .all(|&i| nodes.points[b.global[i as usize] as usize].distance(p) >= too_close)
+    // Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
+    // chord tolerance at more than a few samples, the metric was too coarse there: it is
+    // shrunk around those samples and the face packed again (at most twice), so the nodes
+    // the tolerance needs are bubbles of the packing, not unrelaxed insertions.
+    let mut local = metric.clone();
+    let mut attempt = 0;
+    let (mut uv, mut mesh, flips) = loop {
+        let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pack_face(&b, &domain, &local, &map, &opts.faces)
+        }))
+        .unwrap_or_else(|p| {
+            Err(format!(
+                "internal error in packing: {}",
+                crate::info::panic_message(&p)
+            ))
+        });
+        let packed = match packed {
+            Ok(p) => p,
+            Err(e) => {
+                out.status = FaceStatus::Degraded(format!("packing: {e}"));
+                PackedFace::default()
+            }
+        };
+        out.stats.seeded = packed.seeded;
+        out.stats.iterations += packed.iterations;
+        out.stats.added += packed.added;
+        out.stats.removed += packed.removed;
+        // A bubble that ended within a tenth of the tolerance (in 3D) of a fixed node adds a
+        // near-degenerate triangle and nothing else; where the parametrisation collapses (a
+        // pole) the metric cannot see it, so the test is in 3D.
+        let too_close = 0.1 * opts.metric.tolerance;
+        let mobile: Vec<DVec2> = packed
+            .uv
+            .iter()
+            .copied()
+            .filter(|q| {
+                let p = surface.point(q.x, q.y);
+                domain.triangle_at(*q).is_none_or(|t| {
+                    t.iter().all(|&i| {
+                        nodes.points[b.global[i as usize] as usize].distance(p) >= too_close
+                    })
+                })
             })
-        })
-        .collect();
-    out.stats.removed += packed.uv.len() - mobile.len();
-    let mut uv: Vec<DVec2> = b.uv.iter().chain(&mobile).copied().collect();
-    let (mut mesh, flips) = match triangulate_flipped(&uv, &b, &map, metric) {
-        Ok(m) => m,
-        Err(e) => {
-            out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
-            uv.truncate(b.uv.len());
-            let mut m = domain.mesh.clone();
-            let fl = anisotropic_flips(&mut m, |q| metric.m_uv(q));
-            (m, fl)
+            .collect();
+        out.stats.removed += packed.uv.len() - mobile.len();
+        let mut uv: Vec<DVec2> = b.uv.iter().chain(&mobile).copied().collect();
+        let (mesh, flips) = match triangulate_flipped(&uv, &b, &map, &local) {
+            Ok(m) => m,
+            Err(e) => {
+                out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
+                uv.truncate(b.uv.len());
+                let mut m = domain.mesh.clone();
+                let fl = anisotropic_flips(&mut m, |q| local.m_uv(q));
+                (m, fl)
+            }
+        };
+        if attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty() {
+            break (uv, mesh, flips);
         }
+        let points: Vec<DVec3> = uv
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                if i < b.global.len() {
+                    nodes.points[b.global[i] as usize]
+                } else {
+                    surface.point(q.x, q.y)
+                }
+            })
+            .collect();
+        let missed = out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance);
+        if missed.len() * 100 <= uv.len() + 200 {
+            break (uv, mesh, flips);
+        }
+        local.shrink_near(&missed, 0.8);
+        attempt += 1;
+        out.stats.repacks += 1;
     };
+    let metric = &local;
     out.stats.flips = flips;
     let point = |i: usize, q: DVec2| -> DVec3 {
         if i < b.global.len() {

@@ -211,7 +211,7 @@ fn exp2(x: [f64; 3]) -> DMat2 {
 }
 
 /// A face's metric field, cached on a background grid of log M_uv over the face's (u, v) box.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct FaceMetric {
     lo: DVec2,
     hi: DVec2,
@@ -466,6 +466,29 @@ impl FaceMetric {
             m_xyz,
             d: [d_major, d_minor],
             dir: [dir0, dir1],
+        }
+    }
+
+    /// Shrinks the bubbles by `factor` (< 1) around the given (u, v) points: the grid nodes of
+    /// each point's cell and their neighbours, each node once. The mesher's correction where
+    /// the chord tolerance was missed (the rule's estimate was too coarse there).
+    pub fn shrink_near(&mut self, points: &[DVec2], factor: f64) {
+        let add = -2.0 * factor.ln(); // k M with k = 1 / factor^2
+        let mut hit = vec![false; self.logm.len()];
+        for q in points {
+            let t = ((*q - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE)
+                * self.n as f64;
+            let (i, j) = (t.x.floor() as i64, t.y.floor() as i64);
+            for a in (i - 1).max(0)..=(i + 2).min(self.n as i64) {
+                for b in (j - 1).max(0)..=(j + 2).min(self.n as i64) {
+                    let k = a as usize * (self.n + 1) + b as usize;
+                    if !hit[k] {
+                        hit[k] = true;
+                        self.logm[k][0] += add;
+                        self.logm[k][2] += add;
+                    }
+                }
+            }
         }
     }
 
