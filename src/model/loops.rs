@@ -848,6 +848,19 @@ pub fn build_face_loops(
     })
 }
 
+/// Whether segments a-b and p-q cross at a point inside both (touching at an end, as a cut
+/// does at its own vertices, does not count).
+fn segments_cross(a: DVec2, b: DVec2, p: DVec2, q: DVec2) -> bool {
+    let scale = (b - a).length().max((q - p).length()).max(1e-300);
+    let eps = 1e-9 * scale * scale;
+    let o1 = (b - a).perp_dot(p - a);
+    let o2 = (b - a).perp_dot(q - a);
+    let o3 = (q - p).perp_dot(a - p);
+    let o4 = (q - p).perp_dot(b - p);
+    ((o1 > eps && o2 < -eps) || (o1 < -eps && o2 > eps))
+        && ((o3 > eps && o4 < -eps) || (o3 < -eps && o4 > eps))
+}
+
 /// Signed (u, v) area of a loop being placed, closing each gap with a straight segment.
 fn work_area(w: &Work) -> f64 {
     let poly: Vec<DVec2> = w
@@ -889,17 +902,43 @@ fn join_two(
     dir: usize,
     per: f64,
 ) -> Result<(), String> {
-    let mut best = (f64::INFINITY, 0, 0);
+    // Closest in `dir`; among pairs equally close (vertices lined up across the face), the
+    // shortest cut, so it does not run along an edge of the face that lies on the same line;
+    // and never a cut that crosses either loop (the first such pair in that order wins).
+    let mut pairs = Vec::new();
+    let tie = 1e-9 * per;
     for i in 0..works[ia].coedges.len() {
         for j in 0..works[ib].coedges.len() {
             let (qa, qb) = (works[ia].coedges[i].uv[0], works[ib].coedges[j].uv[0]);
             let d = (unwrap_near(qb[dir], qa[dir], per) - qa[dir]).abs();
-            if d < best.0 {
-                best = (d, i, j);
-            }
+            let across = (qb[1 - dir] - qa[1 - dir]).abs();
+            pairs.push(((d / tie).round(), across, i, j));
         }
     }
-    let (_, i, j) = best;
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    let crosses = |i: usize, j: usize| -> bool {
+        let qa = works[ia].coedges[i].uv[0];
+        let qb0 = works[ib].coedges[j].uv[0];
+        let mut qb = qb0;
+        qb[dir] = unwrap_near(qb0[dir], qa[dir], per);
+        let shift_b = qb - qb0;
+        let a_segs = works[ia]
+            .coedges
+            .iter()
+            .flat_map(|c| c.uv.windows(2).map(|w| (w[0], w[1])));
+        let b_segs = works[ib]
+            .coedges
+            .iter()
+            .flat_map(|c| c.uv.windows(2).map(|w| (w[0] + shift_b, w[1] + shift_b)));
+        a_segs
+            .chain(b_segs)
+            .any(|(p, q)| segments_cross(qa, qb, p, q))
+    };
+    let (_, _, i, j) = pairs
+        .iter()
+        .copied()
+        .find(|p| !crosses(p.2, p.3))
+        .unwrap_or(pairs[0]);
     let (mut wa, mut wb) = if ia < ib {
         let wb = works.remove(ib);
         let wa = works.remove(ia);
