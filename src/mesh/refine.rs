@@ -61,10 +61,30 @@ pub fn out_of_tolerance(
     tolerance: f64,
 ) -> Vec<DVec2> {
     let mut out = Vec::new();
+    // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
+    // from the other new nodes of the round: never a pile of nodes at one point.
+    let gap = 0.05 * tolerance;
+    let mut taken: std::collections::HashSet<[i64; 3]> = std::collections::HashSet::new();
+    let mut push = |q: DVec2, corners: &[DVec3], out: &mut Vec<DVec2>| {
+        let p = surface.point(q.x, q.y);
+        if corners.iter().any(|c| c.distance(p) < gap) {
+            return;
+        }
+        let cell = (p / gap).floor();
+        if taken.insert([cell.x as i64, cell.y as i64, cell.z as i64]) {
+            out.push(q);
+        }
+    };
     for t in 0..mesh.tri.len() {
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
+        // A triangle far smaller than the tolerance is within it whatever its shape; splitting
+        // it (a fold at a seam) would only pile up nodes.
+        let longest = pa.distance(pb).max(pb.distance(pc)).max(pc.distance(pa));
+        if longest < 0.05 * tolerance {
+            continue;
+        }
         // A triangle standing across the surface (its normal more than 75 degrees from the
         // surface's) is a fold the chord test cannot see: near a pole or a seam, three nodes
         // of one boundary curve can make a valid (u, v) triangle that is flat along the curve
@@ -75,7 +95,7 @@ pub fn out_of_tolerance(
             n.normalize().dot(ns) < 0.25
         };
         if folded || deviation(surface, (pa + pb + pc) / 3.0, uc) > tolerance {
-            out.push(uc);
+            push(uc, &[pa, pb, pc], &mut out);
         }
         for k in 0..3 {
             let o = mesh.nbr[t][k];
@@ -87,8 +107,10 @@ pub fn out_of_tolerance(
             let (i, j) = mesh.edge(t, k);
             let (i, j) = (i as usize, j as usize);
             let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
-            if deviation(surface, (points[i] + points[j]) * 0.5, um) > tolerance {
-                out.push(um);
+            if points[i].distance(points[j]) >= 0.05 * tolerance
+                && deviation(surface, (points[i] + points[j]) * 0.5, um) > tolerance
+            {
+                push(um, &[points[i], points[j]], &mut out);
             }
         }
     }
