@@ -42,7 +42,15 @@ fn main() {
     for fm in &t.faces {
         for (i, p) in fm.points.iter().enumerate() {
             for (j, q) in fm.points.iter().enumerate().skip(i + 1) {
-                if p.distance(*q) < 1e-6 { println!("face {} nodes {i} {j} (fixed {}) uv {:?} {:?}", fm.face.0, fm.fixed(), fm.uv[i], fm.uv[j]); }
+                if p.distance(*q) < 1e-6 {
+                    println!(
+                        "face {} nodes {i} {j} (fixed {}) uv {:?} {:?}",
+                        fm.face.0,
+                        fm.fixed(),
+                        fm.uv[i],
+                        fm.uv[j]
+                    );
+                }
             }
         }
     }

@@ -66,6 +66,22 @@ pub struct FaceReport {
     pub quality: Quality,
 }
 
+/// Per-body lines of the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct BodyReport {
+    pub name: String,
+    pub instance: Option<String>,
+    /// Made of closed shells only.
+    pub closed: bool,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub watertight: bool,
+    #[serde(flatten)]
+    pub edges: crate::mesh::assemble::EdgeCheck,
+    #[serde(flatten)]
+    pub quality: Quality,
+}
+
 /// The outcome of one input file.
 #[derive(Debug, Clone, Serialize)]
 pub struct MeshReport {
@@ -94,6 +110,7 @@ pub struct MeshReport {
     pub eps_g: f64,
     pub min_angle_metric_deg: f64,
     pub seconds: Seconds,
+    pub body_reports: Vec<BodyReport>,
     pub face_reports: Vec<FaceReport>,
 }
 
@@ -121,6 +138,7 @@ impl MeshReport {
             eps_g: 0.0,
             min_angle_metric_deg: 0.0,
             seconds: Seconds::default(),
+            body_reports: vec![],
             face_reports: vec![],
         }
     }
@@ -289,6 +307,19 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
             faces: tess.seconds[2],
             export,
         },
+        body_reports: bodies
+            .iter()
+            .map(|b| BodyReport {
+                name: b.name.clone(),
+                instance: b.instance.clone(),
+                closed: b.closed,
+                vertices: b.positions.len(),
+                triangles: b.triangles.len(),
+                watertight: b.watertight(),
+                edges: b.edges,
+                quality: combine(b.faces.iter().map(|f| &tess.faces[f.face.index()].quality)),
+            })
+            .collect(),
         face_reports,
     }
 }

@@ -137,6 +137,9 @@ pub struct EdgeField {
     curve_r: Vec<f64>,
     /// Fallback radius where no face gives one (half the parameter speed).
     fallback: Vec<f64>,
+    /// Largest distance between the curve and the faces' surfaces at the samples: the
+    /// file's own gap, which the faces' chord measure adds to the chord's.
+    pub max_gap: f64,
 }
 
 impl EdgeField {
@@ -144,7 +147,9 @@ impl EdgeField {
         let mut m = Vec::with_capacity(ts.len());
         let mut curve_r = Vec::with_capacity(ts.len());
         let mut fallback = Vec::with_capacity(ts.len());
+        let mut max_gap: f64 = 0.0;
         for &t in ts {
+            let p = curve.point(t);
             // The ellipsoid restricted to the tangent plane (no normal axis): a chord of a
             // curved edge leaves the tangent plane by half its turning angle, and eq. 12's
             // normal axis min(d1, d2) would then shrink its stable distance by up to the
@@ -153,7 +158,9 @@ impl EdgeField {
             m.push(
                 uses.iter()
                     .map(|u| {
-                        let pm = u.metric.at(u.surface, uv_at(curve, u, t));
+                        let uv = uv_at(curve, u, t);
+                        max_gap = max_gap.max(p.distance(u.surface.point(uv.x, uv.y)));
+                        let pm = u.metric.at(u.surface, uv);
                         let n = pm.dir[0].cross(pm.dir[1]);
                         crate::metric::tensor::from_diameters3(
                             [pm.d[0], pm.d[1], f64::INFINITY],
@@ -186,6 +193,7 @@ impl EdgeField {
             m,
             curve_r,
             fallback,
+            max_gap,
         }
     }
 
@@ -278,7 +286,10 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         }
     }
     if opts.chord > 0.0 {
-        result.added += refine_chords(curve, &mut t, opts.chord);
+        // Within the tolerance less the file's curve-to-surface gap (up to half of it), so
+        // the chords meet the tolerance against the surfaces too.
+        let target = opts.chord - field.max_gap.min(0.5 * opts.chord);
+        result.added += refine_chords(curve, &mut t, target);
         // No node within a hundredth of the tolerance of its neighbour (a bubble pushed
         // against a pole, where the metric vanishes): it would only make a degenerate
         // triangle in every face of the edge.
