@@ -3,24 +3,13 @@
 //! bubble-iterations per second of the relaxation, and the iterations needed to reach
 //! eps_t <= 0.3. `cargo bench --bench pack` (prints a table; not criterion: each run is long).
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
-use bubblemesh::metric::MetricOptions;
 
 fn square(side: f64) -> bubblemesh::model::Model {
-    let json = serde_json::json!({
-        "units": "mm",
-        "patches": [{
-            "surface": {"type": "plane", "origin": [0, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]},
-            "trims": [[
-                {"uv": {"type": "line", "points": [[0, 0], [side, 0]]}},
-                {"uv": {"type": "line", "points": [[side, 0], [side, side]]}},
-                {"uv": {"type": "line", "points": [[side, side], [0, side]]}},
-                {"uv": {"type": "line", "points": [[0, side], [0, 0]]}}
-            ]],
-            "metric": {"type": "expression", "d1": format!("2 + 2 * x / {side}"), "d2": "1",
-                       "direction": [format!("cos(3 * y / {side})"), format!("sin(3 * y / {side})")]}
-        }]
-    });
-    bubblemesh::io::patch::read(json.to_string().as_bytes()).unwrap()
+    bubblemesh::io::patch::square_plane(
+        side,
+        serde_json::json!({"type": "expression", "d1": format!("2 + 2 * x / {side}"), "d2": "1",
+                           "direction": [format!("cos(3 * y / {side})"), format!("sin(3 * y / {side})")]}),
+    )
 }
 
 fn main() {
@@ -36,12 +25,11 @@ fn main() {
             let mut reached = None;
             for iters in [0usize, 5, 10, 20, 40, 60] {
                 let opts = MeshOptions {
-                    metric: MetricOptions { tolerance: 1.0, ..MetricOptions::DEFAULT },
                     faces: bubblemesh::mesh::faces::FacePacking {
                         max_iterations: iters,
                         ..bubblemesh::mesh::faces::FacePacking::DEFAULT
                     },
-                    ..MeshOptions::DEFAULT
+                    ..MeshOptions::with_tolerance(1.0)
                 };
                 let t = tessellate(&model, &opts, None);
                 let f = &t.faces[0];

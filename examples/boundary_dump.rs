@@ -1,17 +1,10 @@
 //! Prints a face's fixed nodes: `boundary_dump FILE FACE TOL`.
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
-use bubblemesh::metric::MetricOptions;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let m = bubblemesh::io::read_model(std::path::Path::new(&a[1])).unwrap();
     let face: usize = a[2].parse().unwrap();
-    let opts = MeshOptions {
-        metric: MetricOptions {
-            tolerance: a[3].parse().unwrap(),
-            ..MetricOptions::DEFAULT
-        },
-        ..MeshOptions::DEFAULT
-    };
+    let opts = MeshOptions::with_tolerance(a[3].parse().unwrap());
     let t = tessellate(&m, &opts, None);
     let metric = t.metrics[face].as_ref();
     let b = bubblemesh::mesh::boundary::face_boundary(

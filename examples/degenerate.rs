@@ -1,16 +1,9 @@
 //! Lists degenerate body triangles and their faces: `degenerate FILE TOL`.
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
-use bubblemesh::metric::MetricOptions;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let m = bubblemesh::io::read_model(std::path::Path::new(&a[1])).unwrap();
-    let opts = MeshOptions {
-        metric: MetricOptions {
-            tolerance: a[2].parse().unwrap(),
-            ..MetricOptions::DEFAULT
-        },
-        ..MeshOptions::DEFAULT
-    };
+    let opts = MeshOptions::with_tolerance(a[2].parse().unwrap());
     let t = tessellate(&m, &opts, None);
     let bodies = bubblemesh::mesh::assemble::assemble(&m, &t);
     let mut n = 0;

@@ -1,18 +1,11 @@
 //! Prints the worst boundary segments of one face: `face_debug FILE FACE TOLERANCE`.
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
-use bubblemesh::metric::MetricOptions;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let m = bubblemesh::io::read_model(std::path::Path::new(&a[1])).unwrap();
     let face: usize = a[2].parse().unwrap();
-    let opts = MeshOptions {
-        metric: MetricOptions {
-            tolerance: a[3].parse().unwrap(),
-            ..MetricOptions::DEFAULT
-        },
-        ..MeshOptions::DEFAULT
-    };
+    let opts = MeshOptions::with_tolerance(a[3].parse().unwrap());
     let t = tessellate(&m, &opts, None);
     let fm = &t.faces[face];
     let f = &m.faces[face];

@@ -1,17 +1,10 @@
 //! Explains boundary edges of a closed body: `holes FILE TOL`.
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
-use bubblemesh::metric::MetricOptions;
 use std::collections::HashMap;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let m = bubblemesh::io::read_model(std::path::Path::new(&a[1])).unwrap();
-    let opts = MeshOptions {
-        metric: MetricOptions {
-            tolerance: a[2].parse().unwrap(),
-            ..MetricOptions::DEFAULT
-        },
-        ..MeshOptions::DEFAULT
-    };
+    let opts = MeshOptions::with_tolerance(a[2].parse().unwrap());
     let t = tessellate(&m, &opts, None);
     let mut base = vec![];
     let mut next = t.nodes.points.len() as u32;

@@ -568,3 +568,22 @@ fn orient_chain(m: &Model, uses: &mut [(EdgeId, bool)]) -> Result<(), String> {
     }
     Err("the loop is not closed: its last segment does not end where the first starts".into())
 }
+
+/// A square plane patch of `side` mm in z = 0 with the given metric field: the flat face the
+/// packing tests and benchmarks use.
+pub fn square_plane(side: f64, metric: serde_json::Value) -> Model {
+    let json = serde_json::json!({
+        "units": "mm",
+        "patches": [{
+            "surface": {"type": "plane", "origin": [0, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]},
+            "trims": [[
+                {"uv": {"type": "line", "points": [[0, 0], [side, 0]]}},
+                {"uv": {"type": "line", "points": [[side, 0], [side, side]]}},
+                {"uv": {"type": "line", "points": [[side, side], [0, side]]}},
+                {"uv": {"type": "line", "points": [[0, side], [0, 0]]}}
+            ]],
+            "metric": metric
+        }]
+    });
+    read(json.to_string().as_bytes()).expect("a square patch is valid")
+}

@@ -38,6 +38,19 @@ impl MeshOptions {
     };
 }
 
+impl MeshOptions {
+    /// The defaults with chord tolerance `tolerance` (mm).
+    pub fn with_tolerance(tolerance: f64) -> MeshOptions {
+        MeshOptions {
+            metric: MetricOptions {
+                tolerance,
+                ..MetricOptions::DEFAULT
+            },
+            ..MeshOptions::DEFAULT
+        }
+    }
+}
+
 impl Default for MeshOptions {
     fn default() -> Self {
         Self::DEFAULT
@@ -440,20 +453,10 @@ mod tests {
 
     /// A square plane patch of `side` mm with a constant isotropic metric of diameter 1 mm.
     fn flat_square(side: f64) -> Model {
-        let json = serde_json::json!({
-            "units": "mm",
-            "patches": [{
-                "surface": {"type": "plane", "origin": [0, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]},
-                "trims": [[
-                    {"uv": {"type": "line", "points": [[0, 0], [side, 0]]}},
-                    {"uv": {"type": "line", "points": [[side, 0], [side, side]]}},
-                    {"uv": {"type": "line", "points": [[side, side], [0, side]]}},
-                    {"uv": {"type": "line", "points": [[0, side], [0, 0]]}}
-                ]],
-                "metric": {"type": "constant", "tensor_uv": [[4, 0], [0, 4]]}
-            }]
-        });
-        crate::io::patch::read(json.to_string().as_bytes()).unwrap()
+        crate::io::patch::square_plane(
+            side,
+            serde_json::json!({"type": "constant", "tensor_uv": [[4, 0], [0, 4]]}),
+        )
     }
 
     /// Issue 4's lattice test: on a flat square with a uniform isotropic metric the packed
