@@ -168,9 +168,25 @@ fn main() -> ExitCode {
                 svg,
                 relative,
             };
+            // A bar over the files on a terminal (not with --quiet, not when piped).
+            use std::io::IsTerminal as _;
+            let bar = (!quiet && std::io::stderr().is_terminal() && files.len() > 1).then(|| {
+                let b = indicatif::ProgressBar::new(files.len() as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} files {elapsed}")
+                        .expect("a valid template"),
+                );
+                b
+            });
             let reports = bubblemesh::batch::mesh_files(&files, &opts, |r| {
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
                 if !quiet {
-                    print!("{}", r.to_text());
+                    match &bar {
+                        Some(b) => b.println(r.to_text().trim_end()),
+                        None => print!("{}", r.to_text()),
+                    }
                 }
                 if r.status == "failed" {
                     if let Some(e) = &r.error {
@@ -178,6 +194,9 @@ fn main() -> ExitCode {
                     }
                 }
             });
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
             if let Some(path) = report {
                 let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
                 if let Err(e) =

@@ -431,7 +431,26 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
     let t2 = std::time::Instant::now();
     let faces: Vec<FaceMesh> = (0..model.faces.len())
         .into_par_iter()
-        .map(|f| mesh_face(model, &nodes, FaceId(f as u32), metrics[f].as_ref(), opts))
+        .map(|f| {
+            // A panic here is a bug; it costs this face only, which is reported failed.
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                mesh_face(model, &nodes, FaceId(f as u32), metrics[f].as_ref(), opts)
+            }))
+            .unwrap_or_else(|p| FaceMesh {
+                face: FaceId(f as u32),
+                status: FaceStatus::Failed(format!(
+                    "internal error (a bug, please report it): {}",
+                    crate::info::panic_message(&p)
+                )),
+                uv: vec![],
+                global: vec![],
+                points: vec![],
+                triangles: vec![],
+                uv_mesh: TriMesh::default(),
+                stats: FaceStats::default(),
+                quality: Quality::default(),
+            })
+        })
         .collect();
     let t3 = std::time::Instant::now();
     Tessellation {
