@@ -391,9 +391,8 @@ fn corpus_closed_solids_mesh_watertight() {
 /// Valid corpus files that do not mesh right yet, and why (issue 5 stays open for them).
 const KNOWN_FAILING: [(&str, &str); 1] = [(
     "turbine_euclid",
-    "a hole loop touches the outer loop at a point, and the faces whose stated sense the \
-     loop builder overrules meet their neighbours' edges in the same direction (cause not \
-     yet found)",
+    "a hole loop touches the outer loop at a point (that face fails), and one cone face \
+     whose seam uses run against its sense meets a neighbour's edges in the same direction",
 )];
 
 /// Valid corpus files whose sampled chord error is over the tolerance, and why.

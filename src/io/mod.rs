@@ -45,6 +45,7 @@ pub fn read_model(path: &Path) -> Result<Model, ImportError> {
             "the file holds no surface geometry (no solid, shell or face)".into(),
         ));
     }
+    crate::model::loops::settle_overruled_senses(&mut model);
     for v in model.check() {
         model.warnings.push(crate::model::Diagnostic {
             entity: None,
