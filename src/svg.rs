@@ -27,15 +27,9 @@ pub fn face_document(
     metric: Option<&crate::metric::FaceMetric>,
     title: &str,
 ) -> Document {
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for q in &fm.uv {
-        lo = lo.min(*q);
-        hi = hi.max(*q);
-    }
-    if !lo.is_finite() {
-        lo = DVec2::ZERO;
-        hi = DVec2::ONE;
-    }
+    let (lo, hi) = crate::geom::uv_bounds(&fm.uv)
+        .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
+        .unwrap_or((DVec2::ZERO, DVec2::ONE));
     let ext = (hi - lo).max(DVec2::splat(1e-12));
     // Uniform scale unless the box is very elongated (a cylinder's radians against its
     // millimetres), then each axis fills the picture; ellipses follow the same map.

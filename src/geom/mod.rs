@@ -12,7 +12,7 @@ pub use curve::Curve;
 pub use nurbs::{NurbsCurve, NurbsSurface, SurfaceDerivs};
 pub use surface::{Surface, SurfaceKind};
 
-use glam::{DAffine3, DMat3, DVec3};
+use glam::{DAffine3, DMat3, DVec2, DVec3};
 use serde::Serialize;
 
 /// A right-handed orthonormal frame (AXIS2_PLACEMENT_3D).
@@ -78,6 +78,16 @@ impl Frame {
             z: t.transform_vector3(self.z).normalize(),
         }
     }
+}
+
+/// The (u, v) box (lower and upper corners) of `points`; None for none.
+pub fn uv_bounds<'a>(points: impl IntoIterator<Item = &'a DVec2>) -> Option<(DVec2, DVec2)> {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in points {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    (lo.x <= hi.x).then_some((lo, hi))
 }
 
 /// Diagonal of the axis-aligned bounding box of `points` (0 for none).

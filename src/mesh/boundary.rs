@@ -172,15 +172,12 @@ pub fn face_boundary(
 ) -> FaceBoundary {
     let f = &model.faces[face.index()];
     let mut b = FaceBoundary::default();
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for q in f
-        .loops
-        .iter()
-        .flat_map(|l| l.coedges.iter().flat_map(|c| c.uv.iter()))
-    {
-        lo = lo.min(*q);
-        hi = hi.max(*q);
-    }
+    let (lo, hi) = crate::geom::uv_bounds(
+        f.loops
+            .iter()
+            .flat_map(|l| l.coedges.iter().flat_map(|c| c.uv.iter())),
+    )
+    .unwrap_or((DVec2::ZERO, DVec2::ZERO));
     let centre = (lo + hi) * 0.5;
     // Metric length of a pole segment measured where the first ring of bubbles will be,
     // three quarters of a diameter into the face (at the pole itself the segment has no

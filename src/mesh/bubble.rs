@@ -18,7 +18,16 @@ pub fn force(l: f64, l0: f64, k0: f64) -> f64 {
     if !(w >= 0.0) || w > 1.5 {
         return 0.0;
     }
-    k0 / l0 * (1.25 * w * w * w - 2.375 * w * w + 1.125)
+    k0 / l0 * force_shape(w)
+}
+
+/// The shape of eq. 14 without its scale k0 / l0: 1.25 w^3 - 2.375 w^2 + 1.125 on
+/// [0, 1.5], zero elsewhere. For callers that carry the scale in other units.
+pub fn force_shape(w: f64) -> f64 {
+    if !(w >= 0.0) || w > 1.5 {
+        return 0.0;
+    }
+    1.25 * w * w * w - 2.375 * w * w + 1.125
 }
 
 /// Distance from an ellipsoid's centre to its boundary along unit direction `u`: the t with

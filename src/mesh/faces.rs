@@ -21,7 +21,7 @@
 //! no dependence on threads.
 
 use super::boundary::FaceBoundary;
-use super::bubble::{Rk4Scratch, rk4_step};
+use super::bubble::{Rk4Scratch, force_shape, rk4_step};
 use super::delaunay::{Cdt, PlaneMap};
 use crate::metric::FaceMetric;
 use glam::{DMat2, DVec2};
@@ -200,11 +200,7 @@ pub fn pack_face(
     map: &PlaneMap,
     opts: &FacePacking,
 ) -> Result<PackedFace, String> {
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for q in &boundary.uv {
-        lo = lo.min(*q);
-        hi = hi.max(*q);
-    }
+    let (lo, hi) = crate::geom::uv_bounds(&boundary.uv).ok_or("the face has no boundary nodes")?;
     let mut mobile = seed(domain, &boundary.uv, metric, lo, hi, opts.max_bubbles)?;
     let mut result = PackedFace {
         seeded: mobile.len(),
@@ -217,6 +213,7 @@ pub fn pack_face(
     let mut x: Vec<f64> = Vec::new();
     let mut v: Vec<f64> = Vec::new();
     let mut mob_m: Vec<DMat2> = Vec::new();
+    let mut before: Vec<f64> = Vec::new();
     let mut since_population = 0;
     let mut just_controlled = false;
     loop {
@@ -269,7 +266,8 @@ pub fn pack_face(
             v.extend([q.x, q.y]);
         }
         for _ in 0..opts.adjacency_every {
-            let before = x.clone();
+            before.clear();
+            before.extend_from_slice(&x);
             rk4_step(&mut x, &mut v, opts.dt, &mut scratch, |x, v, acc| {
                 mob_m.clear();
                 mob_m.extend((0..n).map(|i| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]))));
@@ -293,13 +291,8 @@ pub fn pack_face(
                         continue;
                     }
                     let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
-                    let w = 1.0 / s;
-                    if w >= 1.5 {
-                        continue;
-                    }
-                    // Eq. 14 with k0 = l0^2: f = l0 (1.25 w^3 - 2.375 w^2 + 1.125), along D.
-                    let f = (1.25 * w * w * w - 2.375 * w * w + 1.125) * s;
-                    let push = d * f;
+                    // Eq. 14 with k0 = l0^2: f = l0 shape(w), in (u, v) along D.
+                    let push = d * (force_shape(1.0 / s) * s);
                     if a >= nf {
                         acc[2 * (a - nf)] += push.x;
                         acc[2 * (a - nf) + 1] += push.y;

@@ -36,9 +36,7 @@ impl MeshOptions {
         faces: FacePacking::DEFAULT,
         refine_rounds: 12,
     };
-}
 
-impl MeshOptions {
     /// The defaults with chord tolerance `tolerance` (mm).
     pub fn with_tolerance(tolerance: f64) -> MeshOptions {
         MeshOptions {
@@ -103,6 +101,21 @@ pub struct FaceMesh {
 }
 
 impl FaceMesh {
+    /// A face with no mesh yet.
+    fn empty(face: FaceId, status: FaceStatus) -> FaceMesh {
+        FaceMesh {
+            face,
+            status,
+            uv: vec![],
+            global: vec![],
+            points: vec![],
+            triangles: vec![],
+            uv_mesh: TriMesh::default(),
+            stats: FaceStats::default(),
+            quality: Quality::default(),
+        }
+    }
+
     pub fn fixed(&self) -> usize {
         self.global.len()
     }
@@ -121,11 +134,7 @@ pub struct Tessellation {
 
 /// A plane map for spade: the face's mean metric at the centre of its (u, v) box.
 fn plane_map(metric: &FaceMetric, uv: &[DVec2]) -> PlaneMap {
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for q in uv {
-        lo = lo.min(*q);
-        hi = hi.max(*q);
-    }
+    let (lo, hi) = crate::geom::uv_bounds(uv).unwrap_or((DVec2::ZERO, DVec2::ZERO));
     let mut m = DMat2::ZERO;
     for i in 0..5 {
         for j in 0..5 {
@@ -151,42 +160,37 @@ fn triangulate_flipped(
     Ok((mesh, flips))
 }
 
-/// Meshes one face (module contract).
+/// Meshes one face (module contract); `boundary` is its fixed nodes and their plane map, from
+/// [`conform_edges`] (None where the face has no boundary or metric).
 fn mesh_face(
     model: &Model,
     nodes: &NodeTable,
     face: FaceId,
     metric: Option<&FaceMetric>,
+    boundary: Option<(FaceBoundary, PlaneMap)>,
     opts: &MeshOptions,
 ) -> FaceMesh {
     let f = &model.faces[face.index()];
-    let mut out = FaceMesh {
-        face,
-        status: FaceStatus::Ok,
-        uv: vec![],
-        global: vec![],
-        points: vec![],
-        triangles: vec![],
-        uv_mesh: TriMesh::default(),
-        stats: FaceStats::default(),
-        quality: Quality::default(),
-    };
     if let Some(e) = &f.error {
-        out.status = FaceStatus::Failed(format!("no boundary: {e}"));
-        return out;
+        return FaceMesh::empty(face, FaceStatus::Failed(format!("no boundary: {e}")));
     }
-    let Some(metric) = metric else {
-        out.status = FaceStatus::Failed("no metric".into());
-        return out;
+    let (Some(metric), Some((b, map))) = (metric, boundary) else {
+        return FaceMesh::empty(face, FaceStatus::Failed("no metric".into()));
     };
     let surface = model.surface(f);
-    let b = face_boundary(model, nodes, face, Some(metric));
-    let map = plane_map(metric, &b.uv);
     let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, &map) {
         Ok(d) => d,
         Err(e) => {
-            out.status = FaceStatus::Failed(format!("boundary: {e}"));
-            return out;
+            return FaceMesh::empty(face, FaceStatus::Failed(format!("boundary: {e}")));
+        }
+    };
+    let mut out = FaceMesh::empty(face, FaceStatus::Ok);
+    // The position of node i: boundary nodes from the node table, the others on the surface.
+    let point = |i: usize, q: DVec2| -> DVec3 {
+        if i < b.global.len() {
+            nodes.points[b.global[i] as usize]
+        } else {
+            surface.point(q.x, q.y)
         }
     };
     // Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
@@ -195,7 +199,7 @@ fn mesh_face(
     // the tolerance needs are bubbles of the packing, not unrelaxed insertions.
     let mut local = metric.clone();
     let mut attempt = 0;
-    let (mut uv, mut mesh, flips) = loop {
+    let (mut uv, mut mesh, flips, mut points, missed) = loop {
         let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             pack_face(&b, &domain, &local, &map, &opts.faces)
         }))
@@ -245,23 +249,11 @@ fn mesh_face(
                 (m, fl)
             }
         };
-        if attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty() {
-            break (uv, mesh, flips);
-        }
-        let points: Vec<DVec3> = uv
-            .iter()
-            .enumerate()
-            .map(|(i, q)| {
-                if i < b.global.len() {
-                    nodes.points[b.global[i] as usize]
-                } else {
-                    surface.point(q.x, q.y)
-                }
-            })
-            .collect();
+        let points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
         let missed = out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance);
-        if missed.len() * 100 <= uv.len() + 200 {
-            break (uv, mesh, flips);
+        let last = attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty();
+        if last || missed.len() * 100 <= uv.len() + 200 {
+            break (uv, mesh, flips, points, missed);
         }
         local.shrink_near(&missed, 0.8);
         attempt += 1;
@@ -269,17 +261,12 @@ fn mesh_face(
     };
     let metric = &local;
     out.stats.flips = flips;
-    let point = |i: usize, q: DVec2| -> DVec3 {
-        if i < b.global.len() {
-            nodes.points[b.global[i] as usize]
-        } else {
-            surface.point(q.x, q.y)
-        }
-    };
-    let mut points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
-    // Chord error control.
+    // Chord error control, starting from the samples the packing loop already measured.
+    let mut measured = Some(missed);
     for _ in 0..opts.refine_rounds {
-        let extra = out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance);
+        let extra = measured
+            .take()
+            .unwrap_or_else(|| out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance));
         if extra.is_empty() {
             break;
         }
@@ -323,27 +310,41 @@ fn mesh_face(
     out
 }
 
+/// A face's fixed nodes and plane map (None for a face with no boundary or no metric).
+type Boundary = Option<(FaceBoundary, PlaneMap)>;
+
 /// Where an edge's chords (straight in a face's (u, v)) cross another boundary segment of
 /// the face, splits the crossing intervals of the edges at their parameter midpoints, for
-/// every face that uses them, until no face has a crossing (at most 8 rounds).
+/// every face that uses them, until no face has a crossing (at most 8 rounds). Returns the
+/// edges, their node table and every face's boundary over it, for the face stage to use.
 fn conform_edges(
     model: &Model,
     metrics: &[Option<FaceMetric>],
     mut edges: Vec<EdgeNodes>,
-) -> (Vec<EdgeNodes>, NodeTable) {
+) -> (Vec<EdgeNodes>, NodeTable, Vec<Boundary>) {
+    let boundaries = |nodes: &NodeTable| -> Vec<Boundary> {
+        (0..model.faces.len())
+            .into_par_iter()
+            .map(|f| {
+                let metric = metrics[f].as_ref()?;
+                if model.faces[f].error.is_some() {
+                    return None;
+                }
+                let b = face_boundary(model, nodes, FaceId(f as u32), Some(metric));
+                let map = plane_map(metric, &b.uv);
+                Some((b, map))
+            })
+            .collect()
+    };
     for _round in 0..8 {
         let nodes = NodeTable::new(model, &edges);
-        let mut splits: Vec<(EdgeId, usize)> = (0..model.faces.len())
-            .into_par_iter()
-            .flat_map_iter(|f| {
-                let Some(metric) = metrics[f].as_ref() else {
+        let faces = boundaries(&nodes);
+        let mut splits: Vec<(EdgeId, usize)> = faces
+            .par_iter()
+            .flat_map_iter(|fb| {
+                let Some((b, map)) = fb else {
                     return Vec::new();
                 };
-                if model.faces[f].error.is_some() {
-                    return Vec::new();
-                }
-                let b = face_boundary(model, &nodes, FaceId(f as u32), Some(metric));
-                let map = plane_map(metric, &b.uv);
                 let all: Vec<[u32; 2]> = b
                     .loop_segments
                     .iter()
@@ -358,7 +359,7 @@ fn conform_edges(
                     .flat_map(|r| r.clone().filter_map(|i| b.segment_source[i as usize]))
                     .collect();
                 out.extend(
-                    super::delaunay::crossing_segments(&b.uv, &all, &map)
+                    super::delaunay::crossing_segments(&b.uv, &all, map)
                         .into_iter()
                         .filter_map(|i| b.segment_source[i]),
                 );
@@ -366,7 +367,7 @@ fn conform_edges(
             })
             .collect();
         if splits.is_empty() {
-            return (edges, nodes);
+            return (edges, nodes, faces);
         }
         splits.sort_unstable();
         splits.dedup();
@@ -381,7 +382,8 @@ fn conform_edges(
         }
     }
     let nodes = NodeTable::new(model, &edges);
-    (edges, nodes)
+    let faces = boundaries(&nodes);
+    (edges, nodes, faces)
 }
 
 /// Meshes a model (module contract). `user` is a user metric field, if any.
@@ -417,38 +419,42 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
         .map(|e| {
             let usable: Vec<_> = uses[e]
                 .iter()
-                .filter(|(f, _)| metrics[f.index()].is_some())
-                .map(|(f, c)| EdgeUse {
-                    metric: metrics[f.index()].as_ref().unwrap(),
-                    surface: model.surface(&model.faces[f.index()]),
-                    coedge: c,
+                .filter_map(|(f, c)| {
+                    Some(EdgeUse {
+                        metric: metrics[f.index()].as_ref()?,
+                        surface: model.surface(&model.faces[f.index()]),
+                        coedge: c,
+                    })
                 })
                 .collect();
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts)
         })
         .collect();
-    let (edges, nodes) = conform_edges(model, &metrics, edges);
+    let (edges, nodes, boundaries) = conform_edges(model, &metrics, edges);
     let t2 = std::time::Instant::now();
-    let faces: Vec<FaceMesh> = (0..model.faces.len())
+    let faces: Vec<FaceMesh> = boundaries
         .into_par_iter()
-        .map(|f| {
+        .enumerate()
+        .map(|(f, boundary)| {
             // A panic here is a bug; it costs this face only, which is reported failed.
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                mesh_face(model, &nodes, FaceId(f as u32), metrics[f].as_ref(), opts)
+                mesh_face(
+                    model,
+                    &nodes,
+                    FaceId(f as u32),
+                    metrics[f].as_ref(),
+                    boundary,
+                    opts,
+                )
             }))
-            .unwrap_or_else(|p| FaceMesh {
-                face: FaceId(f as u32),
-                status: FaceStatus::Failed(format!(
-                    "internal error (a bug, please report it): {}",
-                    crate::info::panic_message(&p)
-                )),
-                uv: vec![],
-                global: vec![],
-                points: vec![],
-                triangles: vec![],
-                uv_mesh: TriMesh::default(),
-                stats: FaceStats::default(),
-                quality: Quality::default(),
+            .unwrap_or_else(|p| {
+                FaceMesh::empty(
+                    FaceId(f as u32),
+                    FaceStatus::Failed(format!(
+                        "internal error (a bug, please report it): {}",
+                        crate::info::panic_message(&p)
+                    )),
+                )
             })
         })
         .collect();

@@ -240,16 +240,12 @@ impl FaceMetric {
         opts.validate()?;
         let f = &model.faces[face.index()];
         let s = model.surface(f);
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for l in &f.loops {
-            for q in l.polygon() {
-                lo = lo.min(q);
-                hi = hi.max(q);
-            }
-        }
-        if !lo.is_finite() || !hi.is_finite() {
+        let polygons: Vec<DVec2> = f.loops.iter().flat_map(|l| l.polygon()).collect();
+        let Some((lo, hi)) =
+            crate::geom::uv_bounds(&polygons).filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
+        else {
             return Err("the face has no boundary in (u, v)".into());
-        }
+        };
         let pad = (hi - lo).max(DVec2::splat(1e-9)) * 1e-6;
         let (lo, hi) = (lo - pad, hi + pad);
         let sample = |q: DVec2| -> Result<[f64; 3], String> {

@@ -31,16 +31,9 @@ pub enum RawLoop {
 
 /// Tolerance for closure in (u, v) of a set of coedges.
 pub fn uv_tolerance(coedges: &[Coedge]) -> f64 {
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for q in coedges.iter().flat_map(|c| c.uv.iter()) {
-        lo = lo.min(*q);
-        hi = hi.max(*q);
-    }
-    let ext = if lo.x.is_finite() {
-        (hi - lo).max_element()
-    } else {
-        1.0
-    };
+    let ext = crate::geom::uv_bounds(coedges.iter().flat_map(|c| c.uv.iter()))
+        .filter(|(lo, _)| lo.x.is_finite())
+        .map_or(1.0, |(lo, hi)| (hi - lo).max_element());
     1e-5 * ext.max(1e-6)
 }
 

@@ -262,11 +262,9 @@ impl Model {
             return 0.0;
         };
         let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for q in outer.polygon() {
-            lo = lo.min(q);
-            hi = hi.max(q);
-        }
+        let Some((lo, hi)) = crate::geom::uv_bounds(&outer.polygon()) else {
+            return 0.0;
+        };
         let s = self.surface(f);
         let cell = (hi - lo) / n as f64;
         let mut area = 0.0;
