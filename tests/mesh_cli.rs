@@ -448,3 +448,70 @@ fn paper_quality_measures() {
         );
     }
 }
+
+/// `--svg DIR` writes one picture per face with one ellipse per node; `--iterations N` caps
+/// each face's relaxation; the report's per-body lines add up to the file's figures, and a
+/// body of open shells is counted in `open_bodies` without making the file "not watertight".
+#[test]
+fn svg_iterations_and_body_reports() {
+    let svg = tmp("svg-out");
+    let out = tmp("svg.obj");
+    let report = tmp("svg.report.json");
+    let o = bubblemesh(&[
+        "mesh",
+        fixture("mesh3_trimmed.json").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+        "--iterations",
+        "5",
+        "--report",
+        report.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let face = &r[0]["face_reports"][0];
+    // Up to two re-packings, each capped at 5 iterations.
+    assert!(face["iterations"].as_u64().unwrap() <= 15, "{face}");
+    let picture = std::fs::read_to_string(svg.join("mesh3_trimmed.face0.svg")).unwrap();
+    assert!(picture.starts_with("<svg"));
+    assert_eq!(
+        picture.matches("<ellipse").count() as u64,
+        face["nodes"].as_u64().unwrap(),
+        "one bubble per node"
+    );
+    for (name, open) in [("assembly.step", 0), ("open_shell.step", 1)] {
+        let out = tmp(&format!("bodies-{name}.obj"));
+        let report = tmp(&format!("bodies-{name}.json"));
+        let o = bubblemesh(&[
+            "mesh",
+            fixture(name).to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            "-q",
+        ]);
+        assert!(o.status.success());
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let r = &r[0];
+        let bodies = r["body_reports"].as_array().unwrap();
+        assert_eq!(bodies.len() as u64, r["bodies"].as_u64().unwrap(), "{name}");
+        let sum = |k: &str| bodies.iter().map(|b| b[k].as_u64().unwrap()).sum::<u64>();
+        assert_eq!(sum("triangles"), r["triangles"].as_u64().unwrap(), "{name}");
+        assert_eq!(sum("vertices"), r["vertices"].as_u64().unwrap(), "{name}");
+        assert_eq!(r["open_bodies"].as_u64().unwrap(), open, "{name}");
+        assert!(r["watertight"].as_bool().unwrap(), "{name}");
+        if open == 1 {
+            assert!(
+                r["boundary_edges"].as_u64().unwrap() > 0,
+                "an open shell has free edges"
+            );
+            assert!(!bodies[0]["closed"].as_bool().unwrap());
+        }
+    }
+}
