@@ -5,7 +5,7 @@ use crate::export::write_atomic;
 use crate::io::read_model;
 use crate::mesh::assemble::{BodyMesh, assemble};
 use crate::mesh::quality::{Quality, combine};
-use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate};
+use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate_with_progress};
 use crate::metric::UserField;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -14,14 +14,39 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
+    Glb,
+    Gltf,
     Obj,
 }
 
 impl Format {
     pub fn extension(self) -> &'static str {
         match self {
+            Format::Glb => "glb",
+            Format::Gltf => "gltf",
             Format::Obj => "obj",
         }
+    }
+
+    /// The format a name asks for: `glb`, `gltf` or `obj`.
+    pub fn from_name(name: &str) -> Option<Format> {
+        match name.to_ascii_lowercase().as_str() {
+            "glb" => Some(Format::Glb),
+            "gltf" => Some(Format::Gltf),
+            "obj" => Some(Format::Obj),
+            _ => None,
+        }
+    }
+
+    /// `-f` when given, else the output file's extension, else GLB.
+    pub fn choose(flag: Option<&str>, output: Option<&Path>) -> Result<Format, String> {
+        if let Some(f) = flag {
+            return Format::from_name(f).ok_or_else(|| format!("unknown format {f:?}"));
+        }
+        Ok(output
+            .and_then(|o| o.extension())
+            .and_then(|e| Format::from_name(&e.to_string_lossy()))
+            .unwrap_or(Format::Glb))
     }
 }
 
@@ -31,13 +56,12 @@ pub struct BatchOptions {
     pub mesh: MeshOptions,
     pub user: Option<UserField>,
     pub format: Format,
+    /// Write vertex normals (glTF NORMAL, OBJ vn).
+    pub normals: bool,
     /// Output file (one input) or directory (several); None: beside each input.
     pub output: Option<PathBuf>,
     /// Directory for per-face SVG pictures in (u, v).
     pub svg: Option<PathBuf>,
-    /// Tolerance as this fraction of each model's bounding-box diagonal (overrides
-    /// `mesh.metric.tolerance`).
-    pub relative: Option<f64>,
 }
 
 /// Seconds per stage of one file.
@@ -56,6 +80,8 @@ pub struct FaceReport {
     pub face: usize,
     pub step_id: Option<u64>,
     pub surface: String,
+    /// The chord tolerance this face was meshed to, mm.
+    pub tolerance: f64,
     #[serde(flatten)]
     pub status: FaceStatus,
     pub nodes: usize,
@@ -71,6 +97,8 @@ pub struct FaceReport {
 pub struct BodyReport {
     pub name: String,
     pub instance: Option<String>,
+    /// The chord tolerance of its faces (the largest, should they differ), mm.
+    pub tolerance: f64,
     /// Made of closed shells only.
     pub closed: bool,
     pub vertices: usize,
@@ -90,7 +118,11 @@ pub struct MeshReport {
     /// ok, degraded (some face degraded or failed) or failed (nothing written).
     pub status: String,
     pub error: Option<String>,
+    /// The chord tolerance, mm (with `--relative`, the largest of the bodies').
     pub tolerance: f64,
+    /// The `--relative` fraction, if given: each body's tolerance is this fraction of its
+    /// bounding-box diagonal.
+    pub relative: Option<f64>,
     pub bodies: usize,
     pub faces: usize,
     pub faces_degraded: usize,
@@ -106,6 +138,9 @@ pub struct MeshReport {
     pub nonmanifold_edges: usize,
     pub degenerate_triangles: usize,
     pub max_chord_error: f64,
+    /// The largest ratio of a face's sampled chord error to its tolerance: at most 1 when
+    /// every face is within its tolerance.
+    pub chord_ratio: f64,
     pub eps_t: f64,
     pub eps_g: f64,
     pub min_angle_metric_deg: f64,
@@ -122,6 +157,7 @@ impl MeshReport {
             status: "failed".into(),
             error: Some(error),
             tolerance,
+            relative: None,
             bodies: 0,
             faces: 0,
             faces_degraded: 0,
@@ -134,6 +170,7 @@ impl MeshReport {
             nonmanifold_edges: 0,
             degenerate_triangles: 0,
             max_chord_error: 0.0,
+            chord_ratio: 0.0,
             eps_t: 0.0,
             eps_g: 0.0,
             min_angle_metric_deg: 0.0,
@@ -147,7 +184,7 @@ impl MeshReport {
         match &self.error {
             Some(e) if self.status == "failed" => format!("{}: FAILED: {e}\n", self.input),
             _ => format!(
-                "{} -> {}: {} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {}, max chord {:.3e} mm (tolerance {}), eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
+                "{} -> {}: {} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {}, {}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
                 self.input,
                 self.output.as_deref().unwrap_or("-"),
                 self.bodies,
@@ -164,8 +201,16 @@ impl MeshReport {
                         self.boundary_edges, self.nonmanifold_edges
                     )
                 },
-                self.max_chord_error,
-                self.tolerance,
+                match self.relative {
+                    None => format!(
+                        "max chord {:.3e} mm (tolerance {})",
+                        self.max_chord_error, self.tolerance
+                    ),
+                    Some(f) => format!(
+                        "max chord {:.3} of tolerance ({f} of each body's size, at most {:.3e} mm)",
+                        self.chord_ratio, self.tolerance
+                    ),
+                },
                 self.eps_t,
                 self.eps_g,
                 self.seconds.read
@@ -189,8 +234,30 @@ pub fn output_path(input: &Path, opts: &BatchOptions, batch: bool) -> PathBuf {
     }
 }
 
+/// What a batch tells as it goes (called from worker threads).
+pub trait Progress: Sync {
+    /// `input` is read and has `faces` faces to mesh.
+    fn faces_started(&self, _input: &Path, _faces: usize) {}
+    /// One more face of the current file is meshed.
+    fn face_done(&self) {}
+    /// A file is done (written or failed).
+    fn file_done(&self, report: &MeshReport);
+}
+
+/// A closure over the finished files is a progress report that ignores faces.
+impl<F: Fn(&MeshReport) + Sync> Progress for F {
+    fn file_done(&self, report: &MeshReport) {
+        self(report)
+    }
+}
+
 /// Meshes one file and writes its output.
-pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport {
+pub fn mesh_file(
+    input: &Path,
+    output: &Path,
+    opts: &BatchOptions,
+    progress: &dyn Progress,
+) -> MeshReport {
     let tol = opts.mesh.metric.tolerance;
     if same_file(input, output) {
         return MeshReport::failed(
@@ -205,12 +272,16 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
         Err(e) => return MeshReport::failed(input, tol, e.to_string()),
     };
     let read = t0.elapsed().as_secs_f64();
-    let mut mesh_opts = opts.mesh.clone();
-    if let Some(frac) = opts.relative {
-        mesh_opts.metric.tolerance = frac * model.extent();
-    }
-    let tol = mesh_opts.metric.tolerance;
-    let tess = tessellate(&model, &mesh_opts, opts.user.as_ref());
+    progress.faces_started(input, model.faces.len());
+    let tess = tessellate_with_progress(&model, &opts.mesh, opts.user.as_ref(), &|| {
+        progress.face_done()
+    });
+    let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
+    let tol = if tol > 0.0 {
+        tol
+    } else {
+        opts.mesh.metric.tolerance
+    };
     let bodies = assemble(&model, &tess);
     let t1 = std::time::Instant::now();
     if let Some(dir) = &opts.svg {
@@ -218,11 +289,16 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
             return MeshReport::failed(input, tol, e);
         }
     }
-    let written = match opts.format {
-        Format::Obj => write_atomic(output, |w| {
-            crate::export::obj::write_obj(&model, &bodies, w)
-        }),
-    };
+    let written = write_atomic(output, |w| match opts.format {
+        Format::Obj => crate::export::obj::write_obj(&model, &bodies, opts.normals, w),
+        Format::Glb | Format::Gltf => {
+            let gltf = crate::export::gltf::GltfOptions {
+                binary: opts.format == Format::Glb,
+                normals: opts.normals,
+            };
+            crate::export::gltf::write_gltf(&model, &bodies, gltf, w)
+        }
+    });
     if let Err(e) = written {
         return MeshReport::failed(input, tol, e);
     }
@@ -236,6 +312,7 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
                 face: f.face.index(),
                 step_id: face.step_id,
                 surface: model.surface(face).kind().name().to_string(),
+                tolerance: tess.tolerances[f.face.index()],
                 status: f.status.clone(),
                 nodes: f.uv.len(),
                 triangles: f.triangles.len(),
@@ -281,6 +358,7 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
         .into(),
         error: (!reasons.is_empty()).then(|| reasons.join("; ")),
         tolerance: tol,
+        relative: opts.mesh.relative,
         bodies: bodies.len(),
         faces: model.faces.len(),
         faces_degraded: degraded,
@@ -297,6 +375,11 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
             .iter()
             .map(|f| f.stats.max_chord_error)
             .fold(0.0, f64::max),
+        chord_ratio: tess
+            .faces
+            .iter()
+            .map(|f| f.stats.max_chord_error / tess.tolerances[f.face.index()])
+            .fold(0.0, f64::max),
         eps_t: q.eps_t,
         eps_g: q.eps_g,
         min_angle_metric_deg: q.min_angle_metric_deg,
@@ -312,6 +395,11 @@ pub fn mesh_file(input: &Path, output: &Path, opts: &BatchOptions) -> MeshReport
             .map(|b| BodyReport {
                 name: b.name.clone(),
                 instance: b.instance.clone(),
+                tolerance: b
+                    .faces
+                    .iter()
+                    .map(|f| tess.tolerances[f.face.index()])
+                    .fold(0.0, f64::max),
                 closed: b.closed,
                 vertices: b.positions.len(),
                 triangles: b.triangles.len(),
@@ -336,27 +424,28 @@ fn same_file(a: &Path, b: &Path) -> bool {
 pub fn mesh_files(
     files: &[PathBuf],
     opts: &BatchOptions,
-    progress: impl Fn(&MeshReport) + Sync,
+    progress: &dyn Progress,
 ) -> Vec<MeshReport> {
     let batch = files.len() > 1;
     files
         .iter()
         .map(|f| {
             let out = output_path(f, opts, batch);
-            let r =
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| mesh_file(f, &out, opts)))
-                    .unwrap_or_else(|p| {
-                        MeshReport::failed(
-                            f,
-                            opts.mesh.metric.tolerance,
-                            format!(
-                                "{}: internal error (a bug, please report it): {}",
-                                f.display(),
-                                crate::info::panic_message(&p)
-                            ),
-                        )
-                    });
-            progress(&r);
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                mesh_file(f, &out, opts, progress)
+            }))
+            .unwrap_or_else(|p| {
+                MeshReport::failed(
+                    f,
+                    opts.mesh.metric.tolerance,
+                    format!(
+                        "{}: internal error (a bug, please report it): {}",
+                        f.display(),
+                        crate::info::panic_message(&p)
+                    ),
+                )
+            });
+            progress.file_done(&r);
             r
         })
         .collect()

@@ -42,16 +42,22 @@ pub enum Command {
         #[arg(required = true)]
         inputs: Vec<PathBuf>,
     },
-    /// Mesh each input and write the mesh (OBJ) with the nodes shared along edges, so each
-    /// body is watertight; print a line per file (or JSON with --report).
+    /// Mesh each input and write the mesh (GLB, glTF or OBJ) with the nodes shared along
+    /// edges, so each body is watertight; print a line per file (and JSON with --report).
     Mesh {
         /// Output file (one input) or directory (several inputs; names mirror the inputs).
         /// Default: beside each input, with the format's extension.
         #[arg(short = 'o', long)]
         output: Option<PathBuf>,
-        /// Output format.
-        #[arg(short = 'f', long, default_value = "obj", value_parser = ["obj"])]
-        format: String,
+        /// Output format (default: from the output's extension, else glb). glTF and GLB are
+        /// in metres with +Y up; OBJ in millimetres with the CAD axes.
+        #[arg(short = 'f', long, value_parser = ["glb", "gltf", "obj"])]
+        format: Option<String>,
+        /// Vertex normals: `surface` (the exact surface normals, split along face boundaries)
+        /// or `none` (glTF: one shared position set per body, so the file is
+        /// index-watertight). Default: surface for glTF/GLB, none for OBJ.
+        #[arg(long, value_parser = ["surface", "none"])]
+        normals: Option<String>,
         #[command(flatten)]
         sizing: SizingArgs,
         /// Tolerance as a fraction of each model's bounding-box diagonal (instead of -t).
@@ -101,6 +107,10 @@ pub struct SizingArgs {
     /// Largest ratio of neighbouring sizes per element.
     #[arg(long, default_value_t = 1.5)]
     pub gradation: f64,
+    /// Largest angle in radians between the normals at the ends of an element (along each
+    /// principal direction and along curves). Default: no limit.
+    #[arg(long, value_name = "RAD")]
+    pub angle: Option<f64>,
     /// What the tolerance bounds: `face` (deviation at triangle centroids) or `edge` (the
     /// paper's eq. 11: the sagitta of each edge).
     #[arg(long, default_value = "face", value_parser = ["face", "edge"])]

@@ -63,6 +63,7 @@ fn metric_options(sizing: &cli::SizingArgs) -> MetricOptions {
         max_size: sizing.max_size.unwrap_or(f64::INFINITY),
         min_size: sizing.min_size.unwrap_or(0.0),
         gradation: sizing.gradation,
+        angle: sizing.angle.unwrap_or(f64::INFINITY),
         rule: if sizing.chord_rule == "edge" {
             ChordRule::Edge
         } else {
@@ -118,6 +119,7 @@ fn main() -> ExitCode {
         cli::Command::Mesh {
             output,
             format,
+            normals,
             sizing,
             relative,
             iterations,
@@ -138,7 +140,20 @@ fn main() -> ExitCode {
                         return ExitCode::from(2);
                     }
                 };
-            let _ = format;
+            let format = match bubblemesh::batch::Format::choose(
+                format.as_deref(),
+                output.as_deref().filter(|_| files.len() == 1),
+            ) {
+                Ok(f) => f,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let normals = match normals.as_deref() {
+                Some(n) => n == "surface",
+                None => format != bubblemesh::batch::Format::Obj,
+            };
             if let Some(f) = relative {
                 if !(f > 0.0 && f < 1.0) {
                     eprintln!("error: --relative must be in (0, 1), got {f}");
@@ -152,6 +167,7 @@ fn main() -> ExitCode {
             if let Some(n) = iterations {
                 mesh.faces.max_iterations = n;
             }
+            mesh.relative = relative;
             if files.len() > 1 {
                 if let Some(dir) = &output {
                     if let Err(e) = std::fs::create_dir_all(dir) {
@@ -163,40 +179,21 @@ fn main() -> ExitCode {
             let opts = bubblemesh::batch::BatchOptions {
                 mesh,
                 user,
-                format: bubblemesh::batch::Format::Obj,
+                format,
+                normals,
                 output,
                 svg,
-                relative,
             };
-            // A bar over the files on a terminal (not with --quiet, not when piped).
+            // Bars on a terminal only (not with --quiet, not when piped): over the files of
+            // a batch, and over the faces of a large file.
             use std::io::IsTerminal as _;
-            let bar = (!quiet && std::io::stderr().is_terminal() && files.len() > 1).then(|| {
-                let b = indicatif::ProgressBar::new(files.len() as u64);
-                b.set_style(
-                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} files {elapsed}")
-                        .expect("a valid template"),
-                );
-                b
-            });
-            let reports = bubblemesh::batch::mesh_files(&files, &opts, |r| {
-                if let Some(b) = &bar {
-                    b.inc(1);
-                }
-                if !quiet {
-                    match &bar {
-                        Some(b) => b.println(r.to_text().trim_end()),
-                        None => print!("{}", r.to_text()),
-                    }
-                }
-                if r.status == "failed" {
-                    if let Some(e) = &r.error {
-                        eprintln!("error: {e}");
-                    }
-                }
-            });
-            if let Some(b) = bar {
-                b.finish_and_clear();
-            }
+            let progress = Bars::new(
+                !quiet && std::io::stderr().is_terminal(),
+                files.len(),
+                quiet,
+            );
+            let reports = bubblemesh::batch::mesh_files(&files, &opts, &progress);
+            progress.finish();
             if let Some(path) = report {
                 let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
                 if let Err(e) =
@@ -212,5 +209,82 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
+    }
+}
+
+/// The mesh command's progress: a line per finished file, and indicatif bars on a terminal.
+struct Bars {
+    multi: indicatif::MultiProgress,
+    files: Option<indicatif::ProgressBar>,
+    faces: std::sync::Mutex<Option<indicatif::ProgressBar>>,
+    terminal: bool,
+    quiet: bool,
+}
+
+impl Bars {
+    /// Files with at least this many faces get a bar of their own.
+    const LARGE_FILE_FACES: usize = 100;
+
+    fn new(terminal: bool, files: usize, quiet: bool) -> Bars {
+        let multi = indicatif::MultiProgress::new();
+        let files = (terminal && files > 1)
+            .then(|| multi.add(Self::bar(files, "{bar:40} {pos}/{len} files {elapsed}")));
+        Bars {
+            multi,
+            files,
+            faces: std::sync::Mutex::new(None),
+            terminal,
+            quiet,
+        }
+    }
+
+    fn bar(len: usize, template: &str) -> indicatif::ProgressBar {
+        let b = indicatif::ProgressBar::new(len as u64);
+        b.set_style(indicatif::ProgressStyle::with_template(template).expect("a valid template"));
+        b
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.files {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl bubblemesh::batch::Progress for Bars {
+    fn faces_started(&self, input: &std::path::Path, faces: usize) {
+        if self.terminal && faces >= Self::LARGE_FILE_FACES {
+            let name = input.file_name().unwrap_or_default().to_string_lossy();
+            let template = format!("{{bar:40}} {{pos}}/{{len}} faces of {name} {{elapsed}}");
+            let bar = self.multi.add(Self::bar(faces, &template));
+            *self.faces.lock().expect("bar lock") = Some(bar);
+        }
+    }
+
+    fn face_done(&self) {
+        if let Some(b) = &*self.faces.lock().expect("bar lock") {
+            b.inc(1);
+        }
+    }
+
+    fn file_done(&self, r: &bubblemesh::batch::MeshReport) {
+        if let Some(b) = self.faces.lock().expect("bar lock").take() {
+            b.finish_and_clear();
+            self.multi.remove(&b);
+        }
+        if let Some(b) = &self.files {
+            b.inc(1);
+        }
+        // Above the files bar while it shows, so the lines do not tear it.
+        self.multi.suspend(|| {
+            if !self.quiet {
+                print!("{}", r.to_text());
+            }
+            if r.status == "failed" {
+                if let Some(e) = &r.error {
+                    eprintln!("error: {e}");
+                }
+            }
+        });
     }
 }

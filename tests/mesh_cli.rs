@@ -9,71 +9,7 @@ mod common;
 use bubblemesh::mesh::tessellate::{FaceStatus, MeshOptions, tessellate};
 use bubblemesh::metric::MetricOptions;
 use common::*;
-use glam::DVec3;
 use std::path::{Path, PathBuf};
-
-/// An OBJ file read back: positions per file and triangles (0-based) per `o` object.
-struct Obj {
-    positions: Vec<DVec3>,
-    objects: Vec<Vec<[usize; 3]>>,
-}
-
-fn read_obj(path: &Path) -> Obj {
-    let text = std::fs::read_to_string(path).expect("OBJ written");
-    let mut obj = Obj {
-        positions: vec![],
-        objects: vec![],
-    };
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();
-                obj.positions.push(DVec3::new(v[0], v[1], v[2]));
-            }
-            Some("o") => obj.objects.push(vec![]),
-            Some("f") => {
-                let v: Vec<usize> = it.map(|x| x.parse::<usize>().unwrap() - 1).collect();
-                obj.objects.last_mut().unwrap().push([v[0], v[1], v[2]]);
-            }
-            _ => {}
-        }
-    }
-    obj
-}
-
-/// The mesh checker of these tests, independent of the library's: every directed edge once
-/// and its reverse once (closed, oriented, 2-manifold); no triangle with repeated or
-/// coincident corners or zero area. Returns (boundary, non-manifold, degenerate).
-fn check_closed(p: &[DVec3], tris: &[[usize; 3]]) -> (usize, usize, usize) {
-    let mut directed = std::collections::HashMap::new();
-    let mut degenerate = 0;
-    for t in tris {
-        let [a, b, c] = t.map(|i| p[i]);
-        if (b - a).cross(c - a).length() == 0.0 {
-            degenerate += 1;
-        }
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0usize) += 1;
-        }
-    }
-    let (mut boundary, mut nonmanifold) = (0, 0);
-    for (&(a, b), &n) in &directed {
-        let back = directed.get(&(b, a)).copied().unwrap_or(0);
-        if n > 1 || back > 1 {
-            nonmanifold += 1;
-        } else if back == 0 {
-            boundary += 1;
-        }
-    }
-    (boundary, nonmanifold, degenerate)
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bubblemesh-test-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
 
 const CLOSED: [&str; 8] = [
     "holed_plate.step",
@@ -274,12 +210,19 @@ fn nodes_lie_on_trimming_and_inside_curves() {
     }
 }
 
-/// The same input and options give byte-identical output with one thread and with two.
+/// The same input and options give byte-identical output with one thread and with two, in
+/// every format.
 #[test]
 fn output_is_identical_across_thread_counts() {
+    for ext in ["obj", "glb", "gltf"] {
+        output_is_identical_across_thread_counts_in(ext);
+    }
+}
+
+fn output_is_identical_across_thread_counts_in(ext: &str) {
     let mut outs = vec![];
     for threads in ["1", "2"] {
-        let out = tmp(&format!("det{threads}.obj"));
+        let out = tmp(&format!("det{threads}.{ext}"));
         let o = bubblemesh(&[
             "mesh",
             fixture("fillet_box.step").to_str().unwrap(),
@@ -292,7 +235,10 @@ fn output_is_identical_across_thread_counts() {
         assert!(o.status.success());
         outs.push(std::fs::read(&out).unwrap());
     }
-    assert!(outs[0] == outs[1], "outputs differ between 1 and 2 threads");
+    assert!(
+        outs[0] == outs[1],
+        "{ext} outputs differ between 1 and 2 threads"
+    );
 }
 
 /// A batch over a directory with one broken file: exit code 1, the good file's mesh written,
@@ -316,14 +262,15 @@ fn batch_survives_a_broken_file() {
     assert_eq!(o.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("broken.step"), "{stderr}");
-    assert!(out.join("good.obj").exists());
+    // A directory batch defaults to GLB.
+    assert!(out.join("good.glb").exists());
     let names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
     assert_eq!(
         names,
-        vec!["good.obj".to_string()],
+        vec!["good.glb".to_string()],
         "no partial or temporary file"
     );
 }
@@ -379,13 +326,52 @@ fn corpus_closed_solids_mesh_watertight() {
                 r["boundary_edges"], r["nonmanifold_edges"]
             ));
         }
-        let tol = r["tolerance"].as_f64().unwrap();
+        // Each body's tolerance is 1e-3 of its own size: the ratio to it is what counts.
         let chord_known = KNOWN_CHORD_OVER.iter().any(|(n, _)| *n == name);
-        if !chord_known && r["max_chord_error"].as_f64().unwrap() > tol * (1.0 + 1e-6) {
-            problems.push(format!("{name}: chord {} > {tol}", r["max_chord_error"]));
+        if !chord_known && r["chord_ratio"].as_f64().unwrap() > 1.0 + 1e-6 {
+            problems.push(format!(
+                "{name}: chord {} of the tolerance",
+                r["chord_ratio"]
+            ));
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+    // Every GLB written (all 32 files, valid B-rep or not) passes the Khronos validator, and
+    // trimesh reads each with the report's triangle count.
+    let glbs: Vec<PathBuf> = reports
+        .iter()
+        .filter_map(|r| r["output"].as_str().map(PathBuf::from))
+        .collect();
+    assert_eq!(glbs.len(), reports.len(), "a file without output");
+    if let Some(mut validator) = gltf_validator() {
+        let o = validator.args(&glbs).output().expect("node runs");
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{stdout}");
+        assert_eq!(stdout.matches(": 0 errors, 0 warnings").count(), glbs.len());
+    }
+    if let Some(mut python) = venv_python("trimesh") {
+        let o = python
+            .arg("-c")
+            .arg(
+                "import sys, trimesh\n\
+                 for f in sys.argv[1:]:\n\
+                 \x20   s = trimesh.load(f, force='scene', process=False)\n\
+                 \x20   print(sum(len(g.faces) for g in s.dump()))",
+            )
+            .args(&glbs)
+            .output()
+            .expect("python runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let counts: Vec<u64> = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| l.trim().parse().unwrap())
+            .collect();
+        let expected: Vec<u64> = reports
+            .iter()
+            .map(|r| r["triangles"].as_u64().unwrap())
+            .collect();
+        assert_eq!(counts, expected, "trimesh triangle counts");
+    }
 }
 
 /// Valid corpus files that do not mesh right yet, and why (issue 5 stays open for them).

@@ -1,6 +1,8 @@
-//! Writing meshes: OBJ (and glTF), always through a temporary file renamed into place, so a
+//! Writing meshes: glTF/GLB and OBJ, always through a temporary file renamed into place, so a
 //! failure never leaves a partial output.
 
+mod base64;
+pub mod gltf;
 pub mod obj;
 
 use std::io::Write;

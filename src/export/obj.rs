@@ -1,5 +1,6 @@
 //! Wavefront OBJ: `o` per body, `g` per face (named after its STEP id), positions welded per
-//! body (the watertight topology), millimetres, CAD axes.
+//! body (the watertight topology), millimetres, CAD axes; optionally `vn` per face vertex (the
+//! exact surface normals, so split along face boundaries) referenced as `f v//vn`.
 //!
 //! Contract: the output is a pure function of the meshes (fixed float formatting), so equal
 //! meshes give byte-identical files.
@@ -23,9 +24,15 @@ fn clean(name: &str) -> String {
 }
 
 /// Writes all bodies into one OBJ stream.
-pub fn write_obj(model: &Model, bodies: &[BodyMesh], w: &mut dyn Write) -> std::io::Result<()> {
+pub fn write_obj(
+    model: &Model,
+    bodies: &[BodyMesh],
+    normals: bool,
+    w: &mut dyn Write,
+) -> std::io::Result<()> {
     writeln!(w, "# bubblemesh {} (mm)", env!("CARGO_PKG_VERSION"))?;
     let mut offset = 1usize;
+    let mut normal_offset = 1usize;
     for (bi, b) in bodies.iter().enumerate() {
         let name = match &b.instance {
             Some(i) if *i != b.name => format!("{}:{}", b.name, i),
@@ -42,14 +49,27 @@ pub fn write_obj(model: &Model, bodies: &[BodyMesh], w: &mut dyn Write) -> std::
                 None => format!("face{}", f.face.0),
             };
             writeln!(w, "g {}", clean(&label))?;
-            for t in &b.triangles[f.triangles.clone()] {
-                writeln!(
-                    w,
-                    "f {} {} {}",
-                    t[0] as usize + offset,
-                    t[1] as usize + offset,
-                    t[2] as usize + offset
-                )?;
+            let tris = &b.triangles[f.triangles.clone()];
+            if normals {
+                for n in &f.normals {
+                    writeln!(w, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z)?;
+                }
+                let slot: std::collections::HashMap<u32, usize> = f
+                    .vertices
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &v)| (v, k + normal_offset))
+                    .collect();
+                for t in tris {
+                    let [a, b, c] = t.map(|i| (i as usize + offset, slot[&i]));
+                    writeln!(w, "f {}//{} {}//{} {}//{}", a.0, a.1, b.0, b.1, c.0, c.1)?;
+                }
+                normal_offset += f.normals.len();
+            } else {
+                for t in tris {
+                    let [a, b, c] = t.map(|i| i as usize + offset);
+                    writeln!(w, "f {a} {b} {c}")?;
+                }
             }
         }
         offset += b.positions.len();

@@ -18,6 +18,12 @@ pub struct BodyFace {
     pub face: FaceId,
     /// Range into the body's `triangles`.
     pub triangles: std::ops::Range<usize>,
+    /// The body vertices this face uses, in order of first use by its triangles.
+    pub vertices: Vec<u32>,
+    /// Unit normal of the face at each of `vertices`, out of the material: the exact surface
+    /// normal (flipped where the face's sense is against its surface's), or where the surface
+    /// has none (a pole, a cone's apex) the area-weighted mean of the face's triangles there.
+    pub normals: Vec<DVec3>,
 }
 
 /// The mesh of one placed body.
@@ -112,18 +118,25 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
     let total = next as usize;
     let mut local = vec![u32::MAX; total];
     let mut stamp = vec![u32::MAX; total];
+    let mut face_stamp = std::collections::HashSet::new();
     let mut out = Vec::with_capacity(model.bodies.len());
     for (bi, body) in model.bodies.iter().enumerate() {
         let part = &model.parts[body.part.index()];
         let mut positions = Vec::new();
         let mut triangles = Vec::new();
         let mut faces = Vec::new();
+        let linear = body.placement.matrix3;
+        let normal_map = linear.inverse().transpose();
+        let mirrored = linear.determinant() < 0.0;
         for s in &part.shells {
             for &fid in &model.shells[s.index()].faces {
                 let fm = &tess.faces[fid.index()];
                 let start = triangles.len();
+                // Face node of each of the face's vertices, in first-use order.
+                let mut used = Vec::new();
                 if !matches!(fm.status, FaceStatus::Failed(_)) {
                     let nf = fm.fixed();
+                    face_stamp.clear();
                     for t in &fm.triangles {
                         let mut tri = [0u32; 3];
                         for k in 0..3 {
@@ -139,13 +152,31 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                                 positions.push(body.placement.transform_point3(fm.points[i]));
                             }
                             tri[k] = local[g];
+                            if face_stamp.insert(local[g]) {
+                                used.push((local[g], i));
+                            }
+                        }
+                        if mirrored {
+                            tri.swap(1, 2);
                         }
                         triangles.push(tri);
                     }
                 }
+                let face = &model.faces[fid.index()];
+                let normals = face_normals(
+                    model.surface(face),
+                    face.same_sense,
+                    &fm.uv,
+                    &used,
+                    &positions,
+                    &triangles[start..],
+                    normal_map,
+                );
                 faces.push(BodyFace {
                     face: fid,
                     triangles: start..triangles.len(),
+                    vertices: used.iter().map(|&(v, _)| v).collect(),
+                    normals,
                 });
             }
         }
@@ -162,6 +193,50 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
         });
     }
     out
+}
+
+/// Vertex normals of one face (see [`BodyFace::normals`]) in body coordinates: `normal_map`
+/// takes surface normals there, `positions` are placed already. `used` lists the face's
+/// (body vertex, face node) pairs.
+fn face_normals(
+    surface: &crate::geom::Surface,
+    same_sense: bool,
+    uv: &[glam::DVec2],
+    used: &[(u32, usize)],
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    normal_map: glam::DMat3,
+) -> Vec<DVec3> {
+    let sign = if same_sense { 1.0 } else { -1.0 };
+    let mut normals: Vec<Option<DVec3>> = used
+        .iter()
+        .map(|&(_, i)| {
+            let d = surface.derivs(uv[i].x, uv[i].y);
+            let n = d.su.cross(d.sv);
+            (n.length() > 1e-8 * d.su.length() * d.sv.length() && n.is_finite())
+                .then(|| (normal_map * (sign * n)).normalize())
+        })
+        .collect();
+    if normals.iter().any(Option::is_none) {
+        // Where the surface has no normal, the mean of the incident triangles' (the face's
+        // triangles are already oriented out of the material).
+        let slot: std::collections::HashMap<u32, usize> =
+            used.iter().enumerate().map(|(k, &(v, _))| (v, k)).collect();
+        let mut sum = vec![DVec3::ZERO; used.len()];
+        for t in triangles {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            for i in t {
+                sum[slot[i]] += n;
+            }
+        }
+        for (n, s) in normals.iter_mut().zip(sum) {
+            if n.is_none() {
+                *n = Some(s.normalize_or(DVec3::Z));
+            }
+        }
+    }
+    normals.into_iter().map(|n| n.unwrap_or(DVec3::Z)).collect()
 }
 
 #[cfg(test)]

@@ -48,6 +48,8 @@ pub struct EdgePacking {
     /// Chord tolerance (mm) that also bounds the spacing by the curve's own curvature
     /// (eq. 11); 0 leaves the faces' metrics alone. Default: 0.
     pub chord: f64,
+    /// Largest angle (radians) the curve's tangent turns over one element. Default: infinity.
+    pub angle: f64,
 }
 
 impl EdgePacking {
@@ -56,6 +58,7 @@ impl EdgePacking {
         tolerance: 1e-3,
         damping: 0.7,
         chord: 0.0,
+        angle: f64::INFINITY,
     };
 }
 
@@ -143,7 +146,7 @@ pub struct EdgeField {
 }
 
 impl EdgeField {
-    pub fn new(curve: &Curve, uses: &[EdgeUse], chord: f64, ts: &[f64]) -> EdgeField {
+    pub fn new(curve: &Curve, uses: &[EdgeUse], chord: f64, angle: f64, ts: &[f64]) -> EdgeField {
         let mut m = Vec::with_capacity(ts.len());
         let mut curve_r = Vec::with_capacity(ts.len());
         let mut fallback = Vec::with_capacity(ts.len());
@@ -172,17 +175,20 @@ impl EdgeField {
             let [_, d1, d2] = curve.eval2(t);
             let speed = d1.length();
             let mut r = f64::INFINITY;
-            if chord > 0.0 && speed > 0.0 {
+            if speed > 0.0 {
                 // The curve's own bend (eq. 11 with its radius of curvature): a trimming
                 // curve on a plane is curved where the plane's metric is not.
                 let kappa = d1.cross(d2).length() / (speed * speed * speed);
                 if kappa > 0.0 {
                     let rho = 1.0 / kappa;
-                    r = if rho > chord {
-                        (2.0 * chord * rho - chord * chord).sqrt()
-                    } else {
-                        rho
-                    };
+                    if chord > 0.0 {
+                        r = if rho > chord {
+                            (2.0 * chord * rho - chord * chord).sqrt()
+                        } else {
+                            rho
+                        };
+                    }
+                    r = r.min(0.4 * crate::metric::sizing::angle_size(rho, angle));
                 }
             }
             curve_r.push(r);
@@ -240,7 +246,7 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
     let ts: Vec<f64> = (0..=n)
         .map(|i| t0 + (t1 - t0) * i as f64 / n as f64)
         .collect();
-    let field = EdgeField::new(curve, uses, chord, &ts);
+    let field = EdgeField::new(curve, uses, chord, opts.angle, &ts);
     let mut s = vec![0.0; ts.len()];
     for i in 1..ts.len() {
         let (a, b) = (curve.point(ts[i - 1]), curve.point(ts[i]));
@@ -582,7 +588,7 @@ mod tests {
             b,
         ];
         let ts: Vec<f64> = (0..=64).map(|i| a + (b - a) * i as f64 / 64.0).collect();
-        let field = EdgeField::new(curve, &uses, 0.0, &ts);
+        let field = EdgeField::new(curve, &uses, 0.0, f64::INFINITY, &ts);
         let iters = relax(curve, &field, &mut t, &EdgePacking::DEFAULT);
         let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]) / (b - a)).collect();
         // The outer gaps exceed the force's reach only if L / (k+1) > 1.5 l0; else all equal.

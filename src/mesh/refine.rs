@@ -53,12 +53,15 @@ fn deviation(surface: &Surface, p: DVec3, hint: DVec2) -> f64 {
 
 /// The (u, v) where nodes should be inserted (module contract): the centroid of each triangle
 /// and the midpoint of each interior edge whose mesh point lies farther than `tolerance` from
-/// the surface (the same measure as [`chord_error`], so refinement ends within it).
+/// the surface (the same measure as [`chord_error`], so refinement ends within it), and the
+/// midpoint of each interior edge longer than the tolerance whose end normals differ by more
+/// than `angle` radians.
 pub fn out_of_tolerance(
     mesh: &TriMesh,
     points: &[DVec3],
     surface: &Surface,
     tolerance: f64,
+    angle: f64,
 ) -> Vec<DVec2> {
     let mut out = Vec::new();
     // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
@@ -107,8 +110,17 @@ pub fn out_of_tolerance(
             let (i, j) = mesh.edge(t, k);
             let (i, j) = (i as usize, j as usize);
             let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
-            if points[i].distance(points[j]) >= 0.05 * tolerance
-                && deviation(surface, (points[i] + points[j]) * 0.5, um) > tolerance
+            let length = points[i].distance(points[j]);
+            let turns = || {
+                let (ni, nj) = (
+                    surface.normal(mesh.uv[i].x, mesh.uv[i].y),
+                    surface.normal(mesh.uv[j].x, mesh.uv[j].y),
+                );
+                ni.angle_between(nj) > angle
+            };
+            if (length >= 0.05 * tolerance
+                && deviation(surface, (points[i] + points[j]) * 0.5, um) > tolerance)
+                || (angle < std::f64::consts::PI && length > tolerance && turns())
             {
                 push(um, &[points[i], points[j]], &mut out);
             }

@@ -27,6 +27,10 @@ pub struct MeshOptions {
     pub faces: FacePacking,
     /// Rounds of chord-error refinement per face. Default: 12.
     pub refine_rounds: usize,
+    /// When set, each face's chord tolerance (and the default largest size) is this fraction
+    /// of its part's bounding-box diagonal instead of `metric.tolerance`, so a bolt in a large
+    /// assembly is meshed as finely, for its size, as the frame. Default: None.
+    pub relative: Option<f64>,
 }
 
 impl MeshOptions {
@@ -35,6 +39,7 @@ impl MeshOptions {
         edges: EdgePacking::DEFAULT,
         faces: FacePacking::DEFAULT,
         refine_rounds: 12,
+        relative: None,
     };
 
     /// The defaults with chord tolerance `tolerance` (mm).
@@ -128,6 +133,8 @@ pub struct Tessellation {
     pub faces: Vec<FaceMesh>,
     /// Per face: the metric (None where it could not be built; the face then failed).
     pub metrics: Vec<Option<FaceMetric>>,
+    /// Per face: the chord tolerance it was meshed to, mm.
+    pub tolerances: Vec<f64>,
     /// Seconds spent: metric, edges, faces.
     pub seconds: [f64; 3],
 }
@@ -250,7 +257,13 @@ fn mesh_face(
             }
         };
         let points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
-        let missed = out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance);
+        let missed = out_of_tolerance(
+            &mesh,
+            &points,
+            surface,
+            opts.metric.tolerance,
+            opts.metric.angle,
+        );
         let last = attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty();
         if last || missed.len() * 100 <= uv.len() + 200 {
             break (uv, mesh, flips, points, missed);
@@ -264,9 +277,15 @@ fn mesh_face(
     // Chord error control, starting from the samples the packing loop already measured.
     let mut measured = Some(missed);
     for _ in 0..opts.refine_rounds {
-        let extra = measured
-            .take()
-            .unwrap_or_else(|| out_of_tolerance(&mesh, &points, surface, opts.metric.tolerance));
+        let extra = measured.take().unwrap_or_else(|| {
+            out_of_tolerance(
+                &mesh,
+                &points,
+                surface,
+                opts.metric.tolerance,
+                opts.metric.angle,
+            )
+        });
         if extra.is_empty() {
             break;
         }
@@ -388,8 +407,31 @@ fn conform_edges(
 
 /// Meshes a model (module contract). `user` is a user metric field, if any.
 pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -> Tessellation {
+    tessellate_with_progress(model, opts, user, &|| {})
+}
+
+/// [`tessellate`], calling `face_done` as each face is meshed (from the worker threads).
+pub fn tessellate_with_progress(
+    model: &Model,
+    opts: &MeshOptions,
+    user: Option<&UserField>,
+    face_done: &(dyn Fn() + Sync),
+) -> Tessellation {
     let t0 = std::time::Instant::now();
-    let bounds = opts.metric.bounds(model.extent());
+    // Each face's options: the same for all, or scaled to its part's size.
+    let face_opts: Vec<MeshOptions> = match opts.relative {
+        None => vec![opts.clone(); model.faces.len()],
+        Some(frac) => model
+            .face_extents()
+            .into_iter()
+            .map(|size| {
+                let mut o = opts.clone();
+                o.metric.tolerance = frac * size;
+                o
+            })
+            .collect(),
+    };
+    let extent = model.extent();
     let metrics: Vec<Option<FaceMetric>> = (0..model.faces.len())
         .into_par_iter()
         .map(|f| {
@@ -397,11 +439,16 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
             if face.error.is_some() {
                 return None;
             }
+            let o = &face_opts[f].metric;
+            let bounds = o.bounds(match opts.relative {
+                Some(frac) => o.tolerance / frac,
+                None => extent,
+            });
             let face_user = face.metric.as_ref().and_then(|v| UserField::parse(v).ok());
             FaceMetric::new(
                 model,
                 FaceId(f as u32),
-                &opts.metric,
+                o,
                 bounds,
                 face_user.as_ref().or(user),
             )
@@ -410,10 +457,6 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
         .collect();
     let t1 = std::time::Instant::now();
     let uses = edge_uses(model);
-    let edge_opts = EdgePacking {
-        chord: opts.metric.tolerance,
-        ..opts.edges
-    };
     let edges: Vec<EdgeNodes> = (0..model.edges.len())
         .into_par_iter()
         .map(|e| {
@@ -427,6 +470,21 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
                     })
                 })
                 .collect();
+            // The finest tolerance of the edge's faces.
+            let chord = uses[e]
+                .iter()
+                .map(|(f, _)| face_opts[f.index()].metric.tolerance)
+                .fold(f64::INFINITY, f64::min);
+            let chord = if chord.is_finite() {
+                chord
+            } else {
+                opts.metric.tolerance
+            };
+            let edge_opts = EdgePacking {
+                chord,
+                angle: opts.metric.angle,
+                ..opts.edges
+            };
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts)
         })
         .collect();
@@ -437,14 +495,14 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
         .enumerate()
         .map(|(f, boundary)| {
             // A panic here is a bug; it costs this face only, which is reported failed.
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 mesh_face(
                     model,
                     &nodes,
                     FaceId(f as u32),
                     metrics[f].as_ref(),
                     boundary,
-                    opts,
+                    &face_opts[f],
                 )
             }))
             .unwrap_or_else(|p| {
@@ -455,7 +513,9 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
                         crate::info::panic_message(&p)
                     )),
                 )
-            })
+            });
+            face_done();
+            mesh
         })
         .collect();
     let t3 = std::time::Instant::now();
@@ -464,6 +524,7 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
         edges,
         faces,
         metrics,
+        tolerances: face_opts.iter().map(|o| o.metric.tolerance).collect(),
         seconds: [
             (t1 - t0).as_secs_f64(),
             (t2 - t1).as_secs_f64(),

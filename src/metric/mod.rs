@@ -52,6 +52,10 @@ pub struct MetricOptions {
     pub rule: ChordRule,
     /// Largest ratio of neighbouring sizes per element length. Default: 1.5.
     pub gradation: f64,
+    /// Largest angle (radians) between the normals at the two ends of an element, along each
+    /// principal direction and along curves. Default: infinity (only the chord tolerance
+    /// sizes the mesh).
+    pub angle: f64,
 }
 
 impl MetricOptions {
@@ -62,6 +66,7 @@ impl MetricOptions {
         kind: MetricKind::Curvature,
         rule: ChordRule::Face,
         gradation: 1.5,
+        angle: f64::INFINITY,
     };
 
     pub fn validate(&self) -> Result<(), String> {
@@ -82,6 +87,9 @@ impl MetricOptions {
         }
         if !(self.gradation > 1.0) {
             return Err(format!("gradation must exceed 1, not {}", self.gradation));
+        }
+        if !(self.angle > 0.0) {
+            return Err(format!("angle must be positive, not {}", self.angle));
         }
         Ok(())
     }
@@ -145,8 +153,13 @@ fn raw_tangent(
     let (d_min, d_max) = bounds;
     let Some(field) = user else {
         let c = curvature::principal(s, uv.x, uv.y);
-        let size =
-            |k: f64| sizing::chord_size(1.0 / k.abs(), opts.tolerance, opts.rule, d_min, d_max);
+        let size = |k: f64| {
+            let rho = 1.0 / k.abs();
+            let d = sizing::chord_size(rho, opts.tolerance, opts.rule, d_min, d_max);
+            // Packed edges spread to about 1.25 diameters; 0.8 of the angle's chord keeps
+            // most within it, and refinement splits the rest.
+            d.min(0.8 * sizing::angle_size(rho, opts.angle)).max(d_min)
+        };
         // d along the direction of each principal curvature comes from that curvature.
         let (da, db) = (size(c.k[0]), size(c.k[1]));
         return Ok(match opts.kind {

@@ -43,6 +43,16 @@ pub fn chord_size(rho: f64, e: f64, rule: ChordRule, d_min: f64, d_max: f64) -> 
     d.max(d_min).min(d_max)
 }
 
+/// The longest chord whose end normals differ by at most `angle` (radians) on a circle of
+/// radius rho: d = 2 rho sin(angle / 2). Infinite when the angle is not limited (infinite or
+/// at least pi) or the circle is flat.
+pub fn angle_size(rho: f64, angle: f64) -> f64 {
+    if !(angle < std::f64::consts::PI) || !rho.is_finite() {
+        return f64::INFINITY;
+    }
+    2.0 * rho.abs() * (0.5 * angle.max(0.0)).sin()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,6 +81,16 @@ mod tests {
         let r = d / 3f64.sqrt();
         let dev = rho - (rho * rho - r * r).sqrt();
         assert!(dev <= e * (1.0 + 1e-9) && dev > 0.99 * e, "{dev} vs {e}");
+    }
+
+    /// A chord of the angle size on a circle turns the normal by exactly that angle.
+    #[test]
+    fn angle_size_turns_the_normal_by_the_angle() {
+        let (rho, angle) = (7.0, 0.3);
+        let d = angle_size(rho, angle);
+        assert!((2.0 * (0.5 * d / rho).asin() - angle).abs() < 1e-12);
+        assert_eq!(angle_size(rho, f64::INFINITY), f64::INFINITY);
+        assert_eq!(angle_size(f64::INFINITY, 0.1), f64::INFINITY);
     }
 
     #[test]

@@ -290,14 +290,53 @@ impl Model {
     /// Diagonal of the bounding box of the geometry itself, mm: vertices and every loop's
     /// samples mapped to 3D (a full torus has one vertex but a size). Part coordinates.
     pub fn extent(&self) -> f64 {
-        let samples = self.faces.iter().flat_map(|f| {
+        let faces = self.faces.iter().collect::<Vec<_>>();
+        crate::geom::bbox_diagonal(
+            self.vertices
+                .iter()
+                .map(|v| v.point)
+                .chain(self.face_samples(&faces)),
+        )
+    }
+
+    /// Points along every loop of `faces` (every fourth sample), in part coordinates.
+    fn face_samples<'a>(&'a self, faces: &'a [&'a Face]) -> impl Iterator<Item = DVec3> + 'a {
+        faces.iter().flat_map(|f| {
             let s = &self.surfaces[f.surface.index()];
             f.loops
                 .iter()
                 .flat_map(|l| &l.coedges)
                 .flat_map(move |c| c.uv.iter().step_by(4).map(move |q| s.point(q.x, q.y)))
-        });
-        crate::geom::bbox_diagonal(self.vertices.iter().map(|v| v.point).chain(samples))
+        })
+    }
+
+    /// Per face, the diagonal of the bounding box of its part's geometry (the part's faces'
+    /// loops), mm: what a tolerance relative to each body's size is relative to (a placement
+    /// is rigid, so every instance of a part has its size). Faces in no placed part:
+    /// `extent()`.
+    pub fn face_extents(&self) -> Vec<f64> {
+        let mut out = vec![f64::NAN; self.faces.len()];
+        let mut placed: Vec<PartId> = self.bodies.iter().map(|b| b.part).collect();
+        placed.sort_unstable_by_key(|p| p.0);
+        placed.dedup();
+        for &part in &placed {
+            let ids: Vec<FaceId> = self.part_faces(part).collect();
+            let faces: Vec<&Face> = ids.iter().map(|f| &self.faces[f.index()]).collect();
+            let size = crate::geom::bbox_diagonal(self.face_samples(&faces));
+            for f in ids {
+                let o = &mut out[f.index()];
+                *o = if o.is_nan() { size } else { o.min(size) };
+            }
+        }
+        if out.iter().any(|x| !(*x > 0.0)) {
+            let whole = self.extent();
+            for o in &mut out {
+                if !(*o > 0.0) {
+                    *o = whole;
+                }
+            }
+        }
+        out
     }
 
     /// The model's invariants. Returns every violation found (empty when valid):

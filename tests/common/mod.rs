@@ -1,6 +1,7 @@
 //! Helpers shared by the end-to-end tests: run the real binary, read manifests.
 #![allow(dead_code)]
 
+use glam::DVec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -71,3 +72,166 @@ pub const SURFACE_KINDS: [&str; 9] = [
     "extrusion",
     "offset",
 ];
+
+/// An OBJ file read back: positions per file and triangles (0-based) per `o` object.
+pub struct Obj {
+    pub positions: Vec<DVec3>,
+    pub objects: Vec<Vec<[usize; 3]>>,
+}
+
+pub fn read_obj(path: &Path) -> Obj {
+    let text = std::fs::read_to_string(path).expect("OBJ written");
+    let mut obj = Obj {
+        positions: vec![],
+        objects: vec![],
+    };
+    for line in text.lines() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();
+                obj.positions.push(DVec3::new(v[0], v[1], v[2]));
+            }
+            Some("o") => obj.objects.push(vec![]),
+            Some("f") => {
+                // `f v`, `f v//vn` or `f v/vt/vn`: the position index comes first.
+                let v: Vec<usize> = it
+                    .map(|x| x.split('/').next().unwrap().parse::<usize>().unwrap() - 1)
+                    .collect();
+                obj.objects.last_mut().unwrap().push([v[0], v[1], v[2]]);
+            }
+            _ => {}
+        }
+    }
+    obj
+}
+
+/// The mesh checker of these tests, independent of the library's: every directed edge once
+/// and its reverse once (closed, oriented, 2-manifold); no triangle with repeated or
+/// coincident corners or zero area. Returns (boundary, non-manifold, degenerate).
+pub fn check_closed(p: &[DVec3], tris: &[[usize; 3]]) -> (usize, usize, usize) {
+    let mut directed = std::collections::HashMap::new();
+    let mut degenerate = 0;
+    for t in tris {
+        let [a, b, c] = t.map(|i| p[i]);
+        if (b - a).cross(c - a).length() == 0.0 {
+            degenerate += 1;
+        }
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0usize) += 1;
+        }
+    }
+    let (mut boundary, mut nonmanifold) = (0, 0);
+    for (&(a, b), &n) in &directed {
+        let back = directed.get(&(b, a)).copied().unwrap_or(0);
+        if n > 1 || back > 1 {
+            nonmanifold += 1;
+        } else if back == 0 {
+            boundary += 1;
+        }
+    }
+    (boundary, nonmanifold, degenerate)
+}
+
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bubblemesh-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// A GLB file read back with no glTF library: its JSON document and binary chunk.
+pub fn read_glb(path: &Path) -> (serde_json::Value, Vec<u8>) {
+    let bytes = std::fs::read(path).expect("GLB written");
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[0..4], b"glTF", "{}: GLB magic", path.display());
+    assert_eq!(word(4), 2, "GLB version");
+    assert_eq!(word(8), bytes.len(), "GLB length field");
+    let json_len = word(12);
+    assert_eq!(&bytes[16..20], b"JSON");
+    let doc = serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON chunk");
+    let mut bin = vec![];
+    let at = 20 + json_len;
+    if at < bytes.len() {
+        assert_eq!(&bytes[at + 4..at + 8], b"BIN\0");
+        bin = bytes[at + 8..at + 8 + word(at)].to_vec();
+    }
+    (doc, bin)
+}
+
+/// The bytes of accessor `index` (tightly packed elements of `size` bytes each).
+fn accessor_bytes<'a>(
+    doc: &serde_json::Value,
+    bin: &'a [u8],
+    index: usize,
+    size: usize,
+) -> Vec<&'a [u8]> {
+    let a = &doc["accessors"][index];
+    let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let start = v["byteOffset"].as_u64().unwrap_or(0) as usize
+        + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let stride = v["byteStride"].as_u64().map(|s| s as usize).unwrap_or(size);
+    (0..a["count"].as_u64().unwrap() as usize)
+        .map(|k| &bin[start + k * stride..start + k * stride + size])
+        .collect()
+}
+
+/// A VEC3 float accessor's values.
+pub fn accessor_vec3(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<DVec3> {
+    assert_eq!(doc["accessors"][index]["componentType"], 5126);
+    assert_eq!(doc["accessors"][index]["type"], "VEC3");
+    accessor_bytes(doc, bin, index, 12)
+        .into_iter()
+        .map(|b| {
+            let f = |k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap()) as f64;
+            DVec3::new(f(0), f(1), f(2))
+        })
+        .collect()
+}
+
+/// An unsigned-int SCALAR accessor's values.
+pub fn accessor_u32(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<usize> {
+    assert_eq!(doc["accessors"][index]["componentType"], 5125);
+    accessor_bytes(doc, bin, index, 4)
+        .into_iter()
+        .map(|b| u32::from_le_bytes(b.try_into().unwrap()) as usize)
+        .collect()
+}
+
+/// The Khronos glTF-Validator runner (`scripts/gltf/validate.mjs`) when its npm package is
+/// installed; None otherwise, which fails the calling test when BUBBLEMESH_REQUIRE_TOOLS is set
+/// (as `.ci/run` does), so CI cannot skip it silently.
+pub fn gltf_validator() -> Option<Command> {
+    let dir = root().join("scripts/gltf");
+    if dir.join("node_modules/gltf-validator").exists() {
+        let mut c = Command::new("node");
+        c.arg(dir.join("validate.mjs"));
+        return Some(c);
+    }
+    require_tools("gltf-validator (npm ci --prefix scripts/gltf)");
+    None
+}
+
+/// The project's Python (scripts/setup-python.sh) when it has `module`; None as for
+/// [`gltf_validator`].
+pub fn venv_python(module: &str) -> Option<Command> {
+    let py = root().join(".venv/bin/python");
+    let ok = py.exists()
+        && Command::new(&py)
+            .args(["-c", &format!("import {module}")])
+            .output()
+            .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(Command::new(py));
+    }
+    require_tools(&format!(
+        "Python module {module} (bash scripts/setup-python.sh)"
+    ));
+    None
+}
+
+fn require_tools(what: &str) {
+    if std::env::var_os("BUBBLEMESH_REQUIRE_TOOLS").is_some() {
+        panic!("{what} is required (BUBBLEMESH_REQUIRE_TOOLS is set) but not installed");
+    }
+    eprintln!("skipped: {what} not installed");
+}

@@ -1,0 +1,387 @@
+//! glTF 2.0, as JSON with an embedded buffer (.gltf) or binary (.glb), the document built
+//! with gltf-json.
+//!
+//! Contract (what the glTF spec and its viewers expect of CAD exports, as OpenCASCADE's
+//! RWGltf writer and build123d do it):
+//! - one node per placed body, named after its STEP product (and instance), in one scene;
+//! - one mesh per body, one primitive per B-rep face; glTF primitives have no name, so each
+//!   carries `extras: {"face": index, "step_id": id}` for picking faces;
+//! - positions in metres with +Y up: CAD (x, y, z) in mm becomes (x, z, -y) / 1000;
+//! - POSITION accessors with exact min/max; unit NORMALs (the exact surface normals, so split
+//!   along every face boundary and smooth within a face) unless `normals` is off; with normals
+//!   off all primitives of a body index one shared POSITION accessor, so the file itself is
+//!   index-watertight;
+//! - one material per distinct STEP face colour (sRGB converted to linear), a neutral grey for
+//!   faces without one; double-sided only for open bodies;
+//! - output is a pure function of the meshes, so equal meshes give byte-identical files.
+
+use crate::mesh::assemble::BodyMesh;
+use crate::model::Model;
+use glam::DVec3;
+use gltf_json as json;
+use json::validation::{Checked::Valid, USize64};
+use std::collections::BTreeMap;
+use std::io::Write;
+
+/// What to write.
+#[derive(Debug, Clone, Copy)]
+pub struct GltfOptions {
+    /// GLB (binary) instead of .gltf (JSON with the buffer as a data URI).
+    pub binary: bool,
+    /// Write NORMAL attributes (one vertex set per face) or not (one shared vertex set per body).
+    pub normals: bool,
+}
+
+/// CAD millimetres, +Z up -> glTF metres, +Y up.
+fn to_gltf(p: DVec3) -> [f32; 3] {
+    [
+        (p.x * 1e-3) as f32,
+        (p.z * 1e-3) as f32,
+        (-p.y * 1e-3) as f32,
+    ]
+}
+
+fn normal_to_gltf(n: DVec3) -> [f32; 3] {
+    let n = DVec3::new(n.x, n.z, -n.y).normalize_or(DVec3::Y);
+    [n.x as f32, n.y as f32, n.z as f32]
+}
+
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The binary buffer and its views: one for vertex attributes (stride 12: every attribute is
+/// a VEC3 of f32), one for indices.
+#[derive(Default)]
+struct Buffers {
+    vertex: Vec<u8>,
+    index: Vec<u8>,
+}
+
+struct Document {
+    root: json::Root,
+    buffers: Buffers,
+    /// Accessors, to be given their view once the two views' places are known.
+    vertex_accessors: Vec<json::Index<json::Accessor>>,
+    index_accessors: Vec<json::Index<json::Accessor>>,
+}
+
+impl Document {
+    fn vec3s(&mut self, values: &[[f32; 3]], with_bounds: bool) -> json::Index<json::Accessor> {
+        let offset = self.buffers.vertex.len();
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for v in values {
+            for k in 0..3 {
+                self.buffers.vertex.extend_from_slice(&v[k].to_le_bytes());
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        let bound = |b: [f32; 3]| serde_json::json!([b[0] as f64, b[1] as f64, b[2] as f64]);
+        let a = self.root.push(json::Accessor {
+            buffer_view: None,
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(values.len()),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
+            extensions: None,
+            extras: None,
+            type_: Valid(json::accessor::Type::Vec3),
+            min: with_bounds.then(|| bound(lo)),
+            max: with_bounds.then(|| bound(hi)),
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        self.vertex_accessors.push(a);
+        a
+    }
+
+    fn indices(&mut self, triangles: &[[u32; 3]]) -> json::Index<json::Accessor> {
+        let offset = self.buffers.index.len();
+        for t in triangles {
+            for i in t {
+                self.buffers.index.extend_from_slice(&i.to_le_bytes());
+            }
+        }
+        let a = self.root.push(json::Accessor {
+            buffer_view: None,
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(triangles.len() * 3),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::U32,
+            )),
+            extensions: None,
+            extras: None,
+            type_: Valid(json::accessor::Type::Scalar),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        self.index_accessors.push(a);
+        a
+    }
+}
+
+/// Builds the glTF document and its binary buffer (module contract).
+fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, Vec<u8>) {
+    let mut doc = Document {
+        root: json::Root {
+            asset: json::Asset {
+                generator: Some(format!("bubblemesh {}", env!("CARGO_PKG_VERSION"))),
+                version: "2.0".into(),
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+        buffers: Buffers::default(),
+        vertex_accessors: vec![],
+        index_accessors: vec![],
+    };
+    // Materials in order of first use, keyed by colour bits and sidedness.
+    let mut materials: BTreeMap<([u32; 4], bool), json::Index<json::Material>> = BTreeMap::new();
+    let mut nodes = Vec::with_capacity(bodies.len());
+    for body in bodies {
+        let name = match &body.instance {
+            Some(i) if *i != body.name => format!("{}:{}", body.name, i),
+            _ => body.name.clone(),
+        };
+        let shared = (!opts.normals && !body.triangles.is_empty()).then(|| {
+            let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| to_gltf(p)).collect();
+            doc.vec3s(&p, true)
+        });
+        let mut primitives = Vec::new();
+        for f in &body.faces {
+            let tris = &body.triangles[f.triangles.clone()];
+            if tris.is_empty() {
+                continue;
+            }
+            let face = &model.faces[f.face.index()];
+            let mut attributes = BTreeMap::new();
+            let indices = match shared {
+                Some(p) => {
+                    attributes.insert(Valid(json::mesh::Semantic::Positions), p);
+                    doc.indices(tris)
+                }
+                None => {
+                    // The face's own vertex set, numbered in first-use order.
+                    let slot: std::collections::HashMap<u32, u32> = f
+                        .vertices
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &v)| (v, k as u32))
+                        .collect();
+                    let p: Vec<[f32; 3]> = f
+                        .vertices
+                        .iter()
+                        .map(|&v| to_gltf(body.positions[v as usize]))
+                        .collect();
+                    let n: Vec<[f32; 3]> = f.normals.iter().map(|&n| normal_to_gltf(n)).collect();
+                    let pa = doc.vec3s(&p, true);
+                    let na = doc.vec3s(&n, false);
+                    attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
+                    attributes.insert(Valid(json::mesh::Semantic::Normals), na);
+                    let local: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|i| slot[&i])).collect();
+                    doc.indices(&local)
+                }
+            };
+            let rgba = face.color.unwrap_or([0.8, 0.8, 0.8, 1.0]);
+            let key = (rgba.map(f32::to_bits), !body.closed);
+            let material = match materials.get(&key) {
+                Some(&m) => m,
+                None => {
+                    let opaque = rgba[3] >= 1.0;
+                    let m = doc.root.push(json::Material {
+                        name: Some(match face.color {
+                            Some(c) => {
+                                format!("rgba({:.3}, {:.3}, {:.3}, {:.3})", c[0], c[1], c[2], c[3])
+                            }
+                            None => "default".into(),
+                        }),
+                        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                            base_color_factor: json::material::PbrBaseColorFactor([
+                                srgb_to_linear(rgba[0]),
+                                srgb_to_linear(rgba[1]),
+                                srgb_to_linear(rgba[2]),
+                                rgba[3].clamp(0.0, 1.0),
+                            ]),
+                            metallic_factor: json::material::StrengthFactor(0.0),
+                            roughness_factor: json::material::StrengthFactor(0.5),
+                            ..Default::default()
+                        },
+                        alpha_mode: Valid(if opaque {
+                            json::material::AlphaMode::Opaque
+                        } else {
+                            json::material::AlphaMode::Blend
+                        }),
+                        double_sided: !body.closed,
+                        ..Default::default()
+                    });
+                    materials.insert(key, m);
+                    m
+                }
+            };
+            let extras = match face.step_id {
+                Some(id) => format!("{{\"face\":{},\"step_id\":{id}}}", f.face.index()),
+                None => format!("{{\"face\":{}}}", f.face.index()),
+            };
+            primitives.push(json::mesh::Primitive {
+                attributes,
+                extensions: None,
+                extras: Some(
+                    serde_json::value::RawValue::from_string(extras).expect("valid JSON extras"),
+                ),
+                indices: Some(indices),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            });
+        }
+        let mesh = (!primitives.is_empty()).then(|| {
+            doc.root.push(json::Mesh {
+                extensions: None,
+                extras: None,
+                name: Some(name.clone()),
+                primitives,
+                weights: None,
+            })
+        });
+        nodes.push(doc.root.push(json::Node {
+            mesh,
+            name: Some(name),
+            ..Default::default()
+        }));
+    }
+    let scene = doc.root.push(json::Scene {
+        extensions: None,
+        extras: None,
+        name: Some(model.provenance.originating_system.clone()).filter(|s| !s.is_empty()),
+        nodes,
+    });
+    doc.root.scene = Some(scene);
+    // One buffer: vertex data, then indices (both multiples of 4 bytes long).
+    let Buffers { vertex, index } = doc.buffers;
+    let mut bin = vertex;
+    let vertex_len = bin.len();
+    bin.extend_from_slice(&index);
+    if !bin.is_empty() {
+        let buffer = doc.root.push(json::Buffer {
+            byte_length: USize64::from(bin.len()),
+            name: None,
+            uri: (!opts.binary).then(|| {
+                format!(
+                    "data:application/octet-stream;base64,{}",
+                    super::base64::encode(&bin)
+                )
+            }),
+            extensions: None,
+            extras: None,
+        });
+        let mut view = |offset: usize, len: usize, stride, target| {
+            doc.root.push(json::buffer::View {
+                buffer,
+                byte_length: USize64::from(len),
+                byte_offset: Some(USize64::from(offset)),
+                byte_stride: stride,
+                name: None,
+                target: Some(Valid(target)),
+                extensions: None,
+                extras: None,
+            })
+        };
+        let vertex_view = (vertex_len > 0).then(|| {
+            view(
+                0,
+                vertex_len,
+                Some(json::buffer::Stride(12)),
+                json::buffer::Target::ArrayBuffer,
+            )
+        });
+        let index_view = view(
+            vertex_len,
+            index.len(),
+            None,
+            json::buffer::Target::ElementArrayBuffer,
+        );
+        for a in doc.vertex_accessors {
+            doc.root.accessors[a.value()].buffer_view = vertex_view;
+        }
+        for a in doc.index_accessors {
+            doc.root.accessors[a.value()].buffer_view = Some(index_view);
+        }
+    }
+    if !opts.binary {
+        bin.clear();
+    }
+    (doc.root, bin)
+}
+
+/// Writes all bodies as one glTF or GLB document.
+pub fn write_gltf(
+    model: &Model,
+    bodies: &[BodyMesh],
+    opts: GltfOptions,
+    w: &mut dyn Write,
+) -> std::io::Result<()> {
+    let (root, bin) = build(model, bodies, opts);
+    let mut text = root.to_vec().map_err(std::io::Error::other)?;
+    if !opts.binary {
+        return w.write_all(&text);
+    }
+    // GLB: 12-byte header, JSON chunk padded with spaces, BIN chunk padded with zeros.
+    while text.len() % 4 != 0 {
+        text.push(b' ');
+    }
+    let mut bin = bin;
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let bin_chunk = if bin.is_empty() { 0 } else { 8 + bin.len() };
+    let total = 12 + 8 + text.len() + bin_chunk;
+    let total = u32::try_from(total)
+        .map_err(|_| std::io::Error::other("the mesh is too large for one GLB (4 GiB)"))?;
+    w.write_all(b"glTF")?;
+    w.write_all(&2u32.to_le_bytes())?;
+    w.write_all(&total.to_le_bytes())?;
+    w.write_all(&(text.len() as u32).to_le_bytes())?;
+    w.write_all(b"JSON")?;
+    w.write_all(&text)?;
+    if !bin.is_empty() {
+        w.write_all(&(bin.len() as u32).to_le_bytes())?;
+        w.write_all(b"BIN\0")?;
+        w.write_all(&bin)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// CAD +Z up becomes glTF +Y up, millimetres become metres, and the frame stays
+    /// right-handed (x cross y = z holds after the map).
+    #[test]
+    fn axes_and_units() {
+        assert_eq!(to_gltf(DVec3::new(0.0, 0.0, 1000.0)), [0.0, 1.0, 0.0]);
+        assert_eq!(to_gltf(DVec3::new(0.0, 1000.0, 0.0)), [0.0, 0.0, -1.0]);
+        let [x, y, z] = [DVec3::X, DVec3::Y, DVec3::Z].map(|v| {
+            let p = to_gltf(v * 1000.0);
+            DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+        });
+        assert!((x.cross(y) - z).length() < 1e-12);
+    }
+
+    #[test]
+    fn srgb_black_white_and_mid_grey() {
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6);
+        assert!((srgb_to_linear(0.5) - 0.2140).abs() < 1e-3);
+    }
+}

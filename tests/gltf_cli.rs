@@ -1,0 +1,324 @@
+//! `bubblemesh mesh` to glTF and GLB, end to end through the real binary: the GLB read back
+//! with a reader of our own (no glTF library), compared with the OBJ of the same run, checked
+//! by the Khronos glTF-Validator and loaded by trimesh (both installed by `.ci/run`).
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Meshes `input` to `out` with extra arguments (at `-t 0.05` unless they give `-t`); returns
+/// the report's first entry.
+fn mesh(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let report = out.with_extension("report.json");
+    let mut args = vec![
+        "mesh",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    if !extra.contains(&"-t") {
+        args.extend(["-t", "0.05"]);
+    }
+    let o = bubblemesh(&args);
+    assert!(
+        o.status.success(),
+        "{}: {}",
+        input.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    r[0].clone()
+}
+
+/// CAD millimetres, +Z up, as glTF metres, +Y up.
+fn to_gltf(p: DVec3) -> DVec3 {
+    DVec3::new(p.x, p.z, -p.y) * 1e-3
+}
+
+/// Per node of a GLB: (name, positions, triangles, face ids of its primitives), with each
+/// primitive's own vertices appended to the node's positions.
+type GlbBody = (String, Vec<DVec3>, Vec<[usize; 3]>, Vec<u64>);
+
+fn glb_bodies(doc: &serde_json::Value, bin: &[u8], normals: bool) -> Vec<GlbBody> {
+    let mut out = vec![];
+    for node in doc["nodes"].as_array().unwrap() {
+        let name = node["name"].as_str().unwrap().to_string();
+        let mut positions: Vec<DVec3> = vec![];
+        let mut tris = vec![];
+        let mut faces = vec![];
+        let mesh = &doc["meshes"][node["mesh"].as_u64().unwrap() as usize];
+        let mut shared = None;
+        for p in mesh["primitives"].as_array().unwrap() {
+            let pa = p["attributes"]["POSITION"].as_u64().unwrap() as usize;
+            assert_eq!(
+                p["attributes"].get("NORMAL").is_some(),
+                normals,
+                "NORMAL attribute"
+            );
+            let base = if normals {
+                let base = positions.len();
+                let pos = accessor_vec3(doc, bin, pa);
+                let nrm = accessor_vec3(
+                    doc,
+                    bin,
+                    p["attributes"]["NORMAL"].as_u64().unwrap() as usize,
+                );
+                assert_eq!(pos.len(), nrm.len());
+                let idx = accessor_u32(doc, bin, p["indices"].as_u64().unwrap() as usize);
+                for t in idx.chunks(3) {
+                    // Vertex normals agree with the triangle's winding (outward).
+                    let [a, b, c] = [t[0], t[1], t[2]].map(|i| pos[i]);
+                    let n = (b - a).cross(c - a);
+                    let mean = nrm[t[0]] + nrm[t[1]] + nrm[t[2]];
+                    assert!(n.dot(mean) > 0.0, "{name}: normals against the winding");
+                }
+                for n in &nrm {
+                    assert!((n.length() - 1.0).abs() < 1e-5, "{name}: normal {n}");
+                }
+                positions.extend(pos);
+                base
+            } else {
+                // One shared position accessor per body.
+                assert!(
+                    shared.is_none_or(|s| s == pa),
+                    "{name}: positions not shared"
+                );
+                if shared.is_none() {
+                    positions = accessor_vec3(doc, bin, pa);
+                    shared = Some(pa);
+                }
+                0
+            };
+            // POSITION bounds are exact (compared as f32: serde_json's default parser may be
+            // one f64 ulp off, far below an f32 ulp).
+            let acc = &doc["accessors"][pa];
+            let pos = accessor_vec3(doc, bin, pa);
+            for k in 0..3 {
+                let lo = pos.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+                let hi = pos.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+                assert_eq!(acc["min"][k].as_f64().unwrap() as f32, lo as f32);
+                assert_eq!(acc["max"][k].as_f64().unwrap() as f32, hi as f32);
+            }
+            let idx = accessor_u32(doc, bin, p["indices"].as_u64().unwrap() as usize);
+            tris.extend(
+                idx.chunks(3)
+                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+            );
+            faces.push(p["extras"]["face"].as_u64().unwrap());
+        }
+        out.push((name, positions, tris, faces));
+    }
+    out
+}
+
+/// The GLB, glTF and OBJ of one run agree: the same bodies, triangle counts and positions
+/// (metres, +Y up in glTF), every face a primitive once, the report's counts; with
+/// `--normals none` each body's GLB is closed and oriented by its indices alone; with normals
+/// they are unit and agree with the winding; .gltf carries the GLB's document and buffer.
+#[test]
+fn glb_gltf_and_obj_agree() {
+    for name in [
+        "fillet_box.step",
+        "assembly.step",
+        "sphere.step",
+        "lofted.step",
+    ] {
+        let input = fixture(name);
+        let obj_path = tmp(&format!("{name}.obj"));
+        let glb_path = tmp(&format!("{name}.glb"));
+        let flat_path = tmp(&format!("{name}.flat.glb"));
+        let gltf_path = tmp(&format!("{name}.gltf"));
+        let r_obj = mesh(&input, &obj_path, &[]);
+        let r_glb = mesh(&input, &glb_path, &[]);
+        let r_flat = mesh(&input, &flat_path, &["--normals", "none"]);
+        mesh(&input, &gltf_path, &[]);
+        for r in [&r_glb, &r_flat] {
+            assert_eq!(r["triangles"], r_obj["triangles"], "{name}");
+            assert_eq!(r["vertices"], r_obj["vertices"], "{name}");
+        }
+        let obj = read_obj(&obj_path);
+        let (doc, bin) = read_glb(&glb_path);
+        assert_eq!(doc["asset"]["version"], "2.0");
+        let (flat_doc, flat_bin) = read_glb(&flat_path);
+        let faces = r_obj["faces"].as_u64().unwrap();
+        for (normals, bodies) in [
+            (true, glb_bodies(&doc, &bin, true)),
+            (false, glb_bodies(&flat_doc, &flat_bin, false)),
+        ] {
+            assert_eq!(bodies.len(), obj.objects.len(), "{name}: one node per body");
+            let names: Vec<String> = r_obj["body_reports"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|b| match b["instance"].as_str() {
+                    Some(i) if i != b["name"] => format!("{}:{i}", b["name"].as_str().unwrap()),
+                    _ => b["name"].as_str().unwrap().to_string(),
+                })
+                .collect();
+            let mut all_faces = vec![];
+            let mut offset = 0;
+            for (k, (node, positions, tris, face_ids)) in bodies.iter().enumerate() {
+                assert_eq!(*node, names[k], "{name}: node named after its body");
+                assert_eq!(tris.len(), obj.objects[k].len(), "{name} body {k}");
+                // Each face once per body (instances of one part share its faces).
+                let mine: BTreeSet<u64> = face_ids.iter().copied().collect();
+                assert_eq!(mine.len(), face_ids.len(), "{name} body {k}: a face twice");
+                all_faces.extend(mine);
+                if !normals {
+                    // Same vertices as the OBJ's, converted.
+                    for (i, p) in positions.iter().enumerate() {
+                        let q = to_gltf(obj.positions[offset + i]);
+                        assert!((*p - q).length() <= 1e-6 * (1.0 + q.length()), "{p} {q}");
+                    }
+                    assert_eq!(
+                        check_closed(positions, tris),
+                        (0, 0, 0),
+                        "{name} body {k}: GLB indices closed and oriented"
+                    );
+                    offset += positions.len();
+                }
+            }
+            let distinct: BTreeSet<u64> = all_faces.into_iter().collect();
+            assert_eq!(distinct, (0..faces).collect(), "{name}: every face meshed");
+        }
+        // .gltf: the same document with the buffer as a base64 data URI.
+        let mut text: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&gltf_path).unwrap()).unwrap();
+        let uri = text["buffers"][0]["uri"].take();
+        let uri = uri.as_str().unwrap();
+        let data = uri
+            .strip_prefix("data:application/octet-stream;base64,")
+            .unwrap();
+        assert_eq!(base64_decode(data), bin, "{name}: .gltf buffer");
+        text["buffers"][0].as_object_mut().unwrap().remove("uri");
+        assert_eq!(text, doc, "{name}: .gltf and .glb documents");
+    }
+}
+
+fn base64_decode(s: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    } as u32;
+    let mut out = vec![];
+    for chunk in s.as_bytes().chunks(4) {
+        let pad = chunk.iter().filter(|&&c| c == b'=').count();
+        let n = chunk
+            .iter()
+            .map(|&c| if c == b'=' { 0 } else { value(c) })
+            .fold(0u32, |n, v| n << 6 | v);
+        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
+    }
+    out
+}
+
+/// The Khronos glTF-Validator finds no error and no warning (degenerate triangles counted as
+/// errors) in the GLB and glTF of every STEP fixture, with and without normals.
+#[test]
+fn gltf_validator_accepts_fixture_outputs() {
+    let Some(mut validator) = gltf_validator() else {
+        return;
+    };
+    let mut files = vec![];
+    for entry in std::fs::read_dir(root().join("fixtures")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "step") {
+            let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+            for (suffix, extra) in [
+                ("glb", &[][..]),
+                ("gltf", &[][..]),
+                ("flat.glb", &["--normals", "none"][..]),
+            ] {
+                let out = tmp(&format!("val-{stem}.{suffix}"));
+                mesh(&path, &out, extra);
+                files.push(out);
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 27, "{} outputs", files.len());
+    let o = validator.args(&files).output().expect("node runs");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        stdout.matches(": 0 errors, 0 warnings").count(),
+        files.len(),
+        "{stdout}"
+    );
+}
+
+/// trimesh, an independent reader, loads the GLB with the triangle count of the report.
+#[test]
+fn trimesh_loads_the_glb() {
+    let Some(mut python) = venv_python("trimesh") else {
+        return;
+    };
+    let out = tmp("trimesh-assembly.glb");
+    let r = mesh(&fixture("assembly.step"), &out, &[]);
+    let o = python
+        .args([
+            "-c",
+            "import sys, trimesh\n\
+             s = trimesh.load(sys.argv[1], force='scene', process=False)\n\
+             print(sum(len(g.faces) for g in s.dump()))",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .expect("python runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let count: u64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+    assert_eq!(count, r["triangles"].as_u64().unwrap());
+}
+
+/// `--angle` bounds the turn of the normal along elements: on the sphere fixture with a loose
+/// tolerance, the mean angle between the normals at the two ends of an edge stays under the
+/// limit and the largest within half again (the bubbles are sized to it; packing spreads edge
+/// lengths around the diameter), and a smaller limit gives more triangles.
+#[test]
+fn angle_limit_bounds_normal_turn() {
+    let mut triangles = vec![];
+    for angle in [0.3f64, 0.15] {
+        let out = tmp(&format!("angle-{angle}.glb"));
+        let arg = angle.to_string();
+        let r = mesh(&fixture("sphere.step"), &out, &["-t", "1", "--angle", &arg]);
+        let (doc, bin) = read_glb(&out);
+        let (mut sum, mut count, mut max) = (0.0, 0usize, 0.0f64);
+        for p in doc["meshes"][0]["primitives"].as_array().unwrap() {
+            let n = accessor_vec3(
+                &doc,
+                &bin,
+                p["attributes"]["NORMAL"].as_u64().unwrap() as usize,
+            );
+            let idx = accessor_u32(&doc, &bin, p["indices"].as_u64().unwrap() as usize);
+            for t in idx.chunks(3) {
+                for k in 0..3 {
+                    let a = n[t[k]].angle_between(n[t[(k + 1) % 3]]);
+                    sum += a;
+                    count += 1;
+                    max = max.max(a);
+                }
+            }
+        }
+        let mean = sum / count as f64;
+        assert!(mean <= angle, "angle {angle}: mean {mean}");
+        assert!(max <= 1.5 * angle, "angle {angle}: max {max}");
+        triangles.push(r["triangles"].as_u64().unwrap());
+    }
+    assert!(triangles[1] > 3 * triangles[0], "{triangles:?}");
+}
