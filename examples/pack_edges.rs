@@ -18,7 +18,7 @@ fn main() {
         let id = EdgeId(e as u32);
         let uses = uses_of(&m, &metrics, id);
         let start = std::time::Instant::now();
-        let p = pack_edge(&m, id, &uses, &EdgePacking::DEFAULT);
+        let p = pack_edge(&m, id, &uses, &EdgePacking::DEFAULT, &[]);
         let kind = m.curves[m.edges[e].curve.index()].kind();
         println!(
             "edge {e} {kind}: {} nodes, {} iterations, +{} -{} in {:?}",

@@ -7,8 +7,13 @@
                       curves and one circular hole) with one inside curve and one inside vertex,
                       and a user-defined constant metric (paper Mesh 3, Fig. 13)
 - mesh5_domain.json : a planar 2D domain with three point sources as inside vertices and a
-                      stream-line tensor field (paper Mesh 5, Fig. 18)
+                      stream-line tensor field graded by the distance to them, sized for about
+                      the paper's 1,454 nodes (paper Mesh 5, Fig. 18)
 - two_patches.json  : two bicubic patches sharing one boundary curve (watertight multi-patch)
+- touching_loops.json: a 40 mm square plate with two triangular holes, one touching the outer
+                      loop at its vertex (20, 0) in the middle of the bottom edge, the other
+                      touching the first hole at its vertex (20, 15) in the middle of that
+                      hole's top edge (turbine_euclid's face #384 has such a pinch)
 """
 import json
 import math
@@ -98,8 +103,9 @@ def main():
             "inside_vertices": [[25, 20], [50, 35], [75, 25]],
             "metric": {
                 "type": "expression",
-                "d1": "4 + 0.1 * min(min(dist(x, y, 25, 20), dist(x, y, 50, 35)), dist(x, y, 75, 25))",
-                "d2": "1.5 + 0.05 * min(min(dist(x, y, 25, 20), dist(x, y, 50, 35)), dist(x, y, 75, 25))",
+                # Sized for about the paper's 1,454 nodes.
+                "d1": "2.48 + 0.062 * min(min(dist(x, y, 25, 20), dist(x, y, 50, 35)), dist(x, y, 75, 25))",
+                "d2": "0.93 + 0.031 * min(min(dist(x, y, 25, 20), dist(x, y, 50, 35)), dist(x, y, 75, 25))",
                 "direction": ["1", "0.02 * (x - 50)"],
             },
         }],
@@ -129,6 +135,24 @@ def main():
                 {"curve": "seam"},
             ]]},
         ],
+    })
+
+    def polygon(points):
+        return [{"uv": {"type": "line", "points": [points[i], points[(i + 1) % len(points)]]}}
+                for i in range(len(points))]
+
+    write("touching_loops.json", {
+        "name": "touching loops",
+        "units": "mm",
+        "patches": [{
+            "name": "pinched plate",
+            "surface": {"type": "plane", "origin": [0, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]},
+            "trims": [
+                polygon([[0, 0], [40, 0], [40, 40], [0, 40]]),
+                polygon([[20, 0], [10, 15], [30, 15]]),
+                polygon([[20, 15], [12, 30], [28, 30]]),
+            ],
+        }],
     })
 
 

@@ -101,6 +101,8 @@ pub struct BodyReport {
     pub tolerance: f64,
     /// Made of closed shells only.
     pub closed: bool,
+    /// Faces turned over to agree with their neighbours (the file's senses disagreed).
+    pub flipped_faces: Vec<usize>,
     pub vertices: usize,
     pub triangles: usize,
     pub watertight: bool,
@@ -401,6 +403,7 @@ pub fn mesh_file(
                     .map(|f| tess.tolerances[f.face.index()])
                     .fold(0.0, f64::max),
                 closed: b.closed,
+                flipped_faces: b.flipped.iter().map(|f| f.index()).collect(),
                 vertices: b.positions.len(),
                 triangles: b.triangles.len(),
                 watertight: b.watertight(),

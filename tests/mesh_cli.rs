@@ -9,6 +9,7 @@ mod common;
 use bubblemesh::mesh::tessellate::{FaceStatus, MeshOptions, tessellate};
 use bubblemesh::metric::MetricOptions;
 use common::*;
+use glam::DVec3;
 use std::path::{Path, PathBuf};
 
 const CLOSED: [&str; 8] = [
@@ -276,9 +277,9 @@ fn batch_survives_a_broken_file() {
 }
 
 /// Every file of the corpus (when present) whose B-rep OpenCASCADE finds valid meshes at a
-/// tolerance of 1e-3 of its size with every face ok, every body of closed shells watertight
-/// and the sampled chord error within the tolerance; except the one file named below, whose
-/// failure is the open part of issue 5.
+/// tolerance of 1e-3 of each body's size with every face ok, every body of closed shells
+/// watertight (open shells manifold) and the sampled chord error within each face's
+/// tolerance.
 #[test]
 fn corpus_closed_solids_mesh_watertight() {
     let Some(dir) = corpus() else {
@@ -312,8 +313,7 @@ fn corpus_closed_solids_mesh_watertight() {
             .unwrap()
             .to_string_lossy()
             .to_string();
-        if manifest[&name]["brep_valid"] != "True" || KNOWN_FAILING.iter().any(|(n, _)| *n == name)
-        {
+        if manifest[&name]["brep_valid"] != "True" {
             continue;
         }
         if r["status"] != "ok" {
@@ -327,8 +327,7 @@ fn corpus_closed_solids_mesh_watertight() {
             ));
         }
         // Each body's tolerance is 1e-3 of its own size: the ratio to it is what counts.
-        let chord_known = KNOWN_CHORD_OVER.iter().any(|(n, _)| *n == name);
-        if !chord_known && r["chord_ratio"].as_f64().unwrap() > 1.0 + 1e-6 {
+        if r["chord_ratio"].as_f64().unwrap() > 1.0 + 1e-6 {
             problems.push(format!(
                 "{name}: chord {} of the tolerance",
                 r["chord_ratio"]
@@ -374,26 +373,12 @@ fn corpus_closed_solids_mesh_watertight() {
     }
 }
 
-/// Valid corpus files that do not mesh right yet, and why (issue 5 stays open for them).
-const KNOWN_FAILING: [(&str, &str); 1] = [(
-    "turbine_euclid",
-    "a hole loop touches the outer loop at a point (that face fails), and one cone face \
-     whose seam uses run against its sense meets a neighbour's edges in the same direction",
-)];
-
-/// Valid corpus files whose sampled chord error is over the tolerance, and why.
-const KNOWN_CHORD_OVER: [(&str, &str); 1] = [(
-    "fusee_rhino",
-    "1% over on one boundary edge of face 91, measured by projecting the chord's middle onto \
-     the B-spline surface at its parameter boundary, where the projection clamps",
-)];
-
 /// The paper's quality measures (eqs. 20-21) on its kinds of mesh, through the binary:
 /// Mesh 1 (a bicubic patch, isotropic graded by eq. 22, about 2,500 nodes), Mesh 3 (a trimmed
 /// patch with an inside curve and vertex under a constant anisotropic field, about 430 nodes),
-/// where the paper reached eps_t 0.269 and 0.247; and the graded 2D domain with three
-/// sources (its Mesh 2 kind, eps_g 0.0197 in the paper), where our eps_t is 0.285: held below
-/// 0.30 here, the gap to 0.25 stated in the README.
+/// where the paper reached eps_t 0.269 and 0.247, and Mesh 5 (a graded anisotropic 2D domain
+/// with three sources, sized for the paper's 1,454 nodes): eps_t <= 0.25 and eps_g <= 0.02
+/// on each, as the issue asks.
 #[test]
 fn paper_quality_measures() {
     let cases: [(&str, &[&str], f64, f64); 3] = [
@@ -404,7 +389,7 @@ fn paper_quality_measures() {
             0.02,
         ),
         ("mesh3_trimmed.json", &[], 0.25, 0.02),
-        ("mesh5_domain.json", &[], 0.30, 0.02),
+        ("mesh5_domain.json", &[], 0.25, 0.02),
     ];
     for (name, extra, max_t, max_g) in cases {
         let out = tmp(&format!("q-{name}.obj"));
@@ -428,10 +413,14 @@ fn paper_quality_measures() {
             r[0]["eps_g"].as_f64().unwrap(),
         );
         assert!(et <= max_t && eg <= max_g, "{name}: eps_t {et}, eps_g {eg}");
-        assert!(
-            r[0]["vertices"].as_u64().unwrap() > 300,
-            "{name}: a mesh of the paper's size"
-        );
+        let nodes = r[0]["vertices"].as_u64().unwrap();
+        assert!(nodes > 300, "{name}: a mesh of the paper's size");
+        if name == "mesh5_domain.json" {
+            assert!(
+                nodes.abs_diff(1454) < 145,
+                "{name}: {nodes} nodes, the paper's 1,454"
+            );
+        }
     }
 }
 
@@ -499,5 +488,53 @@ fn svg_iterations_and_body_reports() {
             );
             assert!(!bodies[0]["closed"].as_bool().unwrap());
         }
+    }
+}
+
+/// Loops that touch at a vertex lying in the middle of another loop's edge (a hole touching
+/// the outer loop, a hole touching a hole: fixtures/touching_loops.json) mesh with the pinch
+/// as one shared node: the face is ok, its mesh covers exactly the plate less the two holes
+/// (1600 - 150 - 120 mm^2), and every mesh edge is used once (the loops) or twice, each way.
+#[test]
+fn touching_loops_pinch_at_one_node() {
+    let out = tmp("touching.obj");
+    let report = tmp("touching.json");
+    let o = bubblemesh(&[
+        "mesh",
+        fixture("touching_loops.json").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-t",
+        "0.05",
+        "--max-size",
+        "3",
+        "--report",
+        report.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r[0]["status"], "ok", "{}", r[0]["error"]);
+    let obj = read_obj(&out);
+    let tris = &obj.objects[0];
+    let area: f64 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| obj.positions[i]);
+            0.5 * (b - a).cross(c - a).z
+        })
+        .sum();
+    assert!((area - 1330.0).abs() < 1e-6, "area {area}");
+    let (_, nonmanifold, degenerate) = check_closed(&obj.positions, tris);
+    assert_eq!((nonmanifold, degenerate), (0, 0));
+    // Each pinch is one vertex, used by triangles on both sides of it.
+    for pinch in [DVec3::new(20.0, 0.0, 0.0), DVec3::new(20.0, 15.0, 0.0)] {
+        let ids: Vec<usize> = (0..obj.positions.len())
+            .filter(|&i| obj.positions[i].distance(pinch) < 1e-9)
+            .collect();
+        assert_eq!(ids.len(), 1, "pinch {pinch}: {ids:?}");
+        let around = tris.iter().filter(|t| t.contains(&ids[0])).count();
+        assert!(around >= 2, "pinch {pinch}: {around} triangles");
     }
 }

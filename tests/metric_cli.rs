@@ -104,10 +104,11 @@ fn user_fields_from_patches_and_files() {
         fixture("mesh3_trimmed.json").to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    // Mesh 5: d1 = 4 + 0.1 * (distance to the nearest source), within the domain's reach.
+    // Mesh 5: d1 = 2.48 + 0.062 * (distance to the nearest source), within the domain's
+    // reach.
     let (lo, hi) = face_range(&r[0], "d1");
     assert!(
-        (3.8..4.6).contains(&lo) && (6.0..10.0).contains(&hi),
+        (2.3..2.9).contains(&lo) && (3.7..6.2).contains(&hi),
         "{lo}..{hi}"
     );
     assert!(r[0]["faces"][0]["anisotropy"].as_f64().unwrap() > 2.0);

@@ -5,7 +5,9 @@
 //! Contract: [`assemble`] numbers face-interior nodes after the vertex and edge nodes, face by
 //! face in id order; each body lists its faces (its part's shells, in order) with their
 //! triangles over the body's own vertex array, placed by the body's transform. [`edge_check`]
-//! counts boundary, non-manifold and misoriented edges of a triangle list.
+//! counts boundary, non-manifold and misoriented edges of a triangle list. Faces that run
+//! along a shared edge the same way as their neighbour are turned over (`mesh::orient`) and
+//! listed in `flipped`.
 
 use super::tessellate::{FaceStatus, Tessellation};
 use crate::model::{FaceId, Model};
@@ -38,6 +40,8 @@ pub struct BodyMesh {
     pub edges: EdgeCheck,
     /// Every shell of the body is declared closed (so its mesh must be).
     pub closed: bool,
+    /// Faces turned over to agree with their neighbours (`mesh::orient`).
+    pub flipped: Vec<FaceId>,
 }
 
 impl BodyMesh {
@@ -180,8 +184,23 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                 });
             }
         }
-        let edges = edge_check(&positions, &triangles);
         let closed = part.shells.iter().all(|s| model.shells[s.index()].closed);
+        let ranges: Vec<_> = faces.iter().map(|f| f.triangles.clone()).collect();
+        let mut flipped = Vec::new();
+        for (f, turn) in faces.iter_mut().zip(super::orient::orient_faces(
+            &positions, &triangles, &ranges, closed,
+        )) {
+            if turn {
+                for t in &mut triangles[f.triangles.clone()] {
+                    t.swap(1, 2);
+                }
+                for n in &mut f.normals {
+                    *n = -*n;
+                }
+                flipped.push(f.face);
+            }
+        }
+        let edges = edge_check(&positions, &triangles);
         out.push(BodyMesh {
             closed,
             name: body.name.clone(),
@@ -190,6 +209,7 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
             triangles,
             faces,
             edges,
+            flipped,
         });
     }
     out

@@ -20,6 +20,8 @@ pub struct NodeTable {
     pub edge_t: Vec<Vec<f64>>,
     /// Id of each edge's first interior node.
     edge_base: Vec<u32>,
+    /// Per edge, the interior nodes that are model vertices (touching loops): (k, vertex id).
+    edge_pins: Vec<Vec<(usize, u32)>>,
 }
 
 impl NodeTable {
@@ -27,6 +29,7 @@ impl NodeTable {
         let mut points: Vec<DVec3> = model.vertices.iter().map(|v| v.point).collect();
         let mut edge_base = Vec::with_capacity(edges.len());
         let mut edge_t = Vec::with_capacity(edges.len());
+        let mut edge_pins = Vec::with_capacity(edges.len());
         for (i, en) in edges.iter().enumerate() {
             debug_assert_eq!(en.edge.index(), i);
             let e = &model.edges[i];
@@ -36,11 +39,20 @@ impl NodeTable {
                 points.push(curve.point(t));
             }
             edge_t.push(en.t.clone());
+            edge_pins.push(
+                (1..en.t.len().saturating_sub(1))
+                    .filter_map(|k| {
+                        let pin = en.pins.iter().find(|p| p.0 == en.t[k])?;
+                        Some((k, pin.1.0))
+                    })
+                    .collect(),
+            );
         }
         NodeTable {
             points,
             edge_t,
             edge_base,
+            edge_pins,
         }
     }
 
@@ -52,6 +64,8 @@ impl NodeTable {
             edge.start.0
         } else if k == last {
             edge.end.0
+        } else if let Some(&(_, v)) = self.edge_pins[e.index()].iter().find(|p| p.0 == k) {
+            v
         } else {
             self.edge_base[e.index()] + k as u32 - 1
         }
@@ -68,7 +82,7 @@ pub struct FaceBoundary {
     pub loop_segments: Vec<[u32; 2]>,
     /// Segments of inside curves (kept as mesh edges, not bounding).
     pub inner_segments: Vec<[u32; 2]>,
-    /// Node ranges of the loops.
+    /// Ranges of `loop_segments` (and of `segment_source`) of each loop.
     pub loop_ranges: Vec<std::ops::Range<u32>>,
     /// For each loop segment then each inner segment: the edge and the interval of its nodes
     /// (k to k + 1 in the edge's direction) it follows; None along a pole.
@@ -215,20 +229,20 @@ pub fn face_boundary(
             .collect::<Vec<_>>(),
     );
     for l in &f.loops {
-        let start = b.uv.len() as u32;
+        // A node met again at the same (u, v) (a loop touching another, or itself, at a
+        // vertex: `mesh::pins`) is the same local node, so the pinch is one point.
+        let start = b.loop_segments.len() as u32;
+        let mut ids = Vec::new();
         for c in &l.coedges {
             for (g, uv, source) in coedge_nodes(model, nodes, face, c, false, &pole_spacing) {
-                b.uv.push(uv);
-                b.global.push(g);
+                ids.push(b.node(g, uv, tol));
                 b.segment_source.push(source);
             }
         }
-        let end = b.uv.len() as u32;
-        b.loop_ranges.push(start..end);
-        for i in start..end {
-            let j = if i + 1 == end { start } else { i + 1 };
-            b.loop_segments.push([i, j]);
+        for (k, &i) in ids.iter().enumerate() {
+            b.loop_segments.push([i, ids[(k + 1) % ids.len()]]);
         }
+        b.loop_ranges.push(start..b.loop_segments.len() as u32);
     }
     let mut inner_sources = Vec::new();
     for c in &f.inside_curves {

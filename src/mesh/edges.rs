@@ -32,6 +32,9 @@ pub struct EdgeNodes {
     /// Bubbles added and removed by population control.
     pub added: usize,
     pub removed: usize,
+    /// Nodes that are model vertices of other edges (touching loops, `mesh::pins`): their
+    /// curve parameters (exactly as in `t`) and vertices.
+    pub pins: Vec<(f64, crate::model::VertexId)>,
 }
 
 /// Options of edge packing. Defaults in `DEFAULT`.
@@ -236,7 +239,14 @@ impl EdgeField {
 }
 
 /// Packs one edge; see the module contract.
-pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacking) -> EdgeNodes {
+/// `pins` (from `mesh::pins::touch_pins`) become nodes before chord control.
+pub fn pack_edge(
+    model: &Model,
+    edge: EdgeId,
+    uses: &[EdgeUse],
+    opts: &EdgePacking,
+    pins: &[(f64, crate::model::VertexId)],
+) -> EdgeNodes {
     let chord = opts.chord;
     let e = &model.edges[edge.index()];
     let curve = &model.curves[e.curve.index()];
@@ -284,6 +294,7 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         iterations: 0,
         added: 0,
         removed: 0,
+        pins: pins.to_vec(),
     };
     for _round in 0..3 {
         result.iterations += relax(curve, &field, &mut t, opts);
@@ -291,11 +302,16 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
             break;
         }
     }
+    result.removed += crate::mesh::pins::insert_pins(&mut t, pins);
     if opts.chord > 0.0 {
         // Within the tolerance less the file's curve-to-surface gap (up to half of it), so
         // the chords meet the tolerance against the surfaces too.
         let target = opts.chord - field.max_gap.min(0.5 * opts.chord);
         result.added += refine_chords(curve, &mut t, target);
+        // The faces measure a chord's middle against their surfaces (where a curve runs
+        // along a surface's parameter boundary the two measures differ a little): split
+        // what they would find over the tolerance.
+        result.added += refine_against_surfaces(curve, uses, &mut t, opts.chord);
         // No node within a hundredth of the tolerance of its neighbour (a bubble pushed
         // against a pole, where the metric vanishes): it would only make a degenerate
         // triangle in every face of the edge.
@@ -305,7 +321,8 @@ pub fn pack_edge(model: &Model, edge: EdgeId, uses: &[EdgeUse], opts: &EdgePacki
         let mut last = curve.point(t[0]);
         for &x in &t[1..t.len() - 1] {
             let p = curve.point(x);
-            if p.distance(last) >= min_gap && p.distance(end) >= min_gap {
+            let pinned = pins.iter().any(|q| q.0 == x);
+            if pinned || (p.distance(last) >= min_gap && p.distance(end) >= min_gap) {
                 kept.push(x);
                 last = p;
             } else {
@@ -338,6 +355,42 @@ pub fn refine_chords(curve: &Curve, t: &mut Vec<f64>, tolerance: f64) -> usize {
             .fold(0.0, f64::max);
         if worst > tolerance && (b - a).abs() > 1e-12 * span {
             t.insert(k + 1, 0.5 * (a + b));
+            added += 1;
+        } else {
+            k += 1;
+        }
+    }
+    added
+}
+
+/// Splits (at the parameter midpoint) every interval whose chord's middle lies farther than
+/// `tolerance` from one of the edge's face surfaces, the measure the face stage reports.
+/// Returns the nodes added.
+fn refine_against_surfaces(
+    curve: &Curve,
+    uses: &[EdgeUse],
+    t: &mut Vec<f64>,
+    tolerance: f64,
+) -> usize {
+    let span = (t[t.len() - 1] - t[0]).abs();
+    let mut added = 0;
+    let mut k = 0;
+    while k + 1 < t.len() && added < 4096 {
+        let (a, b) = (t[k], t[k + 1]);
+        let (pa, pb) = (curve.point(a), curve.point(b));
+        let mid = (pa + pb) * 0.5;
+        let tm = 0.5 * (a + b);
+        let on_curve = curve.point(tm);
+        // Only where the measure is sound: the curve's own point there projects close to the
+        // surface (a pcurve far off its edge gives hints that find a wrong foot point).
+        let over = pa.distance(pb) >= 0.05 * tolerance
+            && uses.iter().any(|u| {
+                let hint = uv_on_coedge(curve, u.surface, u.coedge, tm);
+                let deviation = |p| crate::mesh::refine::deviation(u.surface, p, hint);
+                deviation(mid) > tolerance && deviation(on_curve) <= 0.5 * tolerance
+            });
+        if over && (b - a).abs() > 1e-9 * span {
+            t.insert(k + 1, tm);
             added += 1;
         } else {
             k += 1;
@@ -505,7 +558,7 @@ mod tests {
         for e in 0..m.edges.len() {
             let id = EdgeId(e as u32);
             let uses = uses_of(&m, &metrics, id);
-            out.push(pack_edge(&m, id, &uses, &EdgePacking::DEFAULT));
+            out.push(pack_edge(&m, id, &uses, &EdgePacking::DEFAULT, &[]));
         }
         (m, out)
     }
@@ -608,6 +661,7 @@ mod tests {
             iterations: 0,
             added: 0,
             removed: 0,
+            pins: vec![],
         };
         let mut sparse = vec![a, b];
         assert!(len > 1.5 * d);

@@ -9,6 +9,8 @@ pub mod bubble;
 pub mod delaunay;
 pub mod edges;
 pub mod faces;
+pub mod orient;
+pub mod pins;
 pub mod quality;
 pub mod refine;
 pub mod tessellate;

@@ -46,7 +46,7 @@ pub fn point_triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
 }
 
 /// Distance from a mesh point to the surface, projecting from `hint`.
-fn deviation(surface: &Surface, p: DVec3, hint: DVec2) -> f64 {
+pub(crate) fn deviation(surface: &Surface, p: DVec3, hint: DVec2) -> f64 {
     let q = surface.project(p, Some(hint));
     p.distance(surface.point(q.x, q.y))
 }

@@ -457,6 +457,8 @@ pub fn tessellate_with_progress(
         .collect();
     let t1 = std::time::Instant::now();
     let uses = edge_uses(model);
+    // Vertices within a hundredth of the tolerance of another edge of their face touch it.
+    let pins = super::pins::touch_pins(model, &|f| 0.01 * face_opts[f.index()].metric.tolerance);
     let edges: Vec<EdgeNodes> = (0..model.edges.len())
         .into_par_iter()
         .map(|e| {
@@ -485,7 +487,7 @@ pub fn tessellate_with_progress(
                 angle: opts.metric.angle,
                 ..opts.edges
             };
-            pack_edge(model, EdgeId(e as u32), &usable, &edge_opts)
+            pack_edge(model, EdgeId(e as u32), &usable, &edge_opts, &pins[e])
         })
         .collect();
     let (edges, nodes, boundaries) = conform_edges(model, &metrics, edges);
