@@ -88,11 +88,46 @@ fn closed_fixtures_mesh_watertight() {
     }
 }
 
-/// The library's chord error on dense samples of every triangle (ten barycentric points, each
-/// projected onto the face's surface), not only at the samples the mesher itself checks.
+/// The largest ratio, over the faces, of the distance from the mesh to the exact surface to
+/// the face's tolerance, on ten barycentric samples of every triangle, each projected onto
+/// the face's surface: denser than the centroid and edge midpoints the mesher checks.
+fn dense_chord_ratio(name: &str, model: &bubblemesh::model::Model, opts: &MeshOptions) -> f64 {
+    let tess = tessellate(model, opts, None);
+    let mut worst: f64 = 0.0;
+    for fm in &tess.faces {
+        assert_eq!(fm.status, FaceStatus::Ok, "{name}");
+        let s = model.surface(&model.faces[fm.face.index()]);
+        let tol = tess.tolerances[fm.face.index()];
+        for t in &fm.uv_mesh.tri {
+            let [a, b, c] = t.map(|i| i as usize);
+            for (wa, wb) in [
+                (1.0 / 3.0, 1.0 / 3.0),
+                (0.6, 0.2),
+                (0.2, 0.6),
+                (0.2, 0.2),
+                (0.5, 0.5),
+                (0.5, 0.0),
+                (0.0, 0.5),
+                (0.25, 0.25),
+                (0.75, 0.125),
+                (0.125, 0.75),
+            ] {
+                let wc = 1.0 - wa - wb;
+                let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
+                let hint = fm.uv[a] * wa + fm.uv[b] * wb + fm.uv[c] * wc;
+                let q = s.project(p, Some(hint));
+                worst = worst.max(p.distance(s.point(q.x, q.y)) / tol);
+            }
+        }
+    }
+    worst
+}
+
+/// Dense samples on the fixtures: within the tolerance. The mesher checks centroids and edge
+/// midpoints; elsewhere in a triangle the deviation is at most that of its worst sample for a
+/// smooth surface (within 5%).
 #[test]
 fn chord_error_within_tolerance_on_dense_samples() {
-    let tol = 0.05;
     for name in [
         "torus.step",
         "sphere.step",
@@ -103,41 +138,44 @@ fn chord_error_within_tolerance_on_dense_samples() {
         let model = bubblemesh::io::read_model(&fixture(name)).unwrap();
         let opts = MeshOptions {
             metric: MetricOptions {
-                tolerance: tol,
+                tolerance: 0.05,
                 ..MetricOptions::DEFAULT
             },
             ..MeshOptions::DEFAULT
         };
-        let tess = tessellate(&model, &opts, None);
-        let mut worst: f64 = 0.0;
-        for fm in &tess.faces {
-            assert_eq!(fm.status, FaceStatus::Ok, "{name}");
-            let s = model.surface(&model.faces[fm.face.index()]);
-            for t in &fm.uv_mesh.tri {
-                let [a, b, c] = t.map(|i| i as usize);
-                for (wa, wb) in [
-                    (1.0 / 3.0, 1.0 / 3.0),
-                    (0.6, 0.2),
-                    (0.2, 0.6),
-                    (0.2, 0.2),
-                    (0.5, 0.5),
-                    (0.5, 0.0),
-                    (0.0, 0.5),
-                    (0.25, 0.25),
-                    (0.75, 0.125),
-                    (0.125, 0.75),
-                ] {
-                    let wc = 1.0 - wa - wb;
-                    let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
-                    let hint = fm.uv[a] * wa + fm.uv[b] * wb + fm.uv[c] * wc;
-                    let q = s.project(p, Some(hint));
-                    worst = worst.max(p.distance(s.point(q.x, q.y)));
-                }
-            }
-        }
-        // The mesher checks centroids and edge midpoints; elsewhere in a triangle the
-        // deviation is at most that of its worst sample for a smooth surface (within 5%).
-        assert!(worst <= 1.05 * tol, "{name}: {worst}");
+        let worst = dense_chord_ratio(name, &model, &opts);
+        eprintln!("{name}: dense-sample chord error {worst:.3} of the tolerance");
+        assert!(worst <= 1.05, "{name}: {worst} of the tolerance");
+    }
+}
+
+/// Dense samples on corpus files of every kind of surface (analytic, NURBS-heavy from Rhino,
+/// Alias, Onshape and Fusion), each body at 1e-3 of its size: within the tolerance as above.
+#[test]
+fn corpus_chord_error_on_dense_samples() {
+    let Some(dir) = corpus() else {
+        eprintln!("skipped: ../shared/step-corpus not found");
+        return;
+    };
+    for name in [
+        "torus_freecad",
+        "sphere_fusion",
+        "cone_fusion",
+        "periodic_fusion",
+        "screw_fusion",
+        "fusee_rhino",
+        "key_alias",
+        "wing_fuselage_onshape",
+        "abc0035_onshape",
+    ] {
+        let model = bubblemesh::io::read_model(&dir.join(format!("{name}.step"))).unwrap();
+        let opts = MeshOptions {
+            relative: Some(1e-3),
+            ..MeshOptions::DEFAULT
+        };
+        let worst = dense_chord_ratio(name, &model, &opts);
+        eprintln!("{name}: dense-sample chord error {worst:.3} of the tolerance");
+        assert!(worst <= 1.05, "{name}: {worst} of the tolerance");
     }
 }
 
