@@ -7,36 +7,6 @@ mod common;
 use common::*;
 use glam::DVec3;
 use std::collections::BTreeSet;
-use std::path::Path;
-
-/// Meshes `input` to `out` with extra arguments (at `-t 0.05` unless they give `-t`); returns
-/// the report's first entry.
-fn mesh(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
-    let report = out.with_extension("report.json");
-    let mut args = vec![
-        "mesh",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "-q",
-    ];
-    args.extend_from_slice(extra);
-    if !extra.contains(&"-t") {
-        args.extend(["-t", "0.05"]);
-    }
-    let o = bubblemesh(&args);
-    assert!(
-        o.status.success(),
-        "{}: {}",
-        input.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    r[0].clone()
-}
 
 /// CAD millimetres, +Z up, as glTF metres, +Y up.
 fn to_gltf(p: DVec3) -> DVec3 {
@@ -136,10 +106,10 @@ fn glb_gltf_and_obj_agree() {
         let glb_path = tmp(&format!("{name}.glb"));
         let flat_path = tmp(&format!("{name}.flat.glb"));
         let gltf_path = tmp(&format!("{name}.gltf"));
-        let r_obj = mesh(&input, &obj_path, &[]);
-        let r_glb = mesh(&input, &glb_path, &[]);
-        let r_flat = mesh(&input, &flat_path, &["--normals", "none"]);
-        mesh(&input, &gltf_path, &[]);
+        let r_obj = mesh_report(&input, &obj_path, &[]);
+        let r_glb = mesh_report(&input, &glb_path, &[]);
+        let r_flat = mesh_report(&input, &flat_path, &["--normals", "none"]);
+        mesh_report(&input, &gltf_path, &[]);
         for r in [&r_glb, &r_flat] {
             assert_eq!(r["triangles"], r_obj["triangles"], "{name}");
             assert_eq!(r["vertices"], r_obj["vertices"], "{name}");
@@ -242,7 +212,7 @@ fn gltf_validator_accepts_fixture_outputs() {
                 ("flat.glb", &["--normals", "none"][..]),
             ] {
                 let out = tmp(&format!("val-{stem}.{suffix}"));
-                mesh(&path, &out, extra);
+                mesh_report(&path, &out, extra);
                 files.push(out);
             }
         }
@@ -270,7 +240,7 @@ fn trimesh_loads_the_glb() {
         return;
     };
     let out = tmp("trimesh-assembly.glb");
-    let r = mesh(&fixture("assembly.step"), &out, &[]);
+    let r = mesh_report(&fixture("assembly.step"), &out, &[]);
     let o = python
         .args([
             "-c",
@@ -296,7 +266,7 @@ fn angle_limit_bounds_normal_turn() {
     for angle in [0.3f64, 0.15] {
         let out = tmp(&format!("angle-{angle}.glb"));
         let arg = angle.to_string();
-        let r = mesh(&fixture("sphere.step"), &out, &["-t", "1", "--angle", &arg]);
+        let r = mesh_report(&fixture("sphere.step"), &out, &["-t", "1", "--angle", &arg]);
         let (doc, bin) = read_glb(&out);
         let (mut sum, mut count, mut max) = (0.0, 0usize, 0.0f64);
         for p in doc["meshes"][0]["primitives"].as_array().unwrap() {

@@ -407,7 +407,18 @@ fn corpus_closed_solids_mesh_watertight() {
             .iter()
             .map(|r| r["triangles"].as_u64().unwrap())
             .collect();
-        assert_eq!(counts, expected, "trimesh triangle counts");
+        let differ: Vec<String> = reports
+            .iter()
+            .zip(counts.iter().zip(&expected))
+            .filter(|(_, (a, b))| a != b)
+            .map(|(r, (a, b))| format!("{}: trimesh {a}, report {b}", r["input"]))
+            .collect();
+        assert!(
+            counts.len() == expected.len() && differ.is_empty(),
+            "trimesh triangle counts: {differ:?} ({} of {} read)",
+            counts.len(),
+            expected.len()
+        );
     }
 }
 
@@ -536,24 +547,12 @@ fn svg_iterations_and_body_reports() {
 #[test]
 fn touching_loops_pinch_at_one_node() {
     let out = tmp("touching.obj");
-    let report = tmp("touching.json");
-    let o = bubblemesh(&[
-        "mesh",
-        fixture("touching_loops.json").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-t",
-        "0.05",
-        "--max-size",
-        "3",
-        "--report",
-        report.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert_eq!(r[0]["status"], "ok", "{}", r[0]["error"]);
+    let r = mesh_report(
+        &fixture("touching_loops.json"),
+        &out,
+        &["-t", "0.05", "--max-size", "3"],
+    );
+    assert_eq!(r["status"], "ok", "{}", r["error"]);
     let obj = read_obj(&out);
     let tris = &obj.objects[0];
     let area: f64 = tris

@@ -378,16 +378,19 @@ fn refine_against_surfaces(
     while k + 1 < t.len() && added < 4096 {
         let (a, b) = (t[k], t[k + 1]);
         let (pa, pb) = (curve.point(a), curve.point(b));
-        let mid = (pa + pb) * 0.5;
         let tm = 0.5 * (a + b);
-        let on_curve = curve.point(tm);
-        // Only where the measure is sound: the curve's own point there projects close to the
-        // surface (a pcurve far off its edge gives hints that find a wrong foot point).
+        // At the chord's quarter points and middle (as the faces measure it), and only where
+        // the measure is sound: the curve's own point there projects close to the surface (a
+        // pcurve far off its edge gives hints that find a wrong foot point).
         let over = pa.distance(pb) >= 0.05 * tolerance
             && uses.iter().any(|u| {
-                let hint = uv_on_coedge(curve, u.surface, u.coedge, tm);
-                let deviation = |p| crate::mesh::refine::deviation(u.surface, p, hint);
-                deviation(mid) > tolerance && deviation(on_curve) <= 0.5 * tolerance
+                [0.25, 0.5, 0.75].iter().any(|&f| {
+                    let tf = a + (b - a) * f;
+                    let hint = uv_on_coedge(curve, u.surface, u.coedge, tf);
+                    let deviation = |p| crate::mesh::refine::deviation(u.surface, p, hint);
+                    deviation(pa.lerp(pb, f)) > tolerance
+                        && deviation(curve.point(tf)) <= 0.5 * tolerance
+                })
             });
         if over && (b - a).abs() > 1e-9 * span {
             t.insert(k + 1, tm);

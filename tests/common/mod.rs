@@ -235,3 +235,32 @@ fn require_tools(what: &str) {
     }
     eprintln!("skipped: {what} not installed");
 }
+
+/// Meshes `input` to `out` with extra arguments (at `-t 0.05` unless they give `-t`); returns
+/// the report's first entry.
+pub fn mesh_report(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let report = out.with_extension("report.json");
+    let mut args = vec![
+        "mesh",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    if !extra.contains(&"-t") {
+        args.extend(["-t", "0.05"]);
+    }
+    let o = bubblemesh(&args);
+    assert!(
+        o.status.success(),
+        "{}: {}",
+        input.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    r[0].clone()
+}
