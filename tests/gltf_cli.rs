@@ -292,3 +292,45 @@ fn angle_limit_bounds_normal_turn() {
     }
     assert!(triangles[1] > 3 * triangles[0], "{triangles:?}");
 }
+
+/// STEP face colours become materials: dm1_asm_ideas9 (I-DEAS) colours its bodies red, orange
+/// and amber; each is a material named after the file's sRGB values, whose base colour is
+/// the linear value glTF asks for, and every primitive names one.
+#[test]
+fn step_colours_become_materials() {
+    let Some(dir) = corpus() else {
+        eprintln!("skipped: ../shared/step-corpus not found");
+        return;
+    };
+    let out = tmp("colours.glb");
+    mesh_report(&dir.join("dm1_asm_ideas9.step"), &out, &["-t", "0.5"]);
+    let (doc, _) = read_glb(&out);
+    let materials = doc["materials"].as_array().unwrap();
+    let srgb_to_linear = |c: f64| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    for (name, srgb) in [
+        ("rgba(1.000, 0.000, 0.000, 1.000)", [1.0, 0.0, 0.0]),
+        ("rgba(1.000, 0.660, 0.000, 1.000)", [1.0, 0.66, 0.0]),
+        ("rgba(1.000, 0.330, 0.000, 1.000)", [1.0, 0.33, 0.0]),
+    ] {
+        let m = materials
+            .iter()
+            .find(|m| m["name"] == name)
+            .unwrap_or_else(|| panic!("no material {name}: {materials:?}"));
+        let f = &m["pbrMetallicRoughness"]["baseColorFactor"];
+        for k in 0..3 {
+            let want = srgb_to_linear(srgb[k]);
+            assert!((f[k].as_f64().unwrap() - want).abs() < 2e-3, "{name}: {f}");
+        }
+    }
+    for mesh in doc["meshes"].as_array().unwrap() {
+        for p in mesh["primitives"].as_array().unwrap() {
+            assert!(p["material"].as_u64().unwrap() < materials.len() as u64);
+        }
+    }
+}

@@ -199,12 +199,17 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 None => {
                     let opaque = rgba[3] >= 1.0;
                     let m = doc.root.push(json::Material {
-                        name: Some(match face.color {
-                            Some(c) => {
-                                format!("rgba({:.3}, {:.3}, {:.3}, {:.3})", c[0], c[1], c[2], c[3])
-                            }
-                            None => "default".into(),
-                        }),
+                        name: Some(format!(
+                            "{}{}",
+                            match face.color {
+                                Some(c) => format!(
+                                    "rgba({:.3}, {:.3}, {:.3}, {:.3})",
+                                    c[0], c[1], c[2], c[3]
+                                ),
+                                None => "default".into(),
+                            },
+                            if body.closed { "" } else { " double-sided" }
+                        )),
                         pbr_metallic_roughness: json::material::PbrMetallicRoughness {
                             base_color_factor: json::material::PbrBaseColorFactor([
                                 srgb_to_linear(rgba[0]),
