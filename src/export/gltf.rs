@@ -172,12 +172,6 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 }
                 None => {
                     // The face's own vertex set, numbered in first-use order.
-                    let slot: std::collections::HashMap<u32, u32> = f
-                        .vertices
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &v)| (v, k as u32))
-                        .collect();
                     let p: Vec<[f32; 3]> = f
                         .vertices
                         .iter()
@@ -188,8 +182,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                     let na = doc.vec3s(&n, false);
                     attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
                     attributes.insert(Valid(json::mesh::Semantic::Normals), na);
-                    let local: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|i| slot[&i])).collect();
-                    doc.indices(&local)
+                    doc.indices(&f.local_triangles(&body.triangles))
                 }
             };
             let rgba = face.color.unwrap_or([0.8, 0.8, 0.8, 1.0]);

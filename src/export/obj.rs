@@ -54,14 +54,9 @@ pub fn write_obj(
                 for n in &f.normals {
                     writeln!(w, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z)?;
                 }
-                let slot: std::collections::HashMap<u32, usize> = f
-                    .vertices
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &v)| (v, k + normal_offset))
-                    .collect();
-                for t in tris {
-                    let [a, b, c] = t.map(|i| (i as usize + offset, slot[&i]));
+                for (t, l) in tris.iter().zip(f.local_triangles(&b.triangles)) {
+                    let [a, b, c] =
+                        [0, 1, 2].map(|k| (t[k] as usize + offset, l[k] as usize + normal_offset));
                     writeln!(w, "f {}//{} {}//{} {}//{}", a.0, a.1, b.0, b.1, c.0, c.1)?;
                 }
                 normal_offset += f.normals.len();

@@ -28,6 +28,23 @@ pub struct BodyFace {
     pub normals: Vec<DVec3>,
 }
 
+impl BodyFace {
+    /// The face's triangles (`triangles` is its body's list) over its own vertex list: index k
+    /// is `vertices[k]` with normal `normals[k]`.
+    pub fn local_triangles(&self, triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+        let slot: std::collections::HashMap<u32, u32> = self
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| (v, k as u32))
+            .collect();
+        triangles[self.triangles.clone()]
+            .iter()
+            .map(|t| t.map(|i| slot[&i]))
+            .collect()
+    }
+}
+
 /// The mesh of one placed body.
 #[derive(Debug, Clone)]
 pub struct BodyMesh {
@@ -122,7 +139,9 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
     let total = next as usize;
     let mut local = vec![u32::MAX; total];
     let mut stamp = vec![u32::MAX; total];
-    let mut face_stamp = std::collections::HashSet::new();
+    // Which face of which body last used each node (its first use in a face lists it there).
+    let mut face_stamp = vec![u32::MAX; total];
+    let mut face_seq = 0u32;
     let mut out = Vec::with_capacity(model.bodies.len());
     for (bi, body) in model.bodies.iter().enumerate() {
         let part = &model.parts[body.part.index()];
@@ -140,7 +159,7 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                 let mut used = Vec::new();
                 if !matches!(fm.status, FaceStatus::Failed(_)) {
                     let nf = fm.fixed();
-                    face_stamp.clear();
+                    face_seq += 1;
                     for t in &fm.triangles {
                         let mut tri = [0u32; 3];
                         for k in 0..3 {
@@ -156,7 +175,8 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                                 positions.push(body.placement.transform_point3(fm.points[i]));
                             }
                             tri[k] = local[g];
-                            if face_stamp.insert(local[g]) {
+                            if face_stamp[g] != face_seq {
+                                face_stamp[g] = face_seq;
                                 used.push((local[g], i));
                             }
                         }
