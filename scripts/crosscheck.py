@@ -555,7 +555,28 @@ def brep_facts(shape):
             "free_edges": free, "edge_length": length}
 
 
-def evaluate(name, p, t, exact, facts, tolerance, samples, rng, area_bound):
+class Reference:
+    """The exact B-rep as the measures need it: its facts, the face distance tool, the
+    area-uniform samples of its faces and the area error the tolerance explains."""
+
+    def __init__(self, shape, tolerance, samples, seed):
+        self.tolerance = tolerance
+        self.facts = brep_facts(shape)
+        # Distances near the pass mark are verified exactly.
+        self.exact = ExactFaces(shape, margin=3.0 * tolerance, verify_above=0.9 * tolerance)
+        self.rng = np.random.default_rng(seed)
+        self.samples, curvature = self.exact.samples(tolerance, samples, self.rng)
+        # Curved faces lose up to 2 E / R of their area; along every edge the strip between
+        # chord and curve is at most E wide (counted for both faces of the edge).
+        self.area_bound = (2.0 * tolerance * sum(a * k for a, k in curvature)
+                           + 2.0 * tolerance * self.facts["edge_length"] + 1e-6 * self.facts["area"])
+
+
+def evaluate(ref, p, t):
+    """Every figure of the mesh (positions p, triangles t) against the reference, with the
+    list of checks it fails."""
+    exact, facts, tolerance = ref.exact, ref.facts, ref.tolerance
+    samples, rng, area_bound = ref.samples, ref.rng, ref.area_bound
     figures = topology(p, t)
     pts = mesh_samples(p, t, rng)
     d = exact.distances(pts)
@@ -604,21 +625,13 @@ def main(argv=None):
     args = ap.parse_args(argv)
     e = args.tolerance
     shape = read_step(args.step)
-    facts = brep_facts(shape)
-    # Distances near the pass mark are verified exactly.
-    exact = ExactFaces(shape, margin=3.0 * e, verify_above=0.9 * e)
-    rng = np.random.default_rng(args.seed)
-    samples, curvature = exact.samples(e, args.samples, rng)
-    # Curved faces lose up to 2 E / R of their area; along every edge the strip between chord
-    # and curve is at most E wide (counted for both faces of the edge).
-    area_bound = (2.0 * e * sum(a * k for a, k in curvature) + 2.0 * e * facts["edge_length"]
-                  + 1e-6 * facts["area"])
+    ref = Reference(shape, e, args.samples, args.seed)
+    facts = ref.facts
     result = {"step": str(args.step), "mesh": str(args.mesh), "tolerance": e, "exact": facts}
-    p, t = read_mesh(args.mesh)
-    result["bubblemesh"] = evaluate("mesh", p, t, exact, facts, e, samples, rng, area_bound)
+    result["bubblemesh"] = evaluate(ref, *read_mesh(args.mesh))
     if args.occ:
         op, ot, seconds = occ_mesh(shape, e)
-        result["occ"] = evaluate("occ", op, ot, exact, facts, e, samples, rng, area_bound)
+        result["occ"] = evaluate(ref, op, ot)
         result["occ"]["seconds"] = seconds
     if args.json:
         print(json.dumps(result, indent=1))

@@ -76,18 +76,13 @@ def check_file(binary, step, tolerance, workdir, samples):
     seconds = run_bubblemesh(binary, step, glb, tolerance)
     run_bubblemesh(binary, step, obj, tolerance)
     shape = crosscheck.read_step(step)
-    facts = crosscheck.brep_facts(shape)
-    exact = crosscheck.ExactFaces(shape, margin=3.0 * tolerance, verify_above=0.9 * tolerance)
-    rng = np.random.default_rng(1)
-    pts, curvature = exact.samples(tolerance, samples, rng)
-    bound = (2.0 * tolerance * sum(a * k for a, k in curvature) + 2.0 * tolerance * facts["edge_length"]
-             + 1e-6 * facts["area"])
-    p, t = crosscheck.read_mesh(glb)
-    ours = crosscheck.evaluate("bubblemesh", p, t, exact, facts, tolerance, pts, rng, bound)
+    ref = crosscheck.Reference(shape, tolerance, samples, seed=1)
+    ours = crosscheck.evaluate(ref, *crosscheck.read_mesh(glb))
     ours["seconds"] = seconds
     op, ot, occ_seconds = crosscheck.occ_mesh(shape, tolerance)
-    occ = crosscheck.evaluate("occ", op, ot, exact, facts, tolerance, pts, rng, bound)
+    occ = crosscheck.evaluate(ref, op, ot)
     occ["seconds"] = occ_seconds
+    facts = ref.facts
     return {"file": step.stem, "tolerance": tolerance, "exact": facts, "bubblemesh": ours,
             "occ": occ, "freecad": freecad(step, obj, tolerance, workdir)}
 
