@@ -418,20 +418,22 @@ pub fn tessellate_with_progress(
     face_done: &(dyn Fn() + Sync),
 ) -> Tessellation {
     let t0 = std::time::Instant::now();
-    // Each face's options: the same for all, or scaled to its part's size.
-    let face_opts: Vec<MeshOptions> = match opts.relative {
-        None => vec![opts.clone(); model.faces.len()],
-        Some(frac) => model
-            .face_extents()
-            .into_iter()
-            .map(|size| {
-                let mut o = opts.clone();
-                o.metric.tolerance = frac * size;
-                o
-            })
-            .collect(),
+    // The size each face's defaults derive from (its part's, with a relative tolerance), and
+    // its options: the same for all, or with the tolerance scaled to that size.
+    let sizes = match opts.relative {
+        None => vec![model.extent(); model.faces.len()],
+        Some(_) => model.face_extents(),
     };
-    let extent = model.extent();
+    let face_opts: Vec<MeshOptions> = sizes
+        .iter()
+        .map(|&size| {
+            let mut o = opts.clone();
+            if let Some(frac) = opts.relative {
+                o.metric.tolerance = frac * size;
+            }
+            o
+        })
+        .collect();
     let metrics: Vec<Option<FaceMetric>> = (0..model.faces.len())
         .into_par_iter()
         .map(|f| {
@@ -440,10 +442,7 @@ pub fn tessellate_with_progress(
                 return None;
             }
             let o = &face_opts[f].metric;
-            let bounds = o.bounds(match opts.relative {
-                Some(frac) => o.tolerance / frac,
-                None => extent,
-            });
+            let bounds = o.bounds(sizes[f]);
             let face_user = face.metric.as_ref().and_then(|v| UserField::parse(v).ok());
             FaceMetric::new(
                 model,
