@@ -480,24 +480,19 @@ fn paper_quality_measures() {
 fn svg_iterations_and_body_reports() {
     let svg = tmp("svg-out");
     let out = tmp("svg.obj");
-    let report = tmp("svg.report.json");
-    let o = bubblemesh(&[
-        "mesh",
-        fixture("mesh3_trimmed.json").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--svg",
-        svg.to_str().unwrap(),
-        "--iterations",
-        "5",
-        "--report",
-        report.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    let face = &r[0]["face_reports"][0];
+    let r = mesh_report(
+        &fixture("mesh3_trimmed.json"),
+        &out,
+        &[
+            "-t",
+            "0.1",
+            "--svg",
+            svg.to_str().unwrap(),
+            "--iterations",
+            "5",
+        ],
+    );
+    let face = &r["face_reports"][0];
     // Up to two re-packings, each capped at 5 iterations.
     assert!(face["iterations"].as_u64().unwrap() <= 15, "{face}");
     let picture = std::fs::read_to_string(svg.join("mesh3_trimmed.face0.svg")).unwrap();
@@ -508,21 +503,11 @@ fn svg_iterations_and_body_reports() {
         "one bubble per node"
     );
     for (name, open) in [("assembly.step", 0), ("open_shell.step", 1)] {
-        let out = tmp(&format!("bodies-{name}.obj"));
-        let report = tmp(&format!("bodies-{name}.json"));
-        let o = bubblemesh(&[
-            "mesh",
-            fixture(name).to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-            "-q",
-        ]);
-        assert!(o.status.success());
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-        let r = &r[0];
+        let r = &mesh_report(
+            &fixture(name),
+            &tmp(&format!("bodies-{name}.obj")),
+            &["-t", "0.1"],
+        );
         let bodies = r["body_reports"].as_array().unwrap();
         assert_eq!(bodies.len() as u64, r["bodies"].as_u64().unwrap(), "{name}");
         let sum = |k: &str| bodies.iter().map(|b| b[k].as_u64().unwrap()).sum::<u64>();
