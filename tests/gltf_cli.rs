@@ -334,3 +334,15 @@ fn step_colours_become_materials() {
         }
     }
 }
+
+/// `-f` overrides the output's extension: `-f obj` writes OBJ text and `-f glb` a GLB to files
+/// named `.mesh`.
+#[test]
+fn format_flag_overrides_the_extension() {
+    for (format, starts) in [("obj", &b"# bubblemesh"[..]), ("glb", &b"glTF"[..])] {
+        let out = tmp(&format!("flag-{format}.mesh"));
+        mesh_report(&fixture("cone.step"), &out, &["-f", format]);
+        let bytes = std::fs::read(&out).unwrap();
+        assert!(bytes.starts_with(starts), "-f {format}");
+    }
+}

@@ -364,6 +364,24 @@ fn corpus_closed_solids_mesh_watertight() {
                 r["boundary_edges"], r["nonmanifold_edges"]
             ));
         }
+        assert_eq!(r["relative"].as_f64(), Some(1e-3), "{name}");
+        // Only turbine_euclid's file has faces whose senses disagree with their neighbours
+        // (its cone faces #10986 and #11034, faces 34 and 35): they alone are turned over.
+        let flipped: Vec<u64> = r["body_reports"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|b| b["flipped_faces"].as_array().unwrap().clone())
+            .map(|f| f.as_u64().unwrap())
+            .collect();
+        let expected: Vec<u64> = if name == "turbine_euclid" {
+            vec![34, 35]
+        } else {
+            vec![]
+        };
+        if flipped != expected {
+            problems.push(format!("{name}: faces {flipped:?} turned over"));
+        }
         // Each body's tolerance is 1e-3 of its own size: the ratio to it is what counts.
         if r["chord_ratio"].as_f64().unwrap() > 1.0 + 1e-6 {
             problems.push(format!(
