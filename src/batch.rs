@@ -4,8 +4,9 @@
 use crate::export::write_atomic;
 use crate::io::read_model;
 use crate::mesh::assemble::{BodyMesh, assemble};
+use crate::mesh::budget::Budget;
 use crate::mesh::quality::{Quality, combine};
-use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate_with_progress};
+use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate_within};
 use crate::metric::UserField;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -62,6 +63,10 @@ pub struct BatchOptions {
     pub output: Option<PathBuf>,
     /// Directory for per-face SVG pictures in (u, v).
     pub svg: Option<PathBuf>,
+    /// Wall time allowed per file (`--timeout`); None: no limit.
+    pub timeout: Option<std::time::Duration>,
+    /// Triangles allowed per file (`--max-triangles`); None: no limit.
+    pub max_triangles: Option<usize>,
 }
 
 /// Seconds per stage of one file.
@@ -275,9 +280,13 @@ pub fn mesh_file(
     };
     let read = t0.elapsed().as_secs_f64();
     progress.faces_started(input, model.faces.len());
-    let tess = tessellate_with_progress(&model, &opts.mesh, opts.user.as_ref(), &|| {
+    let budget = Budget::new(opts.timeout, opts.max_triangles);
+    let tess = match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &|| {
         progress.face_done()
-    });
+    }) {
+        Ok(t) => t,
+        Err(why) => return MeshReport::failed(input, tol, format!("{}: {why}", input.display())),
+    };
     let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
     let tol = if tol > 0.0 {
         tol
@@ -416,10 +425,42 @@ pub fn mesh_file(
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
+    resolved(a) == resolved(b)
+}
+
+/// The absolute path `p` names, whether or not it exists yet (its directory resolved).
+fn resolved(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
     }
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (dir.canonicalize(), p.file_name()) {
+        (Ok(d), Some(name)) => d.join(name),
+        _ => p.to_path_buf(),
+    }
+}
+
+/// Why `outputs[i]` may not be written: it is one of the inputs, or an earlier file's output.
+fn output_conflict(files: &[PathBuf], outputs: &[PathBuf], i: usize) -> Option<String> {
+    let out = resolved(&outputs[i]);
+    if let Some(input) = files.iter().find(|f| resolved(f) == out) {
+        return Some(format!(
+            "{}: the output {} would overwrite the input {}",
+            files[i].display(),
+            outputs[i].display(),
+            input.display()
+        ));
+    }
+    let earlier = (0..i).find(|&j| resolved(&outputs[j]) == out)?;
+    Some(format!(
+        "{}: the output {} is already the output of {} (rename one of them)",
+        files[i].display(),
+        outputs[i].display(),
+        files[earlier].display()
+    ))
 }
 
 /// Meshes every file; the reports come back in input order. Files are taken one at a time
@@ -430,12 +471,19 @@ pub fn mesh_files(
     progress: &dyn Progress,
 ) -> Vec<MeshReport> {
     let batch = files.len() > 1;
+    let outputs: Vec<PathBuf> = files.iter().map(|f| output_path(f, opts, batch)).collect();
     files
         .iter()
-        .map(|f| {
-            let out = output_path(f, opts, batch);
+        .zip(&outputs)
+        .enumerate()
+        .map(|(i, (f, out))| {
+            if let Some(why) = output_conflict(files, &outputs, i) {
+                let r = MeshReport::failed(f, opts.mesh.metric.tolerance, why);
+                progress.file_done(&r);
+                return r;
+            }
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                mesh_file(f, &out, opts, progress)
+                mesh_file(f, out, opts, progress)
             }))
             .unwrap_or_else(|p| {
                 MeshReport::failed(
@@ -452,4 +500,45 @@ pub fn mesh_files(
             r
         })
         .collect()
+}
+
+/// True when `path` is one of `files` (the report must not overwrite an input either).
+pub fn is_input(path: &Path, files: &[PathBuf]) -> bool {
+    let p = resolved(path);
+    files.iter().any(|f| resolved(f) == p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two inputs with one stem write the same file: the second is refused, not overwritten;
+    /// an output that is an input is refused (checked on names, before any file exists).
+    #[test]
+    fn conflicting_outputs_are_refused() {
+        let files = vec![PathBuf::from("a/part.step"), PathBuf::from("b/part.stp")];
+        let outputs = vec![PathBuf::from("out/part.glb"), PathBuf::from("out/part.glb")];
+        assert_eq!(output_conflict(&files, &outputs, 0), None);
+        let why = output_conflict(&files, &outputs, 1).unwrap();
+        assert!(why.contains("already the output of a/part.step"), "{why}");
+        let outputs = vec![PathBuf::from("b/part.stp"), PathBuf::from("out/x.glb")];
+        let why = output_conflict(&files, &outputs, 0).unwrap();
+        assert!(
+            why.contains("would overwrite the input b/part.stp"),
+            "{why}"
+        );
+    }
+
+    /// The report path is compared with the inputs as files, not as spellings.
+    #[test]
+    fn report_path_is_compared_as_a_file() {
+        let dir = std::env::temp_dir().join(format!("bubblemesh-is-input-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        let input = dir.join("x.step");
+        std::fs::write(&input, b"").unwrap();
+        let files = vec![input.clone()];
+        assert!(is_input(&dir.join("sub/../x.step"), &files));
+        assert!(!is_input(&dir.join("y.json"), &files));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

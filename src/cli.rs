@@ -69,6 +69,15 @@ pub enum Command {
         /// Number of worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Give up on a file after this many seconds of meshing (it fails with a message,
+        /// nothing written; the batch goes on). Default: no limit.
+        #[arg(long, value_name = "SECS")]
+        timeout: Option<f64>,
+        /// Fail a file whose mesh would have more than N triangles, judged from the metric
+        /// before meshing and counted while meshing, instead of running out of memory.
+        /// 0: no limit.
+        #[arg(long, value_name = "N", default_value_t = 20_000_000)]
+        max_triangles: usize,
         /// Write the per-file report (JSON) to this file.
         #[arg(long)]
         report: Option<PathBuf>,

@@ -124,6 +124,8 @@ fn main() -> ExitCode {
             relative,
             iterations,
             threads,
+            timeout,
+            max_triangles,
             report,
             svg,
             quiet,
@@ -132,6 +134,25 @@ fn main() -> ExitCode {
             let Some(files) = prepare(threads, &inputs) else {
                 return ExitCode::from(2);
             };
+            if let Some(path) = report
+                .as_deref()
+                .filter(|r| bubblemesh::batch::is_input(r, &files))
+            {
+                eprintln!(
+                    "error: the report {} would overwrite an input",
+                    path.display()
+                );
+                return ExitCode::from(2);
+            }
+            let timeout = match timeout {
+                None => None,
+                Some(s) if s > 0.0 && s.is_finite() => Some(std::time::Duration::from_secs_f64(s)),
+                Some(s) => {
+                    eprintln!("error: --timeout must be a positive number of seconds, got {s}");
+                    return ExitCode::from(2);
+                }
+            };
+            interrupt_removes_temporaries();
             let (metric, user) =
                 match bubblemesh::info::resolve_field(&metric_options(&sizing), &sizing.field) {
                     Ok(x) => x,
@@ -183,6 +204,8 @@ fn main() -> ExitCode {
                 normals,
                 output,
                 svg,
+                timeout,
+                max_triangles: (max_triangles > 0).then_some(max_triangles),
             };
             // Bars on a terminal only (not with --quiet, not when piped): over the files of
             // a batch, and over the faces of a large file.
@@ -209,6 +232,21 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove the output files being written (finished outputs
+/// are complete; nothing partial is left) and exit with 130.
+fn interrupt_removes_temporaries() {
+    let installed = ctrlc::set_handler(|| {
+        let n = bubblemesh::export::remove_temporaries();
+        eprintln!("\ninterrupted: {n} unfinished output file(s) removed");
+        std::process::exit(130);
+    });
+    if let Err(e) = installed {
+        eprintln!(
+            "warning: cannot handle interrupts ({e}); an interrupted run may leave temporary files"
+        );
     }
 }
 

@@ -1,12 +1,14 @@
 //! Writing meshes: glTF/GLB and OBJ, always through a temporary file renamed into place, so a
-//! failure never leaves a partial output.
+//! failure never leaves a partial output. The temporary files being written are registered,
+//! so an interrupted run removes them too ([`remove_temporaries`], called on SIGINT).
 
 mod base64;
 pub mod gltf;
 pub mod obj;
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, then rename.
 pub fn write_atomic(
@@ -23,15 +25,80 @@ pub fn write_atomic(
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
-        let file = std::fs::File::create(&tmp)?;
+        let file = create_registered(&tmp)?;
         let mut w = std::io::BufWriter::new(file);
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
+    unregister(&tmp);
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         format!("{}: {e}", path.display())
     })
+}
+
+/// Temporary files being written now.
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn lock_temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Creates `tmp` and registers it, under the registry's lock: once [`remove_temporaries`]
+/// holds the lock, no temporary file can appear that it would not remove.
+fn create_registered(tmp: &Path) -> std::io::Result<std::fs::File> {
+    let mut list = lock_temporaries();
+    let file = std::fs::File::create(tmp)?;
+    list.push(tmp.to_path_buf());
+    Ok(file)
+}
+
+fn unregister(tmp: &Path) {
+    lock_temporaries().retain(|p| p != tmp);
+}
+
+/// Removes every temporary file being written and returns how many there were. Meant for a
+/// signal handler that then exits: the lock is kept, so no writer can create another one.
+pub fn remove_temporaries() -> usize {
+    let list = lock_temporaries();
+    for p in list.iter() {
+        let _ = std::fs::remove_file(p);
+    }
+    let n = list.len();
+    // Held until the process exits.
+    std::mem::forget(list);
+    n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failed write leaves neither the output nor its temporary file; a good one leaves
+    /// only the output; a write interrupted midway has its temporary file removed.
+    #[test]
+    fn writes_are_atomic_and_temporaries_removable() {
+        let dir = std::env::temp_dir().join(format!("bubblemesh-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("m.glb");
+        let err = write_atomic(&out, |w| {
+            w.write_all(b"half")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(err.contains("m.glb") && err.contains("disk full"), "{err}");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        write_atomic(&out, |w| w.write_all(b"whole")).unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"whole");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        // Midway: the registry knows the file being written.
+        let tmp = dir.join(".n.glb.tmp");
+        let _file = create_registered(&tmp).unwrap();
+        assert!(lock_temporaries().contains(&tmp));
+        unregister(&tmp);
+        std::fs::remove_file(&tmp).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -37,6 +37,21 @@ pub struct EdgeNodes {
     pub pins: Vec<(f64, crate::model::VertexId)>,
 }
 
+impl EdgeNodes {
+    /// The edge's ends only (an edge left unpacked when meshing stopped early).
+    pub fn unpacked(model: &Model, edge: EdgeId) -> EdgeNodes {
+        let e = &model.edges[edge.index()];
+        EdgeNodes {
+            edge,
+            t: vec![e.t_start, e.t_end],
+            iterations: 0,
+            added: 0,
+            removed: 0,
+            pins: vec![],
+        }
+    }
+}
+
 /// Options of edge packing. Defaults in `DEFAULT`.
 #[derive(Debug, Clone, Copy)]
 pub struct EdgePacking {

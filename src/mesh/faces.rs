@@ -199,6 +199,7 @@ pub fn pack_face(
     metric: &FaceMetric,
     map: &PlaneMap,
     opts: &FacePacking,
+    stop: &dyn Fn() -> bool,
 ) -> Result<PackedFace, String> {
     let (lo, hi) = crate::geom::uv_bounds(&boundary.uv).ok_or("the face has no boundary nodes")?;
     let mut mobile = seed(domain, &boundary.uv, metric, lo, hi, opts.max_bubbles)?;
@@ -224,7 +225,7 @@ pub fn pack_face(
         let mut tri = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh;
         super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q));
         let edges = tri.edges();
-        if result.iterations >= opts.max_iterations {
+        if result.iterations >= opts.max_iterations || stop() {
             break;
         }
         let settled = result.last_motion < 0.1 || since_population >= 4;
@@ -319,7 +320,7 @@ pub fn pack_face(
             }
             result.iterations += 1;
             result.last_motion = motion;
-            if result.iterations >= opts.max_iterations {
+            if result.iterations >= opts.max_iterations || stop() {
                 break;
             }
         }

@@ -6,6 +6,7 @@
 pub mod assemble;
 pub mod boundary;
 pub mod bubble;
+pub mod budget;
 pub mod delaunay;
 pub mod edges;
 pub mod faces;

@@ -8,6 +8,7 @@
 //! gathered in face order, so the output does not depend on the thread count.
 
 use super::boundary::{FaceBoundary, NodeTable, face_boundary};
+use super::budget::{Budget, Stop};
 use super::delaunay::{Cdt, PlaneMap, TriMesh, anisotropic_flips, metric_root};
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
 use super::faces::{FacePacking, PackedFace, pack_face};
@@ -167,25 +168,31 @@ fn triangulate_flipped(
     Ok((mesh, flips))
 }
 
-/// Meshes one face (module contract); `boundary` is its fixed nodes and their plane map, from
-/// [`conform_edges`] (None where the face has no boundary or metric).
+/// Meshes one face (module contract); `input` is its metric with its fixed nodes and their
+/// plane map, from [`conform_edges`] (None where the face has no boundary or metric).
+/// Without `pack`, the face is meshed from its boundary nodes only (the fallback).
 fn mesh_face(
     model: &Model,
     nodes: &NodeTable,
     face: FaceId,
-    metric: Option<&FaceMetric>,
-    boundary: Option<(FaceBoundary, PlaneMap)>,
+    input: Option<(&FaceMetric, &(FaceBoundary, PlaneMap))>,
     opts: &MeshOptions,
+    pack: bool,
+    budget: &Budget,
 ) -> FaceMesh {
+    #[cfg(debug_assertions)]
+    if pack {
+        injected_panic(face);
+    }
     let f = &model.faces[face.index()];
     if let Some(e) = &f.error {
         return FaceMesh::empty(face, FaceStatus::Failed(format!("no boundary: {e}")));
     }
-    let (Some(metric), Some((b, map))) = (metric, boundary) else {
+    let Some((metric, (b, map))) = input else {
         return FaceMesh::empty(face, FaceStatus::Failed("no metric".into()));
     };
     let surface = model.surface(f);
-    let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, &map) {
+    let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, map) {
         Ok(d) => d,
         Err(e) => {
             return FaceMesh::empty(face, FaceStatus::Failed(format!("boundary: {e}")));
@@ -208,7 +215,11 @@ fn mesh_face(
     let mut attempt = 0;
     let (mut uv, mut mesh, flips, mut points, missed) = loop {
         let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            pack_face(&b, &domain, &local, &map, &opts.faces)
+            if pack {
+                pack_face(b, &domain, &local, map, &opts.faces, &|| budget.exhausted())
+            } else {
+                Ok(PackedFace::default())
+            }
         }))
         .unwrap_or_else(|p| {
             Err(format!(
@@ -216,6 +227,9 @@ fn mesh_face(
                 crate::info::panic_message(&p)
             ))
         });
+        if budget.exhausted() {
+            return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
+        }
         let packed = match packed {
             Ok(p) => p,
             Err(e) => {
@@ -246,7 +260,7 @@ fn mesh_face(
             .collect();
         out.stats.removed += packed.uv.len() - mobile.len();
         let mut uv: Vec<DVec2> = b.uv.iter().chain(&mobile).copied().collect();
-        let (mesh, flips) = match triangulate_flipped(&uv, &b, &map, &local) {
+        let (mesh, flips) = match triangulate_flipped(&uv, b, map, &local) {
             Ok(m) => m,
             Err(e) => {
                 out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
@@ -264,7 +278,8 @@ fn mesh_face(
             opts.metric.tolerance,
             opts.metric.angle,
         );
-        let last = attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty();
+        let last =
+            attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty() || budget.exhausted();
         if last || missed.len() * 100 <= uv.len() + 200 {
             break (uv, mesh, flips, points, missed);
         }
@@ -277,6 +292,9 @@ fn mesh_face(
     // Chord error control, starting from the samples the packing loop already measured.
     let mut measured = Some(missed);
     for _ in 0..opts.refine_rounds {
+        if budget.exhausted() {
+            break;
+        }
         let extra = measured.take().unwrap_or_else(|| {
             out_of_tolerance(
                 &mesh,
@@ -291,7 +309,7 @@ fn mesh_face(
         }
         let before = uv.len();
         uv.extend(extra);
-        match triangulate_flipped(&uv, &b, &map, metric) {
+        match triangulate_flipped(&uv, b, map, metric) {
             Ok((m, fl)) => {
                 mesh = m;
                 out.stats.flips += fl;
@@ -323,10 +341,20 @@ fn mesh_face(
             .push(if f.same_sense { [p, q, r] } else { [p, r, q] });
     }
     out.uv = uv;
-    out.global = b.global;
+    out.global = b.global.clone();
     out.points = points;
     out.uv_mesh = mesh;
     out
+}
+
+/// Fault injection for the test of the panic path (debug builds only):
+/// `BUBBLEMESH_PANIC_FACE=i` makes the packing attempt of face i panic.
+#[cfg(debug_assertions)]
+fn injected_panic(face: FaceId) {
+    let chosen = std::env::var("BUBBLEMESH_PANIC_FACE").ok();
+    if chosen.and_then(|v| v.parse::<usize>().ok()) == Some(face.index()) {
+        panic!("injected panic in face {}", face.index());
+    }
 }
 
 /// A face's fixed nodes and plane map (None for a face with no boundary or no metric).
@@ -407,16 +435,20 @@ fn conform_edges(
 
 /// Meshes a model (module contract). `user` is a user metric field, if any.
 pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -> Tessellation {
-    tessellate_with_progress(model, opts, user, &|| {})
+    tessellate_within(model, opts, user, &Budget::unlimited(), &|| {})
+        .expect("an unlimited budget is never spent")
 }
 
-/// [`tessellate`], calling `face_done` as each face is meshed (from the worker threads).
-pub fn tessellate_with_progress(
+/// [`tessellate`] within `budget`, calling `face_done` as each face is meshed (from the
+/// worker threads). With a triangle limit, the metric's estimate of the mesh is checked
+/// before any packing; an `Err` says which limit was hit (nothing of the mesh is kept).
+pub fn tessellate_within(
     model: &Model,
     opts: &MeshOptions,
     user: Option<&UserField>,
+    budget: &Budget,
     face_done: &(dyn Fn() + Sync),
-) -> Tessellation {
+) -> Result<Tessellation, Stop> {
     let t0 = std::time::Instant::now();
     // The size each face's defaults derive from (its part's, with a relative tolerance), and
     // its options: the same for all, or with the tolerance scaled to that size.
@@ -454,6 +486,24 @@ pub fn tessellate_with_progress(
             .ok()
         })
         .collect();
+    if let Some(limit) = budget.max_triangles() {
+        // Two triangles per node; the estimate ignores refinement, so it is a lower bound
+        // in spirit: a model it rejects would certainly exceed the limit.
+        let estimate: f64 = (0..model.faces.len())
+            .into_par_iter()
+            .filter_map(|f| {
+                let m = metrics[f].as_ref()?;
+                Some(2.0 * m.bubbles_estimate(model, FaceId(f as u32)))
+            })
+            .sum();
+        if estimate > limit as f64 {
+            return Err(Stop::TooManyTriangles {
+                triangles: estimate.min(usize::MAX as f64) as usize,
+                limit,
+                estimated: true,
+            });
+        }
+    }
     let t1 = std::time::Instant::now();
     let uses = edge_uses(model);
     // Vertices within a hundredth of the tolerance of another edge of their face touch it.
@@ -461,6 +511,9 @@ pub fn tessellate_with_progress(
     let edges: Vec<EdgeNodes> = (0..model.edges.len())
         .into_par_iter()
         .map(|e| {
+            if budget.exhausted() {
+                return EdgeNodes::unpacked(model, EdgeId(e as u32));
+            }
             let usable: Vec<_> = uses[e]
                 .iter()
                 .filter_map(|(f, c)| {
@@ -489,38 +542,57 @@ pub fn tessellate_with_progress(
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts, &pins[e])
         })
         .collect();
+    if let Some(why) = budget.reason() {
+        return Err(why);
+    }
     let (edges, nodes, boundaries) = conform_edges(model, &metrics, edges);
     let t2 = std::time::Instant::now();
     let faces: Vec<FaceMesh> = boundaries
         .into_par_iter()
         .enumerate()
         .map(|(f, boundary)| {
-            // A panic here is a bug; it costs this face only, which is reported failed.
-            let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                mesh_face(
-                    model,
-                    &nodes,
-                    FaceId(f as u32),
-                    metrics[f].as_ref(),
-                    boundary,
-                    &face_opts[f],
-                )
-            }))
-            .unwrap_or_else(|p| {
-                FaceMesh::empty(
-                    FaceId(f as u32),
-                    FaceStatus::Failed(format!(
+            let face = FaceId(f as u32);
+            if budget.exhausted() {
+                return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
+            }
+            // A panic here is a bug; it costs this face its packing only: the face is meshed
+            // again from its boundary nodes and reported degraded (failed if that panics too).
+            let attempt = |pack: bool| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    mesh_face(
+                        model,
+                        &nodes,
+                        face,
+                        metrics[f].as_ref().zip(boundary.as_ref()),
+                        &face_opts[f],
+                        pack,
+                        budget,
+                    )
+                }))
+                .map_err(|p| {
+                    format!(
                         "internal error (a bug, please report it): {}",
                         crate::info::panic_message(&p)
-                    )),
-                )
+                    )
+                })
+            };
+            let mesh = attempt(true).unwrap_or_else(|bug| match attempt(false) {
+                Ok(mut m) => {
+                    m.status = FaceStatus::Degraded(format!("{bug}; meshed from its boundary"));
+                    m
+                }
+                Err(again) => FaceMesh::empty(face, FaceStatus::Failed(again)),
             });
+            budget.add_triangles(mesh.triangles.len());
             face_done();
             mesh
         })
         .collect();
+    if let Some(why) = budget.reason() {
+        return Err(why);
+    }
     let t3 = std::time::Instant::now();
-    Tessellation {
+    Ok(Tessellation {
         nodes,
         edges,
         faces,
@@ -531,7 +603,7 @@ pub fn tessellate_with_progress(
             (t2 - t1).as_secs_f64(),
             (t3 - t2).as_secs_f64(),
         ],
-    }
+    })
 }
 
 #[cfg(test)]

@@ -501,6 +501,45 @@ impl FaceMetric {
         }
     }
 
+    /// Calls `visit(metric, area)` at the centres of a 24 x 24 grid of cells over the face's
+    /// (u, v) box that lie inside its trimmed region; `area` is the cell's area on the surface.
+    pub fn grid_samples(
+        &self,
+        model: &Model,
+        face: FaceId,
+        mut visit: impl FnMut(PointMetric, f64),
+    ) {
+        let f = &model.faces[face.index()];
+        let s = model.surface(f);
+        let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
+        if polys.is_empty() {
+            return;
+        }
+        let k = 24;
+        let cell = (self.hi - self.lo) / k as f64;
+        for i in 0..k {
+            for j in 0..k {
+                let q = self.lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                let inside = crate::model::loops::point_in_polygon(q, &polys[0])
+                    && !polys[1..]
+                        .iter()
+                        .any(|h| crate::model::loops::point_in_polygon(q, h));
+                if inside {
+                    let dd = s.derivs(q.x, q.y);
+                    let area = dd.su.cross(dd.sv).length() * cell.x * cell.y;
+                    visit(self.at(s, q), area);
+                }
+            }
+        }
+    }
+
+    /// Bubbles the face needs, estimated on the grid of [`FaceMetric::grid_samples`].
+    pub fn bubbles_estimate(&self, model: &Model, face: FaceId) -> f64 {
+        let mut n = 0.0;
+        self.grid_samples(model, face, |pm, area| n += bubbles_in(&pm, area));
+        n
+    }
+
     pub fn grid_size(&self) -> usize {
         self.n
     }
@@ -552,6 +591,12 @@ pub struct FaceMetricSummary {
     pub error: Option<String>,
 }
 
+/// Bubbles covering `area`: a hexagonally packed bubble of diameters d1, d2 covers
+/// sqrt(3)/2 d1 d2.
+fn bubbles_in(pm: &PointMetric, area: f64) -> f64 {
+    area / (0.75f64.sqrt() * pm.d[0] * pm.d[1])
+}
+
 /// Summaries of every face of a model.
 pub fn summarize(
     model: &Model,
@@ -596,29 +641,12 @@ pub fn summarize(
                 Ok(fm) => {
                     sum.grid = fm.grid_size();
                     sum.graded_nodes = fm.graded_nodes;
-                    let polys: Vec<Vec<DVec2>> = f.loops.iter().map(|l| l.polygon()).collect();
-                    let k = 24;
-                    let cell = (fm.hi - fm.lo) / k as f64;
-                    for i in 0..k {
-                        for j in 0..k {
-                            let q = fm.lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
-                            let inside = crate::model::loops::point_in_polygon(q, &polys[0])
-                                && !polys[1..]
-                                    .iter()
-                                    .any(|h| crate::model::loops::point_in_polygon(q, h));
-                            if !inside {
-                                continue;
-                            }
-                            let pm = fm.at(s, q);
-                            sum.d1 = [sum.d1[0].min(pm.d[0]), sum.d1[1].max(pm.d[0])];
-                            sum.d2 = [sum.d2[0].min(pm.d[1]), sum.d2[1].max(pm.d[1])];
-                            sum.anisotropy = sum.anisotropy.max(pm.d[0] / pm.d[1]);
-                            let dd = s.derivs(q.x, q.y);
-                            let area = dd.su.cross(dd.sv).length() * cell.x * cell.y;
-                            // A hexagonally packed bubble of diameters d1, d2 covers sqrt(3)/2 d1 d2.
-                            sum.bubbles_estimate += area / (0.75f64.sqrt() * pm.d[0] * pm.d[1]);
-                        }
-                    }
+                    fm.grid_samples(model, FaceId(fi as u32), |pm, area| {
+                        sum.d1 = [sum.d1[0].min(pm.d[0]), sum.d1[1].max(pm.d[0])];
+                        sum.d2 = [sum.d2[0].min(pm.d[1]), sum.d2[1].max(pm.d[1])];
+                        sum.anisotropy = sum.anisotropy.max(pm.d[0] / pm.d[1]);
+                        sum.bubbles_estimate += bubbles_in(&pm, area);
+                    });
                 }
             }
             sum

@@ -1,0 +1,186 @@
+//! Limits on one model's meshing: a deadline (`--timeout`) and a triangle budget
+//! (`--max-triangles`).
+//!
+//! Contract: [`Budget::exhausted`] is cheap enough for the packing loops; once it has
+//! returned true it keeps doing so, and [`Budget::reason`] says why (the first limit hit).
+//! The mesher checks it before each edge and face and in every packing iteration, so a model
+//! that would run too long or grow too large stops within about one iteration of one face,
+//! with a message, instead of being killed for its memory.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// Why meshing stopped early.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stop {
+    /// The deadline passed.
+    Timeout { seconds: f64 },
+    /// The mesh would have more triangles than allowed: `triangles` is the estimate made
+    /// from the metric before meshing (`estimated`) or the count reached while meshing.
+    TooManyTriangles {
+        triangles: usize,
+        limit: usize,
+        estimated: bool,
+    },
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stop::Timeout { seconds } => {
+                write!(
+                    f,
+                    "timed out after {seconds} s (--timeout); nothing written"
+                )
+            }
+            Stop::TooManyTriangles {
+                triangles,
+                limit,
+                estimated: true,
+            } => write!(
+                f,
+                "the metric asks for about {triangles} triangles, more than the limit of \
+                 {limit} (--max-triangles); nothing written (raise the tolerance or the limit)"
+            ),
+            Stop::TooManyTriangles {
+                triangles, limit, ..
+            } => write!(
+                f,
+                "the mesh reached {triangles} triangles, more than the limit of {limit} \
+                 (--max-triangles); nothing written (raise the tolerance or the limit)"
+            ),
+        }
+    }
+}
+
+/// The limits of one model's meshing and what has been spent of them.
+#[derive(Debug)]
+pub struct Budget {
+    deadline: Option<(Instant, Duration)>,
+    max_triangles: Option<usize>,
+    triangles: AtomicUsize,
+    spent: AtomicBool,
+    reason: Mutex<Option<Stop>>,
+}
+
+impl Budget {
+    /// A budget running from now: `timeout` of wall time and at most `max_triangles`.
+    pub fn new(timeout: Option<Duration>, max_triangles: Option<usize>) -> Budget {
+        Budget {
+            deadline: timeout.map(|d| (Instant::now() + d, d)),
+            max_triangles,
+            triangles: AtomicUsize::new(0),
+            spent: AtomicBool::new(false),
+            reason: Mutex::new(None),
+        }
+    }
+
+    /// No limits.
+    pub fn unlimited() -> Budget {
+        Budget::new(None, None)
+    }
+
+    /// The triangle limit, if any.
+    pub fn max_triangles(&self) -> Option<usize> {
+        self.max_triangles
+    }
+
+    /// True once a limit has been hit (the deadline is read here).
+    pub fn exhausted(&self) -> bool {
+        if self.spent.load(Ordering::Relaxed) {
+            return true;
+        }
+        match self.deadline {
+            Some((at, d)) if Instant::now() >= at => {
+                self.stop(Stop::Timeout {
+                    seconds: d.as_secs_f64(),
+                });
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Records `n` more triangles; true while the total stays within the limit.
+    pub fn add_triangles(&self, n: usize) -> bool {
+        let total = self.triangles.fetch_add(n, Ordering::Relaxed) + n;
+        match self.max_triangles {
+            Some(limit) if total > limit => {
+                self.stop(Stop::TooManyTriangles {
+                    triangles: total,
+                    limit,
+                    estimated: false,
+                });
+                false
+            }
+            _ => true,
+        }
+    }
+
+    /// Spends the budget with `why` (kept only if it is the first reason).
+    pub fn stop(&self, why: Stop) {
+        let mut r = self.reason.lock().unwrap_or_else(|p| p.into_inner());
+        if r.is_none() {
+            *r = Some(why);
+        }
+        self.spent.store(true, Ordering::Relaxed);
+    }
+
+    /// Why the budget was spent, if it was.
+    pub fn reason(&self) -> Option<Stop> {
+        self.reason
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
+    }
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget::unlimited()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An unlimited budget never runs out, however much is spent.
+    #[test]
+    fn unlimited_never_runs_out() {
+        let b = Budget::unlimited();
+        assert!(b.add_triangles(usize::MAX / 2));
+        assert!(!b.exhausted());
+        assert_eq!(b.reason(), None);
+    }
+
+    /// The triangle limit is hit by the count that passes it, not the one that reaches it.
+    #[test]
+    fn triangle_limit_is_hit_past_the_limit() {
+        let b = Budget::new(None, Some(10));
+        assert!(b.add_triangles(6));
+        assert!(b.add_triangles(4));
+        assert!(!b.exhausted());
+        assert!(!b.add_triangles(1));
+        assert!(b.exhausted());
+        assert_eq!(
+            b.reason(),
+            Some(Stop::TooManyTriangles {
+                triangles: 11,
+                limit: 10,
+                estimated: false
+            })
+        );
+    }
+
+    /// A zero timeout is spent at the first check, and the first reason is the one kept.
+    #[test]
+    fn deadline_is_spent_and_first_reason_kept() {
+        let b = Budget::new(Some(Duration::ZERO), Some(1));
+        assert!(b.exhausted());
+        assert!(!b.add_triangles(5));
+        assert_eq!(b.reason(), Some(Stop::Timeout { seconds: 0.0 }));
+        assert!(b.reason().unwrap().to_string().contains("--timeout"));
+    }
+}
