@@ -89,6 +89,12 @@ def assembly():
     return asm
 
 
+def sliver_step():
+    """A box with a 0.004 mm high step on top: four sliver faces 0.004 mm wide and eight edges
+    0.004 mm long, far below any tolerance used (issue 9's short edges and slivers)."""
+    return bd.Box(20, 20, 10) + bd.Pos(2.5, 0, 5.002) * bd.Box(10, 10, 0.004)
+
+
 FIXTURES = [
     ("holed_plate", holed_plate, bd.Unit.MM),
     ("sphere", sphere, bd.Unit.MM),
@@ -98,6 +104,7 @@ FIXTURES = [
     ("lofted", lofted, bd.Unit.MM),
     ("open_shell", open_shell, bd.Unit.MM),
     ("assembly", assembly, bd.Unit.MM),
+    ("sliver_step", sliver_step, bd.Unit.MM),
 ]
 
 

@@ -14,6 +14,11 @@
                       loop at its vertex (20, 0) in the middle of the bottom edge, the other
                       touching the first hole at its vertex (20, 15) in the middle of that
                       hole's top edge (turbine_euclid's face #384 has such a pinch)
+- degenerate.json   : issue 9's degenerate cases, one patch each beside a plain reference
+                      plate, 30 mm apart: an edge shorter than the tolerance, a 0.01 mm sliver,
+                      a zero-area loop, a hole 0.002 mm from the outer loop (near-tangent), a
+                      loop that touches itself at a vertex, a C0 crease (triple interior knot, curved on both sides)
+                      and a bicubic patch with a collapsed side (a pole)
 """
 import json
 import math
@@ -153,6 +158,45 @@ def main():
                 polygon([[20, 15], [12, 30], [28, 30]]),
             ],
         }],
+    })
+
+    def plane_at(x):
+        return {"type": "plane", "origin": [x, 0, 0], "normal": [0, 0, 1], "x_axis": [1, 0, 0]}
+
+    # C0 crease: cubic in u with a triple knot at 0.5; the middle control row is the ridge.
+    crease_u = [0, 0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1, 1]
+    # Each side is curved (a bump across v), so the ridge line needs nodes of its own.
+    crease_pts = [[[round(180 + 20 * i / 6, 6), 20 * j / 3,
+                    round(8 - abs(i - 3) * 8 / 3 + 4 * math.sin(math.pi * j / 3) * (1 + 0.2 * i), 6)]
+                   for j in range(4)] for i in range(7)]
+    # A pole: every control point of the v = 0 row is one point.
+    pole_pts = bicubic_points(x0=210.0, width=20.0, depth=20.0, height=5.0)
+    for row in pole_pts:
+        row[0] = [220.0, 0.0, 0.0]
+    write("degenerate.json", {
+        "name": "degenerate cases",
+        "units": "mm",
+        "patches": [
+            {"name": "reference plate", "surface": plane_at(0),
+             "trims": [polygon([[0, 0], [20, 0], [20, 20], [0, 20]])]},
+            {"name": "edge shorter than the tolerance", "surface": plane_at(30),
+             "trims": [polygon([[0, 0], [20, 0], [20, 19.99], [19.99, 20], [0, 20]])]},
+            {"name": "sliver", "surface": plane_at(60),
+             "trims": [polygon([[0, 0], [20, 0], [20, 0.01], [0, 0.01]])]},
+            {"name": "zero area", "surface": plane_at(90),
+             "trims": [polygon([[0, 0], [10, 0], [20, 0]])]},
+            {"name": "near-tangent hole", "surface": plane_at(120),
+             "trims": [polygon([[0, 0], [20, 0], [20, 20], [0, 20]]),
+                       [{"uv": {"type": "circle", "center": [10, 5.002], "radius": 5, "start": 0,
+                                "end": 2 * math.pi}}]]},
+            {"name": "loop touching itself", "surface": plane_at(150),
+             "trims": [polygon([[0, 0], [10, 0], [10, 10], [20, 10], [20, 20], [10, 20], [10, 10],
+                                [0, 10]])]},
+            {"name": "C0 crease", "surface": {"type": "bspline", "degree": [3, 3], "knots_u": crease_u,
+                                              "knots_v": BEZIER_KNOTS, "points": crease_pts}},
+            {"name": "pole", "surface": {"type": "bspline", "degree": [3, 3], "knots_u": BEZIER_KNOTS,
+                                         "knots_v": BEZIER_KNOTS, "points": pole_pts}},
+        ],
     })
 
 

@@ -88,41 +88,6 @@ fn closed_fixtures_mesh_watertight() {
     }
 }
 
-/// The largest ratio, over the faces, of the distance from the mesh to the exact surface to
-/// the face's tolerance, on ten barycentric samples of every triangle, each projected onto
-/// the face's surface: denser than the centroid and edge midpoints the mesher checks.
-fn dense_chord_ratio(name: &str, model: &bubblemesh::model::Model, opts: &MeshOptions) -> f64 {
-    let tess = tessellate(model, opts, None);
-    let mut worst: f64 = 0.0;
-    for fm in &tess.faces {
-        assert_eq!(fm.status, FaceStatus::Ok, "{name}");
-        let s = model.surface(&model.faces[fm.face.index()]);
-        let tol = tess.tolerances[fm.face.index()];
-        for t in &fm.uv_mesh.tri {
-            let [a, b, c] = t.map(|i| i as usize);
-            for (wa, wb) in [
-                (1.0 / 3.0, 1.0 / 3.0),
-                (0.6, 0.2),
-                (0.2, 0.6),
-                (0.2, 0.2),
-                (0.5, 0.5),
-                (0.5, 0.0),
-                (0.0, 0.5),
-                (0.25, 0.25),
-                (0.75, 0.125),
-                (0.125, 0.75),
-            ] {
-                let wc = 1.0 - wa - wb;
-                let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
-                let hint = fm.uv[a] * wa + fm.uv[b] * wb + fm.uv[c] * wc;
-                let q = s.project(p, Some(hint));
-                worst = worst.max(p.distance(s.point(q.x, q.y)) / tol);
-            }
-        }
-    }
-    worst
-}
-
 /// Dense samples on the fixtures: within the tolerance. The mesher checks centroids and edge
 /// midpoints; elsewhere in a triangle the deviation is at most that of its worst sample for a
 /// smooth surface (within 5%).

@@ -216,6 +216,20 @@ fn rotate3(q: DVec3, d: DVec3, a: f64) -> [DVec3; 3] {
 }
 
 impl Surface {
+    /// Parameter lines along which the surface is only C0 (creases): interior knots of a
+    /// B-spline surface repeated at least its degree times, as (u values, v values). A mesh
+    /// whose triangles straddle one misses the ridge between their samples.
+    pub fn crease_lines(&self) -> [Vec<f64>; 2] {
+        let Surface::Nurbs(b) = self else {
+            return [vec![], vec![]];
+        };
+        let n = &b.nurbs;
+        [
+            c0_knots(&n.knots_u, n.degree_u),
+            c0_knots(&n.knots_v, n.degree_v),
+        ]
+    }
+
     pub fn kind(&self) -> SurfaceKind {
         match self {
             Surface::Plane { .. } => SurfaceKind::Plane,
@@ -805,10 +819,41 @@ fn offset_derivs(basis: &Surface, dist: f64, u: f64, v: f64) -> SurfaceDerivs {
     }
 }
 
+/// Interior knots of multiplicity at least `degree` (where a B-spline is C0 or less).
+fn c0_knots(knots: &[f64], degree: usize) -> Vec<f64> {
+    let (Some(&first), Some(&last)) = (knots.first(), knots.last()) else {
+        return vec![];
+    };
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < knots.len() {
+        let mut j = i;
+        while j < knots.len() && knots[j] == knots[i] {
+            j += 1;
+        }
+        if knots[i] > first && knots[i] < last && j - i >= degree.max(1) {
+            out.push(knots[i]);
+        }
+        i = j;
+    }
+    out
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
     use crate::geom::nurbs::NurbsCurve;
+
+    /// A triple interior knot of a cubic is a crease; a double one is not; the ends never.
+    #[test]
+    fn c0_knots_are_interior_knots_repeated_degree_times() {
+        let k = [
+            0.0, 0.0, 0.0, 0.0, 0.3, 0.3, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0,
+        ];
+        assert_eq!(c0_knots(&k, 3), vec![0.5]);
+        assert_eq!(c0_knots(&k, 2), vec![0.3, 0.5]);
+        assert!(c0_knots(&[], 3).is_empty());
+    }
 
     pub(crate) fn skew_frame() -> Frame {
         Frame::from_axis_ref(

@@ -2,7 +2,8 @@
 //! loops, inside curves and inside vertices, as in the paper's problem statement (Section 1).
 //!
 //! Contract: a file that parses gives a model with one body holding every patch as a face of
-//! one open shell; curves named in `curves` and used by several patches are one model edge, so
+//! one open shell (a patch whose loops do not close or bound nothing is kept as a face with
+//! its error, as a STEP face would be); curves named in `curves` and used by several patches are one model edge, so
 //! patches sharing a boundary share its mesh nodes. Loop ends are joined into vertices within
 //! the file's `tolerance`. Every error names the patch, loop and segment. The format is
 //! documented in the README (section "Patch files").
@@ -389,6 +390,9 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                 Ok((new_edge(m, cid, a, b), true))
             };
         let mut raw = Vec::new();
+        // A malformed segment fails the file; loops that do not close or cannot bound a
+        // face fail this face only (kept with its error, as a STEP face would be).
+        let mut loop_error = None;
         for (li, l) in p.trims.iter().enumerate() {
             let mut uses = Vec::new();
             for (si, seg) in l.iter().enumerate() {
@@ -398,22 +402,31 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                     &format!("{what} trim {li} segment {si}"),
                 )?);
             }
-            orient_chain(&m, &mut uses).map_err(|e| format!("{what} trim {li}: {e}"))?;
+            if let Err(e) = orient_chain(&m, &mut uses) {
+                loop_error.get_or_insert(format!("trim {li}: {e}"));
+            }
             raw.push(RawLoop::Edges(uses));
         }
         // Orient loops: outer counter-clockwise in (u, v), holes clockwise; then `reversed`
         // flips the whole face.
-        let fl = build_face_loops(&mut m, sid, true, &raw).map_err(|e| format!("{what}: {e}"))?;
+        let built = match loop_error {
+            Some(e) => Err(e),
+            None => build_face_loops(&mut m, sid, true, &raw),
+        };
         // Orientation is normalised below, so warnings about it do not apply.
-        let (mut loops, warnings) = (
-            fl.loops,
-            fl.warnings
-                .into_iter()
-                .filter(|w| {
-                    !w.contains("disagrees with its loops") && !w.contains("runs the same way")
-                })
-                .collect::<Vec<_>>(),
-        );
+        let (mut loops, warnings, error) = match built {
+            Ok(fl) => (
+                fl.loops,
+                fl.warnings
+                    .into_iter()
+                    .filter(|w| {
+                        !w.contains("disagrees with its loops") && !w.contains("runs the same way")
+                    })
+                    .collect::<Vec<_>>(),
+                None,
+            ),
+            Err(e) => (vec![], vec![], Some(format!("{what}: {e}"))),
+        };
         for (li, l) in loops.iter_mut().enumerate() {
             if (l.uv_area > 0.0) != (li == 0) {
                 *l = reverse_loop(l);
@@ -507,7 +520,7 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             step_id: None,
             name: p.name.clone().unwrap_or_else(|| format!("patch {pi}")),
             color: None,
-            error: None,
+            error,
             metric: p.metric.clone(),
         });
         faces.push(FaceId(m.faces.len() as u32 - 1));

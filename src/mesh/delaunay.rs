@@ -267,6 +267,113 @@ impl Cdt {
     }
 }
 
+/// A triangulation for nodes whose segments cannot all be constraints (an invalid B-rep:
+/// loops that cross, nodes that coincide, a node on another's segment): coincident nodes share
+/// the first one's vertex, a segment crossing one already inserted is left out, and each
+/// triangle is kept by the even-odd rule of its centroid against the loop segments (all of
+/// the convex hull without loops). None when fewer than three distinct nodes remain or no
+/// triangle is inside. Segments that are edges of the result are marked fixed.
+pub fn lenient_triangulation(
+    uv: &[DVec2],
+    loop_segments: &[[u32; 2]],
+    inner_segments: &[[u32; 2]],
+    map: &PlaneMap,
+) -> Option<TriMesh> {
+    if uv.iter().any(|q| !q.is_finite()) {
+        return None;
+    }
+    // One spade vertex per distinct position: `first[v]` is its node, `vertex[i]` node i's.
+    let mut first: Vec<usize> = Vec::new();
+    let mut vertex: Vec<usize> = Vec::with_capacity(uv.len());
+    let mut seen = std::collections::HashMap::new();
+    let mut points = Vec::new();
+    for (i, q) in uv.iter().enumerate() {
+        let p = map.point(*q);
+        let v = *seen
+            .entry((p.x.to_bits(), p.y.to_bits()))
+            .or_insert_with(|| {
+                first.push(i);
+                points.push(p);
+                first.len() - 1
+            });
+        vertex.push(v);
+    }
+    if first.len() < 3 {
+        return None;
+    }
+    let valid = |s: &&[u32; 2]| (s[0] as usize) < uv.len() && (s[1] as usize) < uv.len();
+    let mut edges: Vec<[usize; 2]> = loop_segments
+        .iter()
+        .chain(inner_segments)
+        .filter(valid)
+        .map(|s| [vertex[s[0] as usize], vertex[s[1] as usize]])
+        .filter(|e| e[0] != e[1])
+        .collect();
+    edges.sort_unstable_by_key(|e| (e[0].min(e[1]), e[0].max(e[1])));
+    edges.dedup_by_key(|e| (e[0].min(e[1]), e[0].max(e[1])));
+    let cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+        points,
+        edges.clone(),
+        |_| {},
+    )
+    .ok()?;
+    if cdt.num_vertices() != first.len() {
+        return None;
+    }
+    let node = |v: usize| first[v] as u32;
+    let loops: Vec<[DVec2; 2]> = loop_segments
+        .iter()
+        .filter(valid)
+        .map(|s| [uv[s[0] as usize], uv[s[1] as usize]])
+        .collect();
+    let inside = |c: DVec2| {
+        loops.is_empty()
+            || loops
+                .iter()
+                .filter(|[a, b]| {
+                    (a.y > c.y) != (b.y > c.y)
+                        && c.x < a.x + (c.y - a.y) / (b.y - a.y) * (b.x - a.x)
+                })
+                .count()
+                % 2
+                == 1
+    };
+    let mut tri: Vec<[u32; 3]> = Vec::new();
+    for f in cdt.inner_faces() {
+        let mut t = f.vertices().map(|v| node(v.fix().index()));
+        let [a, b, c] = t.map(|i| uv[i as usize]);
+        if orient(a, b, c) < 0.0 {
+            t.swap(1, 2);
+        }
+        if inside((a + b + c) / 3.0) {
+            tri.push(t);
+        }
+    }
+    if tri.is_empty() {
+        return None;
+    }
+    let constrained: std::collections::HashSet<(u32, u32)> = edges
+        .iter()
+        .map(|e| undirected(node(e[0]), node(e[1])))
+        .collect();
+    let mut mesh = TriMesh {
+        uv: uv.to_vec(),
+        nbr: vec![[NONE; 3]; tri.len()],
+        fixed: vec![0; tri.len()],
+        tri,
+    };
+    mesh.link();
+    for t in 0..mesh.tri.len() {
+        for k in 0..3 {
+            let (a, b) = mesh.edge(t, k);
+            if constrained.contains(&undirected(a, b)) {
+                mesh.fixed[t] |= 1 << k;
+            }
+        }
+    }
+    Some(mesh)
+}
+
 /// The segments (indices into `segments`) that spade could not insert because they cross
 /// another; empty when the segments are compatible (or the nodes are unusable).
 pub fn crossing_segments(uv: &[DVec2], segments: &[[u32; 2]], map: &PlaneMap) -> Vec<usize> {
@@ -463,6 +570,39 @@ fn try_flip(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A square whose loop crosses itself (a bow-tie: segments 1-2 and 3-0 cross) with a
+    /// doubled corner node: Cdt::new refuses it, the lenient triangulation covers the part
+    /// the even-odd rule calls inside, using the first of the coincident nodes.
+    #[test]
+    fn lenient_triangulation_covers_a_crossed_loop() {
+        let uv = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 0.0),
+        ];
+        let segs = [[0, 1], [1, 2], [2, 3], [3, 4]];
+        let map = PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: DMat2::IDENTITY,
+        };
+        assert!(Cdt::new(&uv, &segs, &[], &map).is_err());
+        let m = lenient_triangulation(&uv, &segs, &[], &map).unwrap();
+        assert!(!m.tri.is_empty());
+        assert!(
+            m.tri.iter().all(|t| !t.contains(&4)),
+            "node 4 is node 0's duplicate"
+        );
+        let area: f64 = m
+            .tri
+            .iter()
+            .map(|t| orient(uv[t[0] as usize], uv[t[1] as usize], uv[t[2] as usize]) / 2.0)
+            .sum();
+        // The bow-tie's two triangles, of area 1 each.
+        assert!((area - 2.0).abs() < 1e-12, "area {area}");
+    }
 
     fn identity() -> PlaneMap {
         PlaneMap {

@@ -7,6 +7,7 @@ pub mod assemble;
 pub mod boundary;
 pub mod bubble;
 pub mod budget;
+pub mod creases;
 pub mod delaunay;
 pub mod edges;
 pub mod faces;

@@ -1,7 +1,8 @@
 //! Chord error control: after triangulation, samples of each triangle (its centroid and the
 //! three points halfway from it to the corners) and of each interior edge (its quarter points
-//! and midpoint) are projected onto the surface; where the distance exceeds the tolerance the
-//! metric was too coarse there, and a node is inserted at the worst sample's (u, v) before the
+//! and midpoint) are projected onto the surface; where the distance exceeds the tolerance
+//! (less a margin for what lies between the samples, [`SAMPLE_MARGIN`]) the metric was too
+//! coarse there, and a node is inserted at the worst sample's (u, v) before the
 //! face is triangulated again. (Centroid and midpoints alone bound a quadratic surface's
 //! deviation, but on a thread's crest or a saddle the deviation peaks off them: the checks of
 //! scripts/crosscheck.py at random points found 1.45 E on screw_fusion.)
@@ -63,7 +64,7 @@ const TRIANGLE_SAMPLES: [[f64; 3]; 4] = [
 ];
 
 /// Samples of an edge, as fractions from its first end.
-const EDGE_SAMPLES: [f64; 1] = [0.5];
+const EDGE_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 
 /// The worst sample of a triangle: (deviation, its (u, v)).
 fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec2) {
@@ -79,6 +80,46 @@ fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec
         .fold((0.0, q[0]), |a, b| if b.0 > a.0 { b } else { a })
 }
 
+/// Where a triangle straddles a crease of its surface (a C0 knot line), the ridge runs
+/// between its samples: the line's crossings of the triangle's edges and their middle are
+/// measured, and the worst over `target` is returned, on the crease (its middle instead when
+/// the worst is on a boundary segment, where no node may go; `fixed` has bit k for edge k).
+fn crease_worst(
+    surface: &Surface,
+    creases: &[Vec<f64>; 2],
+    p: [DVec3; 3],
+    q: [DVec2; 3],
+    fixed: u8,
+    target: f64,
+) -> Option<DVec2> {
+    let mut found: Option<(f64, DVec2)> = None;
+    for (dir, knots) in creases.iter().enumerate() {
+        for &k in knots {
+            // Crossings of the line (coordinate dir) = k with the edges, k as in TriMesh::edge.
+            let mut cross: Vec<(DVec2, DVec3, bool)> = Vec::with_capacity(2);
+            for e in 0..3 {
+                let (i, j) = ((e + 1) % 3, (e + 2) % 3);
+                let (a, b) = (q[i][dir] - k, q[j][dir] - k);
+                if a * b < 0.0 {
+                    let f = a / (a - b);
+                    let mut uv = q[i].lerp(q[j], f);
+                    uv[dir] = k;
+                    cross.push((uv, p[i].lerp(p[j], f), fixed & (1 << e) != 0));
+                }
+            }
+            let [x, y] = cross[..] else { continue };
+            let mid = ((x.0 + y.0) * 0.5, (x.1 + y.1) * 0.5, false);
+            for s in [x, y, mid] {
+                let d = deviation(surface, s.1, s.0);
+                if d > target && found.is_none_or(|f| d > f.0) {
+                    found = Some((d, if s.2 { mid.0 } else { s.0 }));
+                }
+            }
+        }
+    }
+    found.map(|f| f.1)
+}
+
 /// The worst sample of an edge: (deviation, its (u, v)).
 fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
     EDGE_SAMPLES
@@ -90,9 +131,15 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
         .fold((0.0, q[0]), |a, b| if b.0 > a.0 { b } else { a })
 }
 
+/// The samples see a triangle's deviation to within a few percent on smooth surfaces but up
+/// to 10% low on strongly cubic ones (random bicubic patches of tests/properties.rs against a
+/// 231-point grid per triangle), so refinement holds them to this fraction of the tolerance;
+/// with it the grid found every case within the tolerance.
+pub const SAMPLE_MARGIN: f64 = 0.95;
+
 /// The (u, v) where nodes should be inserted (module contract): the worst sample of each
-/// triangle and of each interior edge whose mesh point lies farther than `tolerance` from
-/// the surface (the same samples as [`chord_error`], so refinement ends within it), and the
+/// triangle and of each interior edge whose mesh point lies farther than
+/// [`SAMPLE_MARGIN`] x `tolerance` from the surface (the same samples as [`chord_error`], so refinement ends within it), and the
 /// midpoint of each interior edge longer than the tolerance whose end normals differ by more
 /// than `angle` radians.
 pub fn out_of_tolerance(
@@ -106,6 +153,8 @@ pub fn out_of_tolerance(
     // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
     // from the other new nodes of the round: never a pile of nodes at one point.
     let gap = 0.05 * tolerance;
+    let target = SAMPLE_MARGIN * tolerance;
+    let creases = surface.crease_lines();
     let mut taken: std::collections::HashSet<[i64; 3]> = std::collections::HashSet::new();
     let mut push = |q: DVec2, corners: &[DVec3], out: &mut Vec<DVec2>| {
         let p = surface.point(q.x, q.y);
@@ -139,9 +188,13 @@ pub fn out_of_tolerance(
         if folded {
             push(uc, &[pa, pb, pc], &mut out);
         } else {
-            let (worst, at) =
-                triangle_worst(surface, [pa, pb, pc], [mesh.uv[a], mesh.uv[b], mesh.uv[c]]);
-            if worst > tolerance {
+            let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
+            let (worst, at) = triangle_worst(surface, [pa, pb, pc], q);
+            if worst > target {
+                push(at, &[pa, pb, pc], &mut out);
+            } else if let Some(at) =
+                crease_worst(surface, &creases, [pa, pb, pc], q, mesh.fixed[t], target)
+            {
                 push(at, &[pa, pb, pc], &mut out);
             }
         }
@@ -166,7 +219,7 @@ pub fn out_of_tolerance(
             if length >= 0.05 * tolerance {
                 let (worst, at) =
                     edge_worst(surface, [points[i], points[j]], [mesh.uv[i], mesh.uv[j]]);
-                if worst > tolerance {
+                if worst > target {
                     push(at, &[points[i], points[j]], &mut out);
                     continue;
                 }

@@ -4,12 +4,16 @@
 //!
 //! Contract: [`tessellate`] never drops a face. A face whose packing or triangulation fails
 //! falls back to the triangulation of its boundary nodes refined to tolerance (status
-//! `Degraded` with the reason); only a face with no usable boundary is `Failed`. Results are
-//! gathered in face order, so the output does not depend on the thread count.
+//! `Degraded` with the reason), as does a panic in its meshing (a bug); a face still off the
+//! tolerance after refinement is `Degraded` too; only a face with no usable boundary is
+//! `Failed`. Results are gathered in face order, so the output does not depend on the thread
+//! count. [`tessellate_within`] also stops at the limits of a [`Budget`].
 
 use super::boundary::{FaceBoundary, NodeTable, face_boundary};
 use super::budget::{Budget, Stop};
-use super::delaunay::{Cdt, PlaneMap, TriMesh, anisotropic_flips, metric_root};
+use super::delaunay::{
+    Cdt, PlaneMap, TriMesh, anisotropic_flips, lenient_triangulation, metric_root,
+};
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
 use super::faces::{FacePacking, PackedFace, pack_face};
 use super::quality::{Quality, measure};
@@ -65,7 +69,8 @@ impl Default for MeshOptions {
 #[serde(tag = "status", content = "reason", rename_all = "lowercase")]
 pub enum FaceStatus {
     Ok,
-    /// Meshed from its boundary nodes only (the reason says why packing was not used).
+    /// Meshed from its boundary nodes only (the reason says why packing was not used), or
+    /// meshed but off the chord tolerance (the reason gives the error).
     Degraded(String),
     /// No triangles (the reason says why); the body has a hole there.
     Failed(String),
@@ -195,9 +200,40 @@ fn mesh_face(
     let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, map) {
         Ok(d) => d,
         Err(e) => {
-            return FaceMesh::empty(face, FaceStatus::Failed(format!("boundary: {e}")));
+            // The boundary cannot bound a triangulation (an invalid B-rep: loops that cross,
+            // nodes that coincide): the face is still covered, from its boundary nodes alone,
+            // as well as they allow, and said to be degraded.
+            let Some(mut mesh) =
+                lenient_triangulation(&b.uv, &b.loop_segments, &b.inner_segments, map)
+            else {
+                return FaceMesh::empty(face, FaceStatus::Failed(format!("boundary: {e}")));
+            };
+            anisotropic_flips(&mut mesh, |q| metric.m_uv(q));
+            let out = FaceMesh::empty(
+                face,
+                FaceStatus::Degraded(format!(
+                    "boundary: {e}; meshed leniently from its boundary nodes"
+                )),
+            );
+            let points = b.global.iter().map(|&g| nodes.points[g as usize]).collect();
+            return finish_face(
+                out,
+                mesh,
+                b.uv.clone(),
+                points,
+                b,
+                metric,
+                face_sense_and_surface(model, face),
+                opts,
+            );
         }
     };
+    let segments: std::collections::HashSet<(u32, u32)> = b
+        .loop_segments
+        .iter()
+        .chain(&b.inner_segments)
+        .map(|&[i, j]| (i.min(j), i.max(j)))
+        .collect();
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
     // The position of node i: boundary nodes from the node table, the others on the surface.
     let point = |i: usize, q: DVec2| -> DVec3 {
@@ -213,6 +249,8 @@ fn mesh_face(
     // the tolerance needs are bubbles of the packing, not unrelaxed insertions.
     let mut local = metric.clone();
     let mut attempt = 0;
+    // The boundary with the creases' constraints added (rebuilt on every attempt).
+    let mut bc: FaceBoundary;
     let (mut uv, mut mesh, flips, mut points, missed) = loop {
         let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             if pack {
@@ -243,28 +281,74 @@ fn mesh_face(
         out.stats.removed += packed.removed;
         // A bubble that ended within a tenth of the tolerance (in 3D) of a fixed node adds a
         // near-degenerate triangle and nothing else; where the parametrisation collapses (a
-        // pole) the metric cannot see it, so the test is in 3D.
+        // pole) the metric cannot see it, so the test is in 3D. So does one pressed against a
+        // boundary segment (within a tenth of its length): the sliver it makes with the
+        // segment stands across the surface, and refinement would only split it closer.
         let too_close = 0.1 * opts.metric.tolerance;
+        let fixed_point = |i: u32| nodes.points[b.global[i as usize] as usize];
+        let clear = |q: DVec2| {
+            let p = surface.point(q.x, q.y);
+            domain.triangle_at(q).is_none_or(|t| {
+                let near_corner = t.iter().any(|&i| fixed_point(i).distance(p) < too_close);
+                let near_segment = (0..3).any(|k| {
+                    let (i, j) = (t[k], t[(k + 1) % 3]);
+                    let (pi, pj) = (fixed_point(i), fixed_point(j));
+                    segments.contains(&(i.min(j), i.max(j)))
+                        && super::refine::point_segment_distance(p, pi, pj)
+                            < too_close.max(0.1 * pi.distance(pj))
+                });
+                !near_corner && !near_segment
+            })
+        };
+        // Creases (C0 knot lines) become chains of nodes and constraints; bubbles next to
+        // them give way.
+        let (lo, hi) = crate::geom::uv_bounds(&b.uv).unwrap_or_default();
+        let (crease_uv, crease_segments) = super::creases::crease_chain(
+            surface,
+            lo,
+            hi,
+            |q| local.m_uv(q),
+            |q| domain.contains(q),
+            clear,
+            (b.uv.len() + packed.uv.len()) as u32,
+        );
         let mobile: Vec<DVec2> = packed
             .uv
             .iter()
             .copied()
-            .filter(|q| {
-                let p = surface.point(q.x, q.y);
-                domain.triangle_at(*q).is_none_or(|t| {
-                    t.iter().all(|&i| {
-                        nodes.points[b.global[i as usize] as usize].distance(p) >= too_close
-                    })
-                })
+            .filter(|&q| {
+                clear(q)
+                    && (crease_uv.is_empty()
+                        || !super::creases::near_crease(surface, q, local.m_uv(q)))
             })
             .collect();
         out.stats.removed += packed.uv.len() - mobile.len();
-        let mut uv: Vec<DVec2> = b.uv.iter().chain(&mobile).copied().collect();
-        let (mesh, flips) = match triangulate_flipped(&uv, b, map, &local) {
+        // The chain's indices were counted from all packed bubbles: renumber past the kept.
+        let shift = (packed.uv.len() - mobile.len()) as u32;
+        bc = b.clone();
+        bc.inner_segments
+            .extend(crease_segments.iter().map(|s| [s[0] - shift, s[1] - shift]));
+        let mut uv: Vec<DVec2> =
+            b.uv.iter()
+                .chain(&mobile)
+                .chain(&crease_uv)
+                .copied()
+                .collect();
+        let triangulated = triangulate_flipped(&uv, &bc, map, &local).or_else(|e| {
+            if crease_uv.is_empty() {
+                return Err(e);
+            }
+            // A chain that meets the boundary badly costs the face its chain, not its packing.
+            uv.truncate(b.uv.len() + mobile.len());
+            bc = b.clone();
+            triangulate_flipped(&uv, &bc, map, &local)
+        });
+        let (mesh, flips) = match triangulated {
             Ok(m) => m,
             Err(e) => {
                 out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
                 uv.truncate(b.uv.len());
+                bc = b.clone();
                 let mut m = domain.mesh.clone();
                 let fl = anisotropic_flips(&mut m, |q| local.m_uv(q));
                 (m, fl)
@@ -309,7 +393,7 @@ fn mesh_face(
         }
         let before = uv.len();
         uv.extend(extra);
-        match triangulate_flipped(&uv, b, map, metric) {
+        match triangulate_flipped(&uv, &bc, map, metric) {
             Ok((m, fl)) => {
                 mesh = m;
                 out.stats.flips += fl;
@@ -325,9 +409,46 @@ fn mesh_face(
         out.stats.refined_nodes += uv.len() - before;
         out.stats.refine_rounds += 1;
     }
+    finish_face(
+        out,
+        mesh,
+        uv,
+        points,
+        b,
+        metric,
+        face_sense_and_surface(model, face),
+        opts,
+    )
+}
+
+fn face_sense_and_surface(model: &Model, face: FaceId) -> (bool, &crate::geom::Surface) {
+    let f = &model.faces[face.index()];
+    (f.same_sense, model.surface(f))
+}
+
+/// The end of every face's meshing: the chord error measured (a face off the tolerance is
+/// degraded, said rather than hidden: its boundary nodes are off its surface, in an invalid
+/// B-rep), the quality in the metric, the triangles turned to the face's sense with those
+/// collapsed at a pole dropped.
+#[allow(clippy::too_many_arguments)]
+fn finish_face(
+    mut out: FaceMesh,
+    mesh: TriMesh,
+    uv: Vec<DVec2>,
+    points: Vec<DVec3>,
+    b: &FaceBoundary,
+    metric: &FaceMetric,
+    (same_sense, surface): (bool, &crate::geom::Surface),
+    opts: &MeshOptions,
+) -> FaceMesh {
     out.stats.max_chord_error = chord_error(&mesh, &points, surface);
+    if out.status == FaceStatus::Ok && out.stats.max_chord_error > opts.metric.tolerance {
+        out.status = FaceStatus::Degraded(format!(
+            "chord error {:.3e} mm exceeds the tolerance {:.3e} mm after {} refinement rounds",
+            out.stats.max_chord_error, opts.metric.tolerance, out.stats.refine_rounds
+        ));
+    }
     out.quality = measure(&mesh, b.global.len(), |q| metric.m_uv(q));
-    // Orientation from the face's sense; drop triangles collapsed at a pole.
     let gid = |i: u32| -> Option<u32> { b.global.get(i as usize).copied() };
     for t in &mesh.tri {
         let [p, q, r] = *t;
@@ -338,7 +459,7 @@ fn mesh_face(
             continue;
         }
         out.triangles
-            .push(if f.same_sense { [p, q, r] } else { [p, r, q] });
+            .push(if same_sense { [p, q, r] } else { [p, r, q] });
     }
     out.uv = uv;
     out.global = b.global.clone();
@@ -473,8 +594,13 @@ pub fn tessellate_within(
             if face.error.is_some() {
                 return None;
             }
-            let o = &face_opts[f].metric;
-            let bounds = o.bounds(sizes[f]);
+            // Sized for the tolerance refinement holds the samples to, so the packing meets
+            // it as packed and refinement only mends.
+            let o = &MetricOptions {
+                tolerance: super::refine::SAMPLE_MARGIN * face_opts[f].metric.tolerance,
+                ..face_opts[f].metric
+            };
+            let bounds = face_opts[f].metric.bounds(sizes[f]);
             let face_user = face.metric.as_ref().and_then(|v| UserField::parse(v).ok());
             FaceMetric::new(
                 model,

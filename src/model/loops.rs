@@ -37,6 +37,15 @@ pub fn uv_tolerance(coedges: &[Coedge]) -> f64 {
     1e-5 * ext.max(1e-6)
 }
 
+/// True when the polygon's area is nothing next to its size (1e-12 of its box's diagonal
+/// squared: far below any sliver a CAD system would write, above rounding).
+fn encloses_nothing(poly: &[DVec2]) -> bool {
+    let Some((lo, hi)) = crate::geom::uv_bounds(poly) else {
+        return true;
+    };
+    signed_area(poly).abs() <= 1e-12 * (hi - lo).length_squared()
+}
+
 fn signed_area(poly: &[DVec2]) -> f64 {
     let n = poly.len();
     (0..n)
@@ -748,6 +757,12 @@ pub fn build_face_loops(
         loops.push(l);
     }
 
+    // 3a. Loops that enclose nothing (a boundary that runs out and back along itself): the
+    // face has no area to mesh, and calling it a hole would make the whole surface the face.
+    if !loops.is_empty() && loops.iter().all(|l| encloses_nothing(&l.polygon())) {
+        return Err("zero-area face: its loops enclose no area".into());
+    }
+
     // 3b. Only holes (a closed surface with holes drilled in it): the natural bounds are the
     // outer loop.
     let mut same_sense = same_sense;
@@ -1135,4 +1150,23 @@ pub fn settle_overruled_senses(model: &mut Model) -> usize {
         }
     }
     changed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Out and back along a line encloses nothing; a 20 x 0.01 sliver encloses something.
+    #[test]
+    fn zero_area_is_told_from_a_sliver() {
+        let d = |x: f64, y: f64| DVec2::new(x, y);
+        assert!(encloses_nothing(&[d(0.0, 0.0), d(10.0, 0.0), d(20.0, 0.0)]));
+        assert!(encloses_nothing(&[]));
+        assert!(!encloses_nothing(&[
+            d(0.0, 0.0),
+            d(20.0, 0.0),
+            d(20.0, 0.01),
+            d(0.0, 0.01)
+        ]));
+    }
 }

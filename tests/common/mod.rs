@@ -264,3 +264,62 @@ pub fn mesh_report(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Valu
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     r[0].clone()
 }
+
+/// Per face: its status and the largest ratio of the distance from the mesh to the exact
+/// surface to the face's tolerance, on ten barycentric samples of every triangle, each
+/// projected onto the face's surface: denser than the centroid and edge midpoints the mesher
+/// checks.
+pub fn dense_face_ratios(
+    model: &bubblemesh::model::Model,
+    opts: &bubblemesh::mesh::tessellate::MeshOptions,
+) -> Vec<(bubblemesh::mesh::tessellate::FaceStatus, f64)> {
+    let tess = bubblemesh::mesh::tessellate::tessellate(model, opts, None);
+    tess.faces
+        .iter()
+        .map(|fm| {
+            let s = model.surface(&model.faces[fm.face.index()]);
+            let tol = tess.tolerances[fm.face.index()];
+            let mut worst: f64 = 0.0;
+            for t in &fm.uv_mesh.tri {
+                let [a, b, c] = t.map(|i| i as usize);
+                for (wa, wb) in [
+                    (1.0 / 3.0, 1.0 / 3.0),
+                    (0.6, 0.2),
+                    (0.2, 0.6),
+                    (0.2, 0.2),
+                    (0.5, 0.5),
+                    (0.5, 0.0),
+                    (0.0, 0.5),
+                    (0.25, 0.25),
+                    (0.75, 0.125),
+                    (0.125, 0.75),
+                ] {
+                    let wc = 1.0 - wa - wb;
+                    let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
+                    let hint = fm.uv[a] * wa + fm.uv[b] * wb + fm.uv[c] * wc;
+                    let q = s.project(p, Some(hint));
+                    worst = worst.max(p.distance(s.point(q.x, q.y)) / tol);
+                }
+            }
+            (fm.status.clone(), worst)
+        })
+        .collect()
+}
+
+/// The largest of [`dense_face_ratios`], every face required ok.
+pub fn dense_chord_ratio(
+    name: &str,
+    model: &bubblemesh::model::Model,
+    opts: &bubblemesh::mesh::tessellate::MeshOptions,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (status, r) in dense_face_ratios(model, opts) {
+        assert_eq!(
+            status,
+            bubblemesh::mesh::tessellate::FaceStatus::Ok,
+            "{name}"
+        );
+        worst = worst.max(r);
+    }
+    worst
+}

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Coverage-guided fuzzing with cargo-fuzz (libFuzzer) of the readers and the whole pipeline.
+#
+#   scripts/fuzz.sh [SECONDS] [TARGET...]
+#
+# Targets (fuzz/fuzz_targets/): step_parse (Part 21 parser), step_read (parser + decoder +
+# topology check), patch_read (patch JSON), mesh (read, mesh within a small budget, GLB).
+# Default: 60 s each, all targets. Seeds: the project's fixtures and, when the checkout sits
+# beside it, the corpus files of ../shared/step-corpus under 250 kB (copied to a temporary
+# directory, never into the project). What the fuzzer learns stays in fuzz/corpus/ (ignored
+# by git). A crash lands in fuzz/artifacts/TARGET/; the script then prints it and exits 1:
+# minimise it (cargo fuzz tmin), add it to tests/fuzz-cases/TARGET/ and fix the bug.
+#
+# The machine has one stable toolchain; cargo-fuzz needs nightly flags, which
+# RUSTC_BOOTSTRAP=1 unlocks on stable.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-60}"
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(step_parse step_read patch_read mesh)
+
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --version 0.13.2
+export RUSTC_BOOTSTRAP=1
+(cd fuzz && cargo fuzz build -O)
+
+seeds_root="$(mktemp -d)"
+trap 'rm -rf "$seeds_root"' EXIT
+status=0
+for t in "${targets[@]}"; do
+    seeds="$seeds_root/$t"
+    mkdir -p "$seeds" "fuzz/corpus/$t" "fuzz/artifacts/$t"
+    case "$t" in
+        patch_read) globs=(fixtures/*.json) ;;
+        mesh) globs=(fixtures/*.json fixtures/*.step) ;;
+        *) globs=(fixtures/*.step) ;;
+    esac
+    cp "${globs[@]}" "$seeds/"
+    if [ "$t" != patch_read ] && [ -d ../shared/step-corpus ]; then
+        find ../shared/step-corpus -name '*.step' -size -250k -exec cp {} "$seeds/" \;
+    fi
+    before=$(find "fuzz/artifacts/$t" -type f | wc -l)
+    echo "== $t: ${seconds} s"
+    # -timeout: one input over 20 s is a hang; -rss_limit_mb: over 4 GB is a leak or blow-up.
+    (cd fuzz && cargo fuzz run -O "$t" "corpus/$t" "$seeds" -- \
+        -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -print_final_stats=1 \
+        2>&1 | grep -E "^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb|==[0-9]+==|SUMMARY|Test unit written)" || true)
+    after=$(find "fuzz/artifacts/$t" -type f | wc -l)
+    if [ "$after" -gt "$before" ]; then
+        echo "!! $t: new crash input(s) in fuzz/artifacts/$t/"
+        ls -la "fuzz/artifacts/$t"
+        status=1
+    fi
+done
+exit $status
