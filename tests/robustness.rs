@@ -241,3 +241,40 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     assert_eq!(std::fs::read(&a).unwrap(), original);
     assert_eq!(std::fs::read(&b).unwrap(), original);
 }
+
+/// The whole corpus (when present) meshed twice, with 1 and 2 threads: every GLB byte for
+/// byte the same (thread count and run both vary; the report's timings are the only
+/// difference allowed).
+#[test]
+fn corpus_output_is_identical_across_threads_and_runs() {
+    let Some(corpus) = corpus() else {
+        eprintln!("skipped: the corpus is not present");
+        return;
+    };
+    let run = |threads: &str| {
+        let out = tmp(&format!("determinism-{threads}"));
+        let o = bubblemesh(&[
+            "mesh",
+            corpus.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--relative",
+            "2e-3",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+        // spaceship_alias is degraded, not failed: every file is written.
+        assert!(o.status.success(), "{}", stderr_of(&o));
+        out
+    };
+    let (one, two) = (run("1"), run("2"));
+    let names = names_in(&one);
+    assert_eq!(names.len(), 32, "{names:?}");
+    assert_eq!(names, names_in(&two));
+    let differ: Vec<&String> = names
+        .iter()
+        .filter(|n| std::fs::read(one.join(n)).unwrap() != std::fs::read(two.join(n)).unwrap())
+        .collect();
+    assert!(differ.is_empty(), "outputs differ between 1 and 2 threads: {differ:?}");
+}
