@@ -32,7 +32,7 @@ from OCP.Bnd import Bnd_Box  # noqa: E402
 
 ROOT = HERE.parent
 FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fillet_box", "lofted",
-            "assembly", "open_shell"]
+            "assembly", "open_shell", "sliver_step"]
 # A spread of CAD systems and surface kinds that fits CI's time (see README, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
@@ -41,8 +41,8 @@ CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "ro
           "piattello_nx9", "screw_fusion", "fusee_rhino", "wing_fuselage_onshape"]
 # Files whose bubblemesh mesh misses a check, and why (reported in the table, not gating CI).
 KNOWN = {
-    "screw_fusion": "mesh -> exact 1.24 E on a thread crest: a triangle along a boundary chord "
-                    "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.24 E too)",
+    "screw_fusion": "mesh -> exact 1.16 E on a thread crest: a triangle along a boundary chord "
+                    "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.32 E)",
 }
 
 

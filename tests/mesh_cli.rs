@@ -12,8 +12,9 @@ use common::*;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
-const CLOSED: [&str; 8] = [
+const CLOSED: [&str; 9] = [
     "holed_plate.step",
+    "sliver_step.step",
     "holed_plate_inch.step",
     "sphere.step",
     "torus.step",

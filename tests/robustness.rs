@@ -276,5 +276,8 @@ fn corpus_output_is_identical_across_threads_and_runs() {
         .iter()
         .filter(|n| std::fs::read(one.join(n)).unwrap() != std::fs::read(two.join(n)).unwrap())
         .collect();
-    assert!(differ.is_empty(), "outputs differ between 1 and 2 threads: {differ:?}");
+    assert!(
+        differ.is_empty(),
+        "outputs differ between 1 and 2 threads: {differ:?}"
+    );
 }
