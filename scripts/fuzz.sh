@@ -6,7 +6,7 @@
 # Targets (fuzz/fuzz_targets/): step_parse (Part 21 parser), step_read (parser + decoder +
 # topology check), patch_read (patch JSON), mesh (read, mesh within a small budget, GLB).
 # Default: 60 s each, all targets. Seeds: the project's fixtures and, when the checkout sits
-# beside it, the corpus files of ../shared/step-corpus under 250 kB (copied to a temporary
+# beside it, the corpus files of ../shared/step-corpus under 250 kB (60 kB for mesh; copied to a temporary
 # directory, never into the project). What the fuzzer learns stays in fuzz/corpus/ (ignored
 # by git). A crash lands in fuzz/artifacts/TARGET/; the script then prints it and exits 1:
 # minimise it (cargo fuzz tmin), add it to tests/fuzz-cases/TARGET/ and fix the bug.
@@ -36,16 +36,22 @@ for t in "${targets[@]}"; do
         *) globs=(fixtures/*.step) ;;
     esac
     cp "${globs[@]}" "$seeds/"
+    # The whole pipeline is slow on large files (seconds each under AddressSanitizer).
+    limit=250k
+    [ "$t" = mesh ] && limit=60k
     if [ "$t" != patch_read ] && [ -d ../shared/step-corpus ]; then
-        find ../shared/step-corpus -name '*.step' -size -250k -exec cp {} "$seeds/" \;
+        find ../shared/step-corpus -name '*.step' -size -"$limit" -exec cp {} "$seeds/" \;
     fi
-    before=$(find "fuzz/artifacts/$t" -type f | wc -l)
+    # Crashes, leaks, timeouts and out-of-memory inputs; not libFuzzer's slow-unit notes.
+    findings() { find "fuzz/artifacts/$t" -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' -o -name 'oom-*' \) | wc -l; }
+    before=$(findings)
     echo "== $t: ${seconds} s"
     # -timeout: one input over 20 s is a hang; -rss_limit_mb: over 4 GB is a leak or blow-up.
     (cd fuzz && cargo fuzz run -O "$t" "corpus/$t" "$seeds" -- \
-        -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -print_final_stats=1 \
+        -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -report_slow_units=60 \
+        -print_final_stats=1 \
         2>&1 | grep -E "^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb|==[0-9]+==|SUMMARY|Test unit written)" || true)
-    after=$(find "fuzz/artifacts/$t" -type f | wc -l)
+    after=$(findings)
     if [ "$after" -gt "$before" ]; then
         echo "!! $t: new crash input(s) in fuzz/artifacts/$t/"
         ls -la "fuzz/artifacts/$t"
