@@ -266,7 +266,7 @@ pub fn mesh_file(
     progress: &dyn Progress,
 ) -> MeshReport {
     let tol = opts.mesh.metric.tolerance;
-    if same_file(input, output) {
+    if is_input(output, &[input]) {
         return MeshReport::failed(
             input,
             tol,
@@ -424,10 +424,6 @@ pub fn mesh_file(
     }
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    resolved(a) == resolved(b)
-}
-
 /// The absolute path `p` names, whether or not it exists yet (its directory resolved).
 fn resolved(p: &Path) -> PathBuf {
     if let Ok(c) = p.canonicalize() {
@@ -503,9 +499,9 @@ pub fn mesh_files(
 }
 
 /// True when `path` is one of `files` (the report must not overwrite an input either).
-pub fn is_input(path: &Path, files: &[PathBuf]) -> bool {
+pub fn is_input(path: &Path, files: &[impl AsRef<Path>]) -> bool {
     let p = resolved(path);
-    files.iter().any(|f| resolved(f) == p)
+    files.iter().any(|f| resolved(f.as_ref()) == p)
 }
 
 #[cfg(test)]

@@ -136,12 +136,6 @@ impl Budget {
     }
 }
 
-impl Default for Budget {
-    fn default() -> Self {
-        Budget::unlimited()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,13 +10,13 @@
 //! a surface without creases. [`near_crease`] tells the packed bubbles to drop because they
 //! would make slivers against the chain.
 
-use crate::geom::Surface;
 use glam::{DMat2, DVec2};
 use std::collections::HashMap;
 
-/// Nodes along the creases and the segments joining them, as indices from `first`.
+/// Nodes along the creases `lines` (`Surface::crease_lines`) and the segments joining them,
+/// as indices from `first`.
 pub fn crease_chain(
-    surface: &Surface,
+    lines: &[Vec<f64>; 2],
     lo: DVec2,
     hi: DVec2,
     m_uv: impl Fn(DVec2) -> DMat2,
@@ -29,7 +29,6 @@ pub fn crease_chain(
     // Where a u crease crosses a v crease both chains stop at the crossing and share its
     // node, so their segments never cross.
     let mut index: HashMap<(u64, u64), u32> = HashMap::new();
-    let lines = surface.crease_lines();
     for (dir, knots) in lines.iter().enumerate() {
         let other = 1 - dir;
         let (a, b) = (lo[other], hi[other]);
@@ -99,23 +98,20 @@ pub fn crease_chain(
 }
 
 /// True when `q` lies within 0.3 bubble diameters (in the metric) of a crease line.
-pub fn near_crease(surface: &Surface, q: DVec2, m_uv: DMat2) -> bool {
-    surface
-        .crease_lines()
-        .iter()
-        .enumerate()
-        .any(|(dir, knots)| {
-            knots.iter().any(|&k| {
-                let mut d = DVec2::ZERO;
-                d[dir] = k - q[dir];
-                super::faces::metric_length(m_uv, d) < 0.3
-            })
+pub fn near_crease(lines: &[Vec<f64>; 2], q: DVec2, m_uv: DMat2) -> bool {
+    lines.iter().enumerate().any(|(dir, knots)| {
+        knots.iter().any(|&k| {
+            let mut d = DVec2::ZERO;
+            d[dir] = k - q[dir];
+            super::faces::metric_length(m_uv, d) < 0.3
         })
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Surface;
     use crate::geom::nurbs::NurbsSurface;
     use crate::geom::surface::BSplineFace;
     use glam::DVec4;
@@ -143,7 +139,7 @@ mod tests {
     /// joined; a hole over v in (0.4, 0.6) cuts the chain in two; no creases, no nodes.
     #[test]
     fn chain_follows_the_crease_and_stops_at_holes() {
-        let s = creased();
+        let s = creased().crease_lines();
         let m = |_q: DVec2| DMat2::from_diagonal(DVec2::splat(400.0));
         let (lo, hi) = (DVec2::ZERO, DVec2::ONE);
         let (nodes, segs) = crease_chain(&s, lo, hi, m, |_| true, |_| true, 7);
@@ -161,7 +157,7 @@ mod tests {
             frame: crate::geom::Frame::from_axis_ref(glam::DVec3::ZERO, None, None),
         };
         assert!(
-            crease_chain(&plane, lo, hi, m, |_| true, |_| true, 0)
+            crease_chain(&plane.crease_lines(), lo, hi, m, |_| true, |_| true, 0)
                 .0
                 .is_empty()
         );

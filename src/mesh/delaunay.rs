@@ -241,23 +241,11 @@ impl Cdt {
         for &t in &keep {
             inside_face[face_index[t]] = true;
         }
-        let mut out = TriMesh {
-            uv: mesh.uv,
-            tri: keep.iter().map(|&t| mesh.tri[t]).collect(),
-            nbr: vec![],
-            fixed: vec![],
-        };
-        out.nbr = vec![[NONE; 3]; out.tri.len()];
-        out.fixed = vec![0; out.tri.len()];
-        out.link();
-        for t in 0..out.tri.len() {
-            for k in 0..3 {
-                let (a, b) = out.edge(t, k);
-                if all_set.contains(&undirected(a, b)) {
-                    out.fixed[t] |= 1 << k;
-                }
-            }
-        }
+        let out = TriMesh::linked(
+            mesh.uv,
+            keep.iter().map(|&t| mesh.tri[t]).collect(),
+            &all_set,
+        );
         Ok(Cdt {
             cdt,
             map: *map,
@@ -356,22 +344,7 @@ pub fn lenient_triangulation(
         .iter()
         .map(|e| undirected(node(e[0]), node(e[1])))
         .collect();
-    let mut mesh = TriMesh {
-        uv: uv.to_vec(),
-        nbr: vec![[NONE; 3]; tri.len()],
-        fixed: vec![0; tri.len()],
-        tri,
-    };
-    mesh.link();
-    for t in 0..mesh.tri.len() {
-        for k in 0..3 {
-            let (a, b) = mesh.edge(t, k);
-            if constrained.contains(&undirected(a, b)) {
-                mesh.fixed[t] |= 1 << k;
-            }
-        }
-    }
-    Some(mesh)
+    Some(TriMesh::linked(uv.to_vec(), tri, &constrained))
 }
 
 /// The segments (indices into `segments`) that spade could not insert because they cross
@@ -406,6 +379,31 @@ pub fn crossing_segments(uv: &[DVec2], segments: &[[u32; 2]], map: &PlaneMap) ->
 }
 
 impl TriMesh {
+    /// The mesh of `tri` over `uv`, linked, with the edges in `constrained` (undirected)
+    /// marked fixed.
+    fn linked(
+        uv: Vec<DVec2>,
+        tri: Vec<[u32; 3]>,
+        constrained: &std::collections::HashSet<(u32, u32)>,
+    ) -> TriMesh {
+        let mut mesh = TriMesh {
+            uv,
+            nbr: vec![],
+            fixed: vec![0; tri.len()],
+            tri,
+        };
+        mesh.link();
+        for t in 0..mesh.tri.len() {
+            for k in 0..3 {
+                let (a, b) = mesh.edge(t, k);
+                if constrained.contains(&undirected(a, b)) {
+                    mesh.fixed[t] |= 1 << k;
+                }
+            }
+        }
+        mesh
+    }
+
     /// The edge of triangle t opposite its vertex k.
     pub fn edge(&self, t: usize, k: usize) -> (u32, u32) {
         (self.tri[t][(k + 1) % 3], self.tri[t][(k + 2) % 3])

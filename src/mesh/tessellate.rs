@@ -223,7 +223,7 @@ fn mesh_face(
                 points,
                 b,
                 metric,
-                face_sense_and_surface(model, face),
+                (f.same_sense, surface),
                 opts,
             );
         }
@@ -234,6 +234,7 @@ fn mesh_face(
         .chain(&b.inner_segments)
         .map(|&[i, j]| (i.min(j), i.max(j)))
         .collect();
+    let creases = surface.crease_lines();
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
     // The position of node i: boundary nodes from the node table, the others on the surface.
     let point = |i: usize, q: DVec2| -> DVec3 {
@@ -304,7 +305,7 @@ fn mesh_face(
         // them give way.
         let (lo, hi) = crate::geom::uv_bounds(&b.uv).unwrap_or_default();
         let (crease_uv, crease_segments) = super::creases::crease_chain(
-            surface,
+            &creases,
             lo,
             hi,
             |q| local.m_uv(q),
@@ -319,7 +320,7 @@ fn mesh_face(
             .filter(|&q| {
                 clear(q)
                     && (crease_uv.is_empty()
-                        || !super::creases::near_crease(surface, q, local.m_uv(q)))
+                        || !super::creases::near_crease(&creases, q, local.m_uv(q)))
             })
             .collect();
         out.stats.removed += packed.uv.len() - mobile.len();
@@ -416,14 +417,9 @@ fn mesh_face(
         points,
         b,
         metric,
-        face_sense_and_surface(model, face),
+        (f.same_sense, surface),
         opts,
     )
-}
-
-fn face_sense_and_surface(model: &Model, face: FaceId) -> (bool, &crate::geom::Surface) {
-    let f = &model.faces[face.index()];
-    (f.same_sense, model.surface(f))
 }
 
 /// The end of every face's meshing: the chord error measured (a face off the tolerance is

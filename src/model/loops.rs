@@ -37,13 +37,13 @@ pub fn uv_tolerance(coedges: &[Coedge]) -> f64 {
     1e-5 * ext.max(1e-6)
 }
 
-/// True when the polygon's area is nothing next to its size (1e-12 of its box's diagonal
-/// squared: far below any sliver a CAD system would write, above rounding).
-fn encloses_nothing(poly: &[DVec2]) -> bool {
+/// True when a loop's `area` is nothing next to the size of its polygon (1e-12 of its box's
+/// diagonal squared: far below any sliver a CAD system would write, above rounding).
+fn encloses_nothing(area: f64, poly: &[DVec2]) -> bool {
     let Some((lo, hi)) = crate::geom::uv_bounds(poly) else {
         return true;
     };
-    signed_area(poly).abs() <= 1e-12 * (hi - lo).length_squared()
+    area.abs() <= 1e-12 * (hi - lo).length_squared()
 }
 
 fn signed_area(poly: &[DVec2]) -> f64 {
@@ -759,7 +759,11 @@ pub fn build_face_loops(
 
     // 3a. Loops that enclose nothing (a boundary that runs out and back along itself): the
     // face has no area to mesh, and calling it a hole would make the whole surface the face.
-    if !loops.is_empty() && loops.iter().all(|l| encloses_nothing(&l.polygon())) {
+    if !loops.is_empty()
+        && loops
+            .iter()
+            .all(|l| encloses_nothing(l.uv_area, &l.polygon()))
+    {
         return Err("zero-area face: its loops enclose no area".into());
     }
 
@@ -1160,9 +1164,10 @@ mod tests {
     #[test]
     fn zero_area_is_told_from_a_sliver() {
         let d = |x: f64, y: f64| DVec2::new(x, y);
-        assert!(encloses_nothing(&[d(0.0, 0.0), d(10.0, 0.0), d(20.0, 0.0)]));
-        assert!(encloses_nothing(&[]));
-        assert!(!encloses_nothing(&[
+        let check = |p: &[DVec2]| encloses_nothing(signed_area(p), p);
+        assert!(check(&[d(0.0, 0.0), d(10.0, 0.0), d(20.0, 0.0)]));
+        assert!(check(&[]));
+        assert!(!check(&[
             d(0.0, 0.0),
             d(20.0, 0.0),
             d(20.0, 0.01),
