@@ -69,8 +69,9 @@ fn undirected(a: u32, b: u32) -> (u32, u32) {
 pub struct Cdt {
     cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
     map: PlaneMap,
-    /// Inside flag per spade face index (the outer face, index 0, is outside).
-    inside_face: Vec<bool>,
+    /// Per spade face index, its triangle in `mesh`, or NONE outside the region (the outer
+    /// face, index 0, is outside).
+    inside_face: Vec<u32>,
     /// The inside triangles, with adjacency and constraint bits.
     pub mesh: TriMesh,
 }
@@ -84,8 +85,59 @@ impl Cdt {
         }
         match self.cdt.locate(self.map.point(uv)) {
             spade::PositionInTriangulation::OnFace(f) => {
-                self.inside_face.get(f.index()).copied().unwrap_or(false)
+                self.inside_face.get(f.index()).is_some_and(|&t| t != NONE)
             }
+            _ => false,
+        }
+    }
+
+    /// [`Cdt::contains`] for a point near the one asked before: walks `mesh` from the
+    /// triangle `hint` (updated to the triangle found), which for a bubble that moved a little
+    /// is a step or two instead of spade's walk from its last vertex. Where the walk meets the
+    /// region's border, takes too long, or the point is within rounding of an edge, the answer
+    /// is spade's (exact predicates), so both always agree.
+    pub fn contains_near(&self, uv: DVec2, hint: &mut u32) -> bool {
+        let m = &self.mesh;
+        if !uv.is_finite() || m.tri.is_empty() {
+            return false;
+        }
+        let mut t = if (*hint as usize) < m.tri.len() {
+            *hint as usize
+        } else {
+            0
+        };
+        for _ in 0..32 {
+            let q = m.tri[t].map(|i| m.uv[i as usize]);
+            let mut exit = None;
+            let mut ambiguous = false;
+            for k in 0..3 {
+                let (a, b) = (q[(k + 1) % 3], q[(k + 2) % 3]);
+                let side = orient(a, b, uv);
+                let e = b - a;
+                let slack = 1e-9 * e.length() * (e.length() + (uv - a).length());
+                if side.abs() <= slack {
+                    ambiguous = true;
+                } else if side < 0.0 && exit.is_none() {
+                    exit = Some(k);
+                }
+            }
+            match exit {
+                Some(k) if m.nbr[t][k] != NONE => t = m.nbr[t][k] as usize,
+                None if !ambiguous => {
+                    *hint = t as u32;
+                    return true;
+                }
+                _ => break,
+            }
+        }
+        match self.cdt.locate(self.map.point(uv)) {
+            spade::PositionInTriangulation::OnFace(f) => match self.inside_face.get(f.index()) {
+                Some(&i) if i != NONE => {
+                    *hint = i;
+                    true
+                }
+                _ => false,
+            },
             _ => false,
         }
     }
@@ -96,7 +148,7 @@ impl Cdt {
             return None;
         }
         match self.cdt.locate(self.map.point(uv)) {
-            spade::PositionInTriangulation::OnFace(f) if self.inside_face[f.index()] => {
+            spade::PositionInTriangulation::OnFace(f) if self.inside_face[f.index()] != NONE => {
                 Some(self.cdt.face(f).vertices().map(|v| v.fix().index() as u32))
             }
             _ => None,
@@ -130,7 +182,8 @@ impl Cdt {
             return Err(format!("node {i} has a non-finite (u, v)"));
         }
         let points: Vec<Point2<f64>> = uv.iter().map(|q| map.point(*q)).collect();
-        let mut seen = std::collections::HashMap::with_capacity(points.len());
+        let mut seen =
+            rustc_hash::FxHashMap::with_capacity_and_hasher(points.len(), Default::default());
         for (i, p) in points.iter().enumerate() {
             if let Some(j) = seen.insert((p.x.to_bits(), p.y.to_bits()), i) {
                 return Err(format!(
@@ -182,11 +235,11 @@ impl Cdt {
                 t.swap(1, 2);
             }
         }
-        let loop_set: std::collections::HashSet<(u32, u32)> = loop_segments
+        let loop_set: rustc_hash::FxHashSet<(u32, u32)> = loop_segments
             .iter()
             .map(|s| undirected(s[0], s[1]))
             .collect();
-        let all_set: std::collections::HashSet<(u32, u32)> = loop_segments
+        let all_set: rustc_hash::FxHashSet<(u32, u32)> = loop_segments
             .iter()
             .chain(inner_segments)
             .map(|s| undirected(s[0], s[1]))
@@ -198,7 +251,7 @@ impl Cdt {
             tri,
         };
         mesh.link();
-        let mut present = std::collections::HashSet::new();
+        let mut present = rustc_hash::FxHashSet::default();
         for t in 0..mesh.tri.len() {
             for k in 0..3 {
                 let (a, b) = mesh.edge(t, k);
@@ -237,9 +290,9 @@ impl Cdt {
             }
         }
         let keep: Vec<usize> = (0..n).filter(|&t| state[t] == 1).collect();
-        let mut inside_face = vec![false; cdt.num_all_faces()];
-        for &t in &keep {
-            inside_face[face_index[t]] = true;
+        let mut inside_face = vec![NONE; cdt.num_all_faces()];
+        for (i, &t) in keep.iter().enumerate() {
+            inside_face[face_index[t]] = i as u32;
         }
         let out = TriMesh::linked(
             mesh.uv,
@@ -273,7 +326,7 @@ pub fn lenient_triangulation(
     // One spade vertex per distinct position: `first[v]` is its node, `vertex[i]` node i's.
     let mut first: Vec<usize> = Vec::new();
     let mut vertex: Vec<usize> = Vec::with_capacity(uv.len());
-    let mut seen = std::collections::HashMap::new();
+    let mut seen = rustc_hash::FxHashMap::default();
     let mut points = Vec::new();
     for (i, q) in uv.iter().enumerate() {
         let p = map.point(*q);
@@ -340,7 +393,7 @@ pub fn lenient_triangulation(
     if tri.is_empty() {
         return None;
     }
-    let constrained: std::collections::HashSet<(u32, u32)> = edges
+    let constrained: rustc_hash::FxHashSet<(u32, u32)> = edges
         .iter()
         .map(|e| undirected(node(e[0]), node(e[1])))
         .collect();
@@ -354,7 +407,7 @@ pub fn crossing_segments(uv: &[DVec2], segments: &[[u32; 2]], map: &PlaneMap) ->
     if uv.iter().any(|q| !q.is_finite()) {
         return vec![];
     }
-    let index: std::collections::HashMap<(u32, u32), usize> = segments
+    let index: rustc_hash::FxHashMap<(u32, u32), usize> = segments
         .iter()
         .enumerate()
         .map(|(i, s)| (undirected(s[0], s[1]), i))
@@ -384,7 +437,7 @@ impl TriMesh {
     fn linked(
         uv: Vec<DVec2>,
         tri: Vec<[u32; 3]>,
-        constrained: &std::collections::HashSet<(u32, u32)>,
+        constrained: &rustc_hash::FxHashSet<(u32, u32)>,
     ) -> TriMesh {
         let mut mesh = TriMesh {
             uv,
@@ -411,27 +464,53 @@ impl TriMesh {
 
     /// Fills `nbr` from `tri` (shared edges, by sorting).
     pub fn link(&mut self) {
-        let mut half: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(self.tri.len() * 3);
+        // Half-edges bucketed by their lower node (a counting sort), then each small bucket
+        // sorted: the order of one global sort of (low, high, t, k), in linear time.
+        let nv = self.uv.len().max(
+            self.tri
+                .iter()
+                .flatten()
+                .map(|&i| i as usize + 1)
+                .max()
+                .unwrap_or(0),
+        );
+        let mut start = vec![0u32; nv + 1];
         for t in 0..self.tri.len() {
             for k in 0..3 {
                 let (a, b) = self.edge(t, k);
-                half.push((a.min(b), a.max(b), t as u32, k as u8));
+                start[a.min(b) as usize + 1] += 1;
             }
         }
-        half.sort_unstable();
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut half: Vec<(u32, u32, u8)> = vec![(0, 0, 0); self.tri.len() * 3];
+        for t in 0..self.tri.len() {
+            for k in 0..3 {
+                let (a, b) = self.edge(t, k);
+                let slot = &mut fill[a.min(b) as usize];
+                half[*slot as usize] = (a.max(b), t as u32, k as u8);
+                *slot += 1;
+            }
+        }
         self.nbr = vec![[NONE; 3]; self.tri.len()];
-        let mut i = 0;
-        while i < half.len() {
-            let mut j = i + 1;
-            while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
-                j += 1;
+        for v in 0..nv {
+            let bucket = &mut half[start[v] as usize..start[v + 1] as usize];
+            bucket.sort_unstable();
+            let mut i = 0;
+            while i < bucket.len() {
+                let mut j = i + 1;
+                while j < bucket.len() && bucket[j].0 == bucket[i].0 {
+                    j += 1;
+                }
+                if j - i == 2 {
+                    let (p, q) = (bucket[i], bucket[i + 1]);
+                    self.nbr[p.1 as usize][p.2 as usize] = q.1;
+                    self.nbr[q.1 as usize][q.2 as usize] = p.1;
+                }
+                i = j;
             }
-            if j - i == 2 {
-                let (p, q) = (half[i], half[i + 1]);
-                self.nbr[p.2 as usize][p.3 as usize] = q.2;
-                self.nbr[q.2 as usize][q.3 as usize] = p.2;
-            }
-            i = j;
         }
     }
 
@@ -733,5 +812,53 @@ mod tests {
                 .unwrap_err()
                 .contains("coincide")
         );
+    }
+
+    /// The walk from a hint answers as spade's exact location does, inside the region, in the
+    /// hole, outside, and on interior edges and nodes (which count as outside), from hints
+    /// near, far and stale.
+    #[test]
+    fn contains_near_agrees_with_contains() {
+        let outer = [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)];
+        let hole = [(1.0, 1.0), (1.0, 3.0), (3.0, 3.0), (3.0, 1.0)];
+        let mut uv: Vec<DVec2> = outer
+            .iter()
+            .chain(&hole)
+            .map(|p| DVec2::new(p.0, p.1))
+            .collect();
+        uv.extend([
+            DVec2::new(0.5, 2.0),
+            DVec2::new(3.5, 0.5),
+            DVec2::new(2.0, 3.6),
+        ]);
+        let seg = |base: u32| (0..4).map(move |i| [base + i, base + (i + 1) % 4]);
+        let loops: Vec<[u32; 2]> = seg(0).chain(seg(4)).collect();
+        let cdt = Cdt::new(&uv, &loops, &[], &identity()).unwrap();
+        let mut hint = 0u32;
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut probes: Vec<DVec2> = (0..2000)
+            .map(|_| DVec2::new(next() * 5.0 - 0.5, next() * 5.0 - 0.5))
+            .collect();
+        // On a node, and on an interior edge's midpoint.
+        probes.push(uv[8]);
+        let t = &cdt.mesh;
+        let (a, b) = (0..t.tri.len())
+            .flat_map(|i| (0..3).map(move |k| (i, k)))
+            .find(|&(i, k)| t.nbr[i][k] != NONE && t.fixed[i] & (1 << k) == 0)
+            .map(|(i, k)| t.edge(i, k))
+            .unwrap();
+        probes.push((uv[a as usize] + uv[b as usize]) * 0.5);
+        for (n, q) in probes.iter().enumerate() {
+            if n % 7 == 0 {
+                hint = 1_000_000; // stale
+            }
+            assert_eq!(cdt.contains_near(*q, &mut hint), cdt.contains(*q), "{q:?}");
+        }
     }
 }

@@ -217,12 +217,31 @@ pub fn pack_face(
     let mut before: Vec<f64> = Vec::new();
     let mut since_population = 0;
     let mut just_controlled = false;
+    // Each bubble's domain triangle from the last step: its inside test walks from there.
+    let mut hints: Vec<u32> = Vec::new();
+    // The last adjacency, while the population is unchanged since it was made.
+    let mut previous: Option<super::delaunay::TriMesh> = None;
     loop {
         // Adjacency: the Delaunay triangulation of all bubbles; pairs with a mobile end.
         let all: Vec<DVec2> = boundary.uv.iter().chain(&mobile).copied().collect();
         // Flipped to the local metric (eq. 19): the face-wide transform alone leaves edges
         // that are long in a rotating or growing field, which population control would split.
-        let mut tri = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh;
+        // Bubbles move little between refreshes, so the last triangulation with the bubbles
+        // moved is usually still valid: then flips alone restore the metric Delaunay property
+        // (Lawson's flip algorithm), and only where a triangle turned over is it rebuilt.
+        let moved = previous.take().and_then(|mut m| {
+            m.uv.copy_from_slice(&all);
+            let valid = m.tri.iter().all(|t| {
+                let [a, b, c] = t.map(|i| m.uv[i as usize]);
+                let scale = (b - a).length_squared().max((c - a).length_squared());
+                (b - a).perp_dot(c - a) > 1e-12 * scale
+            });
+            valid.then_some(m)
+        });
+        let mut tri = match moved {
+            Some(m) => m,
+            None => Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh,
+        };
         super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q));
         let edges = tri.edges();
         if result.iterations >= opts.max_iterations || stop() {
@@ -260,6 +279,8 @@ pub fn pack_face(
         if n == 0 {
             break;
         }
+        // After population control indices shift; a stale hint only makes a longer walk.
+        hints.resize(n, 0);
         x.clear();
         v.clear();
         for (p, q) in mobile.iter().zip(&vel) {
@@ -269,9 +290,12 @@ pub fn pack_face(
         for _ in 0..opts.adjacency_every {
             before.clear();
             before.extend_from_slice(&x);
+            // The metric at each bubble, held for the step's four stages: a bubble moves a
+            // small part of its size per step, and at rest (what packing seeks) the stages
+            // coincide, so the equilibrium is the same; it quarters the metric evaluations.
+            mob_m.clear();
+            mob_m.extend((0..n).map(|i| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]))));
             rk4_step(&mut x, &mut v, opts.dt, &mut scratch, |x, v, acc| {
-                mob_m.clear();
-                mob_m.extend((0..n).map(|i| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]))));
                 for i in 0..2 * n {
                     acc[i] = -opts.damping * v[i];
                 }
@@ -309,7 +333,7 @@ pub fn pack_face(
             for i in 0..n {
                 let p = DVec2::new(x[2 * i], x[2 * i + 1]);
                 let old = DVec2::new(before[2 * i], before[2 * i + 1]);
-                if !domain.contains(p) {
+                if !domain.contains_near(p, &mut hints[i]) {
                     x[2 * i] = old.x;
                     x[2 * i + 1] = old.y;
                     v[2 * i] = 0.0;
@@ -328,6 +352,7 @@ pub fn pack_face(
             mobile[i] = DVec2::new(x[2 * i], x[2 * i + 1]);
             vel[i] = DVec2::new(v[2 * i], v[2 * i + 1]);
         }
+        previous = Some(tri);
     }
     result.uv = mobile;
     Ok(result)

@@ -137,6 +137,26 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
 /// with it the grid found every case within the tolerance.
 pub const SAMPLE_MARGIN: f64 = 0.95;
 
+/// The excess reported for insertions not asked by a chord deviation (folds, creases, normal
+/// turns): as if 1.56 times over, a size shrink of 0.8.
+pub const OTHER_EXCESS: f64 = 1.5625;
+
+/// Triangles (sorted node triples) and interior edges found within tolerance by an earlier
+/// round over the same nodes. What a triangle or edge asks for is a function of its corners
+/// alone, so a later round skips them and measures only what the new nodes changed; the
+/// result is the same as measuring everything. Valid while node indices keep their (u, v):
+/// refinement only appends nodes; a new packing needs a new `Clean`.
+#[derive(Debug, Default)]
+pub struct Clean {
+    triangles: rustc_hash::FxHashSet<[u32; 3]>,
+    edges: rustc_hash::FxHashSet<(u32, u32)>,
+}
+
+fn sorted3(mut t: [u32; 3]) -> [u32; 3] {
+    t.sort_unstable();
+    t
+}
+
 /// The (u, v) where nodes should be inserted (module contract): the worst sample of each
 /// triangle and of each interior edge whose mesh point lies farther than
 /// [`SAMPLE_MARGIN`] x `tolerance` from the surface (the same samples as [`chord_error`], so refinement ends within it), and the
@@ -148,25 +168,30 @@ pub fn out_of_tolerance(
     surface: &Surface,
     tolerance: f64,
     angle: f64,
-) -> Vec<DVec2> {
+    clean: &mut Clean,
+) -> Vec<(DVec2, f64)> {
     let mut out = Vec::new();
     // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
     // from the other new nodes of the round: never a pile of nodes at one point.
     let gap = 0.05 * tolerance;
     let target = SAMPLE_MARGIN * tolerance;
     let creases = surface.crease_lines();
-    let mut taken: std::collections::HashSet<[i64; 3]> = std::collections::HashSet::new();
-    let mut push = |q: DVec2, corners: &[DVec3], out: &mut Vec<DVec2>| {
+    let mut taken: rustc_hash::FxHashSet<[i64; 3]> = Default::default();
+    // `excess`: the deviation over the target where known (the metric's shrink follows it),
+    // else OTHER_EXCESS.
+    let mut push = |q: DVec2, excess: f64, corners: &[DVec3], out: &mut Vec<(DVec2, f64)>| {
         let p = surface.point(q.x, q.y);
         if corners.iter().any(|c| c.distance(p) < gap) {
             return;
         }
         let cell = (p / gap).floor();
         if taken.insert([cell.x as i64, cell.y as i64, cell.z as i64]) {
-            out.push(q);
+            out.push((q, excess));
         }
     };
     for t in 0..mesh.tri.len() {
+        let key = sorted3(mesh.tri[t]);
+        let skip_triangle = clean.triangles.contains(&key);
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
@@ -176,27 +201,37 @@ pub fn out_of_tolerance(
         if longest < 0.05 * tolerance {
             continue;
         }
+        let before = out.len();
+        let mut asked = false;
         // A triangle standing across the surface (its normal more than 75 degrees from the
         // surface's) is a fold the chord test cannot see: near a pole or a seam, three nodes
         // of one boundary curve can make a valid (u, v) triangle that is flat along the curve
         // in 3D. Both get a node at the centroid.
         let n = (pb - pa).cross(pc - pa);
-        let folded = n.length() > 0.0 && {
+        let folded = !skip_triangle && n.length() > 0.0 && {
             let ns = surface.normal(uc.x, uc.y);
             n.normalize().dot(ns) < 0.25
         };
-        if folded {
-            push(uc, &[pa, pb, pc], &mut out);
+        if skip_triangle {
+        } else if folded {
+            push(uc, OTHER_EXCESS, &[pa, pb, pc], &mut out);
+            asked = true;
         } else {
             let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
             let (worst, at) = triangle_worst(surface, [pa, pb, pc], q);
             if worst > target {
-                push(at, &[pa, pb, pc], &mut out);
+                push(at, worst / target, &[pa, pb, pc], &mut out);
+                asked = true;
             } else if let Some(at) =
                 crease_worst(surface, &creases, [pa, pb, pc], q, mesh.fixed[t], target)
             {
-                push(at, &[pa, pb, pc], &mut out);
+                push(at, OTHER_EXCESS, &[pa, pb, pc], &mut out);
+                asked = true;
             }
+        }
+        debug_assert!(asked || out.len() == before);
+        if !asked && !skip_triangle {
+            clean.triangles.insert(key);
         }
         for k in 0..3 {
             let o = mesh.nbr[t][k];
@@ -206,6 +241,10 @@ pub fn out_of_tolerance(
                 continue;
             }
             let (i, j) = mesh.edge(t, k);
+            let edge_key = (i.min(j), i.max(j));
+            if clean.edges.contains(&edge_key) {
+                continue;
+            }
             let (i, j) = (i as usize, j as usize);
             let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
             let length = points[i].distance(points[j]);
@@ -220,13 +259,15 @@ pub fn out_of_tolerance(
                 let (worst, at) =
                     edge_worst(surface, [points[i], points[j]], [mesh.uv[i], mesh.uv[j]]);
                 if worst > target {
-                    push(at, &[points[i], points[j]], &mut out);
+                    push(at, worst / target, &[points[i], points[j]], &mut out);
                     continue;
                 }
             }
             if angle < std::f64::consts::PI && length > tolerance && turns() {
-                push(um, &[points[i], points[j]], &mut out);
+                push(um, OTHER_EXCESS, &[points[i], points[j]], &mut out);
+                continue;
             }
+            clean.edges.insert(edge_key);
         }
     }
     out
@@ -267,5 +308,51 @@ mod tests {
         assert!(
             (point_segment_distance(DVec3::new(2.0, 1.0, 0.0), a, b) - 2f64.sqrt()).abs() < 1e-15
         );
+    }
+
+    /// A round that skips what the last round found clean asks for exactly the nodes a round
+    /// measuring everything asks for: a grid on a cylinder of radius 2, fine then coarse across
+    /// it (a 0.01 tolerance), then the same grid with its first requests inserted.
+    #[test]
+    fn clean_rounds_ask_what_full_rounds_ask() {
+        use crate::geom::Frame;
+        use crate::mesh::delaunay::{PlaneMap, triangulate};
+        let surface = Surface::Cylinder {
+            frame: Frame::WORLD,
+            radius: 2.0,
+        };
+        let mut uv = Vec::new();
+        // Fine columns (chord sagitta 6e-4, clean) then coarse ones (0.04, asked).
+        for u in [0.0, 0.05, 0.1, 0.15, 0.2, 0.5, 0.8, 1.1] {
+            for j in 0..=4 {
+                uv.push(DVec2::new(u, 0.5 * j as f64));
+            }
+        }
+        let map = PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: glam::DMat2::IDENTITY,
+        };
+        let mesh_of = |uv: &[DVec2]| {
+            let mesh = triangulate(uv, &[], &[], &map).unwrap();
+            let points: Vec<DVec3> = uv.iter().map(|q| surface.point(q.x, q.y)).collect();
+            (mesh, points)
+        };
+        let (mesh, points) = mesh_of(&uv);
+        let mut clean = Clean::default();
+        let first = out_of_tolerance(&mesh, &points, &surface, 0.01, f64::INFINITY, &mut clean);
+        assert!(!first.is_empty() && !clean.triangles.is_empty());
+        uv.extend(first.iter().take(first.len() / 2).map(|m| m.0));
+        let (mesh, points) = mesh_of(&uv);
+        let with_clean =
+            out_of_tolerance(&mesh, &points, &surface, 0.01, f64::INFINITY, &mut clean);
+        let full = out_of_tolerance(
+            &mesh,
+            &points,
+            &surface,
+            0.01,
+            f64::INFINITY,
+            &mut Clean::default(),
+        );
+        assert_eq!(with_clean, full);
     }
 }

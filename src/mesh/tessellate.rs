@@ -145,6 +145,22 @@ pub struct Tessellation {
     pub seconds: [f64; 3],
 }
 
+/// Bubble sizes relative to what the chord rule allows. A relaxed packing is not a perfect
+/// lattice: its larger triangles miss a tolerance-sized metric, and each miss costs a repack.
+/// Measured on the sphere, torus, fillet box and lofted fixtures at 0.01 mm (issue 8): 1.0
+/// needed 2-20 repacks per file (up to two per face), 0.95 the fewest triangles and better
+/// eps_t, 0.9 more.
+const SIZE_AIM: f64 = 0.95;
+
+/// Packings of a face, after the first, with the metric shrunk where it missed. One: with the
+/// shrink following each miss's excess, a second repack bought no fewer triangles on the
+/// fixtures and cost 50% more time on the 100k-triangle torus (issue 8).
+const MAX_REPACKS: usize = 1;
+
+/// A repacked face's size where it missed the tolerance, relative to what the excess alone
+/// asks: 0.95 (packings are irregular; a miss's neighbours were near the target too).
+const REPACK_AIM: f64 = 0.95;
+
 /// A plane map for spade: the face's mean metric at the centre of its (u, v) box.
 fn plane_map(metric: &FaceMetric, uv: &[DVec2]) -> PlaneMap {
     let (lo, hi) = crate::geom::uv_bounds(uv).unwrap_or((DVec2::ZERO, DVec2::ZERO));
@@ -246,10 +262,12 @@ fn mesh_face(
     };
     // Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
     // chord tolerance at more than a few samples, the metric was too coarse there: it is
-    // shrunk around those samples and the face packed again (at most twice), so the nodes
-    // the tolerance needs are bubbles of the packing, not unrelaxed insertions.
+    // shrunk around those samples and the face packed again (at most MAX_REPACKS times), so
+    // the nodes the tolerance needs are bubbles of the packing, not unrelaxed insertions.
     let mut local = metric.clone();
     let mut attempt = 0;
+    // What the last packing's refinement rounds found within tolerance (see refine::Clean).
+    let mut clean: super::refine::Clean;
     // The boundary with the creases' constraints added (rebuilt on every attempt).
     let mut bc: FaceBoundary;
     let (mut uv, mut mesh, flips, mut points, missed) = loop {
@@ -356,19 +374,31 @@ fn mesh_face(
             }
         };
         let points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
+        clean = super::refine::Clean::default();
         let missed = out_of_tolerance(
             &mesh,
             &points,
             surface,
             opts.metric.tolerance,
             opts.metric.angle,
+            &mut clean,
         );
-        let last =
-            attempt == 2 || out.status != FaceStatus::Ok || mobile.is_empty() || budget.exhausted();
+        let last = attempt == MAX_REPACKS
+            || out.status != FaceStatus::Ok
+            || mobile.is_empty()
+            || budget.exhausted();
         if last || missed.len() * 100 <= uv.len() + 200 {
             break (uv, mesh, flips, points, missed);
         }
-        local.shrink_near(&missed, 0.8);
+        // Chord error grows as the size squared: shrink each miss's neighbourhood by the
+        // square root of its excess, a little more so the repacked face does not just miss
+        // again (a fixed 0.8 shrank a sphere's whole packing to 0.8 of its size when its
+        // misses were only a few percent over: 1.56 times the triangles needed).
+        let shrink: Vec<(DVec2, f64)> = missed
+            .iter()
+            .map(|&(q, excess)| (q, (REPACK_AIM / excess.sqrt()).clamp(0.5, REPACK_AIM)))
+            .collect();
+        local.shrink_near(&shrink);
         attempt += 1;
         out.stats.repacks += 1;
     };
@@ -387,13 +417,14 @@ fn mesh_face(
                 surface,
                 opts.metric.tolerance,
                 opts.metric.angle,
+                &mut clean,
             )
         });
         if extra.is_empty() {
             break;
         }
         let before = uv.len();
-        uv.extend(extra);
+        uv.extend(extra.iter().map(|m| m.0));
         match triangulate_flipped(&uv, &bc, map, metric) {
             Ok((m, fl)) => {
                 mesh = m;
@@ -590,10 +621,14 @@ pub fn tessellate_within(
             if face.error.is_some() {
                 return None;
             }
-            // Sized for the tolerance refinement holds the samples to, so the packing meets
-            // it as packed and refinement only mends.
+            // Sized for the tolerance refinement holds the samples to, and bubbles a little
+            // smaller than the ideal (SIZE_AIM), so the packing meets it as packed and
+            // refinement only mends.
             let o = &MetricOptions {
-                tolerance: super::refine::SAMPLE_MARGIN * face_opts[f].metric.tolerance,
+                tolerance: super::refine::SAMPLE_MARGIN
+                    * SIZE_AIM
+                    * SIZE_AIM
+                    * face_opts[f].metric.tolerance,
                 ..face_opts[f].metric
             };
             let bounds = face_opts[f].metric.bounds(sizes[f]);

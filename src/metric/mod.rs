@@ -218,9 +218,23 @@ fn log2(m: DMat2) -> [f64; 3] {
 }
 
 fn exp2(x: [f64; 3]) -> DMat2 {
-    let m = DMat2::from_cols(DVec2::new(x[0], x[1]), DVec2::new(x[1], x[2]));
-    let (l, e) = eigen2(m);
-    tensor::outer2(e[0], e[0]) * l[0].exp() + tensor::outer2(e[1], e[1]) * l[1].exp()
+    // X = mean I + N with N traceless, N^2 = r^2 I: exp X = e^mean (cosh r I + sinh r / r N).
+    // Closed form, two exps and no eigenvectors (the packing's hottest call).
+    let mean = 0.5 * (x[0] + x[2]);
+    let (h, b) = (0.5 * (x[0] - x[2]), x[1]);
+    let r = (h * h + b * b).sqrt();
+    let (d, o) = if r < 1e-3 {
+        // Series: e^+r - e^-r cancels for small r (terms left out below 1e-19).
+        let (r2, scale) = (r * r, mean.exp());
+        (
+            scale * (1.0 + r2 * (0.5 + r2 / 24.0)),
+            scale * (1.0 + r2 * (1.0 / 6.0 + r2 / 120.0)),
+        )
+    } else {
+        let (up, down) = ((mean + r).exp(), (mean - r).exp());
+        (0.5 * (up + down), 0.5 * (up - down) / r)
+    };
+    DMat2::from_cols(DVec2::new(d + o * h, o * b), DVec2::new(o * b, d - o * h))
 }
 
 /// A face's metric field, cached on a background grid of log M_uv over the face's (u, v) box.
@@ -481,23 +495,24 @@ impl FaceMetric {
     /// Shrinks the bubbles by `factor` (< 1) around the given (u, v) points: the grid nodes of
     /// each point's cell and their neighbours, each node once. The mesher's correction where
     /// the chord tolerance was missed (the rule's estimate was too coarse there).
-    pub fn shrink_near(&mut self, points: &[DVec2], factor: f64) {
-        let add = -2.0 * factor.ln(); // k M with k = 1 / factor^2
-        let mut hit = vec![false; self.logm.len()];
-        for q in points {
+    pub fn shrink_near(&mut self, points: &[(DVec2, f64)]) {
+        // Per grid node the largest shrink asked near it: log M += -2 ln(factor).
+        let mut add = vec![0.0f64; self.logm.len()];
+        for (q, factor) in points {
+            let grow = -2.0 * factor.clamp(1e-3, 1.0).ln(); // k M with k = 1 / factor^2
             let t = ((*q - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE)
                 * self.n as f64;
             let (i, j) = (t.x.floor() as i64, t.y.floor() as i64);
             for a in (i - 1).max(0)..=(i + 2).min(self.n as i64) {
                 for b in (j - 1).max(0)..=(j + 2).min(self.n as i64) {
                     let k = a as usize * (self.n + 1) + b as usize;
-                    if !hit[k] {
-                        hit[k] = true;
-                        self.logm[k][0] += add;
-                        self.logm[k][2] += add;
-                    }
+                    add[k] = add[k].max(grow);
                 }
             }
+        }
+        for (m, a) in self.logm.iter_mut().zip(add) {
+            m[0] += a;
+            m[2] += a;
         }
     }
 
@@ -658,6 +673,27 @@ pub fn summarize(
 mod tests {
     use super::*;
     use crate::geom::Frame;
+
+    /// The closed-form exp inverts the eigen log, from isotropic tensors (r = 0, the series
+    /// branch) to anisotropy 1e6 in any direction.
+    #[test]
+    fn exp2_inverts_log2() {
+        for (l0, l1, angle) in [
+            (1.0, 1.0, 0.0),
+            (4.0, 4.0 * (1.0 + 1e-9), 0.3),
+            (1e-6, 1.0, 1.1),
+            (2.5, 0.7, -2.0),
+            (1e3, 1e-3, 0.5),
+        ] {
+            let e = DVec2::new(f64::cos(angle), f64::sin(angle));
+            let m = tensor::outer2(e, e) * l0 + tensor::outer2(e.perp(), e.perp()) * l1;
+            let back = exp2(log2(m));
+            let scale = l0.max(l1);
+            for (x, y) in m.to_cols_array().iter().zip(back.to_cols_array()) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{m:?} -> {back:?}");
+            }
+        }
+    }
 
     fn one_face_model(s: Surface, lo: DVec2, hi: DVec2) -> Model {
         use crate::model::*;
