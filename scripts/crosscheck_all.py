@@ -41,8 +41,8 @@ CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "ro
           "piattello_nx9", "screw_fusion", "fusee_rhino", "wing_fuselage_onshape"]
 # Files whose bubblemesh mesh misses a check, and why (reported in the table, not gating CI).
 KNOWN = {
-    "screw_fusion": "mesh -> exact 1.16 E on a thread crest: a triangle along a boundary chord "
-                    "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.32 E)",
+    "screw_fusion": "mesh -> exact 1.41 E on a thread crest: a triangle along a boundary chord "
+                    "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.38 E)",
 }
 
 
