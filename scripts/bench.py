@@ -203,7 +203,7 @@ class Context:
     def __init__(self, name, step, tolerance, samples, seed):
         self.name, self.step = name, step
         self.shape = crosscheck.read_step(step)
-        self.diagonal = diagonal(self.shape)
+        self.diagonal = crosscheck.diagonal(self.shape)
         self.tolerance = tolerance if tolerance else RELATIVE * self.diagonal
         self.ref = crosscheck.Reference(self.shape, self.tolerance, samples, seed)
         self.kinds, self.largest_radius = surface_kinds(self.shape, self.diagonal)
@@ -248,15 +248,6 @@ ELLIPTIC = {
     "sphere": (lambda c: np.ones(len(c), bool), 4 * math.pi * 12.0),
     "torus": (lambda c: np.hypot(c[:, 0], c[:, 1]) > 20.0, _torus_elliptic_integral(20.0, 5.0)),
 }
-
-
-def diagonal(shape):
-    from OCP.BRepBndLib import BRepBndLib
-    from OCP.Bnd import Bnd_Box
-    box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box)
-    lo, hi = box.CornerMin(), box.CornerMax()
-    return float(np.linalg.norm([hi.X() - lo.X(), hi.Y() - lo.Y(), hi.Z() - lo.Z()]))
 
 
 def surface_kinds(shape, diag):

@@ -196,6 +196,15 @@ def read_mesh(path):
     raise SystemExit(f"{path}: not an OBJ, glTF or GLB file")
 
 
+def diagonal(shape):
+    """The bounding-box diagonal of a shape (mm), as OpenCASCADE measures it: what relative
+    tolerances are fractions of."""
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box)
+    lo, hi = box.CornerMin(), box.CornerMax()
+    return float(np.linalg.norm([hi.X() - lo.X(), hi.Y() - lo.Y(), hi.Z() - lo.Z()]))
+
+
 # ---- OpenCASCADE's own mesh --------------------------------------------------------------
 
 def faces_of(shape):

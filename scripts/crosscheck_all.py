@@ -27,8 +27,6 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import crosscheck  # noqa: E402
 
-from OCP.BRepBndLib import BRepBndLib  # noqa: E402
-from OCP.Bnd import Bnd_Box  # noqa: E402
 
 ROOT = HERE.parent
 FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fillet_box", "lofted",
@@ -44,13 +42,6 @@ KNOWN = {
     "screw_fusion": "mesh -> exact 1.41 E on a thread crest: a triangle along a boundary chord "
                     "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.38 E)",
 }
-
-
-def diagonal(shape):
-    box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box)
-    lo, hi = box.CornerMin(), box.CornerMax()
-    return float(np.linalg.norm([hi.X() - lo.X(), hi.Y() - lo.Y(), hi.Z() - lo.Z()]))
 
 
 def run_bubblemesh(binary, step, out, tolerance):
@@ -133,7 +124,7 @@ def main():
     results, failed = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for step, relative in jobs:
-            tol = 0.05 if relative is None else relative * diagonal(crosscheck.read_step(step))
+            tol = 0.05 if relative is None else relative * crosscheck.diagonal(crosscheck.read_step(step))
             tol = float(f"{tol:.3g}")
             work = pathlib.Path(tmp) / step.stem
             work.mkdir()

@@ -80,14 +80,22 @@ impl Cdt {
     /// Whether `uv` lies strictly inside a triangle of the region (a point on an edge or node
     /// counts as outside: bubbles stay off the boundary).
     pub fn contains(&self, uv: DVec2) -> bool {
+        self.inside_triangle(uv).is_some()
+    }
+
+    /// The `mesh` triangle strictly holding `uv` by spade's exact location, if it is inside
+    /// the region.
+    fn inside_triangle(&self, uv: DVec2) -> Option<u32> {
         if !uv.is_finite() {
-            return false;
+            return None;
         }
         match self.cdt.locate(self.map.point(uv)) {
-            spade::PositionInTriangulation::OnFace(f) => {
-                self.inside_face.get(f.index()).is_some_and(|&t| t != NONE)
-            }
-            _ => false,
+            spade::PositionInTriangulation::OnFace(f) => self
+                .inside_face
+                .get(f.index())
+                .copied()
+                .filter(|&t| t != NONE),
+            _ => None,
         }
     }
 
@@ -130,15 +138,12 @@ impl Cdt {
                 _ => break,
             }
         }
-        match self.cdt.locate(self.map.point(uv)) {
-            spade::PositionInTriangulation::OnFace(f) => match self.inside_face.get(f.index()) {
-                Some(&i) if i != NONE => {
-                    *hint = i;
-                    true
-                }
-                _ => false,
-            },
-            _ => false,
+        match self.inside_triangle(uv) {
+            Some(i) => {
+                *hint = i;
+                true
+            }
+            None => false,
         }
     }
 
