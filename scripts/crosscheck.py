@@ -57,7 +57,8 @@ from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 from OCP.GeomLProp import GeomLProp_SLProps
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.IntTools import IntTools_FClass2d
-from OCP.STEPControl import STEPControl_Reader
+from OCP.Interface import Interface_Static
+from OCP.STEPControl import STEPControl_Controller, STEPControl_Reader
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, TopAbs_SOLID
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
@@ -67,12 +68,41 @@ from OCP.gp import gp_Pnt, gp_Pnt2d
 
 # ---- input -------------------------------------------------------------------------------
 
-def read_step(path):
+def read_step(path, precision=None):
+    """The file's shape, read at `precision` (mm) when given, else at the file's own declared
+    accuracy (OpenCASCADE's default). The reference for a tolerance E is read at E / 100
+    (`read_reference`): where a file has no pcurves, OpenCASCADE computes them to the read
+    precision, and a file's declared accuracy can exceed E (screw_fusion declares 0.01 mm, and
+    the pcurves built from it stray 1.75 E across the surface from their edges, so the reference
+    faces ended short of the edges their neighbours meet)."""
+    STEPControl_Controller.Init_s()
+    Interface_Static.SetIVal_s("read.precision.mode", 0 if precision is None else 1)
+    if precision is not None:
+        Interface_Static.SetRVal_s("read.precision.val", float(precision))
     reader = STEPControl_Reader()
     if reader.ReadFile(str(path)) != IFSelect_RetDone:
         raise SystemExit(f"{path}: OpenCASCADE cannot read this STEP file")
     reader.TransferRoots()
     return reader.OneShape()
+
+
+def reference_precision(tolerance):
+    """The read precision of the reference shape for tolerance E (see `read_step`)."""
+    return tolerance / 100.0
+
+
+def read_reference(path, tolerance):
+    """The exact shape to judge a mesh at tolerance E against: read at `reference_precision`,
+    unless that loses faces the file's own precision keeps (b1_euclid: 414 faces instead of
+    415), then at the file's precision, with a warning."""
+    precise = read_step(path, reference_precision(tolerance))
+    loose = read_step(path)
+    if len(faces_of(precise)) < len(faces_of(loose)):
+        print(f"{path}: read at E / 100 OpenCASCADE keeps {len(faces_of(precise))} of "
+              f"{len(faces_of(loose))} faces; the reference is read at the file's precision",
+              file=sys.stderr)
+        return loose
+    return precise
 
 
 def read_obj(path):
@@ -553,15 +583,19 @@ def brep_facts(shape):
             exp.Next()
     free = sum(1 for group in uses.values() for edge, n in group
                if n == 1 and not BRep_Tool.Degenerated_s(edge))
-    length = 0.0
+    length, edge_tolerance = 0.0, 0.0
     for group in uses.values():
         for edge, _ in group:
             if not BRep_Tool.Degenerated_s(edge):
                 lp = GProp_GProps()
                 BRepGProp.LinearProperties_s(edge, lp)
                 length += lp.Mass()
+                edge_tolerance = max(edge_tolerance, BRep_Tool.Tolerance_s(edge))
+    # edge_tolerance: OpenCASCADE's largest edge tolerance, the B-rep's own uncertainty (how far
+    # an edge's 3D curve and its pcurves on its faces may disagree); far below E, or the
+    # reference is not exact enough to judge a mesh against E.
     return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
-            "free_edges": free, "edge_length": length}
+            "free_edges": free, "edge_length": length, "edge_tolerance": edge_tolerance}
 
 
 class Reference:
@@ -633,7 +667,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args(argv)
     e = args.tolerance
-    shape = read_step(args.step)
+    shape = read_reference(args.step, e)
     ref = Reference(shape, e, args.samples, args.seed)
     facts = ref.facts
     result = {"step": str(args.step), "mesh": str(args.mesh), "tolerance": e, "exact": facts}
@@ -647,7 +681,8 @@ def main(argv=None):
     else:
         print(f"{args.step}: exact area {facts['area']:.6g} mm^2"
               + (f", volume {facts['volume']:.6g} mm^3" if facts["volume"] is not None else "")
-              + f", {facts['faces']} faces, {facts['free_edges']} free edges; tolerance {e}")
+              + f", {facts['faces']} faces, {facts['free_edges']} free edges, edge tolerance"
+              f" {facts['edge_tolerance']:.3g}; tolerance {e}")
         for key in ("bubblemesh", "occ"):
             if key not in result:
                 continue

@@ -9,7 +9,9 @@ fails a check. Run by .ci/run; its table is the one in the README.
         [--json OUT.json] [--files NAME ...]
 
 Tolerances: 0.05 mm on the fixtures; on a corpus file 1e-3 of its bounding-box diagonal (as
-OpenCASCADE measures it), given to both meshers as the same absolute tolerance.
+OpenCASCADE measures it), given to both meshers as the same absolute tolerance. The exact
+reference (and the shape BRepMesh meshes) is read at E / 100 (crosscheck.read_reference); its largest
+edge tolerance is in the table, as a fraction of E.
 """
 import argparse
 import json
@@ -38,10 +40,9 @@ CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "ro
           "abc0035_onshape", "m6screw_build123d", "pump_proe2004", "featuretype_sw2013",
           "piattello_nx9", "screw_fusion", "fusee_rhino", "wing_fuselage_onshape"]
 # Files whose bubblemesh mesh misses a check, and why (reported in the table, not gating CI).
-KNOWN = {
-    "screw_fusion": "mesh -> exact 1.41 E on a thread crest: a triangle along a boundary chord "
-                    "is within E of its face's surface but not of the trimmed face (BRepMesh: 1.38 E)",
-}
+# None now: screw_fusion was here at 1.41 E until the reference was read at E / 100
+# (crosscheck.read_reference); at the file's own 0.01 mm, its pcurves stood 1.75 E off its edges.
+KNOWN = {}
 
 
 def run_bubblemesh(binary, step, out, tolerance):
@@ -66,7 +67,7 @@ def check_file(binary, step, tolerance, workdir, samples):
     glb, obj = workdir / (step.stem + ".glb"), workdir / (step.stem + ".obj")
     seconds = run_bubblemesh(binary, step, glb, tolerance)
     run_bubblemesh(binary, step, obj, tolerance)
-    shape = crosscheck.read_step(step)
+    shape = crosscheck.read_reference(step, tolerance)
     ref = crosscheck.Reference(shape, tolerance, samples, seed=1)
     ours = crosscheck.evaluate(ref, *crosscheck.read_mesh(glb))
     ours["seconds"] = seconds
@@ -96,11 +97,12 @@ def row(r):
         (", self-int." if fc["bubblemesh"]["self_intersections"] else "") + \
         (" / FreeCAD's: self-int." if fc["freecad"]["self_intersections"] else "") + \
         ("" if fc["pass"] else " **fail**")
-    return ([r["file"], str(r["exact"]["faces"]), f"{e:.4g}"] + cells(b) + cells(o)
+    return ([r["file"], str(r["exact"]["faces"]), f"{e:.4g}", f"{r['exact']['edge_tolerance'] / e:.3f}"]
+            + cells(b) + cells(o)
             + [f"{b['triangles'] / max(o['triangles'], 1):.2f}", fc_cell])
 
 
-HEADER = ["file", "faces", "E (mm)", "bubblemesh triangles", "max dev / E", "watertight", "area err",
+HEADER = ["file", "faces", "E (mm)", "B-rep edge tol / E", "bubblemesh triangles", "max dev / E", "watertight", "area err",
           "s", "OCC triangles", "max dev / E", "watertight", "area err", "s", "triangles ratio",
           "FreeCAD on ours"]
 

@@ -2,7 +2,11 @@
 """Tests of the checker itself (run by .ci/run): on a bubblemesh mesh of a fixture it passes;
 with 10% of its triangles removed it reports the mesh not watertight and surface missing; with
 one vertex moved by 10 E along the surface normal it reports the deviation. Each damaged mesh
-makes `crosscheck.py --check` exit with 1.
+makes `crosscheck.py --check` exit with 1. Where ../shared/step-corpus is present: the reference
+of screw_fusion (no pcurves in the file, 0.01 mm declared accuracy, E = 5.64 um) is read at
+E / 100, so its edges agree with the pcurves OpenCASCADE builds for them to within E / 4 (0.15 E,
+the file's own curve-to-surface gaps; at the file's precision they stray 1.75 E); and where
+E / 100 would lose a face (b1_euclid), the reference is read at the file's precision.
 
     .venv/bin/python scripts/test_crosscheck.py [path/to/bubblemesh]
 """
@@ -59,11 +63,34 @@ def main():
         normal = (x - ring) / np.linalg.norm(x - ring)
         q[0] = x + 10 * E * normal
         write_obj(moved, q, t)
-        shape = crosscheck.read_step(step)
+        shape = crosscheck.read_reference(step, E)
         d = crosscheck.ExactFaces(shape, 3 * E).distances(q[:1])
         assert abs(d[0] - 10 * E) < 0.1 * E, d
         assert check(step, moved) == 1, "a vertex moved by 10 E must fail"
     print("crosscheck flags both damaged meshes and passes the good one")
+    reference_precision()
+
+
+def reference_precision():
+    step = ROOT.parent / "shared/step-corpus/screw_fusion.step"
+    if not step.exists():
+        print(f"skipped the reference precision test: {step} is absent")
+        return
+    e = 0.00564
+    loose = crosscheck.brep_facts(crosscheck.read_step(step))["edge_tolerance"]
+    exact = crosscheck.brep_facts(crosscheck.read_step(step, crosscheck.reference_precision(e)))
+    assert exact["edge_tolerance"] < 0.25 * e < e < loose, (exact["edge_tolerance"], e, loose)
+    # The default read again after a precise one: read_step leaves no setting behind.
+    again = crosscheck.brep_facts(crosscheck.read_step(step))["edge_tolerance"]
+    assert again == loose, (again, loose)
+    print(f"screw_fusion's reference edges within {exact['edge_tolerance'] / e:.3f} E of their pcurves"
+          f" (at the file's precision: {loose / e:.2f} E)")
+    # b1_euclid read at E / 100 loses a face: the reference falls back to the file's precision.
+    step = step.with_name("b1_euclid.step")
+    e = 1e-3 * crosscheck.diagonal(crosscheck.read_step(step))
+    assert len(crosscheck.faces_of(crosscheck.read_step(step, crosscheck.reference_precision(e)))) == 414
+    assert len(crosscheck.faces_of(crosscheck.read_reference(step, e))) == 415
+    print("b1_euclid's reference keeps its 415 faces (414 at E / 100)")
 
 
 if __name__ == "__main__":

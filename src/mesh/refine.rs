@@ -4,8 +4,7 @@
 //! (less a margin for what lies between the samples, [`SAMPLE_MARGIN`]) the metric was too
 //! coarse there, and a node is inserted at the worst sample's (u, v) before the
 //! face is triangulated again. (Centroid and midpoints alone bound a quadratic surface's
-//! deviation, but on a thread's crest or a saddle the deviation peaks off them: the checks of
-//! scripts/crosscheck.py at random points found 1.45 E on screw_fusion.)
+//! deviation; on strongly cubic patches it peaks off them, see [`SAMPLE_MARGIN`].)
 //!
 //! Contract: [`refine`] adds nodes only strictly inside the face (never on a boundary
 //! segment, so neighbouring faces keep sharing their edge nodes) and stops when no sample is
