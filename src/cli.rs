@@ -66,6 +66,11 @@ pub enum Command {
         /// Relaxation iterations per face (default 60; the paper uses 30 to 100).
         #[arg(long)]
         iterations: Option<usize>,
+        /// The tensor of the anisotropic Delaunay test (eq. 19): `barycentre` (M_uv at the
+        /// barycentre of the four nodes, the paper's Section 6) or `average` (the mean of the
+        /// four nodes' M_uv, the paper's footnote c).
+        #[arg(long, default_value = "barycentre", value_parser = ["barycentre", "average"])]
+        flip_tensor: String,
         /// Number of worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,

@@ -123,6 +123,7 @@ fn main() -> ExitCode {
             sizing,
             relative,
             iterations,
+            flip_tensor,
             threads,
             timeout,
             max_triangles,
@@ -187,6 +188,9 @@ fn main() -> ExitCode {
             };
             if let Some(n) = iterations {
                 mesh.faces.max_iterations = n;
+            }
+            if flip_tensor == "average" {
+                mesh.faces.flip_tensor = bubblemesh::mesh::delaunay::FlipTensor::Average;
             }
             mesh.relative = relative;
             if files.len() > 1 {

@@ -544,3 +544,47 @@ fn touching_loops_pinch_at_one_node() {
         assert!(around >= 2, "pinch {pinch}: {around} triangles");
     }
 }
+
+/// Footnote c's tensor through the CLI (`--flip-tensor average`): on the torus and the bicubic
+/// patch the mesh differs from the default's and is still watertight with every face ok and
+/// within the tolerance, by the report and on dense samples of the same options. (Which is
+/// more regular depends on the field: at 0.05 mm the torus's eps_t 0.269 -> 0.251, eps_g
+/// 0.0214 -> 0.0210; the bicubic's eps_t 0.562 -> 0.474 but eps_g 0.0429 -> 0.0464.)
+#[test]
+fn flip_tensor_average_through_the_cli() {
+    for name in ["torus.step", "bicubic.json"] {
+        let input = fixture(name);
+        let base_out = tmp(&format!("flip-barycentre-{name}.glb"));
+        let avg_out = tmp(&format!("flip-average-{name}.glb"));
+        let base = mesh_report(&input, &base_out, &[]);
+        let avg = mesh_report(&input, &avg_out, &["--flip-tensor", "average"]);
+        assert_ne!(
+            std::fs::read(&base_out).unwrap(),
+            std::fs::read(&avg_out).unwrap(),
+            "{name}: the averaged tensor changes the mesh"
+        );
+        for r in [&base, &avg] {
+            assert_eq!(r["watertight"], true, "{name}");
+            assert_eq!(r["faces_degraded"], 0, "{name}");
+            assert_eq!(r["faces_failed"], 0, "{name}");
+            assert!(
+                r["chord_ratio"].as_f64().unwrap() <= 1.0 + 1e-6,
+                "{name}: {r}"
+            );
+        }
+        let model = bubblemesh::io::read_model(&input).unwrap();
+        let mut opts = MeshOptions::with_tolerance(0.05);
+        opts.faces.flip_tensor = bubblemesh::mesh::delaunay::FlipTensor::Average;
+        let worst = dense_chord_ratio(name, &model, &opts);
+        assert!(
+            worst <= 1.05,
+            "{name}: dense samples {worst} of the tolerance"
+        );
+    }
+    let o = bubblemesh(&["mesh", "--flip-tensor", "mean", "x.step"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "an unknown tensor is a usage error"
+    );
+}

@@ -8,8 +8,9 @@
 //! in (u, v), with their neighbours, every constraint kept as a triangle edge. Crossing
 //! constraints and coincident nodes are errors, never panics. [`anisotropic_flips`] then flips
 //! non-constrained edges of convex quadrilaterals whose fourth node lies inside the
-//! circumcircle after the four nodes are mapped by the metric at their barycentre (eq. 19),
-//! until none is left; it never flips a constraint and never makes a triangle inverted.
+//! circumcircle after the four nodes are mapped by the metric at their barycentre (eq. 19;
+//! or by the mean of the four nodes' tensors, the paper's footnote c, [`FlipTensor`]), until
+//! none is left; it never flips a constraint and never makes a triangle inverted.
 
 use glam::{DMat2, DVec2};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
@@ -558,8 +559,38 @@ fn incircle(l: DMat2, a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> f64 {
     det / (s * s).max(1e-300)
 }
 
-/// Eq. 19 edge flipping (module contract); `metric(uv)` is M_uv. Returns the flips made.
-pub fn anisotropic_flips(mesh: &mut TriMesh, metric: impl Fn(DVec2) -> DMat2) -> usize {
+/// Which tensor maps a quadrilateral's four nodes for the circumcircle test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlipTensor {
+    /// M_uv at the barycentre of the four nodes (the paper's Section 6). The default.
+    #[default]
+    Barycentre,
+    /// The mean of M_uv at the four nodes (the paper's footnote c): four metric evaluations
+    /// instead of one, and a quadrilateral straddling a sharp change of the field sees both
+    /// sides of it instead of the value at one point.
+    Average,
+}
+
+impl FlipTensor {
+    /// The tensor of the quadrilateral a, b, c, d.
+    fn of(self, metric: &impl Fn(DVec2) -> DMat2, quad: [DVec2; 4]) -> DMat2 {
+        match self {
+            FlipTensor::Barycentre => metric((quad[0] + quad[1] + quad[2] + quad[3]) * 0.25),
+            FlipTensor::Average => {
+                (metric(quad[0]) + metric(quad[1]) + metric(quad[2]) + metric(quad[3])) * 0.25
+            }
+        }
+    }
+}
+
+/// Eq. 19 edge flipping (module contract); `metric(uv)` is M_uv, `tensor` says where it is
+/// taken for each quadrilateral. Returns the flips made.
+pub fn anisotropic_flips(
+    mesh: &mut TriMesh,
+    metric: impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
+) -> usize {
     let mut queue: Vec<(u32, u8)> = Vec::new();
     for t in 0..mesh.tri.len() {
         for k in 0..3 {
@@ -573,7 +604,7 @@ pub fn anisotropic_flips(mesh: &mut TriMesh, metric: impl Fn(DVec2) -> DMat2) ->
         if flips >= budget {
             break;
         }
-        if let Some(new) = try_flip(mesh, t as usize, k as usize, &metric) {
+        if let Some(new) = try_flip(mesh, t as usize, k as usize, &metric, tensor) {
             flips += 1;
             for (tt, kk) in new {
                 queue.push((tt, kk));
@@ -589,6 +620,7 @@ fn try_flip(
     t: usize,
     k: usize,
     metric: &impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
 ) -> Option<[(u32, u8); 4]> {
     let o = mesh.nbr[t][k];
     if o == NONE || mesh.fixed[t] & (1 << k) != 0 {
@@ -611,7 +643,7 @@ fn try_flip(
     if !(orient(pc, pa, pd) > 1e-12 * scale && orient(pc, pd, pb) > 1e-12 * scale) {
         return None;
     }
-    let l = metric_root(metric((pa + pb + pc + pd) * 0.25));
+    let l = metric_root(tensor.of(metric, [pa, pb, pc, pd]));
     if !(incircle(l, pc, pa, pb, pd) > 1e-10) {
         return None;
     }
@@ -739,11 +771,63 @@ mod tests {
         };
         assert!(has(&mesh, 1, 3), "isotropic Delaunay: the short diagonal");
         let mut iso = mesh.clone();
-        assert_eq!(anisotropic_flips(&mut iso, |_| DMat2::IDENTITY), 0);
-        let flips = anisotropic_flips(&mut mesh, |_| DMat2::from_diagonal(DVec2::new(1.0, 4.0)));
+        assert_eq!(
+            anisotropic_flips(&mut iso, |_| DMat2::IDENTITY, FlipTensor::Barycentre),
+            0
+        );
+        let flips = anisotropic_flips(
+            &mut mesh,
+            |_| DMat2::from_diagonal(DVec2::new(1.0, 4.0)),
+            FlipTensor::Barycentre,
+        );
         assert_eq!(flips, 1);
         assert!(has(&mesh, 0, 2), "anisotropic: the other diagonal");
         check(&mesh);
+    }
+
+    /// Footnote c's tensor, the mean of the four nodes' tensors: on the Fig. 6 rhombus it agrees
+    /// with the barycentre's in a constant field, and differs where the field changes between
+    /// the nodes and the barycentre (isotropic within 0.5 of the centre, diag(1, 4) beyond,
+    /// where the nodes are): the barycentre sees no anisotropy and keeps the short diagonal,
+    /// the mean is diag(1, 4) and flips as Fig. 6 does.
+    #[test]
+    fn footnote_c_averages_the_four_tensors() {
+        let uv = vec![
+            DVec2::new(-1.5, 0.0),
+            DVec2::new(0.0, -1.0),
+            DVec2::new(1.5, 0.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        let mesh = triangulate(&uv, &[], &[], &identity()).unwrap();
+        let stretched = DMat2::from_diagonal(DVec2::new(1.0, 4.0));
+        for tensor in [FlipTensor::Barycentre, FlipTensor::Average] {
+            let mut m = mesh.clone();
+            assert_eq!(
+                anisotropic_flips(&mut m, |_| stretched, tensor),
+                1,
+                "{tensor:?}"
+            );
+        }
+        let field = |q: DVec2| {
+            if q.length() < 0.5 {
+                DMat2::IDENTITY
+            } else {
+                stretched
+            }
+        };
+        let mut at_barycentre = mesh.clone();
+        assert_eq!(
+            anisotropic_flips(&mut at_barycentre, field, FlipTensor::Barycentre),
+            0
+        );
+        let mut averaged = mesh.clone();
+        assert_eq!(
+            anisotropic_flips(&mut averaged, field, FlipTensor::Average),
+            1
+        );
+        assert_eq!(at_barycentre.tri.len(), 2);
+        check(&at_barycentre);
+        check(&averaged);
     }
 
     /// Paper Fig. 7: a regular triangular grid flipped under a tensor field stretched along
@@ -762,7 +846,7 @@ mod tests {
         // Major axis along (1, 1)/sqrt2 with diameters ratio 3: small eigenvalue along it.
         let e1 = DVec2::new(1.0, 1.0).normalize();
         let m = crate::metric::tensor::from_diameters2(3.0, 1.0, e1);
-        let flips = anisotropic_flips(&mut mesh, |_| m);
+        let flips = anisotropic_flips(&mut mesh, |_| m, FlipTensor::Barycentre);
         assert!(flips > 0);
         check(&mesh);
         // Count interior edges by direction: those within 25 degrees of e1 must dominate the
@@ -779,7 +863,10 @@ mod tests {
         }
         assert!(along > 2 * across.max(1), "along {along}, across {across}");
         // The flipped triangulation is Delaunay in the metric: no edge wants to flip again.
-        assert_eq!(anisotropic_flips(&mut mesh, |_| m), 0);
+        assert_eq!(
+            anisotropic_flips(&mut mesh, |_| m, FlipTensor::Barycentre),
+            0
+        );
     }
 
     /// A square with a square hole: the hole's triangles are removed, constraints kept; a

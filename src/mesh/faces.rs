@@ -22,7 +22,7 @@
 
 use super::boundary::FaceBoundary;
 use super::bubble::{Rk4Scratch, force_shape, rk4_step};
-use super::delaunay::{Cdt, PlaneMap};
+use super::delaunay::{Cdt, FlipTensor, PlaneMap};
 use crate::metric::FaceMetric;
 use glam::{DMat2, DVec2};
 
@@ -50,6 +50,9 @@ pub struct FacePacking {
     /// Largest number of bubbles in one face, so a metric far too fine for the face fails
     /// with a message instead of exhausting memory. Default: 20 million.
     pub max_bubbles: usize,
+    /// The tensor of eq. 19's circumcircle test, for the packing's adjacency and the face's
+    /// final triangulation. Default: [`FlipTensor::Barycentre`].
+    pub flip_tensor: FlipTensor,
 }
 
 impl FacePacking {
@@ -62,6 +65,7 @@ impl FacePacking {
         split_above: 1.6,
         merge_below: 0.55,
         max_bubbles: 20_000_000,
+        flip_tensor: FlipTensor::Barycentre,
     };
 }
 
@@ -242,7 +246,7 @@ pub fn pack_face(
             Some(m) => m,
             None => Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh,
         };
-        super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q));
+        super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q), opts.flip_tensor);
         let edges = tri.edges();
         if result.iterations >= opts.max_iterations || stop() {
             break;

@@ -12,7 +12,7 @@
 use super::boundary::{FaceBoundary, NodeTable, face_boundary};
 use super::budget::{Budget, Stop};
 use super::delaunay::{
-    Cdt, PlaneMap, TriMesh, anisotropic_flips, lenient_triangulation, metric_root,
+    Cdt, FlipTensor, PlaneMap, TriMesh, anisotropic_flips, lenient_triangulation, metric_root,
 };
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
 use super::faces::{FacePacking, PackedFace, pack_face};
@@ -183,9 +183,10 @@ fn triangulate_flipped(
     b: &FaceBoundary,
     map: &PlaneMap,
     metric: &FaceMetric,
+    tensor: FlipTensor,
 ) -> Result<(TriMesh, usize), String> {
     let mut mesh = Cdt::new(uv, &b.loop_segments, &b.inner_segments, map)?.mesh;
-    let flips = anisotropic_flips(&mut mesh, |q| metric.m_uv(q));
+    let flips = anisotropic_flips(&mut mesh, |q| metric.m_uv(q), tensor);
     Ok((mesh, flips))
 }
 
@@ -224,7 +225,7 @@ fn mesh_face(
             else {
                 return FaceMesh::empty(face, FaceStatus::Failed(format!("boundary: {e}")));
             };
-            anisotropic_flips(&mut mesh, |q| metric.m_uv(q));
+            anisotropic_flips(&mut mesh, |q| metric.m_uv(q), opts.faces.flip_tensor);
             let out = FaceMesh::empty(
                 face,
                 FaceStatus::Degraded(format!(
@@ -353,15 +354,16 @@ fn mesh_face(
                 .chain(&crease_uv)
                 .copied()
                 .collect();
-        let triangulated = triangulate_flipped(&uv, &bc, map, &local).or_else(|e| {
-            if crease_uv.is_empty() {
-                return Err(e);
-            }
-            // A chain that meets the boundary badly costs the face its chain, not its packing.
-            uv.truncate(b.uv.len() + mobile.len());
-            bc = b.clone();
-            triangulate_flipped(&uv, &bc, map, &local)
-        });
+        let triangulated = triangulate_flipped(&uv, &bc, map, &local, opts.faces.flip_tensor)
+            .or_else(|e| {
+                if crease_uv.is_empty() {
+                    return Err(e);
+                }
+                // A chain that meets the boundary badly costs the face its chain, not its packing.
+                uv.truncate(b.uv.len() + mobile.len());
+                bc = b.clone();
+                triangulate_flipped(&uv, &bc, map, &local, opts.faces.flip_tensor)
+            });
         let (mesh, flips) = match triangulated {
             Ok(m) => m,
             Err(e) => {
@@ -369,7 +371,7 @@ fn mesh_face(
                 uv.truncate(b.uv.len());
                 bc = b.clone();
                 let mut m = domain.mesh.clone();
-                let fl = anisotropic_flips(&mut m, |q| local.m_uv(q));
+                let fl = anisotropic_flips(&mut m, |q| local.m_uv(q), opts.faces.flip_tensor);
                 (m, fl)
             }
         };
@@ -425,7 +427,7 @@ fn mesh_face(
         }
         let before = uv.len();
         uv.extend(extra.iter().map(|m| m.0));
-        match triangulate_flipped(&uv, &bc, map, metric) {
+        match triangulate_flipped(&uv, &bc, map, metric, opts.faces.flip_tensor) {
             Ok((m, fl)) => {
                 mesh = m;
                 out.stats.flips += fl;
