@@ -321,7 +321,7 @@ fn garbage_empty_and_truncated_files_fail_with_one_line_naming_the_file() {
     for (name, bytes) in &cases {
         let p = dir.join(name);
         std::fs::write(&p, bytes).unwrap();
-        let out = bubblemesh(&["info", p.to_str().unwrap()]);
+        let out = bubblemesh!("info", p);
         assert_eq!(out.status.code(), Some(1), "{name}");
         let text = String::from_utf8_lossy(&out.stdout);
         let errors: Vec<_> = text.lines().filter(|l| l.contains("error:")).collect();
@@ -398,15 +398,15 @@ fn batch_continues_past_a_bad_file() {
 
 #[test]
 fn usage_errors_exit_2() {
-    assert_eq!(bubblemesh(&["info"]).status.code(), Some(2));
-    assert_eq!(bubblemesh(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(bubblemesh!("info").status.code(), Some(2));
+    assert_eq!(bubblemesh!("frobnicate").status.code(), Some(2));
 }
 
 /// Same output whatever the thread count.
 #[test]
 fn output_does_not_depend_on_thread_count() {
     let dir = fixture("");
-    let a = bubblemesh(&["info", "--json", "--threads", "1", dir.to_str().unwrap()]);
-    let b = bubblemesh(&["info", "--json", "--threads", "2", dir.to_str().unwrap()]);
+    let a = bubblemesh!("info", "--json", "--threads", "1", dir);
+    let b = bubblemesh!("info", "--json", "--threads", "2", dir);
     assert_eq!(a.stdout, b.stdout);
 }

@@ -32,17 +32,17 @@ fn closed_fixtures_mesh_watertight() {
     for name in CLOSED {
         let out = tmp(&format!("{name}.obj"));
         let report = tmp(&format!("{name}.json"));
-        let o = bubblemesh(&[
+        let o = bubblemesh!(
             "mesh",
-            fixture(name).to_str().unwrap(),
+            fixture(name),
             "-o",
-            out.to_str().unwrap(),
+            out,
             "-t",
             "0.05",
             "--report",
-            report.to_str().unwrap(),
-            "-q",
-        ]);
+            report,
+            "-q"
+        );
         assert!(
             o.status.success(),
             "{name}: {}",
@@ -228,15 +228,15 @@ fn output_is_identical_across_thread_counts_in(ext: &str) {
     let mut outs = vec![];
     for threads in ["1", "2"] {
         let out = tmp(&format!("det{threads}.{ext}"));
-        let o = bubblemesh(&[
+        let o = bubblemesh!(
             "mesh",
-            fixture("fillet_box.step").to_str().unwrap(),
+            fixture("fillet_box.step"),
             "-o",
-            out.to_str().unwrap(),
+            out,
             "--threads",
             threads,
-            "-q",
-        ]);
+            "-q"
+        );
         assert!(o.status.success());
         outs.push(std::fs::read(&out).unwrap());
     }
@@ -257,13 +257,7 @@ fn batch_survives_a_broken_file() {
     let mut bad = std::fs::read(fixture("cone.step")).unwrap();
     bad.truncate(bad.len() / 2);
     std::fs::write(dir.join("broken.step"), bad).unwrap();
-    let o = bubblemesh(&[
-        "mesh",
-        dir.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = bubblemesh!("mesh", dir, "-o", out, "-q");
     assert_eq!(o.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("broken.step"), "{stderr}");
@@ -292,17 +286,17 @@ fn corpus_closed_solids_mesh_watertight() {
     };
     let out = tmp("corpus");
     let report = tmp("corpus.json");
-    let o = bubblemesh(&[
+    let o = bubblemesh!(
         "mesh",
-        dir.to_str().unwrap(),
+        dir,
         "-o",
-        out.to_str().unwrap(),
+        out,
         "--relative",
         "1e-3",
         "--report",
-        report.to_str().unwrap(),
-        "-q",
-    ]);
+        report,
+        "-q"
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
     let reports: Vec<serde_json::Value> =
@@ -421,32 +415,14 @@ fn paper_quality_measures() {
             0.25,
             0.02,
         ),
-        ("mesh3_trimmed.json", &[], 0.25, 0.02),
-        ("mesh5_domain.json", &[], 0.25, 0.02),
+        ("mesh3_trimmed.json", &["-t", "0.1"], 0.25, 0.02),
+        ("mesh5_domain.json", &["-t", "0.1"], 0.25, 0.02),
     ];
     for (name, extra, max_t, max_g) in cases {
-        let out = tmp(&format!("q-{name}.obj"));
-        let report = tmp(&format!("q-{name}.report.json"));
-        let mut args = vec![
-            "mesh",
-            fixture(name).to_str().unwrap().to_string().leak(),
-            "-o",
-            out.to_str().unwrap().to_string().leak(),
-            "--report",
-            report.to_str().unwrap().to_string().leak(),
-            "-q",
-        ];
-        args.extend_from_slice(extra);
-        let o = bubblemesh(&args);
-        assert!(o.status.success(), "{name}");
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-        let (et, eg) = (
-            r[0]["eps_t"].as_f64().unwrap(),
-            r[0]["eps_g"].as_f64().unwrap(),
-        );
+        let r = mesh_report(&fixture(name), &tmp(&format!("q-{name}.obj")), extra);
+        let (et, eg) = (r["eps_t"].as_f64().unwrap(), r["eps_g"].as_f64().unwrap());
         assert!(et <= max_t && eg <= max_g, "{name}: eps_t {et}, eps_g {eg}");
-        let nodes = r[0]["vertices"].as_u64().unwrap();
+        let nodes = r["vertices"].as_u64().unwrap();
         assert!(nodes > 300, "{name}: a mesh of the paper's size");
         if name == "mesh5_domain.json" {
             assert!(
@@ -581,7 +557,7 @@ fn flip_tensor_average_through_the_cli() {
             "{name}: dense samples {worst} of the tolerance"
         );
     }
-    let o = bubblemesh(&["mesh", "--flip-tensor", "mean", "x.step"]);
+    let o = bubblemesh!("mesh", "--flip-tensor", "mean", "x.step");
     assert_eq!(
         o.status.code(),
         Some(2),

@@ -141,12 +141,7 @@ fn user_fields_from_patches_and_files() {
         r#"{"type": "constant", "tensor": [[1, 0, 0], [0, -1, 0], [0, 0, 1]]}"#,
     )
     .unwrap();
-    let out = bubblemesh(&[
-        "metric",
-        "--metric",
-        field.to_str().unwrap(),
-        fixture("sphere.step").to_str().unwrap(),
-    ]);
+    let out = bubblemesh!("metric", "--metric", field, fixture("sphere.step"));
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -194,22 +189,10 @@ fn min_size_gradation_and_threads() {
     assert_eq!(code, 0);
     let (lo, _) = face_range(&r[0], "d2");
     assert!(lo >= 2.0 - 1e-6, "{lo}");
-    let out = bubblemesh(&["metric", "--gradation", "1.0", boxf.to_str().unwrap()]);
+    let out = bubblemesh!("metric", "--gradation", "1.0", boxf);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("gradation"));
-    let a = bubblemesh(&[
-        "metric",
-        "--json",
-        "--threads",
-        "1",
-        fixture("").to_str().unwrap(),
-    ]);
-    let b = bubblemesh(&[
-        "metric",
-        "--json",
-        "--threads",
-        "2",
-        fixture("").to_str().unwrap(),
-    ]);
+    let a = bubblemesh!("metric", "--json", "--threads", "1", fixture(""));
+    let b = bubblemesh!("metric", "--json", "--threads", "2", fixture(""));
     assert_eq!(a.stdout, b.stdout);
 }

@@ -33,19 +33,19 @@ fn timeout_fails_that_file_only() {
     std::fs::copy(fixture("torus.step"), dir.join("a_slow.step")).unwrap();
     // A plane is quick at any tolerance (its sizes come from the largest size, not e).
     std::fs::copy(fixture("touching_loops.json"), dir.join("b_quick.json")).unwrap();
-    let o = bubblemesh(&[
+    let o = bubblemesh!(
         "mesh",
-        dir.to_str().unwrap(),
+        dir,
         "-o",
-        out.to_str().unwrap(),
+        out,
         "-t",
         "0.0001",
         "--timeout",
         "0.5",
         "--max-triangles",
         "0",
-        "-q",
-    ]);
+        "-q"
+    );
     assert_eq!(o.status.code(), Some(1));
     let err = stderr_of(&o);
     assert!(
@@ -64,17 +64,17 @@ fn max_triangles_refuses_before_and_while_meshing() {
     let input = fixture("torus.step");
     let out = tmp("limit.glb");
     let run = |limit: &str| {
-        bubblemesh(&[
+        bubblemesh!(
             "mesh",
-            input.to_str().unwrap(),
+            input,
             "-o",
-            out.to_str().unwrap(),
+            out,
             "-t",
             "0.01",
             "--max-triangles",
             limit,
-            "-q",
-        ])
+            "-q"
+        )
     };
     let o = run("1");
     assert_eq!(o.status.code(), Some(1));
@@ -207,7 +207,7 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     std::fs::copy(fixture("cone.step"), &b).unwrap();
     let original = std::fs::read(&a).unwrap();
 
-    let o = bubblemesh(&["mesh", a.to_str().unwrap(), "-o", a.to_str().unwrap(), "-q"]);
+    let o = bubblemesh!("mesh", a, "-o", a, "-q");
     assert_eq!(o.status.code(), Some(1));
     assert!(
         stderr_of(&o).contains("would overwrite the input"),
@@ -215,25 +215,13 @@ fn outputs_never_overwrite_inputs_or_each_other() {
         stderr_of(&o)
     );
 
-    let o = bubblemesh(&[
-        "mesh",
-        a.to_str().unwrap(),
-        "--report",
-        a.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = bubblemesh!("mesh", a, "--report", a, "-q");
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr_of(&o).contains("report"), "{}", stderr_of(&o));
     assert!(!dir.join("a/part.glb").exists(), "refused before any work");
 
     let out = tmp("overwrite-out");
-    let o = bubblemesh(&[
-        "mesh",
-        dir.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = bubblemesh!("mesh", dir, "-o", out, "-q");
     assert_eq!(o.status.code(), Some(1));
     let err = stderr_of(&o);
     assert!(err.contains("is already the output of"), "{err}");
@@ -253,17 +241,17 @@ fn corpus_output_is_identical_across_threads_and_runs() {
     };
     let run = |threads: &str| {
         let out = tmp(&format!("determinism-{threads}"));
-        let o = bubblemesh(&[
+        let o = bubblemesh!(
             "mesh",
-            corpus.to_str().unwrap(),
+            corpus,
             "-o",
-            out.to_str().unwrap(),
+            out,
             "--relative",
             "2e-3",
             "--threads",
             threads,
-            "-q",
-        ]);
+            "-q"
+        );
         // spaceship_alias is degraded, not failed: every file is written.
         assert!(o.status.success(), "{}", stderr_of(&o));
         out

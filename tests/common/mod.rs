@@ -20,11 +20,21 @@ pub fn corpus() -> Option<PathBuf> {
     p.join("MANIFEST.tsv").exists().then_some(p)
 }
 
-pub fn bubblemesh(args: &[&str]) -> Output {
+/// Runs the real binary with these arguments.
+pub fn bubblemesh<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bubblemesh"))
         .args(args)
         .output()
         .expect("the binary runs")
+}
+
+/// [`bubblemesh`] with arguments of mixed types (str, String, Path, PathBuf), each borrowed:
+/// `bubblemesh!("mesh", input, "-o", out, "-q")`.
+#[macro_export]
+macro_rules! bubblemesh {
+    ($($arg:expr),* $(,)?) => {
+        $crate::common::bubblemesh(&[$(::std::ffi::OsStr::new(&$arg)),*])
+    };
 }
 
 /// `bubblemesh info --json` on the inputs: (exit code, parsed reports, stderr).
@@ -240,18 +250,18 @@ fn require_tools(what: &str) {
 /// the report's first entry.
 pub fn mesh_report(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
     let report = out.with_extension("report.json");
-    let mut args = vec![
-        "mesh",
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "-q",
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "mesh".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "-q".as_ref(),
     ];
-    args.extend_from_slice(extra);
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
     if !extra.contains(&"-t") {
-        args.extend(["-t", "0.05"]);
+        args.extend(["-t", "0.05"].map(std::ffi::OsStr::new));
     }
     let o = bubblemesh(&args);
     assert!(
