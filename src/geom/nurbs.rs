@@ -90,14 +90,18 @@ fn find_span(degree: usize, n_ctrl: usize, t: f64, knots: &[f64]) -> usize {
 /// The highest degree evaluated (OpenCASCADE's limit too); basis arrays live on the stack.
 pub const MAX_DEGREE: usize = 25;
 const NB: usize = MAX_DEGREE + 1;
+/// Basis arrays for degrees below 8 (nearly every CAD surface): the tables of A2.3 sized for
+/// degree 25 are 5 kB, and zeroing them was a third of reading a B-spline-heavy file. Same
+/// arithmetic on the same entries, so the same values.
+const NB_SMALL: usize = 8;
 
 /// Basis function values and derivatives up to order 2 at `t` on `span`:
-/// `out[k][j]` = k-th derivative of N_{span-p+j, p}.
-struct Basis {
-    d: [[f64; NB]; 3],
+/// `out[k][j]` = k-th derivative of N_{span-p+j, p}; N > p.
+struct Basis<const N: usize> {
+    d: [[f64; N]; 3],
 }
 
-impl Basis {
+impl<const N: usize> Basis<N> {
     #[inline]
     fn get(&self, k: usize, j: usize) -> f64 {
         self.d[k][j]
@@ -105,9 +109,9 @@ impl Basis {
 }
 
 /// Basis functions only (A2.2).
-fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
-    let mut left = [0.0; NB];
-    let mut right = [0.0; NB];
+fn basis_funs<const N: usize>(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; N]) {
+    let mut left = [0.0; N];
+    let mut right = [0.0; N];
     n[0] = 1.0;
     for j in 1..=p {
         left[j] = t - knots[span + 1 - j];
@@ -125,10 +129,10 @@ fn basis_funs(span: usize, t: f64, p: usize, knots: &[f64], n: &mut [f64; NB]) {
 
 /// Basis functions and their derivatives up to order 2 (A2.3): `d[k][j]` is the k-th
 /// derivative of N_{span-p+j, p}. Only the (p+1)^2 corner of the table is used.
-fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
-    let mut ndu = [[0.0f64; NB]; NB];
-    let mut left = [0.0; NB];
-    let mut right = [0.0; NB];
+fn basis_ders2<const N: usize>(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis<N> {
+    let mut ndu = [[0.0f64; N]; N];
+    let mut left = [0.0; N];
+    let mut right = [0.0; N];
     ndu[0][0] = 1.0;
     for j in 1..=p {
         left[j] = t - knots[span + 1 - j];
@@ -146,11 +150,11 @@ fn basis_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis {
         }
         ndu[j][j] = saved;
     }
-    let mut d = [[0.0; NB]; 3];
+    let mut d = [[0.0; N]; 3];
     for j in 0..=p {
         d[0][j] = ndu[j][p];
     }
-    let mut a = [[0.0; NB]; 2];
+    let mut a = [[0.0; N]; 2];
     for r in 0..=p {
         let (mut s1, mut s2) = (0usize, 1usize);
         a[0][0] = 1.0;
@@ -255,11 +259,19 @@ impl NurbsCurve {
 
     /// C(t), C'(t), C''(t).
     pub fn eval2(&self, t: f64) -> [DVec3; 3] {
+        if self.degree < NB_SMALL {
+            self.eval2_n::<NB_SMALL>(t)
+        } else {
+            self.eval2_n::<NB>(t)
+        }
+    }
+
+    fn eval2_n<const N: usize>(&self, t: f64) -> [DVec3; 3] {
         let (a, b) = self.range();
         let t = t.clamp(a, b);
         let p = self.degree;
         let span = find_span(p, self.ctrl.len(), t, &self.knots);
-        let n = basis_ders2(span, t, p, &self.knots);
+        let n = basis_ders2::<N>(span, t, p, &self.knots);
         let mut h = [DVec4::ZERO; 3];
         for j in 0..=p {
             let c = self.ctrl[span - p + j];
@@ -377,14 +389,22 @@ impl NurbsSurface {
     }
 
     pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        if self.degree_u.max(self.degree_v) < NB_SMALL {
+            self.derivs_n::<NB_SMALL>(u, v)
+        } else {
+            self.derivs_n::<NB>(u, v)
+        }
+    }
+
+    fn derivs_n<const N: usize>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let (u0, u1) = self.range_u();
         let (v0, v1) = self.range_v();
         let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
         let (p, q) = (self.degree_u, self.degree_v);
         let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
         let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
-        let nu = basis_ders2(su, u, p, &self.knots_u);
-        let nv = basis_ders2(sv, v, q, &self.knots_v);
+        let nu = basis_ders2::<N>(su, u, p, &self.knots_u);
+        let nv = basis_ders2::<N>(sv, v, q, &self.knots_v);
         // h[k][l] = d^{k+l} A / du^k dv^l (homogeneous), k + l <= 2.
         let mut h = [[DVec4::ZERO; 3]; 3];
         for i in 0..=p {
@@ -408,13 +428,21 @@ impl NurbsSurface {
     /// S(u, v) alone: basis functions without derivatives, the cheap path for sampling and
     /// line searches.
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        if self.degree_u.max(self.degree_v) < NB_SMALL {
+            self.point_n::<NB_SMALL>(u, v)
+        } else {
+            self.point_n::<NB>(u, v)
+        }
+    }
+
+    fn point_n<const N: usize>(&self, u: f64, v: f64) -> DVec3 {
         let (p, q) = (self.degree_u, self.degree_v);
         let (u0, u1) = self.range_u();
         let (v0, v1) = self.range_v();
         let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
         let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
         let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
-        let (mut nu, mut nv) = ([0.0; NB], [0.0; NB]);
+        let (mut nu, mut nv) = ([0.0; N], [0.0; N]);
         basis_funs(su, u, p, &self.knots_u, &mut nu);
         basis_funs(sv, v, q, &self.knots_v, &mut nv);
         let mut h = DVec4::ZERO;
@@ -552,7 +580,8 @@ pub(crate) mod tests {
 
     #[test]
     fn surface_derivatives_match_finite_differences() {
-        for (rational, degree) in [(false, 2), (false, 3), (true, 3), (true, 4)] {
+        // Degree 9 takes the full-size basis tables, the others the small ones.
+        for (rational, degree) in [(false, 2), (false, 3), (true, 3), (true, 4), (true, 9)] {
             let s = test_surface(rational, degree);
             let h = 1e-5;
             for (u, v) in [(0.1, 0.2), (0.4, 0.7), (0.77, 0.33), (0.5, 0.95)] {
@@ -565,6 +594,42 @@ pub(crate) mod tests {
                 assert!((d.suu - (du.0.su - du.1.su) / (2.0 * h)).length() < tol(d.suu));
                 assert!((d.svv - (dv.0.sv - dv.1.sv) / (2.0 * h)).length() < tol(d.svv));
                 assert!((d.suv - (du.0.sv - du.1.sv) / (2.0 * h)).length() < tol(d.suv));
+            }
+        }
+    }
+
+    /// The small basis tables (degrees below 8) give the very bits of the full-size ones: the
+    /// same arithmetic on the same entries, only less to zero.
+    #[test]
+    fn small_basis_tables_give_the_same_bits() {
+        for (rational, degree) in [(false, 1), (false, 3), (true, 3), (true, 5), (true, 7)] {
+            let s = test_surface(rational, degree);
+            let c = NurbsCurve {
+                degree: s.degree_u,
+                knots: s.knots_u.clone(),
+                ctrl: s.ctrl.iter().map(|row| row[1]).collect(),
+                rational,
+            };
+            for (u, v) in [
+                (0.0, 0.0),
+                (0.1, 0.2),
+                (0.25, 0.6),
+                (0.77, 0.33),
+                (1.0, 0.95),
+            ] {
+                let (a, b) = (s.derivs_n::<NB_SMALL>(u, v), s.derivs_n::<NB>(u, v));
+                for (x, y) in [
+                    (a.p, b.p),
+                    (a.su, b.su),
+                    (a.sv, b.sv),
+                    (a.suu, b.suu),
+                    (a.suv, b.suv),
+                    (a.svv, b.svv),
+                ] {
+                    assert_eq!(x.to_array(), y.to_array(), "degree {degree} at {u}, {v}");
+                }
+                assert_eq!(s.point_n::<NB_SMALL>(u, v), s.point_n::<NB>(u, v));
+                assert_eq!(c.eval2_n::<NB_SMALL>(u), c.eval2_n::<NB>(u));
             }
         }
     }
