@@ -750,19 +750,19 @@ mod tests {
         }
     }
 
+    /// The two triangles of Fig. 6's rhombus, long in u, split along its short (v) diagonal.
+    fn fig6_rhombus() -> TriMesh {
+        let uv = [(-1.5, 0.0), (0.0, -1.0), (1.5, 0.0), (0.0, 1.0)].map(|(u, v)| DVec2::new(u, v));
+        triangulate(&uv, &[], &[], &identity()).unwrap()
+    }
+
     /// Paper Fig. 6: four nodes where the isotropic test picks one diagonal and the
     /// anisotropic test with M_uv = diag(1, 4) picks the other.
     #[test]
     fn fig6_metric_changes_the_diagonal() {
         // A rhombus long in u: isotropic Delaunay joins the short (v) diagonal x2-x4; with
         // M = diag(1, 4) v-lengths double, so the u diagonal x1-x3 becomes the shorter one.
-        let uv = vec![
-            DVec2::new(-1.5, 0.0),
-            DVec2::new(0.0, -1.0),
-            DVec2::new(1.5, 0.0),
-            DVec2::new(0.0, 1.0),
-        ];
-        let mut mesh = triangulate(&uv, &[], &[], &identity()).unwrap();
+        let mut mesh = fig6_rhombus();
         assert_eq!(mesh.tri.len(), 2);
         let has = |m: &TriMesh, a: u32, b: u32| {
             m.edges()
@@ -792,13 +792,7 @@ mod tests {
     /// the mean is diag(1, 4) and flips as Fig. 6 does.
     #[test]
     fn footnote_c_averages_the_four_tensors() {
-        let uv = vec![
-            DVec2::new(-1.5, 0.0),
-            DVec2::new(0.0, -1.0),
-            DVec2::new(1.5, 0.0),
-            DVec2::new(0.0, 1.0),
-        ];
-        let mesh = triangulate(&uv, &[], &[], &identity()).unwrap();
+        let mesh = fig6_rhombus();
         let stretched = DMat2::from_diagonal(DVec2::new(1.0, 4.0));
         for tensor in [FlipTensor::Barycentre, FlipTensor::Average] {
             let mut m = mesh.clone();
