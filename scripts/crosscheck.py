@@ -7,8 +7,11 @@ tolerance.
         [--occ] [--json] [--check] [--samples N] [--seed S]
 
 MESH is bubblemesh's output (or any OBJ, or glTF/GLB in metres with +Y up, which is converted
-back to millimetres with +Z up). Reported, for the mesh (and with --occ for
-BRepMesh_IncrementalMesh at linear deflection E, angular 0.5 rad, parallel, timed):
+back to millimetres with +Z up). The B-rep is read at a precision of E / 100 (`read_reference`:
+the pcurves OpenCASCADE builds where a file has none follow their edges to that precision, not
+to the file's declared accuracy), and its largest edge tolerance is reported. Reported, for the
+mesh (and with --occ for BRepMesh_IncrementalMesh at linear deflection E, angular 0.5 rad,
+parallel, timed):
 
 - mesh -> exact: distance from dense samples of every triangle (its vertices, edge midpoints,
   centroid and two random barycentric points) to the nearest B-rep face, each by projection
@@ -69,7 +72,8 @@ from OCP.gp import gp_Pnt, gp_Pnt2d
 # ---- input -------------------------------------------------------------------------------
 
 def read_step(path, precision=None):
-    """The file's shape, read at `precision` (mm) when given, else at the file's own declared
+    """The file's shape, read at `precision` when given (mm; should OpenCASCADE take it in an
+    inch file's unit, E / 100 means 0.25 E, still below E), else at the file's own declared
     accuracy (OpenCASCADE's default). The reference for a tolerance E is read at E / 100
     (`read_reference`): where a file has no pcurves, OpenCASCADE computes them to the read
     precision, and a file's declared accuracy can exceed E (screw_fusion declares 0.01 mm, and
