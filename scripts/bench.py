@@ -202,9 +202,10 @@ class Context:
 
     def __init__(self, name, step, tolerance, samples, seed):
         self.name, self.step = name, step
-        self.diagonal = crosscheck.diagonal(crosscheck.read_step(step))
+        loose = crosscheck.read_step(step)
+        self.diagonal = crosscheck.diagonal(loose)
         self.tolerance = tolerance if tolerance else RELATIVE * self.diagonal
-        self.shape = crosscheck.read_reference(step, self.tolerance)
+        self.shape = crosscheck.read_reference(step, self.tolerance, loose)
         self.ref = crosscheck.Reference(self.shape, self.tolerance, samples, seed)
         self.kinds, self.largest_radius = surface_kinds(self.shape, self.diagonal)
         self.doubly_curved = bool(self.kinds - {"plane", "cylinder", "cone"})

@@ -95,12 +95,14 @@ def reference_precision(tolerance):
     return tolerance / 100.0
 
 
-def read_reference(path, tolerance):
+def read_reference(path, tolerance, loose=None):
     """The exact shape to judge a mesh at tolerance E against: read at `reference_precision`,
     unless that loses faces the file's own precision keeps (b1_euclid: 414 faces instead of
-    415), then at the file's precision, with a warning."""
+    415), then at the file's precision, with a warning. `loose`: the file already read at its
+    own precision, if the caller has it (else it is read here)."""
     precise = read_step(path, reference_precision(tolerance))
-    loose = read_step(path)
+    if loose is None:
+        loose = read_step(path)
     if len(faces_of(precise)) < len(faces_of(loose)):
         print(f"{path}: read at E / 100 OpenCASCADE keeps {len(faces_of(precise))} of "
               f"{len(faces_of(loose))} faces; the reference is read at the file's precision",

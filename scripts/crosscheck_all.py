@@ -63,11 +63,11 @@ def freecad(step, mesh, tolerance, workdir):
     return json.loads(out.read_text()) if out.exists() else {"pass": False, "error": "no result"}
 
 
-def check_file(binary, step, tolerance, workdir, samples):
+def check_file(binary, step, tolerance, workdir, samples, loose=None):
     glb, obj = workdir / (step.stem + ".glb"), workdir / (step.stem + ".obj")
     seconds = run_bubblemesh(binary, step, glb, tolerance)
     run_bubblemesh(binary, step, obj, tolerance)
-    shape = crosscheck.read_reference(step, tolerance)
+    shape = crosscheck.read_reference(step, tolerance, loose)
     ref = crosscheck.Reference(shape, tolerance, samples, seed=1)
     ours = crosscheck.evaluate(ref, *crosscheck.read_mesh(glb))
     ours["seconds"] = seconds
@@ -126,12 +126,14 @@ def main():
     results, failed = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for step, relative in jobs:
-            tol = 0.05 if relative is None else relative * crosscheck.diagonal(crosscheck.read_step(step))
+            # Read at the file's precision once: for the diagonal and read_reference's check.
+            loose = crosscheck.read_step(step)
+            tol = 0.05 if relative is None else relative * crosscheck.diagonal(loose)
             tol = float(f"{tol:.3g}")
             work = pathlib.Path(tmp) / step.stem
             work.mkdir()
             started = time.perf_counter()
-            r = check_file(args.bubblemesh, step, tol, work, args.samples)
+            r = check_file(args.bubblemesh, step, tol, work, args.samples, loose)
             r["check_seconds"] = time.perf_counter() - started
             results.append(r)
             b = r["bubblemesh"]
