@@ -33,11 +33,11 @@ fn main() {
                 };
                 let t = tessellate(&model, &opts, None);
                 let f = &t.faces[0];
-                let n = f.uv.len() - f.fixed();
-                let rate = (n * f.stats.iterations) as f64 / t.seconds[2];
+                let n = f.uv().len() - f.fixed();
+                let rate = (n * f.stats.iterations) as f64 / t.seconds.faces;
                 println!(
                     "| {label} | {n} | {} | {:.2} | {:.3e} | {:.3} | {:.4} |",
-                    f.stats.iterations, t.seconds[2], rate, f.quality.eps_t, f.quality.eps_g
+                    f.stats.iterations, t.seconds.faces, rate, f.quality.eps_t, f.quality.eps_g
                 );
                 if reached.is_none() && f.quality.eps_t <= 0.3 {
                     reached = Some(f.stats.iterations);

@@ -7,10 +7,10 @@
 //! (whole tessellation and export) with its statistics.
 //!
 //! Run: `cargo bench --bench stages` (the 1M row takes a minute or more per thread count;
-//! `BUBBLEMESH_BENCH_MAX=100000` stops the table at 100k).
-use bubblemesh::export::gltf::{GltfOptions, write_gltf};
-use bubblemesh::mesh::assemble::assemble;
-use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
+//! `BUBBLEMESH_BENCH_MAX=100000` stops the table at 100k;
+//! `BUBBLEMESH_BENCH_MARKDOWN=docs/benchmarks/stages.md` also writes the table there, dated,
+//! with the machine's processor, for the benchmark document).
+use bubblemesh::{GltfOptions, MeshOptions, Model, Tessellation, assemble, tessellate, write_gltf};
 use criterion::{Criterion, Throughput};
 use std::time::Instant;
 
@@ -21,15 +21,12 @@ const SIZES: [(&str, usize, f64); 4] = [
     ("1M", 1_000_000, 0.000156),
 ];
 
-fn torus() -> bubblemesh::model::Model {
+fn torus() -> Model {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/torus.step");
-    bubblemesh::io::read_model(&path).expect("fixtures/torus.step")
+    bubblemesh::read_model(&path).expect("fixtures/torus.step")
 }
 
-fn export(
-    model: &bubblemesh::model::Model,
-    t: &bubblemesh::mesh::tessellate::Tessellation,
-) -> (f64, f64, usize) {
+fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
     let start = Instant::now();
     let bodies = assemble(model, t);
     let assembled = start.elapsed().as_secs_f64();
@@ -54,10 +51,13 @@ fn table() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(usize::MAX);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!(
-        "| size | threads | triangles | read s | metric s | edges s | faces s | assemble s | export s | total s | us / triangle |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let mut rows = vec![
+        "| size | threads | triangles | read s | metric s | edges s | conforming s | faces s | assemble s | export s | total s | us / triangle |".to_string(),
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|".to_string(),
+    ];
+    for row in &rows {
+        println!("{row}");
+    }
     for (label, n, tolerance) in SIZES {
         if n > max {
             continue;
@@ -67,24 +67,60 @@ fn table() {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            pool.install(|| {
+            let row = pool.install(|| {
                 let start = Instant::now();
                 let model = torus();
                 let read = start.elapsed().as_secs_f64();
                 let t = tessellate(&model, &MeshOptions::with_tolerance(tolerance), None);
                 let triangles: usize = t.faces.iter().map(|f| f.triangles.len()).sum();
                 let (assembled, exported, _) = export(&model, &t);
-                let total = read + t.seconds.iter().sum::<f64>() + assembled + exported;
-                println!(
-                    "| {label} | {threads} | {triangles} | {read:.4} | {:.4} | {:.4} | {:.3} | {assembled:.4} | {exported:.4} | {total:.3} | {:.2} |",
-                    t.seconds[0],
-                    t.seconds[1],
-                    t.seconds[2],
+                let s = t.seconds;
+                let total = read + s.metric + s.edges + s.conforming + s.faces + assembled + exported;
+                format!(
+                    "| {label} | {threads} | {triangles} | {read:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {assembled:.4} | {exported:.4} | {total:.3} | {:.2} |",
+                    s.metric,
+                    s.edges,
+                    s.conforming,
+                    s.faces,
                     1e6 * total / triangles as f64
-                );
+                )
             });
+            println!("{row}");
+            rows.push(row);
         }
     }
+    if let Ok(path) = std::env::var("BUBBLEMESH_BENCH_MARKDOWN") {
+        let text = format!(
+            "# Stages against mesh size\n\nWritten by `cargo bench --bench stages` on {} ({}, {cores} threads): the torus fixture meshed to about 1k, 10k, 100k and 1M triangles, on one thread and on all cores.\n\n{}\n",
+            today(),
+            processor(),
+            rows.join("\n")
+        );
+        std::fs::write(&path, text).expect("the markdown file is writable");
+    }
+}
+
+/// The date, from the system's `date` (benchmarks run where it exists).
+fn today() -> String {
+    std::process::Command::new("date")
+        .arg("+%Y-%m-%d")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
+/// The processor's model name (Linux), so a table says what it was measured on.
+fn processor() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown processor".into())
 }
 
 fn criterion_runs() {

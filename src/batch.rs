@@ -4,23 +4,30 @@
 use crate::export::write_atomic;
 use crate::io::read_model;
 use crate::mesh::assemble::{BodyMesh, assemble};
-use crate::mesh::budget::Budget;
+use crate::mesh::budget::{Budget, Stop};
 use crate::mesh::quality::{Quality, combine};
-use crate::mesh::tessellate::{FaceStatus, MeshOptions, tessellate_within};
+use crate::mesh::tessellate::{
+    FaceStatus, MeshOptions, StageSeconds, Tessellation, tessellate_within,
+};
 use crate::metric::UserField;
+use crate::model::Model;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Output formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
+    /// Binary glTF 2.0, one file.
     Glb,
+    /// glTF 2.0 JSON with its buffer embedded as a data URI.
     Gltf,
+    /// Wavefront OBJ, millimetres, CAD axes.
     Obj,
 }
 
 impl Format {
+    /// The file name extension.
     pub fn extension(self) -> &'static str {
         match self {
             Format::Glb => "glb",
@@ -40,22 +47,24 @@ impl Format {
     }
 
     /// `-f` when given, else the output file's extension, else GLB.
-    pub fn choose(flag: Option<&str>, output: Option<&Path>) -> Result<Format, String> {
-        if let Some(f) = flag {
-            return Format::from_name(f).ok_or_else(|| format!("unknown format {f:?}"));
-        }
-        Ok(output
-            .and_then(|o| o.extension())
-            .and_then(|e| Format::from_name(&e.to_string_lossy()))
-            .unwrap_or(Format::Glb))
+    pub fn choose(flag: Option<Format>, output: Option<&Path>) -> Format {
+        flag.or_else(|| {
+            output
+                .and_then(|o| o.extension())
+                .and_then(|e| Format::from_name(&e.to_string_lossy()))
+        })
+        .unwrap_or(Format::Glb)
     }
 }
 
 /// What a batch is asked to do.
 #[derive(Debug)]
 pub struct BatchOptions {
+    /// The mesher's options.
     pub mesh: MeshOptions,
+    /// A user metric field for every face without its own (`--metric FILE`).
     pub user: Option<UserField>,
+    /// The output format.
     pub format: Format,
     /// Write vertex normals (glTF NORMAL, OBJ vn).
     pub normals: bool,
@@ -72,27 +81,59 @@ pub struct BatchOptions {
 /// Seconds per stage of one file.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Seconds {
+    /// Reading the file into a model.
     pub read: f64,
-    pub metric: f64,
-    pub edges: f64,
-    pub faces: f64,
+    /// The meshing stages.
+    #[serde(flatten)]
+    pub stages: StageSeconds,
+    /// Numbering the nodes per body, orientation, the watertightness check.
+    pub assembly: f64,
+    /// Writing the output (and the SVG pictures).
     pub export: f64,
+}
+
+impl Seconds {
+    /// All stages together.
+    pub fn total(&self) -> f64 {
+        let s = &self.stages;
+        self.read + s.metric + s.edges + s.conforming + s.faces + self.assembly + self.export
+    }
+}
+
+/// What became of a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FileStatus {
+    /// Every face ok.
+    Ok,
+    /// Written, but some face degraded or failed (the report's `error` says which and why).
+    Degraded,
+    /// Nothing written.
+    Failed,
 }
 
 /// Per-face lines of the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct FaceReport {
+    /// The face's index in the model.
     pub face: usize,
+    /// Its STEP entity id.
     pub step_id: Option<u64>,
+    /// Its surface kind.
     pub surface: String,
     /// The chord tolerance this face was meshed to, mm.
     pub tolerance: f64,
+    /// Its outcome, and the reason where not ok.
     #[serde(flatten)]
     pub status: FaceStatus,
+    /// Mesh nodes on it.
     pub nodes: usize,
+    /// Triangles on it.
     pub triangles: usize,
+    /// Packing and refinement figures.
     #[serde(flatten)]
     pub stats: crate::mesh::tessellate::FaceStats,
+    /// Quality in the metric.
     #[serde(flatten)]
     pub quality: Quality,
 }
@@ -100,7 +141,9 @@ pub struct FaceReport {
 /// Per-body lines of the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct BodyReport {
+    /// The STEP product.
     pub name: String,
+    /// The assembly usage it is placed by, if any.
     pub instance: Option<String>,
     /// The chord tolerance of its faces (the largest, should they differ), mm.
     pub tolerance: f64,
@@ -108,11 +151,16 @@ pub struct BodyReport {
     pub closed: bool,
     /// Faces turned over to agree with their neighbours (the file's senses disagreed).
     pub flipped_faces: Vec<usize>,
+    /// Vertices of its mesh.
     pub vertices: usize,
+    /// Triangles of its mesh.
     pub triangles: usize,
+    /// Closed, oriented and 2-manifold (bodies of closed shells), or manifold (open ones).
     pub watertight: bool,
+    /// Its edge counts.
     #[serde(flatten)]
     pub edges: crate::mesh::assemble::EdgeCheck,
+    /// Quality over its faces.
     #[serde(flatten)]
     pub quality: Quality,
 }
@@ -120,39 +168,58 @@ pub struct BodyReport {
 /// The outcome of one input file.
 #[derive(Debug, Clone, Serialize)]
 pub struct MeshReport {
+    /// The input as given.
     pub input: String,
+    /// The file written (None when it failed).
     pub output: Option<String>,
     /// ok, degraded (some face degraded or failed) or failed (nothing written).
-    pub status: String,
+    pub status: FileStatus,
+    /// Why it failed, or the degraded and failed faces with their reasons.
     pub error: Option<String>,
     /// The chord tolerance, mm (with `--relative`, the largest of the bodies').
     pub tolerance: f64,
     /// The `--relative` fraction, if given: each body's tolerance is this fraction of its
     /// bounding-box diagonal.
     pub relative: Option<f64>,
+    /// Placed bodies.
     pub bodies: usize,
+    /// Faces of the model.
     pub faces: usize,
+    /// Faces degraded (meshed, with a reason).
     pub faces_degraded: usize,
+    /// Faces failed (no triangles).
     pub faces_failed: usize,
+    /// Vertices over all bodies.
     pub vertices: usize,
+    /// Triangles over all bodies.
     pub triangles: usize,
     /// Every body of closed shells is closed, oriented and 2-manifold with no degenerate
     /// triangle; bodies of open shells are manifold.
     pub watertight: bool,
     /// Bodies with an open shell (free edges expected there).
     pub open_bodies: usize,
+    /// Edges used by one triangle, over all bodies.
     pub boundary_edges: usize,
+    /// Edges used by more than two triangles or twice the same way.
     pub nonmanifold_edges: usize,
+    /// Triangles with two corners on one vertex.
     pub degenerate_triangles: usize,
+    /// The largest sampled distance from the mesh to the surface, mm.
     pub max_chord_error: f64,
     /// The largest ratio of a face's sampled chord error to its tolerance: at most 1 when
     /// every face is within its tolerance.
     pub chord_ratio: f64,
+    /// Topological irregularity (eq. 20).
     pub eps_t: f64,
+    /// Geometric irregularity (eq. 21).
     pub eps_g: f64,
+    /// The smallest triangle angle in the metric, degrees.
     pub min_angle_metric_deg: f64,
+    /// Wall time per stage.
     pub seconds: Seconds,
+    /// Per placed body.
     pub body_reports: Vec<BodyReport>,
+    /// Per face.
     pub face_reports: Vec<FaceReport>,
 }
 
@@ -161,7 +228,7 @@ impl MeshReport {
         MeshReport {
             input: input.display().to_string(),
             output: None,
-            status: "failed".into(),
+            status: FileStatus::Failed,
             error: Some(error),
             tolerance,
             relative: None,
@@ -187,9 +254,12 @@ impl MeshReport {
         }
     }
 
+    /// The one-line summary printed per file.
     pub fn to_text(&self) -> String {
         match &self.error {
-            Some(e) if self.status == "failed" => format!("{}: FAILED: {e}\n", self.input),
+            Some(e) if self.status == FileStatus::Failed => {
+                format!("{}: FAILED: {e}\n", self.input)
+            }
             _ => format!(
                 "{} -> {}: {} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {}, {}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
                 self.input,
@@ -220,11 +290,7 @@ impl MeshReport {
                 },
                 self.eps_t,
                 self.eps_g,
-                self.seconds.read
-                    + self.seconds.metric
-                    + self.seconds.edges
-                    + self.seconds.faces
-                    + self.seconds.export
+                self.seconds.total()
             ),
         }
     }
@@ -258,169 +324,201 @@ impl<F: Fn(&MeshReport) + Sync> Progress for F {
     }
 }
 
-/// Meshes one file and writes its output.
+/// Meshes one file and writes its output: read, the meshing stages, assembly, export, and
+/// the report.
 pub fn mesh_file(
     input: &Path,
     output: &Path,
     opts: &BatchOptions,
     progress: &dyn Progress,
 ) -> MeshReport {
+    let fail = |tol: f64, why: String| MeshReport::failed(input, tol, why);
     let tol = opts.mesh.metric.tolerance;
     if is_input(output, &[input]) {
-        return MeshReport::failed(
-            input,
-            tol,
-            format!("{}: the output would overwrite the input", input.display()),
-        );
+        let why = format!("{}: the output would overwrite the input", input.display());
+        return fail(tol, why);
     }
+    let mut seconds = Seconds::default();
     let t0 = std::time::Instant::now();
     let model = match read_model(input) {
         Ok(m) => m,
-        Err(e) => return MeshReport::failed(input, tol, e.to_string()),
+        Err(e) => return fail(tol, e.to_string()),
     };
-    let read = t0.elapsed().as_secs_f64();
+    seconds.read = t0.elapsed().as_secs_f64();
     progress.faces_started(input, model.faces.len());
     let budget = Budget::new(opts.timeout, opts.max_triangles);
-    let tess = match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &|| {
-        progress.face_done()
-    }) {
+    let face_done = || progress.face_done();
+    let tess = match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &face_done)
+    {
         Ok(t) => t,
-        Err(why) => return MeshReport::failed(input, tol, format!("{}: {why}", input.display())),
+        Err(why) => return fail(tol, format!("{}: {}", input.display(), stop_message(&why))),
     };
+    seconds.stages = tess.seconds;
     let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
     let tol = if tol > 0.0 {
         tol
     } else {
         opts.mesh.metric.tolerance
     };
-    let bodies = assemble(&model, &tess);
     let t1 = std::time::Instant::now();
-    if let Some(dir) = &opts.svg {
-        if let Err(e) = crate::svg::write_faces(&model, &tess, input, dir) {
-            return MeshReport::failed(input, tol, e);
+    let bodies = assemble(&model, &tess);
+    seconds.assembly = t1.elapsed().as_secs_f64();
+    let t2 = std::time::Instant::now();
+    if let Err(e) = export(&model, &tess, &bodies, input, output, opts) {
+        return fail(tol, e);
+    }
+    seconds.export = t2.elapsed().as_secs_f64();
+    MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds)
+}
+
+/// Why a file stopped, with the option that set the limit and what to do about it.
+fn stop_message(stop: &Stop) -> String {
+    match stop {
+        Stop::Timeout { .. } => format!("{stop} (--timeout); nothing written"),
+        Stop::TooManyTriangles { .. } => {
+            format!("{stop} (--max-triangles); nothing written (raise the tolerance or the limit)")
         }
     }
-    let written = write_atomic(output, |w| match opts.format {
-        Format::Obj => crate::export::obj::write_obj(&model, &bodies, opts.normals, w),
+}
+
+/// Writes the SVG pictures (if asked) and the output file, atomically.
+fn export(
+    model: &Model,
+    tess: &Tessellation,
+    bodies: &[BodyMesh],
+    input: &Path,
+    output: &Path,
+    opts: &BatchOptions,
+) -> Result<(), String> {
+    if let Some(dir) = &opts.svg {
+        crate::export::svg::write_faces(model, tess, input, dir)?;
+    }
+    write_atomic(output, |w| match opts.format {
+        Format::Obj => crate::export::obj::write_obj(model, bodies, opts.normals, w),
         Format::Glb | Format::Gltf => {
             let gltf = crate::export::gltf::GltfOptions {
                 binary: opts.format == Format::Glb,
                 normals: opts.normals,
             };
-            crate::export::gltf::write_gltf(&model, &bodies, gltf, w)
+            crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }
-    });
-    if let Err(e) = written {
-        return MeshReport::failed(input, tol, e);
-    }
-    let export = t1.elapsed().as_secs_f64();
-    let face_reports: Vec<FaceReport> = tess
-        .faces
-        .iter()
-        .map(|f| {
-            let face = &model.faces[f.face.index()];
-            FaceReport {
-                face: f.face.index(),
-                step_id: face.step_id,
-                surface: model.surface(face).kind().name().to_string(),
-                tolerance: tess.tolerances[f.face.index()],
-                status: f.status.clone(),
-                nodes: f.uv.len(),
-                triangles: f.triangles.len(),
-                stats: f.stats.clone(),
-                quality: f.quality.clone(),
-            }
-        })
-        .collect();
-    let degraded = tess
-        .faces
-        .iter()
-        .filter(|f| matches!(f.status, FaceStatus::Degraded(_)))
-        .count();
-    let failed = tess
-        .faces
-        .iter()
-        .filter(|f| matches!(f.status, FaceStatus::Failed(_)))
-        .count();
-    let q = combine(tess.faces.iter().map(|f| &f.quality));
-    let sum = |g: fn(&BodyMesh) -> usize| bodies.iter().map(g).sum::<usize>();
-    let reasons: Vec<String> = tess
-        .faces
-        .iter()
-        .filter_map(|f| match &f.status {
-            FaceStatus::Ok => None,
-            FaceStatus::Degraded(r) | FaceStatus::Failed(r) => {
-                let id = model.faces[f.face.index()]
-                    .step_id
-                    .map(|i| format!(" (#{i})"))
-                    .unwrap_or_default();
-                Some(format!("face {}{id}: {r}", f.face.index()))
-            }
-        })
-        .collect();
-    MeshReport {
-        input: input.display().to_string(),
-        output: Some(output.display().to_string()),
-        status: if degraded + failed > 0 {
-            "degraded"
-        } else {
-            "ok"
-        }
-        .into(),
-        error: (!reasons.is_empty()).then(|| reasons.join("; ")),
-        tolerance: tol,
-        relative: opts.mesh.relative,
-        bodies: bodies.len(),
-        faces: model.faces.len(),
-        faces_degraded: degraded,
-        faces_failed: failed,
-        vertices: sum(|b| b.positions.len()),
-        triangles: sum(|b| b.triangles.len()),
-        watertight: bodies.iter().all(|b| b.watertight()),
-        open_bodies: bodies.iter().filter(|b| !b.closed).count(),
-        boundary_edges: sum(|b| b.edges.boundary_edges),
-        nonmanifold_edges: sum(|b| b.edges.nonmanifold_edges),
-        degenerate_triangles: sum(|b| b.edges.degenerate_triangles),
-        max_chord_error: tess
+    })
+}
+
+impl MeshReport {
+    /// The report of a file that was meshed and written.
+    #[allow(clippy::too_many_arguments)]
+    fn of(
+        input: &Path,
+        output: &Path,
+        opts: &BatchOptions,
+        model: &Model,
+        tess: &Tessellation,
+        bodies: &[BodyMesh],
+        tolerance: f64,
+        seconds: Seconds,
+    ) -> MeshReport {
+        let count =
+            |want: fn(&FaceStatus) -> bool| tess.faces.iter().filter(|f| want(&f.status)).count();
+        let degraded = count(|s| matches!(s, FaceStatus::Degraded(_)));
+        let failed = count(|s| matches!(s, FaceStatus::Failed(_)));
+        let q = combine(tess.faces.iter().map(|f| &f.quality));
+        let sum = |g: fn(&BodyMesh) -> usize| bodies.iter().map(g).sum::<usize>();
+        let reasons: Vec<String> = tess
             .faces
             .iter()
-            .map(|f| f.stats.max_chord_error)
-            .fold(0.0, f64::max),
-        chord_ratio: tess
-            .faces
-            .iter()
-            .map(|f| f.stats.max_chord_error / tess.tolerances[f.face.index()])
-            .fold(0.0, f64::max),
-        eps_t: q.eps_t,
-        eps_g: q.eps_g,
-        min_angle_metric_deg: q.min_angle_metric_deg,
-        seconds: Seconds {
-            read,
-            metric: tess.seconds[0],
-            edges: tess.seconds[1],
-            faces: tess.seconds[2],
-            export,
-        },
-        body_reports: bodies
-            .iter()
-            .map(|b| BodyReport {
-                name: b.name.clone(),
-                instance: b.instance.clone(),
-                tolerance: b
-                    .faces
-                    .iter()
-                    .map(|f| tess.tolerances[f.face.index()])
-                    .fold(0.0, f64::max),
-                closed: b.closed,
-                flipped_faces: b.flipped.iter().map(|f| f.index()).collect(),
-                vertices: b.positions.len(),
-                triangles: b.triangles.len(),
-                watertight: b.watertight(),
-                edges: b.edges,
-                quality: combine(b.faces.iter().map(|f| &tess.faces[f.face.index()].quality)),
+            .filter_map(|f| match &f.status {
+                FaceStatus::Ok => None,
+                FaceStatus::Degraded(r) | FaceStatus::Failed(r) => {
+                    let id = model.faces[f.face.index()]
+                        .step_id
+                        .map(|i| format!(" (#{i})"))
+                        .unwrap_or_default();
+                    Some(format!("face {}{id}: {r}", f.face.index()))
+                }
             })
-            .collect(),
-        face_reports,
+            .collect();
+        MeshReport {
+            input: input.display().to_string(),
+            output: Some(output.display().to_string()),
+            status: if degraded + failed > 0 {
+                FileStatus::Degraded
+            } else {
+                FileStatus::Ok
+            },
+            error: (!reasons.is_empty()).then(|| reasons.join("; ")),
+            tolerance,
+            relative: opts.mesh.relative,
+            bodies: bodies.len(),
+            faces: model.faces.len(),
+            faces_degraded: degraded,
+            faces_failed: failed,
+            vertices: sum(|b| b.positions.len()),
+            triangles: sum(|b| b.triangles.len()),
+            watertight: bodies.iter().all(|b| b.watertight()),
+            open_bodies: bodies.iter().filter(|b| !b.closed).count(),
+            boundary_edges: sum(|b| b.edges.boundary_edges),
+            nonmanifold_edges: sum(|b| b.edges.nonmanifold_edges),
+            degenerate_triangles: sum(|b| b.edges.degenerate_triangles),
+            max_chord_error: tess
+                .faces
+                .iter()
+                .map(|f| f.stats.max_chord_error)
+                .fold(0.0, f64::max),
+            chord_ratio: tess
+                .faces
+                .iter()
+                .map(|f| f.stats.max_chord_error / tess.tolerances[f.face.index()])
+                .fold(0.0, f64::max),
+            eps_t: q.eps_t,
+            eps_g: q.eps_g,
+            min_angle_metric_deg: q.min_angle_metric_deg,
+            seconds,
+            body_reports: bodies.iter().map(|b| BodyReport::of(b, tess)).collect(),
+            face_reports: tess
+                .faces
+                .iter()
+                .map(|f| FaceReport::of(f, model, tess))
+                .collect(),
+        }
+    }
+}
+
+impl FaceReport {
+    fn of(f: &crate::mesh::tessellate::FaceMesh, model: &Model, tess: &Tessellation) -> Self {
+        let face = &model.faces[f.face.index()];
+        FaceReport {
+            face: f.face.index(),
+            step_id: face.step_id,
+            surface: model.surface(face).kind().name().to_string(),
+            tolerance: tess.tolerances[f.face.index()],
+            status: f.status.clone(),
+            nodes: f.uv().len(),
+            triangles: f.triangles.len(),
+            stats: f.stats.clone(),
+            quality: f.quality.clone(),
+        }
+    }
+}
+
+impl BodyReport {
+    fn of(b: &BodyMesh, tess: &Tessellation) -> Self {
+        BodyReport {
+            name: b.name.clone(),
+            instance: b.instance.clone(),
+            tolerance: b
+                .faces
+                .iter()
+                .map(|f| tess.tolerances[f.face.index()])
+                .fold(0.0, f64::max),
+            closed: b.closed,
+            flipped_faces: b.flipped.iter().map(|f| f.index()).collect(),
+            vertices: b.positions.len(),
+            triangles: b.triangles.len(),
+            watertight: b.watertight(),
+            edges: b.edges,
+            quality: combine(b.faces.iter().map(|f| &tess.faces[f.face.index()].quality)),
+        }
     }
 }
 
@@ -478,20 +576,12 @@ pub fn mesh_files(
                 progress.file_done(&r);
                 return r;
             }
-            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                mesh_file(f, out, opts, progress)
-            }))
-            .unwrap_or_else(|p| {
-                MeshReport::failed(
-                    f,
-                    opts.mesh.metric.tolerance,
-                    format!(
-                        "{}: internal error (a bug, please report it): {}",
-                        f.display(),
-                        crate::info::panic_message(&p)
-                    ),
-                )
-            });
+            let r = crate::error::catch_bug(|| mesh_file(f, out, opts, progress)).unwrap_or_else(
+                |bug| {
+                    let why = format!("{}: {bug}", f.display());
+                    MeshReport::failed(f, opts.mesh.metric.tolerance, why)
+                },
+            );
             progress.file_done(&r);
             r
         })

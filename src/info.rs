@@ -12,39 +12,70 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// One placed body, as `info` reports it.
 #[derive(Debug, Serialize)]
 pub struct BodyInfo {
     /// The product's name.
     pub name: String,
     /// The placed instance's name (assembly usage), if any.
     pub instance: Option<String>,
+    /// Its faces.
     pub faces: usize,
+    /// Its shells.
     pub shells: usize,
     /// Row-major 3x4 matrix: part coordinates (mm) -> model coordinates (mm).
     pub placement: [f64; 12],
 }
 
+/// One shell of a body.
 #[derive(Debug, Serialize)]
 pub struct ShellInfo {
+    /// The body's index.
     pub body: usize,
+    /// Declared closed.
     pub closed: bool,
+    /// Its faces.
     pub faces: usize,
 }
 
+/// What reading a file found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReadStatus {
+    /// Read, every face built, no warning.
+    Ok,
+    /// Read, every face built, with warnings.
+    Warnings,
+    /// Read, but some face could not be built (`errors` says which).
+    Errors,
+    /// Not read (`errors` says why).
+    Failed,
+}
+
+/// What `bubblemesh info` reports for one file.
 #[derive(Debug, Serialize)]
 pub struct FileInfo {
+    /// The input as given.
     pub input: String,
-    /// "ok", "warnings" (read, with warnings) or "failed".
-    pub status: String,
+    /// What reading it found.
+    pub status: ReadStatus,
+    /// `step` or `patch-json`.
     pub format: String,
+    /// FILE_SCHEMA.
     pub schema: String,
+    /// FILE_NAME's originating system.
     pub originating_system: String,
+    /// FILE_NAME's preprocessor.
     pub preprocessor: String,
+    /// The file's length unit.
     pub units: String,
+    /// The size of that unit in mm.
     pub unit_mm: f64,
     /// The data's own geometric tolerance, in mm.
     pub tolerance: f64,
+    /// Placed bodies.
     pub bodies: Vec<BodyInfo>,
+    /// Shells of the placed bodies.
     pub shells: Vec<ShellInfo>,
     /// Faces over all placed bodies (an instanced part counts once per placement).
     pub faces: usize,
@@ -52,23 +83,30 @@ pub struct FileInfo {
     pub faces_unique: usize,
     /// Face entities in the file text.
     pub faces_in_file: usize,
+    /// Placed faces by surface kind.
     pub faces_by_type: BTreeMap<String, usize>,
     /// Faces whose boundary could not be built (listed in `errors`).
     pub faces_failed: usize,
+    /// Model edges.
     pub edges: usize,
     /// Edges the loop builder added (cuts of periodic faces, natural bounds).
     pub edges_synthetic: usize,
+    /// Model vertices.
     pub vertices: usize,
+    /// Pole coedges (loops through a pole or apex).
     pub poles: usize,
+    /// What reading found worth saying, naming the entity.
     pub warnings: Vec<String>,
+    /// Faces that could not be built, naming the entity.
     pub errors: Vec<String>,
 }
 
 impl FileInfo {
+    /// The report of a file that could not be read.
     pub fn failed(input: &Path, error: String) -> Self {
         FileInfo {
             input: input.display().to_string(),
-            status: "failed".into(),
+            status: ReadStatus::Failed,
             format: String::new(),
             schema: String::new(),
             originating_system: String::new(),
@@ -92,6 +130,7 @@ impl FileInfo {
         }
     }
 
+    /// The report of a model read from `input`.
     pub fn of_model(input: &Path, m: &Model) -> Self {
         let bodies = m
             .bodies
@@ -150,13 +189,12 @@ impl FileInfo {
         FileInfo {
             input: input.display().to_string(),
             status: if m.errors.is_empty() && warnings.is_empty() {
-                "ok"
+                ReadStatus::Ok
             } else if m.errors.is_empty() {
-                "warnings"
+                ReadStatus::Warnings
             } else {
-                "errors"
-            }
-            .into(),
+                ReadStatus::Errors
+            },
             format: m.provenance.format.clone(),
             schema: m.provenance.schema.clone(),
             originating_system: m.provenance.originating_system.clone(),
@@ -185,7 +223,7 @@ impl FileInfo {
         use std::fmt::Write;
         let mut s = String::new();
         let _ = writeln!(s, "{}", self.input);
-        if self.status == "failed" {
+        if self.status == ReadStatus::Failed {
             for e in &self.errors {
                 let _ = writeln!(s, "  error: {e}");
             }
@@ -291,51 +329,50 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// Reads one file; a panic while reading (a bug) fails that file with its message.
+pub fn read_caught(p: &Path) -> Result<Model, String> {
+    crate::error::catch_bug(|| read_model(p))
+        .map_err(|bug| format!("{}: {bug}", p.display()))?
+        .map_err(|e| e.to_string())
+}
+
 /// Reads every input (in parallel) and reports in input order.
 pub fn info(inputs: &[PathBuf]) -> Vec<FileInfo> {
     inputs
         .par_iter()
-        .map(|p| match std::panic::catch_unwind(|| read_model(p)) {
-            Ok(Ok(m)) => FileInfo::of_model(p, &m),
-            Ok(Err(e)) => FileInfo::failed(p, e.to_string()),
-            Err(panic) => FileInfo::failed(
-                p,
-                format!(
-                    "{}: internal error (a bug, please report it): {}",
-                    p.display(),
-                    panic_message(&panic)
-                ),
-            ),
+        .map(|p| match read_caught(p) {
+            Ok(m) => FileInfo::of_model(p, &m),
+            Err(e) => FileInfo::failed(p, e),
         })
         .collect()
-}
-
-/// The message of a caught panic.
-pub fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
 }
 
 /// What `bubblemesh metric` reports for one file.
 #[derive(Debug, Serialize)]
 pub struct MetricReport {
+    /// The input as given.
     pub input: String,
-    pub status: String,
+    /// `ok`, `errors` (some face has no metric) or `failed` (not read).
+    pub status: ReadStatus,
+    /// The chord tolerance, mm.
     pub tolerance: f64,
+    /// The largest bubble diameter, mm.
     pub max_size: f64,
+    /// The smallest bubble diameter, mm.
     pub min_size: f64,
+    /// Per face.
     pub faces: Vec<crate::metric::FaceMetricSummary>,
+    /// Faces whose metric failed, and why.
     pub errors: Vec<String>,
 }
 
 impl MetricReport {
+    /// The text `metric` prints without --json.
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
         let _ = writeln!(s, "{}", self.input);
-        if self.status == "failed" {
+        if self.status == ReadStatus::Failed {
             for e in &self.errors {
                 let _ = writeln!(s, "  error: {e}");
             }
@@ -390,108 +427,54 @@ impl MetricReport {
     }
 }
 
-/// The metric summary of every input, in input order. `field` is `curvature`, `isotropic`
-/// or a JSON file holding a user field.
-/// The metric options and user field for `--metric curvature|isotropic|FILE`.
-pub fn resolve_field(
-    opts: &crate::metric::MetricOptions,
-    field: &str,
-) -> Result<
-    (
-        crate::metric::MetricOptions,
-        Option<crate::metric::UserField>,
-    ),
-    String,
-> {
-    use crate::metric::{MetricKind, MetricOptions, UserField};
-    opts.validate()?;
-    let (opts, user) = match field {
-        "curvature" => (
-            MetricOptions {
-                kind: MetricKind::Curvature,
-                ..*opts
-            },
-            None,
-        ),
-        "isotropic" => (
-            MetricOptions {
-                kind: MetricKind::Isotropic,
-                ..*opts
-            },
-            None,
-        ),
-        file => {
-            let text = std::fs::read_to_string(file).map_err(|e| format!("{file}: {e}"))?;
-            let v: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| format!("{file}: {e}"))?;
-            (
-                *opts,
-                Some(UserField::parse(&v).map_err(|e| format!("{file}: {e}"))?),
-            )
-        }
-    };
-    Ok((opts, user))
-}
-
+/// The metric summary of every input, in input order, under `opts` and `user` (from
+/// [`crate::metric::FieldChoice::resolve`]).
 pub fn metric(
     inputs: &[PathBuf],
     opts: &crate::metric::MetricOptions,
-    field: &str,
-) -> Result<Vec<MetricReport>, String> {
-    let (opts, user) = resolve_field(opts, field)?;
-    Ok(inputs
+    user: Option<&crate::metric::UserField>,
+) -> Vec<MetricReport> {
+    inputs
         .par_iter()
-        .map(|p| {
-            let read = std::panic::catch_unwind(|| read_model(p));
-            match read {
-                Ok(Ok(m)) => {
-                    let (d_min, d_max) = opts.bounds(m.extent());
-                    let faces = crate::metric::summarize(&m, &opts, user.as_ref());
-                    let errors: Vec<String> = faces
-                        .iter()
-                        .filter_map(|f| {
-                            f.error.as_ref().map(|e| {
-                                format!(
-                                    "face {}{}: {e}",
-                                    f.face,
-                                    f.step_id.map(|i| format!(" (#{i})")).unwrap_or_default()
-                                )
-                            })
+        .map(|p| match read_caught(p) {
+            Ok(m) => {
+                let (d_min, d_max) = opts.bounds(m.extent());
+                let faces = crate::metric::summarize(&m, opts, user);
+                let errors: Vec<String> = faces
+                    .iter()
+                    .filter_map(|f| {
+                        f.error.as_ref().map(|e| {
+                            format!(
+                                "face {}{}: {e}",
+                                f.face,
+                                f.step_id.map(|i| format!(" (#{i})")).unwrap_or_default()
+                            )
                         })
-                        .collect();
-                    MetricReport {
-                        input: p.display().to_string(),
-                        status: if errors.is_empty() { "ok" } else { "errors" }.into(),
-                        tolerance: opts.tolerance,
-                        max_size: d_max,
-                        min_size: d_min,
-                        faces,
-                        errors,
-                    }
+                    })
+                    .collect();
+                MetricReport {
+                    input: p.display().to_string(),
+                    status: if errors.is_empty() {
+                        ReadStatus::Ok
+                    } else {
+                        ReadStatus::Errors
+                    },
+                    tolerance: opts.tolerance,
+                    max_size: d_max,
+                    min_size: d_min,
+                    faces,
+                    errors,
                 }
-                Ok(Err(e)) => MetricReport {
-                    input: p.display().to_string(),
-                    status: "failed".into(),
-                    tolerance: opts.tolerance,
-                    max_size: 0.0,
-                    min_size: 0.0,
-                    faces: vec![],
-                    errors: vec![e.to_string()],
-                },
-                Err(panic) => MetricReport {
-                    input: p.display().to_string(),
-                    status: "failed".into(),
-                    tolerance: opts.tolerance,
-                    max_size: 0.0,
-                    min_size: 0.0,
-                    faces: vec![],
-                    errors: vec![format!(
-                        "{}: internal error (a bug, please report it): {}",
-                        p.display(),
-                        panic_message(&panic)
-                    )],
-                },
             }
+            Err(e) => MetricReport {
+                input: p.display().to_string(),
+                status: ReadStatus::Failed,
+                tolerance: opts.tolerance,
+                max_size: 0.0,
+                min_size: 0.0,
+                faces: vec![],
+                errors: vec![e],
+            },
         })
-        .collect())
+        .collect()
 }

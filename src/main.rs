@@ -3,25 +3,101 @@
 
 mod cli;
 
-use bubblemesh::metric::{ChordRule, MetricOptions};
+use bubblemesh::batch::FileStatus;
+use bubblemesh::info::ReadStatus;
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Thread count, then the input files (directories expanded); None (after a message) when no
-/// input file is left.
-fn prepare(threads: Option<usize>, inputs: &[PathBuf]) -> Option<Vec<PathBuf>> {
-    if let Some(n) = threads {
+fn main() -> ExitCode {
+    run(cli::Cli::parse())
+}
+
+/// Exit code of a usage error.
+const USAGE: u8 = 2;
+
+fn run(cli: cli::Cli) -> ExitCode {
+    match cli.command {
+        cli::Command::Info(args) => info(args),
+        cli::Command::Metric(args) => metric(args),
+        cli::Command::Mesh(args) => mesh(args),
+    }
+    .unwrap_or_else(|usage| {
+        eprintln!("error: {usage}");
+        ExitCode::from(USAGE)
+    })
+}
+
+/// `bubblemesh info`: a file that could not be read, or with faces that could not be built,
+/// fails.
+fn info(args: cli::InfoArgs) -> Result<ExitCode, String> {
+    let files = prepare(&args.inputs)?;
+    let reports = bubblemesh::info::info(&files);
+    Ok(finish(
+        &reports,
+        args.json,
+        |r| r.to_text(),
+        |r| (r.status == ReadStatus::Failed || !r.errors.is_empty()).then(|| r.errors.join("; ")),
+    ))
+}
+
+/// `bubblemesh metric`: a file with a face whose metric fails, fails.
+fn metric(args: cli::MetricArgs) -> Result<ExitCode, String> {
+    let files = prepare(&args.inputs)?;
+    let (opts, user) = args.sizing.resolve()?;
+    let reports = bubblemesh::info::metric(&files, &opts, user.as_ref());
+    Ok(finish(
+        &reports,
+        args.json,
+        |r| r.to_text(),
+        |r| (r.status != ReadStatus::Ok).then(|| r.errors.join("; ")),
+    ))
+}
+
+/// `bubblemesh mesh`: exit 1 when some file failed.
+fn mesh(args: cli::MeshArgs) -> Result<ExitCode, String> {
+    let files = prepare(&args.inputs)?;
+    let opts = args.batch_options(&files)?;
+    interrupt_removes_temporaries();
+    if files.len() > 1 {
+        if let Some(dir) = &opts.output {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+    }
+    // Bars on a terminal only (not with --quiet, not when piped): over the files of a batch,
+    // and over the faces of a large file.
+    use std::io::IsTerminal as _;
+    let terminal = !args.quiet && std::io::stderr().is_terminal();
+    let progress = Bars::new(terminal, files.len(), args.quiet);
+    let reports = bubblemesh::batch::mesh_files(&files, &opts, &progress);
+    progress.finish();
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
+        if let Err(e) = bubblemesh::export::write_atomic(path, |w| w.write_all(text.as_bytes())) {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(1));
+        }
+    }
+    Ok(if reports.iter().any(|r| r.status == FileStatus::Failed) {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Thread count, then the input files (directories expanded); an error when no input file
+/// is left.
+fn prepare(inputs: &cli::Inputs) -> Result<Vec<PathBuf>, String> {
+    if let Some(n) = inputs.threads {
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build_global();
     }
-    let files = bubblemesh::info::expand_inputs(inputs);
+    let files = bubblemesh::info::expand_inputs(&inputs.inputs);
     if files.is_empty() {
-        eprintln!("error: no .step, .stp or .json file among the inputs");
-        return None;
+        return Err("no .step, .stp or .json file among the inputs".into());
     }
-    Some(files)
+    Ok(files)
 }
 
 /// Prints the reports as JSON or text; exit 1 when any of them failed.
@@ -54,188 +130,6 @@ fn finish<R: serde::Serialize>(
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
-    }
-}
-
-fn metric_options(sizing: &cli::SizingArgs) -> MetricOptions {
-    MetricOptions {
-        tolerance: sizing.tolerance,
-        max_size: sizing.max_size.unwrap_or(f64::INFINITY),
-        min_size: sizing.min_size.unwrap_or(0.0),
-        gradation: sizing.gradation,
-        angle: sizing.angle.unwrap_or(f64::INFINITY),
-        rule: if sizing.chord_rule == "edge" {
-            ChordRule::Edge
-        } else {
-            ChordRule::Face
-        },
-        ..MetricOptions::DEFAULT
-    }
-}
-
-fn main() -> ExitCode {
-    let args = cli::Cli::parse();
-    match args.command {
-        cli::Command::Info {
-            json,
-            threads,
-            inputs,
-        } => {
-            let Some(files) = prepare(threads, &inputs) else {
-                return ExitCode::from(2);
-            };
-            let reports = bubblemesh::info::info(&files);
-            // A file that could not be read, or with faces that could not be built, fails.
-            finish(
-                &reports,
-                json,
-                |r| r.to_text(),
-                |r| (r.status == "failed" || !r.errors.is_empty()).then(|| r.errors.join("; ")),
-            )
-        }
-        cli::Command::Metric {
-            json,
-            threads,
-            sizing,
-            inputs,
-        } => {
-            let Some(files) = prepare(threads, &inputs) else {
-                return ExitCode::from(2);
-            };
-            let opts = metric_options(&sizing);
-            match bubblemesh::info::metric(&files, &opts, &sizing.field) {
-                Ok(reports) => finish(
-                    &reports,
-                    json,
-                    |r| r.to_text(),
-                    |r| (r.status != "ok").then(|| r.errors.join("; ")),
-                ),
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(2)
-                }
-            }
-        }
-        cli::Command::Mesh {
-            output,
-            format,
-            normals,
-            sizing,
-            relative,
-            iterations,
-            flip_tensor,
-            threads,
-            timeout,
-            max_triangles,
-            report,
-            svg,
-            quiet,
-            inputs,
-        } => {
-            let Some(files) = prepare(threads, &inputs) else {
-                return ExitCode::from(2);
-            };
-            if let Some(path) = report
-                .as_deref()
-                .filter(|r| bubblemesh::batch::is_input(r, &files))
-            {
-                eprintln!(
-                    "error: the report {} would overwrite an input",
-                    path.display()
-                );
-                return ExitCode::from(2);
-            }
-            let timeout = match timeout {
-                None => None,
-                Some(s) if s > 0.0 && s.is_finite() => Some(std::time::Duration::from_secs_f64(s)),
-                Some(s) => {
-                    eprintln!("error: --timeout must be a positive number of seconds, got {s}");
-                    return ExitCode::from(2);
-                }
-            };
-            interrupt_removes_temporaries();
-            let (metric, user) =
-                match bubblemesh::info::resolve_field(&metric_options(&sizing), &sizing.field) {
-                    Ok(x) => x,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::from(2);
-                    }
-                };
-            let format = match bubblemesh::batch::Format::choose(
-                format.as_deref(),
-                output.as_deref().filter(|_| files.len() == 1),
-            ) {
-                Ok(f) => f,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let normals = match normals.as_deref() {
-                Some(n) => n == "surface",
-                None => format != bubblemesh::batch::Format::Obj,
-            };
-            if let Some(f) = relative {
-                if !(f > 0.0 && f < 1.0) {
-                    eprintln!("error: --relative must be in (0, 1), got {f}");
-                    return ExitCode::from(2);
-                }
-            }
-            let mut mesh = bubblemesh::mesh::tessellate::MeshOptions {
-                metric,
-                ..bubblemesh::mesh::tessellate::MeshOptions::DEFAULT
-            };
-            if let Some(n) = iterations {
-                mesh.faces.max_iterations = n;
-            }
-            if flip_tensor == "average" {
-                mesh.faces.flip_tensor = bubblemesh::mesh::delaunay::FlipTensor::Average;
-            }
-            mesh.relative = relative;
-            if files.len() > 1 {
-                if let Some(dir) = &output {
-                    if let Err(e) = std::fs::create_dir_all(dir) {
-                        eprintln!("error: {}: {e}", dir.display());
-                        return ExitCode::from(2);
-                    }
-                }
-            }
-            let opts = bubblemesh::batch::BatchOptions {
-                mesh,
-                user,
-                format,
-                normals,
-                output,
-                svg,
-                timeout,
-                max_triangles: (max_triangles > 0).then_some(max_triangles),
-            };
-            // Bars on a terminal only (not with --quiet, not when piped): over the files of
-            // a batch, and over the faces of a large file.
-            use std::io::IsTerminal as _;
-            let progress = Bars::new(
-                !quiet && std::io::stderr().is_terminal(),
-                files.len(),
-                quiet,
-            );
-            let reports = bubblemesh::batch::mesh_files(&files, &opts, &progress);
-            progress.finish();
-            if let Some(path) = report {
-                let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
-                if let Err(e) =
-                    bubblemesh::export::write_atomic(&path, |w| w.write_all(text.as_bytes()))
-                {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(1);
-                }
-            }
-            if reports.iter().any(|r| r.status == "failed") {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
     }
 }
 
@@ -322,7 +216,7 @@ impl bubblemesh::batch::Progress for Bars {
             if !self.quiet {
                 print!("{}", r.to_text());
             }
-            if r.status == "failed" {
+            if r.status == FileStatus::Failed {
                 if let Some(e) = &r.error {
                     eprintln!("error: {e}");
                 }

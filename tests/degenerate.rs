@@ -126,9 +126,9 @@ fn c0_crease_in_a_bspline_patch() {
         None,
     );
     let fm = &tess.faces[CREASE];
-    let mut on: Vec<(f64, u32)> = (0..fm.uv.len())
-        .filter(|&i| fm.uv[i].x == 0.5)
-        .map(|i| (fm.uv[i].y, i as u32))
+    let mut on: Vec<(f64, u32)> = (0..fm.uv().len())
+        .filter(|&i| fm.uv()[i].x == 0.5)
+        .map(|i| (fm.uv()[i].y, i as u32))
         .collect();
     on.sort_by(|a, b| a.0.total_cmp(&b.0));
     assert!(on.len() >= 5, "{} nodes on the crease", on.len());

@@ -163,7 +163,7 @@ fn check(c: &Case) -> Result<(), String> {
     let size = 20.0;
 
     // Nodes on the surface; edge nodes on their curves.
-    for (i, q) in fm.uv.iter().enumerate() {
+    for (i, q) in fm.uv().iter().enumerate() {
         let d = fm.points[i].distance(surface.point(q.x, q.y));
         if d > 1e-6 * size {
             return Err(format!("node {i} is {d:.3e} mm off the surface"));
@@ -258,7 +258,7 @@ fn check(c: &Case) -> Result<(), String> {
     // not reversed, so the face normal is S_u x S_v).
     for t in &fm.triangles {
         let [a, b, c] = t.map(|i| i as usize);
-        let (qa, qb, qc) = (fm.uv[a], fm.uv[b], fm.uv[c]);
+        let (qa, qb, qc) = (fm.uv()[a], fm.uv()[b], fm.uv()[c]);
         let area = (qb - qa).perp_dot(qc - qa);
         if area <= 0.0 {
             return Err(format!("triangle {t:?} is inverted in (u, v): {area:.3e}"));

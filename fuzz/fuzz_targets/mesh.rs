@@ -2,8 +2,7 @@
 //! `{`), mesh within a small budget, assemble and write GLB to memory. A panic anywhere, even
 //! one the mesher would catch and report (the fuzzer's panic hook aborts first), is a crash.
 #![no_main]
-use bubblemesh::mesh::budget::Budget;
-use bubblemesh::mesh::tessellate::{MeshOptions, tessellate_within};
+use bubblemesh::{Budget, GltfOptions, MeshOptions, assemble, tessellate_within, write_gltf};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -22,11 +21,11 @@ fuzz_target!(|data: &[u8]| {
     let Ok(tess) = tessellate_within(&model, &opts, None, &budget, &|| {}) else {
         return;
     };
-    let bodies = bubblemesh::mesh::assemble::assemble(&model, &tess);
+    let bodies = assemble(&model, &tess);
     let mut out = Vec::new();
-    let gltf = bubblemesh::export::gltf::GltfOptions {
+    let gltf = GltfOptions {
         binary: true,
         normals: true,
     };
-    bubblemesh::export::gltf::write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
+    write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });

@@ -5,6 +5,7 @@
 mod base64;
 pub mod gltf;
 pub mod obj;
+pub mod svg;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

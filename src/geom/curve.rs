@@ -10,43 +10,59 @@ use glam::{DVec2, DVec3};
 use std::f64::consts::TAU;
 use std::sync::Arc;
 
+/// Every curve kind the model holds, with its parametrisation.
 #[derive(Debug, Clone)]
 pub enum Curve {
     /// C(t) = origin + t dir.
     Line {
+        /// A point of the line.
         origin: DVec3,
+        /// Its direction (t is the distance along it when unit).
         dir: DVec3,
     },
     /// C(t) = o + r (cos t x + sin t y).
     Circle {
+        /// Centre and plane.
         frame: Frame,
+        /// Radius, mm.
         radius: f64,
     },
     /// C(t) = o + a cos t x + b sin t y.
     Ellipse {
+        /// Centre and axes.
         frame: Frame,
+        /// Semi-axis along x.
         a: f64,
+        /// Semi-axis along y.
         b: f64,
     },
     /// C(t) = o + a cosh t x + b sinh t y.
     Hyperbola {
+        /// Centre and axes.
         frame: Frame,
+        /// Semi-axis along x.
         a: f64,
+        /// Semi-axis along y.
         b: f64,
     },
     /// C(t) = o + f t^2 x + 2 f t y.
     Parabola {
+        /// Vertex and axes.
         frame: Frame,
+        /// Focal distance.
         focal: f64,
     },
+    /// A (rational) B-spline.
     Nurbs(NurbsCurve),
-    /// Piecewise linear, C(i) = points[i], t in [0, n - 1].
+    /// Piecewise linear, `C(i) = points[i]`, t in `[0, n - 1]`.
     Polyline(Vec<DVec3>),
     /// Segments joined end to end; segment i covers t in [i, i + 1].
     Composite(Vec<CompositeSegment>),
     /// A curve given in a surface's parameter space: C(t) = S(pcurve(t)).
     OnSurface {
+        /// The surface.
         surface: Arc<super::Surface>,
+        /// The curve in its (u, v).
         pcurve: Box<Curve>,
     },
 }
@@ -54,9 +70,13 @@ pub enum Curve {
 /// One piece of a composite curve: `curve` on `[t0, t1]`, reversed when `!forward`.
 #[derive(Debug, Clone)]
 pub struct CompositeSegment {
+    /// The piece's curve.
     pub curve: Curve,
+    /// Where the piece starts on it.
     pub t0: f64,
+    /// Where it ends.
     pub t1: f64,
+    /// Run from t0 to t1 (else backwards).
     pub forward: bool,
 }
 
@@ -180,6 +200,7 @@ impl Curve {
         }
     }
 
+    /// C(t).
     pub fn point(&self, t: f64) -> DVec3 {
         self.eval2(t)[0]
     }

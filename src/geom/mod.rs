@@ -18,13 +18,18 @@ use serde::Serialize;
 /// A right-handed orthonormal frame (AXIS2_PLACEMENT_3D).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Frame {
+    /// The origin.
     pub origin: DVec3,
+    /// The first axis.
     pub x: DVec3,
+    /// The second axis.
     pub y: DVec3,
+    /// The third axis (the normal of a plane, the axis of a solid of revolution).
     pub z: DVec3,
 }
 
 impl Frame {
+    /// The model's own axes.
     pub const WORLD: Frame = Frame {
         origin: DVec3::ZERO,
         x: DVec3::X,
@@ -70,6 +75,7 @@ impl Frame {
         DAffine3::from_mat3_translation(DMat3::from_cols(self.x, self.y, self.z), self.origin)
     }
 
+    /// The frame moved by `t`.
     pub fn transformed(&self, t: &DAffine3) -> Frame {
         Frame {
             origin: t.transform_point3(self.origin),
@@ -102,6 +108,18 @@ pub fn bbox_diagonal(points: impl Iterator<Item = DVec3>) -> f64 {
     } else {
         0.0
     }
+}
+
+/// Distance from p to the segment a-b.
+pub fn point_segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let d = b - a;
+    let len2 = d.length_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(d) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + d * t)
 }
 
 /// Wraps `x` into `[lo, lo + period)`.

@@ -200,9 +200,13 @@ fn basis_ders2<const N: usize>(span: usize, t: f64, p: usize, knots: &[f64]) -> 
 /// (w x, w y, w z, w) so rational and polynomial curves share one code path.
 #[derive(Debug, Clone)]
 pub struct NurbsCurve {
+    /// Degree p.
     pub degree: usize,
+    /// The full knot vector.
     pub knots: Vec<f64>,
+    /// Control points in homogeneous form (w x, w y, w z, w).
     pub ctrl: Vec<DVec4>,
+    /// Whether any weight differs from 1.
     pub rational: bool,
 }
 
@@ -245,6 +249,7 @@ impl NurbsCurve {
         })
     }
 
+    /// The parameter range.
     pub fn range(&self) -> (f64, f64) {
         (self.knots[self.degree], self.knots[self.ctrl.len()])
     }
@@ -282,6 +287,7 @@ impl NurbsCurve {
         rational_curve(h)
     }
 
+    /// C(t).
     pub fn point(&self, t: f64) -> DVec3 {
         self.eval2(t)[0]
     }
@@ -300,26 +306,39 @@ fn rational_curve(h: [DVec4; 3]) -> [DVec3; 3] {
 /// A (possibly rational) tensor-product B-spline surface; `ctrl[i][j]` has u index i.
 #[derive(Debug, Clone)]
 pub struct NurbsSurface {
+    /// Degree in u.
     pub degree_u: usize,
+    /// Degree in v.
     pub degree_v: usize,
+    /// Knots in u.
     pub knots_u: Vec<f64>,
+    /// Knots in v.
     pub knots_v: Vec<f64>,
+    /// Control points, `ctrl[i][j]` with u index i, homogeneous.
     pub ctrl: Vec<Vec<DVec4>>,
+    /// Whether any weight differs from 1.
     pub rational: bool,
 }
 
 /// Point and partial derivatives of a surface at (u, v).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SurfaceDerivs {
+    /// S.
     pub p: DVec3,
+    /// dS/du.
     pub su: DVec3,
+    /// dS/dv.
     pub sv: DVec3,
+    /// d2S/du2.
     pub suu: DVec3,
+    /// d2S/dudv.
     pub suv: DVec3,
+    /// d2S/dv2.
     pub svv: DVec3,
 }
 
 impl NurbsSurface {
+    /// A surface from its degrees, knots, control points and (optional) weights, checked.
     pub fn new(
         degree_u: usize,
         degree_v: usize,
@@ -369,10 +388,12 @@ impl NurbsSurface {
         })
     }
 
+    /// The parameter range in u.
     pub fn range_u(&self) -> (f64, f64) {
         (self.knots_u[self.degree_u], self.knots_u[self.ctrl.len()])
     }
 
+    /// The parameter range in v.
     pub fn range_v(&self) -> (f64, f64) {
         (
             self.knots_v[self.degree_v],
@@ -380,6 +401,7 @@ impl NurbsSurface {
         )
     }
 
+    /// Non-empty knot spans in u and v.
     pub fn span_counts(&self) -> (usize, usize) {
         let count = |k: &[f64], p: usize, n: usize| (p..n).filter(|&i| k[i + 1] > k[i]).count();
         (
@@ -388,6 +410,7 @@ impl NurbsSurface {
         )
     }
 
+    /// S and its derivatives to order two at (u, v).
     pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
         if self.degree_u.max(self.degree_v) < NB_SMALL {
             self.derivs_n::<NB_SMALL>(u, v)

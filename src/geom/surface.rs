@@ -18,19 +18,30 @@ use std::sync::OnceLock;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SurfaceKind {
+    /// PLANE.
     Plane,
+    /// CYLINDRICAL_SURFACE.
     Cylinder,
+    /// CONICAL_SURFACE.
     Cone,
+    /// SPHERICAL_SURFACE.
     Sphere,
+    /// TOROIDAL_SURFACE.
     Torus,
+    /// B-spline and NURBS surfaces.
     Bspline,
+    /// SURFACE_OF_REVOLUTION.
     Revolution,
+    /// SURFACE_OF_LINEAR_EXTRUSION.
     Extrusion,
+    /// OFFSET_SURFACE.
     Offset,
+    /// Anything else.
     Other,
 }
 
 impl SurfaceKind {
+    /// Every kind, in report order.
     pub const ALL: [SurfaceKind; 10] = [
         SurfaceKind::Plane,
         SurfaceKind::Cylinder,
@@ -44,6 +55,7 @@ impl SurfaceKind {
         SurfaceKind::Other,
     ];
 
+    /// The kind's name in reports.
     pub fn name(self) -> &'static str {
         match self {
             SurfaceKind::Plane => "plane",
@@ -60,49 +72,69 @@ impl SurfaceKind {
     }
 }
 
+/// Every surface kind the model holds, with its parametrisation (ISO 10303-42's).
 #[derive(Debug)]
 pub enum Surface {
     /// S = o + u x + v y.
     Plane {
+        /// Origin and axes.
         frame: Frame,
     },
     /// S = o + r (cos u x + sin u y) + v z.
     Cylinder {
+        /// Axis placement.
         frame: Frame,
+        /// Radius, mm.
         radius: f64,
     },
     /// S = o + (r + v tan a)(cos u x + sin u y) + v z.
     Cone {
+        /// Axis placement.
         frame: Frame,
+        /// Radius at v = 0, mm.
         radius: f64,
+        /// Half angle at the apex, radians.
         semi_angle: f64,
     },
     /// S = o + r cos v (cos u x + sin u y) + r sin v z, v in [-pi/2, pi/2].
     Sphere {
+        /// Centre and axes.
         frame: Frame,
+        /// Radius, mm.
         radius: f64,
     },
     /// S = o + (R + r cos v)(cos u x + sin u y) + r sin v z.
     Torus {
+        /// Centre and axes.
         frame: Frame,
+        /// Major radius R, mm.
         major: f64,
+        /// Minor radius r, mm.
         minor: f64,
     },
+    /// A B-spline or NURBS surface.
     Nurbs(BSplineFace),
     /// S(u, v) = rotation of C(v) by angle u about the axis through `origin` along `axis`.
     Revolution {
+        /// The profile C(v).
         curve: Box<Curve>,
+        /// A point of the axis.
         origin: DVec3,
+        /// The axis direction.
         axis: DVec3,
     },
     /// S(u, v) = C(u) + v dir.
     Extrusion {
+        /// The profile C(u).
         curve: Box<Curve>,
+        /// The extrusion vector.
         dir: DVec3,
     },
     /// S = B + d N_B.
     Offset {
+        /// The basis surface B.
         basis: Box<Surface>,
+        /// The offset d along its normal, mm.
         distance: f64,
     },
 }
@@ -112,8 +144,11 @@ pub enum Surface {
 /// point inversion without a hint.
 #[derive(Debug)]
 pub struct BSplineFace {
+    /// The surface.
     pub nurbs: NurbsSurface,
+    /// Closed in u (treated as periodic).
     pub closed_u: bool,
+    /// Closed in v.
     pub closed_v: bool,
     /// Diagonal of the control net's bounding box: the length scale of the surface.
     pub size: f64,
@@ -129,6 +164,25 @@ struct SampleGrid {
 }
 
 impl BSplineFace {
+    /// (u, v) brought into the parameter range along its closed directions (a point past
+    /// the seam of a closed B-spline is the same point one period back).
+    fn wrapped(&self, u: f64, v: f64) -> (f64, f64) {
+        let (u0, u1) = self.nurbs.range_u();
+        let (v0, v1) = self.nurbs.range_v();
+        let u = if self.closed_u && (u < u0 || u > u1) {
+            wrap(u, u0, u1 - u0)
+        } else {
+            u
+        };
+        let v = if self.closed_v && (v < v0 || v > v1) {
+            wrap(v, v0, v1 - v0)
+        } else {
+            v
+        };
+        (u, v)
+    }
+
+    /// A face surface for `nurbs`, its closed directions found.
     pub fn new(nurbs: NurbsSurface) -> Self {
         let (u0, u1) = nurbs.range_u();
         let (v0, v1) = nurbs.range_v();
@@ -230,6 +284,7 @@ impl Surface {
         ]
     }
 
+    /// Its kind.
     pub fn kind(&self) -> SurfaceKind {
         match self {
             Surface::Plane { .. } => SurfaceKind::Plane,
@@ -356,18 +411,7 @@ impl Surface {
                 }
             }
             Surface::Nurbs(b) => {
-                let (u0, u1) = b.nurbs.range_u();
-                let (v0, v1) = b.nurbs.range_v();
-                let u = if b.closed_u && (u < u0 || u > u1) {
-                    wrap(u, u0, u1 - u0)
-                } else {
-                    u
-                };
-                let v = if b.closed_v && (v < v0 || v > v1) {
-                    wrap(v, v0, v1 - v0)
-                } else {
-                    v
-                };
+                let (u, v) = b.wrapped(u, v);
                 b.nurbs.derivs(u, v)
             }
             Surface::Revolution {
@@ -402,21 +446,11 @@ impl Surface {
         }
     }
 
+    /// S(u, v).
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
         match self {
             Surface::Nurbs(b) => {
-                let (u0, u1) = b.nurbs.range_u();
-                let (v0, v1) = b.nurbs.range_v();
-                let u = if b.closed_u && (u < u0 || u > u1) {
-                    wrap(u, u0, u1 - u0)
-                } else {
-                    u
-                };
-                let v = if b.closed_v && (v < v0 || v > v1) {
-                    wrap(v, v0, v1 - v0)
-                } else {
-                    v
-                };
+                let (u, v) = b.wrapped(u, v);
                 b.nurbs.point(u, v)
             }
             _ => self.derivs(u, v).p,

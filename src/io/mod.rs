@@ -10,11 +10,14 @@ use std::path::Path;
 /// Input formats, chosen by file extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputFormat {
+    /// STEP (.step, .stp).
     Step,
+    /// A patch file (.json).
     Patch,
 }
 
 impl InputFormat {
+    /// The format a path's extension names.
     pub fn of(path: &Path) -> Option<Self> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
         match ext.as_str() {
@@ -25,8 +28,9 @@ impl InputFormat {
     }
 }
 
-/// Reads one input file into a model and checks it. Check violations become warnings (the
-/// model is still usable face by face); a file that cannot be read at all is an error.
+/// Reads one input file into a model, heals it (`model::heal`) and checks it. Check violations
+/// become warnings (the model is still usable face by face); a file that cannot be read at
+/// all is an error.
 pub fn read_model(path: &Path) -> Result<Model, ImportError> {
     let err = |message: String| ImportError {
         file: path.display().to_string(),
@@ -45,7 +49,7 @@ pub fn read_model(path: &Path) -> Result<Model, ImportError> {
             "the file holds no surface geometry (no solid, shell or face)".into(),
         ));
     }
-    crate::model::loops::settle_overruled_senses(&mut model);
+    crate::model::heal::heal(&mut model);
     for v in model.check() {
         model.warnings.push(crate::model::Diagnostic {
             entity: None,

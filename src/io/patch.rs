@@ -15,6 +15,7 @@ use crate::model::*;
 use glam::{DAffine3, DVec2, DVec3};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -50,7 +51,7 @@ struct PatchSpec {
     inside_vertices: Vec<PointSpec>,
     /// A metric specification for this patch, read by the metric stage.
     #[serde(default)]
-    metric: Option<serde_json::Value>,
+    metric: Option<crate::model::field::FieldSpec>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -242,7 +243,9 @@ fn unit_scale(v: &Option<serde_json::Value>) -> Result<f64, String> {
     }
 }
 
-/// Reads a patch file.
+/// Reads a patch file: the surfaces first (they set the model size, which sets the vertex
+/// tolerance), the shared curves, then per patch its loops, inside curves and inside
+/// vertices, and one open shell, part and body holding every face.
 pub fn read(bytes: &[u8]) -> Result<Model, String> {
     let file: PatchFile =
         serde_json::from_slice(bytes).map_err(|e| format!("not a valid patch file: {e}"))?;
@@ -260,8 +263,56 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
     };
     m.provenance.unit_mm = scale;
     m.provenance.faces_in_file = file.patches.len();
+    let surfaces = read_surfaces(&mut m, &file, scale)?;
+    let size = m.size().max(1.0);
+    m.vertices.clear();
+    let tol = file.tolerance.map(|t| t * scale).unwrap_or(1e-6 * size);
+    m.tolerance = tol;
+    let mut r = PatchReader {
+        m,
+        scale,
+        tol,
+        shared: HashMap::new(),
+        shared_edges: HashMap::new(),
+    };
+    for (name, spec) in &file.curves {
+        let (c, a, b) = make_curve(spec, scale, &format!("curve '{name}'"))?;
+        let id = r.m.add_curve(c);
+        r.shared.insert(name.clone(), (id, a, b));
+    }
+    let mut faces = Vec::new();
+    for (pi, p) in file.patches.iter().enumerate() {
+        let (sid, what) = surfaces[pi].clone();
+        faces.push(r.face(pi, p, sid, &what)?);
+    }
+    let mut m = r.m;
+    m.shells.push(Shell {
+        faces,
+        closed: false,
+        step_id: None,
+    });
+    let name = file.name.unwrap_or_else(|| "patches".into());
+    m.parts.push(Part {
+        name: name.clone(),
+        shells: vec![ShellId(0)],
+        step_id: None,
+    });
+    m.bodies.push(Body {
+        name,
+        instance: None,
+        part: PartId(0),
+        placement: DAffine3::IDENTITY,
+    });
+    Ok(m)
+}
 
-    // Surfaces first: they set the model size, which sets the vertex tolerance.
+/// Every patch's surface, with the name errors give the patch. A B-spline's control points
+/// are added as vertices for the while (they size the model) and cleared by the caller.
+fn read_surfaces(
+    m: &mut Model,
+    file: &PatchFile,
+    scale: f64,
+) -> Result<Vec<(SurfaceId, String)>, String> {
     let mut surfaces = Vec::new();
     for (pi, p) in file.patches.iter().enumerate() {
         let what = format!(
@@ -317,21 +368,42 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         };
         surfaces.push((m.add_surface(s), what));
     }
-    let size = m.size().max(1.0);
-    m.vertices.clear();
-    let tol = file.tolerance.map(|t| t * scale).unwrap_or(1e-6 * size);
-    m.tolerance = tol;
+    Ok(surfaces)
+}
 
-    let vertex_at = |m: &mut Model, p: DVec3| -> VertexId {
-        if let Some(i) = m.vertices.iter().position(|v| v.point.distance(p) <= tol) {
+/// The model as the patches are read into it.
+struct PatchReader {
+    m: Model,
+    /// mm per file unit.
+    scale: f64,
+    /// Loop ends closer than this are one vertex, mm.
+    tol: f64,
+    /// The file's named curves: (curve, t_start, t_end).
+    shared: HashMap<String, (CurveId, f64, f64)>,
+    /// The edge each named curve became (one for all patches that use it).
+    shared_edges: HashMap<String, EdgeId>,
+}
+
+impl PatchReader {
+    /// The vertex at `p`: an existing one within the tolerance, or a new one.
+    fn vertex_at(&mut self, p: DVec3) -> VertexId {
+        let tol = self.tol;
+        if let Some(i) = self
+            .m
+            .vertices
+            .iter()
+            .position(|v| v.point.distance(p) <= tol)
+        {
             return VertexId(i as u32);
         }
-        m.add_vertex(p, None)
-    }; // An edge on curve `cid` from t = a to t = b, its ends joined to the file's vertices.
-    let new_edge = |m: &mut Model, cid: CurveId, a: f64, b: f64| -> EdgeId {
-        let c = m.curves[cid.index()].clone();
-        let (start, end) = (vertex_at(m, c.point(a)), vertex_at(m, c.point(b)));
-        m.add_edge(Edge {
+        self.m.add_vertex(p, None)
+    }
+
+    /// An edge on curve `cid` from t = a to t = b, its ends joined to the file's vertices.
+    fn new_edge(&mut self, cid: CurveId, a: f64, b: f64) -> EdgeId {
+        let c = self.m.curves[cid.index()].clone();
+        let (start, end) = (self.vertex_at(c.point(a)), self.vertex_at(c.point(b)));
+        self.m.add_edge(Edge {
             curve: cid,
             t_start: a,
             t_end: b,
@@ -340,55 +412,88 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             step_id: None,
             pcurves: vec![],
         })
-    };
-
-    let mut shared: HashMap<String, (CurveId, f64, f64)> = HashMap::new();
-    for (name, spec) in &file.curves {
-        let (c, a, b) = make_curve(spec, scale, &format!("curve '{name}'"))?;
-        shared.insert(name.clone(), (m.add_curve(c), a, b));
     }
-    let mut shared_edges: HashMap<String, EdgeId> = HashMap::new();
-    let mut faces = Vec::new();
-    for (pi, p) in file.patches.iter().enumerate() {
-        let (sid, what) = surfaces[pi].clone();
-        let surface = m.surfaces[sid.index()].clone();
-        // One edge per segment (shared curves: one edge for all patches).
-        let mut segment_edge =
-            |m: &mut Model, seg: &SegmentSpec, where_: &str| -> Result<(EdgeId, bool), String> {
-                let given = [seg.uv.is_some(), seg.xyz.is_some(), seg.curve.is_some()]
-                    .iter()
-                    .filter(|x| **x)
-                    .count();
-                if given != 1 {
-                    return Err(format!("{where_}: give exactly one of uv, xyz or curve"));
-                }
-                if let Some(name) = &seg.curve {
-                    let &(cid, a, b) = shared
-                        .get(name)
-                        .ok_or_else(|| format!("{where_}: no curve named '{name}' in curves"))?;
-                    if let Some(e) = shared_edges.get(name) {
-                        return Ok((*e, true));
-                    }
-                    let e = new_edge(m, cid, a, b);
-                    shared_edges.insert(name.clone(), e);
-                    return Ok((e, true));
-                }
-                let (curve, a, b) = if let Some(uv) = &seg.uv {
-                    let (pc, a, b) = make_curve(uv, 1.0, where_)?;
-                    (
-                        Curve::OnSurface {
-                            surface: surface.clone(),
-                            pcurve: Box::new(pc),
-                        },
-                        a,
-                        b,
-                    )
-                } else {
-                    make_curve(seg.xyz.as_ref().unwrap(), scale, where_)?
-                };
-                let cid = m.add_curve(curve);
-                Ok((new_edge(m, cid, a, b), true))
-            };
+
+    /// One edge per segment (shared curves: one edge for all patches).
+    fn segment_edge(
+        &mut self,
+        seg: &SegmentSpec,
+        where_: &str,
+        surface: &Arc<Surface>,
+    ) -> Result<(EdgeId, bool), String> {
+        let given = [seg.uv.is_some(), seg.xyz.is_some(), seg.curve.is_some()]
+            .iter()
+            .filter(|x| **x)
+            .count();
+        if given != 1 {
+            return Err(format!("{where_}: give exactly one of uv, xyz or curve"));
+        }
+        if let Some(name) = &seg.curve {
+            let &(cid, a, b) = self
+                .shared
+                .get(name)
+                .ok_or_else(|| format!("{where_}: no curve named '{name}' in curves"))?;
+            if let Some(e) = self.shared_edges.get(name) {
+                return Ok((*e, true));
+            }
+            let e = self.new_edge(cid, a, b);
+            self.shared_edges.insert(name.clone(), e);
+            return Ok((e, true));
+        }
+        let (curve, a, b) = if let Some(uv) = &seg.uv {
+            let (pc, a, b) = make_curve(uv, 1.0, where_)?;
+            (
+                Curve::OnSurface {
+                    surface: surface.clone(),
+                    pcurve: Box::new(pc),
+                },
+                a,
+                b,
+            )
+        } else {
+            make_curve(seg.xyz.as_ref().unwrap(), self.scale, where_)?
+        };
+        let cid = self.m.add_curve(curve);
+        Ok((self.new_edge(cid, a, b), true))
+    }
+
+    /// Patch `pi` as a face of the model.
+    fn face(
+        &mut self,
+        pi: usize,
+        p: &PatchSpec,
+        sid: SurfaceId,
+        what: &str,
+    ) -> Result<FaceId, String> {
+        let surface = self.m.surfaces[sid.index()].clone();
+        let (loops, error) = self.loops(pi, p, sid, what, &surface)?;
+        let inside_curves = self.inside_curves(p, what, &surface)?;
+        let inside_vertices = self.inside_vertices(p, what, &surface)?;
+        self.m.faces.push(Face {
+            surface: sid,
+            same_sense: !p.reversed,
+            loops,
+            inside_curves,
+            inside_vertices,
+            step_id: None,
+            name: p.name.clone().unwrap_or_else(|| format!("patch {pi}")),
+            color: None,
+            error,
+            metric: p.metric.clone(),
+        });
+        Ok(FaceId(self.m.faces.len() as u32 - 1))
+    }
+
+    /// The patch's loops, outer counter-clockwise in (u, v) and holes clockwise, then all
+    /// turned over when the patch is `reversed`; or the error that fails this face only.
+    fn loops(
+        &mut self,
+        pi: usize,
+        p: &PatchSpec,
+        sid: SurfaceId,
+        what: &str,
+        surface: &Arc<Surface>,
+    ) -> Result<(Vec<Loop>, Option<String>), String> {
         let mut raw = Vec::new();
         // A malformed segment fails the file; loops that do not close or cannot bound a
         // face fail this face only (kept with its error, as a STEP face would be).
@@ -396,22 +501,17 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         for (li, l) in p.trims.iter().enumerate() {
             let mut uses = Vec::new();
             for (si, seg) in l.iter().enumerate() {
-                uses.push(segment_edge(
-                    &mut m,
-                    seg,
-                    &format!("{what} trim {li} segment {si}"),
-                )?);
+                let where_ = format!("{what} trim {li} segment {si}");
+                uses.push(self.segment_edge(seg, &where_, surface)?);
             }
-            if let Err(e) = orient_chain(&m, &mut uses) {
+            if let Err(e) = orient_chain(&self.m, &mut uses) {
                 loop_error.get_or_insert(format!("trim {li}: {e}"));
             }
             raw.push(RawLoop::Edges(uses));
         }
-        // Orient loops: outer counter-clockwise in (u, v), holes clockwise; then `reversed`
-        // flips the whole face.
         let built = match loop_error {
             Some(e) => Err(e),
-            None => build_face_loops(&mut m, sid, true, &raw),
+            None => build_face_loops(&mut self.m, sid, true, &raw),
         };
         // Orientation is normalised below, so warnings about it do not apply.
         let (mut loops, warnings, error) = match built {
@@ -438,19 +538,28 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             }
         }
         for w in warnings {
-            m.warnings.push(Diagnostic {
+            self.m.warnings.push(Diagnostic {
                 entity: Some(pi as u64),
                 entity_type: Some("patch".into()),
                 message: w,
             });
         }
-        // Inside curves: edges sampled into (u, v), not part of any loop.
+        Ok((loops, error))
+    }
+
+    /// Inside curves: edges sampled into (u, v), not part of any loop.
+    fn inside_curves(
+        &mut self,
+        p: &PatchSpec,
+        what: &str,
+        surface: &Arc<Surface>,
+    ) -> Result<Vec<Coedge>, String> {
         let mut inside_curves = Vec::new();
         for (ci, seg) in p.inside_curves.iter().enumerate() {
             let where_ = format!("{what} inside curve {ci}");
-            let (e, fwd) = segment_edge(&mut m, seg, &where_)?;
-            let ed = m.edges[e.index()].clone();
-            let curve = m.curves[ed.curve.index()].clone();
+            let (e, fwd) = self.segment_edge(seg, &where_, surface)?;
+            let ed = self.m.edges[e.index()].clone();
+            let curve = self.m.curves[ed.curve.index()].clone();
             let n = curve.sample_count(ed.t_start, ed.t_end).max(16);
             let mut ts: Vec<f64> = (0..=n)
                 .map(|i| ed.t_start + (ed.t_end - ed.t_start) * i as f64 / n as f64)
@@ -470,7 +579,7 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                 .zip(&ts)
                 .map(|(q, t)| surface.point(q.x, q.y).distance(curve.point(*t)))
                 .fold(0.0, f64::max);
-            if off > 1e3 * tol {
+            if off > 1e3 * self.tol {
                 return Err(format!(
                     "{where_}: the curve is {off:.3e} mm off the patch surface"
                 ));
@@ -484,6 +593,16 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                 t: ts,
             });
         }
+        Ok(inside_curves)
+    }
+
+    /// Inside vertices: points that must be mesh nodes, as (vertex, (u, v)).
+    fn inside_vertices(
+        &mut self,
+        p: &PatchSpec,
+        what: &str,
+        surface: &Arc<Surface>,
+    ) -> Result<Vec<(VertexId, DVec2)>, String> {
         let mut inside_vertices = Vec::new();
         for (vi, v) in p.inside_vertices.iter().enumerate() {
             let where_ = format!("{what} inside vertex {vi}");
@@ -500,7 +619,7 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
                     uv: None,
                     xyz: Some(x),
                 } => {
-                    let p3 = DVec3::from(*x) * scale;
+                    let p3 = DVec3::from(*x) * self.scale;
                     (surface.project(p3, None), p3)
                 }
                 _ => return Err(format!("{where_}: give uv or xyz")),
@@ -508,41 +627,11 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
             if !uv.is_finite() {
                 return Err(format!("{where_}: not finite"));
             }
-            let vid = vertex_at(&mut m, p3);
+            let vid = self.vertex_at(p3);
             inside_vertices.push((vid, uv));
         }
-        m.faces.push(Face {
-            surface: sid,
-            same_sense: !p.reversed,
-            loops,
-            inside_curves,
-            inside_vertices,
-            step_id: None,
-            name: p.name.clone().unwrap_or_else(|| format!("patch {pi}")),
-            color: None,
-            error,
-            metric: p.metric.clone(),
-        });
-        faces.push(FaceId(m.faces.len() as u32 - 1));
+        Ok(inside_vertices)
     }
-    m.shells.push(Shell {
-        faces,
-        closed: false,
-        step_id: None,
-    });
-    let name = file.name.unwrap_or_else(|| "patches".into());
-    m.parts.push(Part {
-        name: name.clone(),
-        shells: vec![ShellId(0)],
-        step_id: None,
-    });
-    m.bodies.push(Body {
-        name,
-        instance: None,
-        part: PartId(0),
-        placement: DAffine3::IDENTITY,
-    });
-    Ok(m)
 }
 
 /// Runs a loop's segments head to tail whatever direction each was given in: segment i runs

@@ -17,6 +17,7 @@ use serde::Serialize;
 /// One face's part of a body mesh.
 #[derive(Debug, Clone)]
 pub struct BodyFace {
+    /// Which face.
     pub face: FaceId,
     /// Range into the body's `triangles`.
     pub triangles: std::ops::Range<usize>,
@@ -48,12 +49,17 @@ impl BodyFace {
 /// The mesh of one placed body.
 #[derive(Debug, Clone)]
 pub struct BodyMesh {
+    /// The STEP product.
     pub name: String,
+    /// The assembly usage it is placed by, if any.
     pub instance: Option<String>,
     /// Positions in model coordinates (mm), the body's placement applied.
     pub positions: Vec<DVec3>,
+    /// Triangles over `positions`, oriented out of the material.
     pub triangles: Vec<[u32; 3]>,
+    /// Each face's part.
     pub faces: Vec<BodyFace>,
+    /// Its edge counts.
     pub edges: EdgeCheck,
     /// Every shell of the body is declared closed (so its mesh must be).
     pub closed: bool,
@@ -85,6 +91,7 @@ pub struct EdgeCheck {
 }
 
 impl EdgeCheck {
+    /// Closed bodies closed, oriented and 2-manifold with no degenerate triangle; open bodies manifold.
     pub fn watertight(&self) -> bool {
         self.boundary_edges == 0 && self.nonmanifold_edges == 0 && self.degenerate_triangles == 0
     }
@@ -134,7 +141,7 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
     let mut next = tess.nodes.points.len() as u32;
     for f in &tess.faces {
         base.push(next);
-        next += (f.uv.len() - f.fixed()) as u32;
+        next += (f.uv().len() - f.fixed()) as u32;
     }
     let total = next as usize;
     let mut local = vec![u32::MAX; total];
@@ -190,7 +197,7 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                 let normals = face_normals(
                     model.surface(face),
                     face.same_sense,
-                    &fm.uv,
+                    fm.uv(),
                     &used,
                     &positions,
                     &triangles[start..],

@@ -25,6 +25,7 @@ pub struct NodeTable {
 }
 
 impl NodeTable {
+    /// Global ids for every vertex and edge node of `model`.
     pub fn new(model: &Model, edges: &[EdgeNodes]) -> NodeTable {
         let mut points: Vec<DVec3> = model.vertices.iter().map(|v| v.point).collect();
         let mut edge_base = Vec::with_capacity(edges.len());
@@ -75,6 +76,7 @@ impl NodeTable {
 /// A face's fixed nodes and constraints, ready for packing and triangulation.
 #[derive(Debug, Clone, Default)]
 pub struct FaceBoundary {
+    /// Its nodes in (u, v): vertices and edge nodes, in loop order.
     pub uv: Vec<DVec2>,
     /// Global node id of each fixed node.
     pub global: Vec<u32>,
@@ -208,13 +210,13 @@ pub fn face_boundary(
             } else {
                 DVec2::new((centre.x - q.x).signum(), 0.0)
             };
-            let per_unit = crate::mesh::faces::metric_length(m.m_uv(q), perp);
+            let per_unit = crate::metric::metric_length(m.m_uv(q), perp);
             let inset = if per_unit > 0.0 {
                 q + perp * (0.75 / per_unit).min((hi - lo).max_element())
             } else {
                 q
             };
-            len += crate::mesh::faces::metric_length(m.m_uv(inset), d / steps as f64);
+            len += crate::metric::metric_length(m.m_uv(inset), d / steps as f64);
         }
         if len.is_finite() {
             (len.round() as usize).clamp(1, 2048)

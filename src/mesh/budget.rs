@@ -1,5 +1,5 @@
-//! Limits on one model's meshing: a deadline (`--timeout`) and a triangle budget
-//! (`--max-triangles`).
+//! Limits on one model's meshing: a deadline and a triangle budget (the `mesh` command's
+//! `--timeout` and `--max-triangles`).
 //!
 //! Contract: [`Budget::exhausted`] is cheap enough for the packing loops; once it has
 //! returned true it keeps doing so, and [`Budget::reason`] says why (the first limit hit).
@@ -15,40 +15,41 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stop {
     /// The deadline passed.
-    Timeout { seconds: f64 },
+    Timeout {
+        /// The wall time allowed.
+        seconds: f64,
+    },
     /// The mesh would have more triangles than allowed: `triangles` is the estimate made
     /// from the metric before meshing (`estimated`) or the count reached while meshing.
     TooManyTriangles {
+        /// The estimate or the count.
         triangles: usize,
+        /// The limit.
         limit: usize,
+        /// Whether `triangles` is the metric's estimate.
         estimated: bool,
     },
 }
 
 impl std::fmt::Display for Stop {
+    /// The limit, in the mesher's terms; the command that set it names its option
+    /// (`batch::stop_message`).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Stop::Timeout { seconds } => {
-                write!(
-                    f,
-                    "timed out after {seconds} s (--timeout); nothing written"
-                )
-            }
+            Stop::Timeout { seconds } => write!(f, "timed out after {seconds} s"),
             Stop::TooManyTriangles {
                 triangles,
                 limit,
                 estimated: true,
             } => write!(
                 f,
-                "the metric asks for about {triangles} triangles, more than the limit of \
-                 {limit} (--max-triangles); nothing written (raise the tolerance or the limit)"
+                "the metric asks for about {triangles} triangles, more than the limit of {limit}"
             ),
             Stop::TooManyTriangles {
                 triangles, limit, ..
             } => write!(
                 f,
-                "the mesh reached {triangles} triangles, more than the limit of {limit} \
-                 (--max-triangles); nothing written (raise the tolerance or the limit)"
+                "the mesh reached {triangles} triangles, more than the limit of {limit}"
             ),
         }
     }
@@ -175,6 +176,6 @@ mod tests {
         assert!(b.exhausted());
         assert!(!b.add_triangles(5));
         assert_eq!(b.reason(), Some(Stop::Timeout { seconds: 0.0 }));
-        assert!(b.reason().unwrap().to_string().contains("--timeout"));
+        assert_eq!(b.reason().unwrap().to_string(), "timed out after 0 s");
     }
 }

@@ -72,7 +72,7 @@ pub fn crease_chain(
                     previous = None;
                 }
                 // One bubble diameter of the metric along the line, stopping at crossings.
-                let unit = super::faces::metric_length(m_uv(q), along);
+                let unit = crate::metric::metric_length(m_uv(q), along);
                 let step = if unit > 0.0 && unit.is_finite() {
                     (1.0 / unit).clamp((b - a) * 1e-6, (b - a) / 4.0)
                 } else {
@@ -103,7 +103,7 @@ pub fn near_crease(lines: &[Vec<f64>; 2], q: DVec2, m_uv: DMat2) -> bool {
         knots.iter().any(|&k| {
             let mut d = DVec2::ZERO;
             d[dir] = k - q[dir];
-            super::faces::metric_length(m_uv, d) < 0.3
+            crate::metric::metric_length(m_uv, d) < 0.3
         })
     })
 }

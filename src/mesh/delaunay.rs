@@ -23,20 +23,27 @@ pub const NONE: u32 = u32::MAX;
 /// edge as a constraint.
 #[derive(Debug, Clone, Default)]
 pub struct TriMesh {
+    /// Nodes in (u, v).
     pub uv: Vec<DVec2>,
+    /// Triangles, counter-clockwise in (u, v).
     pub tri: Vec<[u32; 3]>,
+    /// Per triangle and edge k (opposite corner k), the neighbour across it, or NONE.
     pub nbr: Vec<[u32; 3]>,
+    /// Per triangle, bit k set when edge k is a constraint.
     pub fixed: Vec<u8>,
 }
 
 /// (u, v) into the plane spade triangulates: `to_plane * (uv - origin)`.
 #[derive(Debug, Clone, Copy)]
 pub struct PlaneMap {
+    /// The (u, v) point mapped to the origin.
     pub origin: DVec2,
+    /// The linear map after the shift.
     pub to_plane: DMat2,
 }
 
 impl PlaneMap {
+    /// `uv` in the plane.
     pub fn apply(&self, uv: DVec2) -> DVec2 {
         self.to_plane * (uv - self.origin)
     }
@@ -175,6 +182,7 @@ pub fn triangulate(
 }
 
 impl Cdt {
+    /// The constrained Delaunay triangulation of `uv` with the loop and inner segments as constraints, the triangles outside the loops removed; an error names what makes the boundary unusable.
     pub fn new(
         uv: &[DVec2],
         loop_segments: &[[u32; 2]],
@@ -560,7 +568,7 @@ fn incircle(l: DMat2, a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> f64 {
 }
 
 /// Which tensor maps a quadrilateral's four nodes for the circumcircle test.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum FlipTensor {
     /// M_uv at the barycentre of the four nodes (the paper's Section 6). The default.

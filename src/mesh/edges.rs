@@ -16,14 +16,18 @@ use glam::{DMat3, DVec2, DVec3};
 
 /// One face's use of the edge: its metric, its surface and the coedge (for (u, v) hints).
 pub struct EdgeUse<'a> {
+    /// The face's metric.
     pub metric: &'a FaceMetric,
+    /// The face's surface.
     pub surface: &'a Surface,
+    /// The face's use of the edge.
     pub coedge: &'a Coedge,
 }
 
 /// Packed nodes of one edge.
 #[derive(Debug, Clone)]
 pub struct EdgeNodes {
+    /// Which edge.
     pub edge: EdgeId,
     /// Curve parameters from the edge's start to its end.
     pub t: Vec<f64>,
@@ -31,6 +35,7 @@ pub struct EdgeNodes {
     pub iterations: usize,
     /// Bubbles added and removed by population control.
     pub added: usize,
+    /// Bubbles removed by population control.
     pub removed: usize,
     /// Nodes that are model vertices of other edges (touching loops, `mesh::pins`): their
     /// curve parameters (exactly as in `t`) and vertices.
@@ -71,6 +76,7 @@ pub struct EdgePacking {
 }
 
 impl EdgePacking {
+    /// Defaults, each documented on its field.
     pub const DEFAULT: EdgePacking = EdgePacking {
         max_iterations: 40,
         tolerance: 1e-3,
@@ -164,6 +170,7 @@ pub struct EdgeField {
 }
 
 impl EdgeField {
+    /// The finest metric of the edge's faces, sampled at `ts`, with the chord and angle bounds.
     pub fn new(curve: &Curve, uses: &[EdgeUse], chord: f64, angle: f64, ts: &[f64]) -> EdgeField {
         let mut m = Vec::with_capacity(ts.len());
         let mut curve_r = Vec::with_capacity(ts.len());
@@ -364,9 +371,7 @@ pub fn refine_chords(curve: &Curve, t: &mut Vec<f64>, tolerance: f64) -> usize {
         let (pa, pb) = (curve.point(a), curve.point(b));
         let worst = [0.25, 0.5, 0.75]
             .iter()
-            .map(|f| {
-                crate::mesh::refine::point_segment_distance(curve.point(a + (b - a) * f), pa, pb)
-            })
+            .map(|f| crate::geom::point_segment_distance(curve.point(a + (b - a) * f), pa, pb))
             .fold(0.0, f64::max);
         if worst > tolerance && (b - a).abs() > 1e-12 * span {
             t.insert(k + 1, 0.5 * (a + b));

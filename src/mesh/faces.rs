@@ -23,7 +23,7 @@
 use super::boundary::FaceBoundary;
 use super::bubble::{Rk4Scratch, force_shape, rk4_step};
 use super::delaunay::{Cdt, FlipTensor, PlaneMap};
-use crate::metric::FaceMetric;
+use crate::metric::{FaceMetric, metric_length};
 use glam::{DMat2, DVec2};
 
 /// Options of face packing. Defaults in `DEFAULT`.
@@ -56,6 +56,7 @@ pub struct FacePacking {
 }
 
 impl FacePacking {
+    /// Defaults, each documented on its field.
     pub const DEFAULT: FacePacking = FacePacking {
         max_iterations: 60,
         adjacency_every: 5,
@@ -82,16 +83,14 @@ pub struct PackedFace {
     pub uv: Vec<DVec2>,
     /// Bubbles placed by the initial subdivision.
     pub seeded: usize,
+    /// Relaxation iterations run.
     pub iterations: usize,
+    /// Bubbles added by population control.
     pub added: usize,
+    /// Bubbles removed by population control.
     pub removed: usize,
     /// Largest motion in the last iteration, in bubble diameters.
     pub last_motion: f64,
-}
-
-/// Metric length of a (u, v) step in bubble diameters under M (unit ball = the bubble).
-pub fn metric_length(m: DMat2, d: DVec2) -> f64 {
-    0.5 * d.dot(m * d).max(0.0).sqrt()
 }
 
 /// Bubbles per unit of metric area (diameter units) in a hexagonal close packing.

@@ -16,3 +16,8 @@ pub mod pins;
 pub mod quality;
 pub mod refine;
 pub mod tessellate;
+
+pub use assemble::{BodyMesh, assemble};
+pub use tessellate::{
+    FaceMesh, FaceStatus, MeshOptions, StageSeconds, Tessellation, tessellate, tessellate_within,
+};

@@ -20,7 +20,9 @@ pub struct Quality {
     pub eps_g: f64,
     /// Smallest triangle angle after the metric transform, degrees.
     pub min_angle_metric_deg: f64,
+    /// Interior (mobile) nodes measured.
     pub interior_nodes: usize,
+    /// Triangles measured.
     pub triangles: usize,
     /// Interior nodes by degree: index d counts degree d (the last bin: d >= 12).
     pub degree_histogram: Vec<usize>,

@@ -6,27 +6,15 @@
 //! face is triangulated again. (Centroid and midpoints alone bound a quadratic surface's
 //! deviation; on strongly cubic patches it peaks off them, see [`SAMPLE_MARGIN`].)
 //!
-//! Contract: [`refine`] adds nodes only strictly inside the face (never on a boundary
+//! Contract: `refine` adds nodes only strictly inside the face (never on a boundary
 //! segment, so neighbouring faces keep sharing their edge nodes) and stops when no sample is
 //! out of tolerance or after `max_rounds`. [`chord_error`] measures the largest distance from
 //! the mesh to the exact surface on samples of every triangle, by projecting each mesh point
 //! onto the surface (not only at the vertices).
 
 use super::delaunay::TriMesh;
-use crate::geom::Surface;
+use crate::geom::{Surface, point_segment_distance};
 use glam::{DVec2, DVec3};
-
-/// Distance from p to the segment a-b.
-pub fn point_segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let d = b - a;
-    let len2 = d.length_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(d) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + d * t)
-}
 
 /// Distance from p to the triangle a, b, c.
 pub fn point_triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {

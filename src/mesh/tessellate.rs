@@ -27,8 +27,11 @@ use serde::Serialize;
 /// Options of the whole mesher. Defaults in `DEFAULT`.
 #[derive(Debug, Clone)]
 pub struct MeshOptions {
+    /// The metric stage's options.
     pub metric: MetricOptions,
+    /// The edge packing's options.
     pub edges: EdgePacking,
+    /// The face packing's options.
     pub faces: FacePacking,
     /// Rounds of chord-error refinement per face. Default: 12.
     pub refine_rounds: usize,
@@ -39,6 +42,7 @@ pub struct MeshOptions {
 }
 
 impl MeshOptions {
+    /// Defaults, each documented on its field.
     pub const DEFAULT: MeshOptions = MeshOptions {
         metric: MetricOptions::DEFAULT,
         edges: EdgePacking::DEFAULT,
@@ -65,9 +69,11 @@ impl Default for MeshOptions {
     }
 }
 
+/// How a face's meshing ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "status", content = "reason", rename_all = "lowercase")]
 pub enum FaceStatus {
+    /// Packed, triangulated and within the tolerance.
     Ok,
     /// Meshed from its boundary nodes only (the reason says why packing was not used), or
     /// meshed but off the chord tolerance (the reason gives the error).
@@ -79,13 +85,19 @@ pub enum FaceStatus {
 /// Statistics of one face's meshing.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct FaceStats {
+    /// Bubbles the lattice seeded.
     pub seeded: usize,
+    /// Relaxation iterations run (over all packings).
     pub iterations: usize,
+    /// Bubbles added by population control.
     pub added: usize,
+    /// Bubbles removed by population control and the boundary filter.
     pub removed: usize,
+    /// Anisotropic flips (eq. 19).
     pub flips: usize,
     /// Nodes inserted by chord-error control, and the rounds it took.
     pub refined_nodes: usize,
+    /// Refinement rounds run.
     pub refine_rounds: usize,
     /// Largest sampled distance from the face's triangles to its surface (mm).
     pub max_chord_error: f64,
@@ -99,15 +111,21 @@ pub struct FaceStats {
 /// ids) and its triangles, oriented so their normals follow the face's.
 #[derive(Debug, Clone)]
 pub struct FaceMesh {
+    /// Which face.
     pub face: FaceId,
+    /// Whether it met the contract, and why not.
     pub status: FaceStatus,
-    pub uv: Vec<DVec2>,
+    /// Global node ids of its fixed (boundary) nodes, in the order of its first nodes.
     pub global: Vec<u32>,
+    /// Its nodes in 3D, mm (boundary nodes from the node table, the rest on the surface).
     pub points: Vec<DVec3>,
+    /// Triangles over its nodes, oriented with the face.
     pub triangles: Vec<[u32; 3]>,
     /// The face's (u, v) triangulation before orientation (for quality and pictures).
     pub uv_mesh: TriMesh,
+    /// Packing and refinement figures.
     pub stats: FaceStats,
+    /// Quality in the metric.
     pub quality: Quality,
 }
 
@@ -117,7 +135,6 @@ impl FaceMesh {
         FaceMesh {
             face,
             status,
-            uv: vec![],
             global: vec![],
             points: vec![],
             triangles: vec![],
@@ -127,22 +144,44 @@ impl FaceMesh {
         }
     }
 
+    /// How many of its nodes are fixed boundary nodes (they come first).
     pub fn fixed(&self) -> usize {
         self.global.len()
+    }
+
+    /// Its nodes in (u, v): the triangulation's.
+    pub fn uv(&self) -> &[DVec2] {
+        &self.uv_mesh.uv
     }
 }
 
 /// Everything the mesher made of a model.
 pub struct Tessellation {
+    /// Global ids of vertices and edge nodes.
     pub nodes: NodeTable,
+    /// Each edge's nodes.
     pub edges: Vec<EdgeNodes>,
+    /// Each face's mesh, in face order.
     pub faces: Vec<FaceMesh>,
     /// Per face: the metric (None where it could not be built; the face then failed).
     pub metrics: Vec<Option<FaceMetric>>,
     /// Per face: the chord tolerance it was meshed to, mm.
     pub tolerances: Vec<f64>,
-    /// Seconds spent: metric, edges, faces.
-    pub seconds: [f64; 3],
+    /// Seconds spent per stage.
+    pub seconds: StageSeconds,
+}
+
+/// Wall time of each stage of [`tessellate_within`], seconds.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct StageSeconds {
+    /// [`metric_stage`].
+    pub metric: f64,
+    /// [`edge_stage`].
+    pub edges: f64,
+    /// [`conforming_stage`].
+    pub conforming: f64,
+    /// The face stage: packing, triangulation and refinement of every face.
+    pub faces: f64,
 }
 
 /// Bubble sizes relative to what the chord rule allows. A relaxed packing is not a perfect
@@ -191,13 +230,15 @@ fn triangulate_flipped(
 }
 
 /// Meshes one face (module contract); `input` is its metric with its fixed nodes and their
-/// plane map, from [`conform_edges`] (None where the face has no boundary or metric).
-/// Without `pack`, the face is meshed from its boundary nodes only (the fallback).
+/// plane map, from [`conforming_stage`] (or why it has none). Without `pack`, the face is
+/// meshed from its boundary nodes only (the fallback). The stages: the domain (the
+/// triangulation of the boundary, or the lenient one of an invalid boundary), the packing
+/// attempts ([`FaceJob::pack`]) and the chord-error refinement ([`FaceJob::refine`]).
 fn mesh_face(
     model: &Model,
     nodes: &NodeTable,
     face: FaceId,
-    input: Option<(&FaceMetric, &(FaceBoundary, PlaneMap))>,
+    input: Result<(&FaceMetric, &(FaceBoundary, PlaneMap)), &str>,
     opts: &MeshOptions,
     pack: bool,
     budget: &Budget,
@@ -207,11 +248,9 @@ fn mesh_face(
         injected_panic(face);
     }
     let f = &model.faces[face.index()];
-    if let Some(e) = &f.error {
-        return FaceMesh::empty(face, FaceStatus::Failed(format!("no boundary: {e}")));
-    }
-    let Some((metric, (b, map))) = input else {
-        return FaceMesh::empty(face, FaceStatus::Failed("no metric".into()));
+    let (metric, (b, map)) = match input {
+        Ok(x) => x,
+        Err(why) => return FaceMesh::empty(face, FaceStatus::Failed(why.to_string())),
     };
     let surface = model.surface(f);
     let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, map) {
@@ -245,48 +284,135 @@ fn mesh_face(
             );
         }
     };
-    let segments: std::collections::HashSet<(u32, u32)> = b
-        .loop_segments
-        .iter()
-        .chain(&b.inner_segments)
-        .map(|&[i, j]| (i.min(j), i.max(j)))
-        .collect();
-    let creases = surface.crease_lines();
-    let mut out = FaceMesh::empty(face, FaceStatus::Ok);
-    // The position of node i: boundary nodes from the node table, the others on the surface.
-    let point = |i: usize, q: DVec2| -> DVec3 {
-        if i < b.global.len() {
-            nodes.points[b.global[i] as usize]
-        } else {
-            surface.point(q.x, q.y)
-        }
+    let job = FaceJob {
+        nodes,
+        b,
+        map,
+        surface,
+        opts,
+        budget,
+        segments: b
+            .loop_segments
+            .iter()
+            .chain(&b.inner_segments)
+            .map(|&[i, j]| (i.min(j), i.max(j)))
+            .collect(),
+        creases: surface.crease_lines(),
+        domain,
     };
-    // Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
-    // chord tolerance at more than a few samples, the metric was too coarse there: it is
-    // shrunk around those samples and the face packed again (at most MAX_REPACKS times), so
-    // the nodes the tolerance needs are bubbles of the packing, not unrelaxed insertions.
-    let mut local = metric.clone();
-    let mut attempt = 0;
-    // What the last packing's refinement rounds found within tolerance (see refine::Clean).
-    let mut clean: super::refine::Clean;
-    // The boundary with the creases' constraints added (rebuilt on every attempt).
-    let mut bc: FaceBoundary;
-    let (mut uv, mut mesh, flips, mut points, missed) = loop {
-        let packed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    let mut out = FaceMesh::empty(face, FaceStatus::Ok);
+    let Some(mut packing) = job.pack(metric, pack, &mut out) else {
+        return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
+    };
+    job.refine(&mut packing, &mut out);
+    finish_face(
+        out,
+        packing.mesh,
+        packing.uv,
+        packing.points,
+        b,
+        &packing.metric,
+        (f.same_sense, surface),
+        opts,
+    )
+}
+
+/// What one face's packing and refinement work within.
+struct FaceJob<'a> {
+    nodes: &'a NodeTable,
+    b: &'a FaceBoundary,
+    map: &'a PlaneMap,
+    surface: &'a crate::geom::Surface,
+    opts: &'a MeshOptions,
+    budget: &'a Budget,
+    /// The boundary's segments, (low, high) node pairs.
+    segments: std::collections::HashSet<(u32, u32)>,
+    /// The surface's C0 knot lines in u and v.
+    creases: [Vec<f64>; 2],
+    /// The constrained triangulation of the boundary nodes: the region to fill.
+    domain: Cdt,
+}
+
+/// A packed face, triangulated and measured against the chord tolerance.
+struct Packing {
+    /// Its nodes: the boundary's, the packed bubbles, the crease chains.
+    uv: Vec<DVec2>,
+    points: Vec<DVec3>,
+    mesh: TriMesh,
+    flips: usize,
+    /// The samples off the tolerance, with their excess.
+    missed: Vec<(DVec2, f64)>,
+    /// What refinement rounds found within tolerance (see refine::Clean).
+    clean: super::refine::Clean,
+    /// The boundary with the creases' constraints added.
+    bc: FaceBoundary,
+    /// The metric it was packed in (shrunk where an earlier packing missed).
+    metric: FaceMetric,
+    /// No packed bubble was kept.
+    no_bubbles: bool,
+}
+
+impl FaceJob<'_> {
+    /// The position of node i: boundary nodes from the node table, the others on the surface.
+    fn point(&self, i: usize, q: DVec2) -> DVec3 {
+        if i < self.b.global.len() {
+            self.nodes.points[self.b.global[i] as usize]
+        } else {
+            self.surface.point(q.x, q.y)
+        }
+    }
+
+    /// Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
+    /// chord tolerance at more than a few samples, the metric was too coarse there: it is
+    /// shrunk around those samples and the face packed again (at most MAX_REPACKS times), so
+    /// the nodes the tolerance needs are bubbles of the packing, not unrelaxed insertions.
+    /// None when the budget ran out.
+    fn pack(&self, metric: &FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
+        let mut local = metric.clone();
+        let mut attempt = 0;
+        loop {
+            let packing = self.attempt(local, pack, out)?;
+            let last = attempt == MAX_REPACKS
+                || out.status != FaceStatus::Ok
+                || packing.no_bubbles
+                || self.budget.exhausted();
+            if last || packing.missed.len() * 100 <= packing.uv.len() + 200 {
+                out.stats.flips = packing.flips;
+                return Some(packing);
+            }
+            // Chord error grows as the size squared: shrink each miss's neighbourhood by the
+            // square root of its excess, a little more so the repacked face does not just miss
+            // again (a fixed 0.8 shrank a sphere's whole packing to 0.8 of its size when its
+            // misses were only a few percent over: 1.56 times the triangles needed).
+            let shrink: Vec<(DVec2, f64)> = packing
+                .missed
+                .iter()
+                .map(|&(q, excess)| (q, (REPACK_AIM / excess.sqrt()).clamp(0.5, REPACK_AIM)))
+                .collect();
+            local = packing.metric;
+            local.shrink_near(&shrink);
+            attempt += 1;
+            out.stats.repacks += 1;
+        }
+    }
+
+    /// One packing in `local`, its bubbles filtered, the crease chains added, triangulated,
+    /// flipped and measured. None when the budget ran out.
+    fn attempt(&self, local: FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
+        let (b, opts, surface, domain) = (self.b, self.opts, self.surface, &self.domain);
+        let budget = self.budget;
+        let packed = crate::error::catch_panic(|| {
             if pack {
-                pack_face(b, &domain, &local, map, &opts.faces, &|| budget.exhausted())
+                pack_face(b, domain, &local, self.map, &opts.faces, &|| {
+                    budget.exhausted()
+                })
             } else {
                 Ok(PackedFace::default())
             }
-        }))
-        .unwrap_or_else(|p| {
-            Err(format!(
-                "internal error in packing: {}",
-                crate::info::panic_message(&p)
-            ))
-        });
+        })
+        .unwrap_or_else(|panic| Err(format!("internal error in packing: {panic}")));
         if budget.exhausted() {
-            return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
+            return None;
         }
         let packed = match packed {
             Ok(p) => p,
@@ -305,7 +431,7 @@ fn mesh_face(
         // boundary segment (within a tenth of its length): the sliver it makes with the
         // segment stands across the surface, and refinement would only split it closer.
         let too_close = 0.1 * opts.metric.tolerance;
-        let fixed_point = |i: u32| nodes.points[b.global[i as usize] as usize];
+        let fixed_point = |i: u32| self.nodes.points[b.global[i as usize] as usize];
         let clear = |q: DVec2| {
             let p = surface.point(q.x, q.y);
             domain.triangle_at(q).is_none_or(|t| {
@@ -313,8 +439,8 @@ fn mesh_face(
                 let near_segment = (0..3).any(|k| {
                     let (i, j) = (t[k], t[(k + 1) % 3]);
                     let (pi, pj) = (fixed_point(i), fixed_point(j));
-                    segments.contains(&(i.min(j), i.max(j)))
-                        && super::refine::point_segment_distance(p, pi, pj)
+                    self.segments.contains(&(i.min(j), i.max(j)))
+                        && crate::geom::point_segment_distance(p, pi, pj)
                             < too_close.max(0.1 * pi.distance(pj))
                 });
                 !near_corner && !near_segment
@@ -324,7 +450,7 @@ fn mesh_face(
         // them give way.
         let (lo, hi) = crate::geom::uv_bounds(&b.uv).unwrap_or_default();
         let (crease_uv, crease_segments) = super::creases::crease_chain(
-            &creases,
+            &self.creases,
             lo,
             hi,
             |q| local.m_uv(q),
@@ -339,13 +465,13 @@ fn mesh_face(
             .filter(|&q| {
                 clear(q)
                     && (crease_uv.is_empty()
-                        || !super::creases::near_crease(&creases, q, local.m_uv(q)))
+                        || !super::creases::near_crease(&self.creases, q, local.m_uv(q)))
             })
             .collect();
         out.stats.removed += packed.uv.len() - mobile.len();
         // The chain's indices were counted from all packed bubbles: renumber past the kept.
         let shift = (packed.uv.len() - mobile.len()) as u32;
-        bc = b.clone();
+        let mut bc = b.clone();
         bc.inner_segments
             .extend(crease_segments.iter().map(|s| [s[0] - shift, s[1] - shift]));
         let mut uv: Vec<DVec2> =
@@ -354,16 +480,16 @@ fn mesh_face(
                 .chain(&crease_uv)
                 .copied()
                 .collect();
-        let triangulated = triangulate_flipped(&uv, &bc, map, &local, opts.faces.flip_tensor)
-            .or_else(|e| {
-                if crease_uv.is_empty() {
-                    return Err(e);
-                }
-                // A chain that meets the boundary badly costs the face its chain, not its packing.
-                uv.truncate(b.uv.len() + mobile.len());
-                bc = b.clone();
-                triangulate_flipped(&uv, &bc, map, &local, opts.faces.flip_tensor)
-            });
+        let tensor = opts.faces.flip_tensor;
+        let triangulated = triangulate_flipped(&uv, &bc, self.map, &local, tensor).or_else(|e| {
+            if crease_uv.is_empty() {
+                return Err(e);
+            }
+            // A chain that meets the boundary badly costs the face its chain, not its packing.
+            uv.truncate(b.uv.len() + mobile.len());
+            bc = b.clone();
+            triangulate_flipped(&uv, &bc, self.map, &local, tensor)
+        });
         let (mesh, flips) = match triangulated {
             Ok(m) => m,
             Err(e) => {
@@ -371,12 +497,16 @@ fn mesh_face(
                 uv.truncate(b.uv.len());
                 bc = b.clone();
                 let mut m = domain.mesh.clone();
-                let fl = anisotropic_flips(&mut m, |q| local.m_uv(q), opts.faces.flip_tensor);
+                let fl = anisotropic_flips(&mut m, |q| local.m_uv(q), tensor);
                 (m, fl)
             }
         };
-        let points: Vec<DVec3> = uv.iter().enumerate().map(|(i, q)| point(i, *q)).collect();
-        clean = super::refine::Clean::default();
+        let points: Vec<DVec3> = uv
+            .iter()
+            .enumerate()
+            .map(|(i, q)| self.point(i, *q))
+            .collect();
+        let mut clean = super::refine::Clean::default();
         let missed = out_of_tolerance(
             &mesh,
             &points,
@@ -385,74 +515,61 @@ fn mesh_face(
             opts.metric.angle,
             &mut clean,
         );
-        let last = attempt == MAX_REPACKS
-            || out.status != FaceStatus::Ok
-            || mobile.is_empty()
-            || budget.exhausted();
-        if last || missed.len() * 100 <= uv.len() + 200 {
-            break (uv, mesh, flips, points, missed);
-        }
-        // Chord error grows as the size squared: shrink each miss's neighbourhood by the
-        // square root of its excess, a little more so the repacked face does not just miss
-        // again (a fixed 0.8 shrank a sphere's whole packing to 0.8 of its size when its
-        // misses were only a few percent over: 1.56 times the triangles needed).
-        let shrink: Vec<(DVec2, f64)> = missed
-            .iter()
-            .map(|&(q, excess)| (q, (REPACK_AIM / excess.sqrt()).clamp(0.5, REPACK_AIM)))
-            .collect();
-        local.shrink_near(&shrink);
-        attempt += 1;
-        out.stats.repacks += 1;
-    };
-    let metric = &local;
-    out.stats.flips = flips;
-    // Chord error control, starting from the samples the packing loop already measured.
-    let mut measured = Some(missed);
-    for _ in 0..opts.refine_rounds {
-        if budget.exhausted() {
-            break;
-        }
-        let extra = measured.take().unwrap_or_else(|| {
-            out_of_tolerance(
-                &mesh,
-                &points,
-                surface,
-                opts.metric.tolerance,
-                opts.metric.angle,
-                &mut clean,
-            )
-        });
-        if extra.is_empty() {
-            break;
-        }
-        let before = uv.len();
-        uv.extend(extra.iter().map(|m| m.0));
-        match triangulate_flipped(&uv, &bc, map, metric, opts.faces.flip_tensor) {
-            Ok((m, fl)) => {
-                mesh = m;
-                out.stats.flips += fl;
-            }
-            Err(_) => {
-                uv.truncate(before);
+        Some(Packing {
+            uv,
+            points,
+            mesh,
+            flips,
+            missed,
+            clean,
+            bc,
+            metric: local,
+            no_bubbles: mobile.is_empty(),
+        })
+    }
+
+    /// Chord error control, starting from the samples the packing already measured: nodes
+    /// inserted at the worst samples and the face re-triangulated, up to `refine_rounds`.
+    fn refine(&self, p: &mut Packing, out: &mut FaceMesh) {
+        let opts = self.opts;
+        let mut measured = Some(std::mem::take(&mut p.missed));
+        for _ in 0..opts.refine_rounds {
+            if self.budget.exhausted() {
                 break;
             }
+            let extra = measured.take().unwrap_or_else(|| {
+                out_of_tolerance(
+                    &p.mesh,
+                    &p.points,
+                    self.surface,
+                    opts.metric.tolerance,
+                    opts.metric.angle,
+                    &mut p.clean,
+                )
+            });
+            if extra.is_empty() {
+                break;
+            }
+            let before = p.uv.len();
+            p.uv.extend(extra.iter().map(|m| m.0));
+            match triangulate_flipped(&p.uv, &p.bc, self.map, &p.metric, opts.faces.flip_tensor) {
+                Ok((m, fl)) => {
+                    p.mesh = m;
+                    out.stats.flips += fl;
+                }
+                Err(_) => {
+                    p.uv.truncate(before);
+                    break;
+                }
+            }
+            for i in before..p.uv.len() {
+                let q = p.uv[i];
+                p.points.push(self.point(i, q));
+            }
+            out.stats.refined_nodes += p.uv.len() - before;
+            out.stats.refine_rounds += 1;
         }
-        for i in before..uv.len() {
-            points.push(point(i, uv[i]));
-        }
-        out.stats.refined_nodes += uv.len() - before;
-        out.stats.refine_rounds += 1;
     }
-    finish_face(
-        out,
-        mesh,
-        uv,
-        points,
-        b,
-        metric,
-        (f.same_sense, surface),
-        opts,
-    )
 }
 
 /// The end of every face's meshing: the chord error measured (a face off the tolerance is
@@ -490,7 +607,9 @@ fn finish_face(
         out.triangles
             .push(if same_sense { [p, q, r] } else { [p, r, q] });
     }
-    out.uv = uv;
+    // The triangulation was made of these very nodes: the face keeps one copy.
+    debug_assert_eq!(uv, mesh.uv);
+    drop(uv);
     out.global = b.global.clone();
     out.points = points;
     out.uv_mesh = mesh;
@@ -510,20 +629,30 @@ fn injected_panic(face: FaceId) {
 /// A face's fixed nodes and plane map (None for a face with no boundary or no metric).
 type Boundary = Option<(FaceBoundary, PlaneMap)>;
 
-/// Where an edge's chords (straight in a face's (u, v)) cross another boundary segment of
-/// the face, splits the crossing intervals of the edges at their parameter midpoints, for
-/// every face that uses them, until no face has a crossing (at most 8 rounds). Returns the
-/// edges, their node table and every face's boundary over it, for the face stage to use.
-fn conform_edges(
+/// What the conforming stage hands to the face stage.
+pub struct Conformed {
+    /// The edges' nodes, split where they had to be.
+    pub edges: Vec<EdgeNodes>,
+    /// Global node ids over them.
+    pub nodes: NodeTable,
+    /// Per face: its fixed nodes and plane map (None where it has no boundary or metric).
+    pub boundaries: Vec<Boundary>,
+}
+
+/// Stage 3: where an edge's chords (straight in a face's (u, v)) cross another boundary
+/// segment of the face, splits the crossing intervals of the edges at their parameter
+/// midpoints, for every face that uses them, until no face has a crossing (at most 8
+/// rounds). Returns the edges, their node table and every face's boundary over it.
+pub fn conforming_stage(
     model: &Model,
-    metrics: &[Option<FaceMetric>],
+    metrics: &[Result<FaceMetric, String>],
     mut edges: Vec<EdgeNodes>,
-) -> (Vec<EdgeNodes>, NodeTable, Vec<Boundary>) {
+) -> Conformed {
     let boundaries = |nodes: &NodeTable| -> Vec<Boundary> {
         (0..model.faces.len())
             .into_par_iter()
             .map(|f| {
-                let metric = metrics[f].as_ref()?;
+                let metric = metrics[f].as_ref().ok()?;
                 if model.faces[f].error.is_some() {
                     return None;
                 }
@@ -564,7 +693,11 @@ fn conform_edges(
             })
             .collect();
         if splits.is_empty() {
-            return (edges, nodes, faces);
+            return Conformed {
+                edges,
+                nodes,
+                boundaries: faces,
+            };
         }
         splits.sort_unstable();
         splits.dedup();
@@ -579,8 +712,12 @@ fn conform_edges(
         }
     }
     let nodes = NodeTable::new(model, &edges);
-    let faces = boundaries(&nodes);
-    (edges, nodes, faces)
+    let boundaries = boundaries(&nodes);
+    Conformed {
+        edges,
+        nodes,
+        boundaries,
+    }
 }
 
 /// Meshes a model (module contract). `user` is a user metric field, if any.
@@ -592,6 +729,9 @@ pub fn tessellate(model: &Model, opts: &MeshOptions, user: Option<&UserField>) -
 /// [`tessellate`] within `budget`, calling `face_done` as each face is meshed (from the
 /// worker threads). With a triangle limit, the metric's estimate of the mesh is checked
 /// before any packing; an `Err` says which limit was hit (nothing of the mesh is kept).
+///
+/// The stages, in dimension order: [`metric_stage`], [`edge_stage`], [`conforming_stage`],
+/// `face_stage` (assembly into bodies is `mesh::assemble`, after this).
 pub fn tessellate_within(
     model: &Model,
     opts: &MeshOptions,
@@ -599,75 +739,146 @@ pub fn tessellate_within(
     budget: &Budget,
     face_done: &(dyn Fn() + Sync),
 ) -> Result<Tessellation, Stop> {
+    let mut seconds = StageSeconds::default();
+    let settings = FaceSettings::of(model, opts);
+    let metrics = timed(&mut seconds.metric, || metric_stage(model, &settings, user));
+    if let Some(limit) = budget.max_triangles() {
+        check_estimate(model, &metrics, limit)?;
+    }
+    let edges = timed(&mut seconds.edges, || {
+        edge_stage(model, &settings, &metrics, opts, budget)
+    });
+    if let Some(why) = budget.reason() {
+        return Err(why);
+    }
+    let conformed = timed(&mut seconds.conforming, || {
+        conforming_stage(model, &metrics, edges)
+    });
+    let faces = timed(&mut seconds.faces, || {
+        face_stage(model, &conformed, &metrics, &settings, budget, face_done)
+    });
+    if let Some(why) = budget.reason() {
+        return Err(why);
+    }
+    Ok(Tessellation {
+        nodes: conformed.nodes,
+        edges: conformed.edges,
+        faces,
+        metrics: metrics.into_iter().map(Result::ok).collect(),
+        tolerances: settings.opts.iter().map(|o| o.metric.tolerance).collect(),
+        seconds,
+    })
+}
+
+/// Runs `stage`, adding its wall time to `seconds`.
+fn timed<T>(seconds: &mut f64, stage: impl FnOnce() -> T) -> T {
     let t0 = std::time::Instant::now();
-    // The size each face's defaults derive from (its part's, with a relative tolerance), and
-    // its options: the same for all, or with the tolerance scaled to that size.
-    let sizes = match opts.relative {
-        None => vec![model.extent(); model.faces.len()],
-        Some(_) => model.face_extents(),
-    };
-    let face_opts: Vec<MeshOptions> = sizes
-        .iter()
-        .map(|&size| {
-            let mut o = opts.clone();
-            if let Some(frac) = opts.relative {
-                o.metric.tolerance = frac * size;
-            }
-            o
-        })
-        .collect();
-    let metrics: Vec<Option<FaceMetric>> = (0..model.faces.len())
+    let out = stage();
+    *seconds += t0.elapsed().as_secs_f64();
+    out
+}
+
+/// Per face: the size its defaults derive from (the model's, or its part's with a relative
+/// tolerance) and its options (the same for all, or with the tolerance scaled to that size).
+pub struct FaceSettings {
+    /// Per face, mm.
+    pub sizes: Vec<f64>,
+    /// Per face.
+    pub opts: Vec<MeshOptions>,
+}
+
+impl FaceSettings {
+    /// The settings of every face of `model` under `opts`.
+    pub fn of(model: &Model, opts: &MeshOptions) -> FaceSettings {
+        let sizes = match opts.relative {
+            None => vec![model.extent(); model.faces.len()],
+            Some(_) => model.face_extents(),
+        };
+        let opts = sizes
+            .iter()
+            .map(|&size| {
+                let mut o = opts.clone();
+                if let Some(frac) = opts.relative {
+                    o.metric.tolerance = frac * size;
+                }
+                o
+            })
+            .collect();
+        FaceSettings { sizes, opts }
+    }
+}
+
+/// Stage 1: each face's metric (in parallel), or why it has none (a face whose boundary
+/// failed, a user field that does not compile or evaluate).
+pub fn metric_stage(
+    model: &Model,
+    settings: &FaceSettings,
+    user: Option<&UserField>,
+) -> Vec<Result<FaceMetric, String>> {
+    (0..model.faces.len())
         .into_par_iter()
         .map(|f| {
             let face = &model.faces[f];
-            if face.error.is_some() {
-                return None;
+            if let Some(e) = &face.error {
+                return Err(format!("no boundary: {e}"));
             }
             // Sized for the tolerance refinement holds the samples to, and bubbles a little
             // smaller than the ideal (SIZE_AIM), so the packing meets it as packed and
             // refinement only mends.
+            let face_opts = &settings.opts[f].metric;
             let o = &MetricOptions {
-                tolerance: super::refine::SAMPLE_MARGIN
-                    * SIZE_AIM
-                    * SIZE_AIM
-                    * face_opts[f].metric.tolerance,
-                ..face_opts[f].metric
+                tolerance: super::refine::SAMPLE_MARGIN * SIZE_AIM * SIZE_AIM * face_opts.tolerance,
+                ..*face_opts
             };
-            let bounds = face_opts[f].metric.bounds(sizes[f]);
-            let face_user = face.metric.as_ref().and_then(|v| UserField::parse(v).ok());
-            FaceMetric::new(
-                model,
-                FaceId(f as u32),
-                o,
-                bounds,
-                face_user.as_ref().or(user),
-            )
-            .ok()
+            let bounds = face_opts.bounds(settings.sizes[f]);
+            let face_user = face.metric.as_ref().map(UserField::compile).transpose();
+            face_user
+                .and_then(|own| {
+                    FaceMetric::new(model, FaceId(f as u32), o, bounds, own.as_ref().or(user))
+                })
+                .map_err(|e| format!("no metric: {e}"))
         })
-        .collect();
-    if let Some(limit) = budget.max_triangles() {
-        // Two triangles per node; the estimate ignores refinement, so it is a lower bound
-        // in spirit: a model it rejects would certainly exceed the limit.
-        let estimate: f64 = (0..model.faces.len())
-            .into_par_iter()
-            .filter_map(|f| {
-                let m = metrics[f].as_ref()?;
-                Some(2.0 * m.bubbles_estimate(model, FaceId(f as u32)))
-            })
-            .sum();
-        if estimate > limit as f64 {
-            return Err(Stop::TooManyTriangles {
-                triangles: estimate.min(usize::MAX as f64) as usize,
-                limit,
-                estimated: true,
-            });
-        }
+        .collect()
+}
+
+/// Fails when the metric's estimate of the mesh is over `limit` triangles: two triangles per
+/// node; the estimate ignores refinement, so a model it rejects would certainly exceed it.
+fn check_estimate(
+    model: &Model,
+    metrics: &[Result<FaceMetric, String>],
+    limit: usize,
+) -> Result<(), Stop> {
+    let estimate: f64 = (0..model.faces.len())
+        .into_par_iter()
+        .filter_map(|f| {
+            let m = metrics[f].as_ref().ok()?;
+            Some(2.0 * m.bubbles_estimate(model, FaceId(f as u32)))
+        })
+        .sum();
+    if estimate > limit as f64 {
+        return Err(Stop::TooManyTriangles {
+            triangles: estimate.min(usize::MAX as f64) as usize,
+            limit,
+            estimated: true,
+        });
     }
-    let t1 = std::time::Instant::now();
+    Ok(())
+}
+
+/// Stage 2: every model edge packed once (in parallel) in the finest metric of its faces,
+/// to the finest tolerance of its faces.
+pub fn edge_stage(
+    model: &Model,
+    settings: &FaceSettings,
+    metrics: &[Result<FaceMetric, String>],
+    opts: &MeshOptions,
+    budget: &Budget,
+) -> Vec<EdgeNodes> {
     let uses = edge_uses(model);
     // Vertices within a hundredth of the tolerance of another edge of their face touch it.
-    let pins = super::pins::touch_pins(model, &|f| 0.01 * face_opts[f.index()].metric.tolerance);
-    let edges: Vec<EdgeNodes> = (0..model.edges.len())
+    let pins =
+        super::pins::touch_pins(model, &|f| 0.01 * settings.opts[f.index()].metric.tolerance);
+    (0..model.edges.len())
         .into_par_iter()
         .map(|e| {
             if budget.exhausted() {
@@ -677,16 +888,15 @@ pub fn tessellate_within(
                 .iter()
                 .filter_map(|(f, c)| {
                     Some(EdgeUse {
-                        metric: metrics[f.index()].as_ref()?,
+                        metric: metrics[f.index()].as_ref().ok()?,
                         surface: model.surface(&model.faces[f.index()]),
                         coedge: c,
                     })
                 })
                 .collect();
-            // The finest tolerance of the edge's faces.
             let chord = uses[e]
                 .iter()
-                .map(|(f, _)| face_opts[f.index()].metric.tolerance)
+                .map(|(f, _)| settings.opts[f.index()].metric.tolerance)
                 .fold(f64::INFINITY, f64::min);
             let chord = if chord.is_finite() {
                 chord
@@ -700,38 +910,42 @@ pub fn tessellate_within(
             };
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts, &pins[e])
         })
-        .collect();
-    if let Some(why) = budget.reason() {
-        return Err(why);
-    }
-    let (edges, nodes, boundaries) = conform_edges(model, &metrics, edges);
-    let t2 = std::time::Instant::now();
-    let faces: Vec<FaceMesh> = boundaries
+        .collect()
+}
+
+/// Stage 4: every face meshed (in parallel, gathered in face order). A panic here is a bug;
+/// it costs the face its packing only: the face is meshed again from its boundary nodes and
+/// reported degraded (failed if that panics too).
+fn face_stage(
+    model: &Model,
+    conformed: &Conformed,
+    metrics: &[Result<FaceMetric, String>],
+    settings: &FaceSettings,
+    budget: &Budget,
+    face_done: &(dyn Fn() + Sync),
+) -> Vec<FaceMesh> {
+    (0..model.faces.len())
         .into_par_iter()
-        .enumerate()
-        .map(|(f, boundary)| {
+        .map(|f| {
             let face = FaceId(f as u32);
             if budget.exhausted() {
                 return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
             }
-            // A panic here is a bug; it costs this face its packing only: the face is meshed
-            // again from its boundary nodes and reported degraded (failed if that panics too).
+            let input = match (&metrics[f], &conformed.boundaries[f]) {
+                (Ok(m), Some(b)) => Ok((m, b)),
+                (Err(e), _) => Err(e.as_str()),
+                (Ok(_), None) => Err("no boundary"),
+            };
             let attempt = |pack: bool| {
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                crate::error::catch_bug(|| {
                     mesh_face(
                         model,
-                        &nodes,
+                        &conformed.nodes,
                         face,
-                        metrics[f].as_ref().zip(boundary.as_ref()),
-                        &face_opts[f],
+                        input,
+                        &settings.opts[f],
                         pack,
                         budget,
-                    )
-                }))
-                .map_err(|p| {
-                    format!(
-                        "internal error (a bug, please report it): {}",
-                        crate::info::panic_message(&p)
                     )
                 })
             };
@@ -746,23 +960,7 @@ pub fn tessellate_within(
             face_done();
             mesh
         })
-        .collect();
-    if let Some(why) = budget.reason() {
-        return Err(why);
-    }
-    let t3 = std::time::Instant::now();
-    Ok(Tessellation {
-        nodes,
-        edges,
-        faces,
-        metrics,
-        tolerances: face_opts.iter().map(|o| o.metric.tolerance).collect(),
-        seconds: [
-            (t1 - t0).as_secs_f64(),
-            (t2 - t1).as_secs_f64(),
-            (t3 - t2).as_secs_f64(),
-        ],
-    })
+        .collect()
 }
 
 #[cfg(test)]
@@ -792,7 +990,7 @@ mod tests {
         let within = edges
             .iter()
             .filter(|(a, b, _)| {
-                let l = f.uv[*a as usize].distance(f.uv[*b as usize]);
+                let l = f.uv()[*a as usize].distance(f.uv()[*b as usize]);
                 (0.8..=1.25).contains(&l)
             })
             .count() as f64

@@ -10,12 +10,14 @@ use super::tensor::eigen2;
 use crate::geom::Surface;
 use glam::{DMat2, DVec2, DVec3};
 
+/// Principal curvatures and directions at a surface point.
 #[derive(Debug, Clone, Copy)]
 pub struct Curvature {
-    /// Principal curvatures, k[0] <= k[1].
+    /// Principal curvatures, `k[0] <= k[1]`.
     pub k: [f64; 2],
-    /// Unit tangent directions of k[0] and k[1], orthogonal.
+    /// Unit tangent directions of `k[0]` and `k[1]`, orthogonal.
     pub dir: [DVec3; 2],
+    /// The unit normal.
     pub normal: DVec3,
 }
 

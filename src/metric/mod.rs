@@ -1,6 +1,6 @@
 //! Metric tensor fields (paper Section 4): what size, shape and direction every bubble has.
 //!
-//! Pipeline per face: a [`Sizing`] rule (curvature, isotropic curvature or a user field) gives
+//! Pipeline per face: a sizing rule (curvature, isotropic curvature or a user field) gives
 //! a tangent-plane metric at any (u, v) (eqs. 6, 11, 22); it is sampled on a background grid in
 //! (u, v) as log M_uv, refined until interpolation reproduces the field, and graded so that
 //! neighbouring sizes differ by at most `gradation` per element ([`FaceMetric`]). Evaluation
@@ -34,6 +34,57 @@ pub enum MetricKind {
     Isotropic,
 }
 
+/// Metric length of a (u, v) step in bubble diameters under M_uv (unit ball = the bubble).
+pub fn metric_length(m_uv: DMat2, d: DVec2) -> f64 {
+    0.5 * d.dot(m_uv * d).max(0.0).sqrt()
+}
+
+/// The size field a run asks for: `--metric curvature|isotropic|FILE`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FieldChoice {
+    /// The anisotropic curvature field (the default).
+    Curvature,
+    /// The isotropic field of the smallest radius (eq. 22).
+    Isotropic,
+    /// A JSON file holding a user field (`docs/inputs.md`, "Metric fields").
+    File(std::path::PathBuf),
+}
+
+impl std::str::FromStr for FieldChoice {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "curvature" => FieldChoice::Curvature,
+            "isotropic" => FieldChoice::Isotropic,
+            file => FieldChoice::File(file.into()),
+        })
+    }
+}
+
+impl FieldChoice {
+    /// `opts` (validated) with this choice's sizing kind, and the user field it names, read
+    /// and compiled; the error names the file.
+    pub fn resolve(
+        &self,
+        opts: &MetricOptions,
+    ) -> Result<(MetricOptions, Option<UserField>), String> {
+        opts.validate()?;
+        let kind = |kind| MetricOptions { kind, ..*opts };
+        Ok(match self {
+            FieldChoice::Curvature => (kind(MetricKind::Curvature), None),
+            FieldChoice::Isotropic => (kind(MetricKind::Isotropic), None),
+            FieldChoice::File(path) => {
+                let file = path.display();
+                let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+                let v: serde_json::Value =
+                    serde_json::from_str(&text).map_err(|e| format!("{file}: {e}"))?;
+                let user = UserField::parse(&v).map_err(|e| format!("{file}: {e}"))?;
+                (*opts, Some(user))
+            }
+        })
+    }
+}
+
 /// Options of the metric stage (lyon style: `Copy`, documented defaults, `validate`).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct MetricOptions {
@@ -59,6 +110,7 @@ pub struct MetricOptions {
 }
 
 impl MetricOptions {
+    /// Defaults, each documented on its field.
     pub const DEFAULT: MetricOptions = MetricOptions {
         tolerance: 0.1,
         max_size: f64::INFINITY,
@@ -69,6 +121,7 @@ impl MetricOptions {
         angle: f64::INFINITY,
     };
 
+    /// Checks every option is in its range.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
             return Err(format!(
@@ -123,8 +176,9 @@ pub struct PointMetric {
     pub m_uv: DMat2,
     /// Ellipsoid tensor (eq. 12), mm^-2.
     pub m_xyz: DMat3,
-    /// Tangent diameters, d[0] >= d[1], mm, along `dir[0]`, `dir[1]`.
+    /// Tangent diameters, `d[0] >= d[1]`, mm, along `dir[0]`, `dir[1]`.
     pub d: [f64; 2],
+    /// Unit directions of `d[0]` and `d[1]`.
     pub dir: [DVec3; 2],
 }
 
@@ -135,7 +189,7 @@ impl PointMetric {
     }
     /// The same for a step in (u, v).
     pub fn length_uv(&self, step: DVec2) -> f64 {
-        0.5 * step.dot(self.m_uv * step).max(0.0).sqrt()
+        metric_length(self.m_uv, step)
     }
 }
 
@@ -555,6 +609,7 @@ impl FaceMetric {
         n
     }
 
+    /// The background grid's resolution per direction.
     pub fn grid_size(&self) -> usize {
         self.n
     }
@@ -589,8 +644,11 @@ pub fn curve_metric_length(
 /// Per-face summary for `bubblemesh info --metric`.
 #[derive(Debug, Clone, Serialize)]
 pub struct FaceMetricSummary {
+    /// The face's index.
     pub face: usize,
+    /// Its STEP entity id.
     pub step_id: Option<u64>,
+    /// Its surface kind.
     pub surface: String,
     /// Range of the major tangent diameter over samples inside the face, mm.
     pub d1: [f64; 2],
@@ -600,9 +658,11 @@ pub struct FaceMetricSummary {
     pub anisotropy: f64,
     /// Background grid resolution and graded nodes.
     pub grid: usize,
+    /// Grid nodes the gradation changed.
     pub graded_nodes: usize,
     /// Bubbles the face needs, estimated: area over the area of one (hexagonally packed) bubble.
     pub bubbles_estimate: f64,
+    /// Why the face has no metric, if it has none.
     pub error: Option<String>,
 }
 
@@ -641,7 +701,7 @@ pub fn summarize(
                 return sum;
             }
             let face_user = match (&f.metric, user) {
-                (Some(spec), _) => match UserField::parse(spec) {
+                (Some(spec), _) => match UserField::compile(spec) {
                     Ok(u) => Some(u),
                     Err(e) => {
                         sum.error = Some(e);

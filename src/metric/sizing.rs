@@ -12,7 +12,7 @@
 use serde::Serialize;
 
 /// Which deviation the tolerance bounds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ChordRule {
     /// The paper's eq. 11: the sagitta of each edge is at most e.
@@ -22,6 +22,7 @@ pub enum ChordRule {
 }
 
 impl ChordRule {
+    /// Eq. 11's diameter times this gives the rule's diameter.
     pub fn factor(self) -> f64 {
         match self {
             ChordRule::Edge => 1.0,

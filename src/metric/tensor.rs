@@ -100,10 +100,12 @@ pub fn from_diameters3(d: [f64; 3], e: [DVec3; 3]) -> DMat3 {
         .fold(DMat3::ZERO, |a, b| a + b)
 }
 
+/// a b^T.
 pub fn outer2(a: DVec2, b: DVec2) -> DMat2 {
     DMat2::from_cols(a * b.x, a * b.y)
 }
 
+/// a b^T.
 pub fn outer3(a: DVec3, b: DVec3) -> DMat3 {
     DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
@@ -149,6 +151,7 @@ pub fn check_spd3(m: DMat3) -> Result<(), String> {
     Ok(())
 }
 
+/// Ok when `m` is symmetric positive-definite, else why not.
 pub fn check_spd2(m: DMat2) -> Result<(), String> {
     if !m.is_finite() {
         return Err("the tensor has a non-finite entry".into());

@@ -17,51 +17,8 @@
 //! naming what is wrong. Values that are not positive and finite at a point are an error there.
 
 use super::tensor::{check_spd2, check_spd3};
+use crate::model::field::{CurveSource, FieldSpec as Spec, PointSource};
 use glam::{DMat2, DMat3, DVec2, DVec3};
-use serde::Deserialize;
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
-enum Spec {
-    Constant {
-        #[serde(default)]
-        tensor: Option<[[f64; 3]; 3]>,
-        #[serde(default)]
-        tensor_uv: Option<[[f64; 2]; 2]>,
-    },
-    Expression {
-        d1: String,
-        d2: String,
-        direction: Vec<String>,
-        #[serde(default)]
-        space: Option<String>,
-    },
-    Sources {
-        #[serde(default)]
-        points: Vec<PointSource>,
-        #[serde(default)]
-        curves: Vec<CurveSource>,
-        background: f64,
-    },
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PointSource {
-    at: [f64; 3],
-    size: f64,
-    #[serde(default)]
-    growth: f64,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CurveSource {
-    polyline: Vec<[f64; 3]>,
-    size: f64,
-    #[serde(default)]
-    growth: f64,
-}
 
 /// One compiled expression (fasteval keeps instructions in a slab it owns).
 struct Expr {
@@ -137,10 +94,24 @@ pub enum UserValue {
     Xyz(DMat3),
     /// A parameter-space tensor.
     Uv(DMat2),
-    /// Diameters along a 3D direction (tangent part used) and across it.
-    Diameters { d1: f64, d2: f64, dir: DVec3 },
+    /// Diameters along a 3D direction (tangent part used) and across it, mm.
+    Diameters {
+        /// Along `dir`.
+        d1: f64,
+        /// Across it.
+        d2: f64,
+        /// The direction of d1.
+        dir: DVec3,
+    },
     /// Diameters along a (u, v) direction and across it, in parameter units.
-    DiametersUv { d1: f64, d2: f64, dir: DVec2 },
+    DiametersUv {
+        /// Along `dir`.
+        d1: f64,
+        /// Across it.
+        d2: f64,
+        /// The direction of d1, in (u, v).
+        dir: DVec2,
+    },
 }
 
 #[derive(Debug)]
@@ -160,14 +131,21 @@ enum Field {
     },
 }
 
+/// A compiled user metric field (module contract).
 #[derive(Debug)]
 pub struct UserField(Field);
 
 impl UserField {
+    /// Reads and compiles a field given as JSON (a `--metric FILE`).
     pub fn parse(value: &serde_json::Value) -> Result<Self, String> {
         let spec: Spec =
             serde_json::from_value(value.clone()).map_err(|e| format!("metric: {e}"))?;
-        let field = match spec {
+        Self::compile(&spec)
+    }
+
+    /// Compiles a field the input stated: expressions parsed, tensors and sizes checked.
+    pub fn compile(spec: &Spec) -> Result<Self, String> {
+        let field = match spec.clone() {
             Spec::Constant {
                 tensor: Some(t),
                 tensor_uv: None,
@@ -313,7 +291,13 @@ impl UserField {
                     let dist = c
                         .polyline
                         .windows(2)
-                        .map(|w| segment_distance(p, DVec3::from(w[0]), DVec3::from(w[1])))
+                        .map(|w| {
+                            crate::geom::point_segment_distance(
+                                p,
+                                DVec3::from(w[0]),
+                                DVec3::from(w[1]),
+                            )
+                        })
                         .fold(f64::INFINITY, f64::min);
                     d = d.min(c.size + c.growth * dist);
                 }
@@ -325,16 +309,6 @@ impl UserField {
             }
         }
     }
-}
-
-fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let ab = b - a;
-    let t = if ab.length_squared() > 0.0 {
-        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + ab * t)
 }
 
 #[cfg(test)]

@@ -116,6 +116,8 @@ struct Builder<'m> {
     surface: Arc<Surface>,
     sense: f64,
     geo_tol: f64,
+    /// What the steps found worth saying.
+    warnings: Vec<String>,
 }
 
 impl Builder<'_> {
@@ -452,10 +454,12 @@ pub struct FaceLoops {
     /// clockwise about the normal the file gives, in which case the loops win (they are what
     /// neighbouring faces agree on) and a warning says so.
     pub same_sense: bool,
+    /// What the builder found worth saying.
     pub warnings: Vec<String>,
 }
 
-/// Builds a face's loops in (u, v); see the module contract.
+/// Builds a face's loops in (u, v); see the module contract. The steps are the methods of
+/// `Builder`, in the order they run here.
 pub fn build_face_loops(
     model: &mut Model,
     surface_id: SurfaceId,
@@ -470,69 +474,108 @@ pub fn build_face_loops(
         surface: surface.clone(),
         sense: if same_sense { 1.0 } else { -1.0 },
         geo_tol,
+        warnings: Vec::new(),
     };
-    let mut warnings = Vec::new();
-    let periods = surface.periods();
-
-    // 1. Sample every edge use; classify vertex loops.
-    let mut works: Vec<Work> = Vec::new();
-    let mut natural_corner: Option<Option<(VertexId, DVec2)>> = None;
-    for r in raw {
-        match r {
-            RawLoop::Edges(uses) => {
-                if uses.is_empty() {
-                    continue;
-                }
-                let mut coedges: Vec<Coedge> = Vec::new();
-                let mut starts = Vec::new();
-                for &(e, fwd) in uses {
-                    let hint = coedges.last().and_then(|c| c.uv.last().copied());
-                    coedges.push(b.sample(e, fwd, hint));
-                    let ed = &b.model.edges[e.index()];
-                    starts.push(if fwd { ed.start } else { ed.end });
-                }
-                works.push(Work {
-                    coedges,
-                    starts,
-                    pole: None,
-                });
-            }
-            RawLoop::Vertex(v) => {
-                let p = b.vertex_point(*v);
-                let q = surface.project(p, None);
-                if b.is_pole(q).is_some() {
-                    works.push(Work {
-                        coedges: vec![],
-                        starts: vec![*v],
-                        pole: Some(*v),
-                    });
-                } else {
-                    natural_corner = Some(Some((*v, q)));
-                }
-            }
-        }
-    }
+    let (mut works, natural_corner) = b.sample_loops(raw);
     if works.iter().all(|w| w.coedges.is_empty()) {
         let l = b.natural_bounds(natural_corner.flatten())?;
         return Ok(FaceLoops {
             loops: vec![l],
             same_sense,
-            warnings,
+            warnings: b.warnings,
         });
     }
     if natural_corner.is_some() {
-        warnings.push("a vertex loop off any pole was ignored (the face has other loops)".into());
+        b.warnings
+            .push("a vertex loop off any pole was ignored (the face has other loops)".into());
+    }
+    let periods = surface.periods();
+    for dir in 0..2 {
+        if let Some(per) = periods[dir] {
+            b.unwrap_direction(&mut works, dir, per)?;
+        }
+    }
+    works.retain(|w| !w.coedges.is_empty());
+    b.open_lune(&mut works);
+    let mut loops = b.close_loops(works);
+    // Loops that enclose nothing (a boundary that runs out and back along itself): the face
+    // has no area to mesh, and calling it a hole would make the whole surface the face.
+    if !loops.is_empty()
+        && loops
+            .iter()
+            .all(|l| encloses_nothing(l.uv_area, &l.polygon()))
+    {
+        return Err("zero-area face: its loops enclose no area".into());
+    }
+    let same_sense = b.bound_holes_only(&mut loops, same_sense);
+    b.order_loops(&mut loops);
+    Ok(FaceLoops {
+        loops,
+        same_sense,
+        warnings: b.warnings,
+    })
+}
+
+impl Builder<'_> {
+    /// Step 1: every edge use sampled; vertex loops classified (a pole, or a corner of the
+    /// natural bounds, returned on its own).
+    fn sample_loops(&mut self, raw: &[RawLoop]) -> (Vec<Work>, Option<Option<(VertexId, DVec2)>>) {
+        let mut works: Vec<Work> = Vec::new();
+        let mut natural_corner: Option<Option<(VertexId, DVec2)>> = None;
+        for r in raw {
+            match r {
+                RawLoop::Edges(uses) => {
+                    if uses.is_empty() {
+                        continue;
+                    }
+                    let mut coedges: Vec<Coedge> = Vec::new();
+                    let mut starts = Vec::new();
+                    for &(e, fwd) in uses {
+                        let hint = coedges.last().and_then(|c| c.uv.last().copied());
+                        coedges.push(self.sample(e, fwd, hint));
+                        let ed = &self.model.edges[e.index()];
+                        starts.push(if fwd { ed.start } else { ed.end });
+                    }
+                    works.push(Work {
+                        coedges,
+                        starts,
+                        pole: None,
+                    });
+                }
+                RawLoop::Vertex(v) => {
+                    let p = self.vertex_point(*v);
+                    let q = self.surface.project(p, None);
+                    if self.is_pole(q).is_some() {
+                        works.push(Work {
+                            coedges: vec![],
+                            starts: vec![*v],
+                            pole: Some(*v),
+                        });
+                    } else {
+                        natural_corner = Some(Some((*v, q)));
+                    }
+                }
+            }
+        }
+        (works, natural_corner)
     }
 
-    // 2. Per periodic direction: place seams, chain the rest, find winding loops.
-    for dir in 0..2 {
-        let Some(per) = periods[dir] else { continue };
+    /// Step 2, per periodic direction: seams placed on the side their face's interior lies
+    /// on; without a seam, loops chained continuously and those that wind around joined by a
+    /// cut or closed by the pole or natural boundary they enclose.
+    fn unwrap_direction(
+        &mut self,
+        works: &mut Vec<Work>,
+        dir: usize,
+        per: f64,
+    ) -> Result<(), String> {
+        let surface = self.surface.clone();
         let other = 1 - dir;
         let range_start = surface.natural_range()[dir].0;
         let seam_tol = 1e-7 * per;
         // Edges used twice by this face are seam candidates.
         let mut use_count: std::collections::HashMap<EdgeId, usize> = Default::default();
-        for w in &works {
+        for w in works.iter() {
             for c in &w.coedges {
                 if let CoedgeKind::Edge { edge, .. } = c.kind {
                     *use_count.entry(edge).or_default() += 1;
@@ -540,7 +583,7 @@ pub fn build_face_loops(
             }
         }
         let mut seam: Option<f64> = None;
-        for w in &works {
+        for w in works.iter() {
             for c in &w.coedges {
                 if let CoedgeKind::Edge { edge, .. } = c.kind {
                     let (lo, hi) =
@@ -569,7 +612,7 @@ pub fn build_face_loops(
                     for c in &mut w.coedges {
                         if c.uv.iter().all(|q| near_seam(q[dir])) {
                             let travel = c.uv.last().unwrap()[other] - c.uv[0][other];
-                            let s = b.sense * attempt;
+                            let s = self.sense * attempt;
                             let high = if dir == 0 {
                                 s * travel > 0.0
                             } else {
@@ -592,12 +635,13 @@ pub fn build_face_loops(
                             *w.coedges[i].uv.last().unwrap(),
                             w.coedges[(i + 1) % n].uv[0],
                         );
-                        (a[dir] - z[dir]).abs() < 0.25 * per || collapses(&surface, a, z, b.geo_tol)
+                        (a[dir] - z[dir]).abs() < 0.25 * per
+                            || collapses(&surface, a, z, self.geo_tol)
                     })
                 });
                 if closes {
                     if attempt < 0.0 {
-                        warnings.push(
+                        self.warnings.push(
                             "seam uses run against the face sense; placed where the loop closes"
                                 .into(),
                         );
@@ -605,11 +649,11 @@ pub fn build_face_loops(
                     break;
                 }
             }
-            continue;
+            return Ok(());
         }
         // No seam: chain continuously, then see which loops wind around.
         let mut winding: Vec<i64> = Vec::new();
-        for w in &mut works {
+        for w in works.iter_mut() {
             if w.coedges.is_empty() {
                 winding.push(0);
                 continue;
@@ -636,7 +680,7 @@ pub fn build_face_loops(
         }
         let winders: Vec<usize> = (0..works.len()).filter(|&i| winding[i] != 0).collect();
         if winders.is_empty() {
-            continue;
+            return Ok(());
         }
         let poles: Vec<usize> = (0..works.len())
             .filter(|&i| works[i].pole.is_some())
@@ -646,22 +690,16 @@ pub fn build_face_loops(
                 if winding[winders[0]] == -winding[winders[1]]
                     && winding[winders[0]].abs() == 1 =>
             {
-                join_two(&mut b, &mut works, winders[0], winders[1], dir, per)?;
+                join_two(self, works, winders[0], winders[1], dir, per)?;
             }
             (1, 1) if winding[winders[0]].abs() == 1 => {
                 let pole_v = works[poles[0]].pole.unwrap();
-                let pq = surface.project(b.vertex_point(pole_v), None);
-                close_to_boundary(
-                    &mut b,
-                    &mut works,
-                    winders[0],
-                    dir,
-                    Some((pole_v, pq[other])),
-                )?;
+                let pq = surface.project(self.vertex_point(pole_v), None);
+                close_to_boundary(self, works, winders[0], dir, Some((pole_v, pq[other])))?;
                 works.remove(poles[0]);
             }
             (1, 0) if winding[winders[0]].abs() == 1 => {
-                close_to_boundary(&mut b, &mut works, winders[0], dir, None)?;
+                close_to_boundary(self, works, winders[0], dir, None)?;
             }
             _ => {
                 return Err(format!(
@@ -671,193 +709,199 @@ pub fn build_face_loops(
                 ));
             }
         }
+        Ok(())
     }
-    works.retain(|w| !w.coedges.is_empty());
 
-    // 2b. A loop through two poles (a lune between two meridians) closes either way round the
-    // pole: if no loop runs as an outer loop, take the way that makes one.
-    let is_outer = |w: &Work| work_area(w) * b.sense > 0.0;
-    if !works.iter().any(is_outer) {
-        'flip: for w in &mut works {
+    /// Step 2b: a loop through two poles (a lune between two meridians) closes either way
+    /// round the pole: if no loop runs as an outer loop, take the way that makes one.
+    fn open_lune(&self, works: &mut [Work]) {
+        let surface = &self.surface;
+        let periods = surface.periods();
+        let is_outer = |w: &Work| work_area(w) * self.sense > 0.0;
+        if !works.iter().any(is_outer) {
+            'flip: for w in works.iter_mut() {
+                let n = w.coedges.len();
+                let junctions: Vec<usize> = (0..n)
+                    .filter(|&i| {
+                        let (a, z) = (
+                            *w.coedges[i].uv.last().unwrap(),
+                            w.coedges[(i + 1) % n].uv[0],
+                        );
+                        a.distance(z) > 1e-9 && collapses(surface, a, z, self.geo_tol)
+                    })
+                    .collect();
+                if junctions.len() != 2 {
+                    continue;
+                }
+                for dir in 0..2 {
+                    let Some(per) = periods[dir] else { continue };
+                    for sign in [1.0, -1.0] {
+                        let mut trial = Work {
+                            coedges: w.coedges.clone(),
+                            starts: w.starts.clone(),
+                            pole: None,
+                        };
+                        for c in &mut trial.coedges[junctions[0] + 1..=junctions[1]] {
+                            shift(c, dir, sign * per);
+                        }
+                        if is_outer(&trial) {
+                            w.coedges = trial.coedges;
+                            break 'flip;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Step 3: pole segments inserted and tiny (u, v) gaps at coedge junctions snapped.
+    fn close_loops(&mut self, works: Vec<Work>) -> Vec<Loop> {
+        let surface = self.surface.clone();
+        let mut loops: Vec<Loop> = Vec::new();
+        for w in works {
+            let mut out: Vec<Coedge> = Vec::new();
             let n = w.coedges.len();
-            let junctions: Vec<usize> = (0..n)
-                .filter(|&i| {
-                    let (a, z) = (
-                        *w.coedges[i].uv.last().unwrap(),
-                        w.coedges[(i + 1) % n].uv[0],
-                    );
-                    a.distance(z) > 1e-9 && collapses(&surface, a, z, b.geo_tol)
-                })
-                .collect();
-            if junctions.len() != 2 {
-                continue;
-            }
-            for dir in 0..2 {
-                let Some(per) = periods[dir] else { continue };
-                for sign in [1.0, -1.0] {
-                    let mut trial = Work {
-                        coedges: w.coedges.clone(),
-                        starts: w.starts.clone(),
-                        pole: None,
-                    };
-                    for c in &mut trial.coedges[junctions[0] + 1..=junctions[1]] {
-                        shift(c, dir, sign * per);
-                    }
-                    if is_outer(&trial) {
-                        w.coedges = trial.coedges;
-                        break 'flip;
+            let tol = uv_tolerance(&w.coedges);
+            for (i, c) in w.coedges.iter().enumerate() {
+                out.push(c.clone());
+                let next = &w.coedges[(i + 1) % n];
+                let (a, z) = (*c.uv.last().unwrap(), next.uv[0]);
+                let gap3 = surface.point(a.x, a.y).distance(surface.point(z.x, z.y));
+                if a.distance(z) > tol && !(gap3 < self.geo_tol && a.distance(z) < 1e3 * tol) {
+                    if collapses(&surface, a, z, self.geo_tol) {
+                        let v = w.starts[(i + 1) % n];
+                        out.push(self.pole_coedge(v, a, z));
+                    } else {
+                        self.warnings.push(format!(
+                            "loop does not close in (u,v): gap {:.3e} after coedge {i}",
+                            a.distance(z)
+                        ));
                     }
                 }
             }
-        }
-    }
-
-    // 3. Insert pole segments and snap tiny (u, v) gaps at coedge junctions.
-    let mut loops: Vec<Loop> = Vec::new();
-    for w in works {
-        let mut out: Vec<Coedge> = Vec::new();
-        let n = w.coedges.len();
-        let tol = uv_tolerance(&w.coedges);
-        for (i, c) in w.coedges.iter().enumerate() {
-            out.push(c.clone());
-            let next = &w.coedges[(i + 1) % n];
-            let (a, z) = (*c.uv.last().unwrap(), next.uv[0]);
-            let gap3 = surface.point(a.x, a.y).distance(surface.point(z.x, z.y));
-            if a.distance(z) > tol && !(gap3 < b.geo_tol && a.distance(z) < 1e3 * tol) {
-                if collapses(&surface, a, z, b.geo_tol) {
-                    let v = w.starts[(i + 1) % n];
-                    out.push(b.pole_coedge(v, a, z));
-                } else {
-                    warnings.push(format!(
-                        "loop does not close in (u,v): gap {:.3e} after coedge {i}",
-                        a.distance(z)
-                    ));
+            // Snap: each coedge starts exactly where the previous one ended (the two are one
+            // vertex in 3D, within the data's tolerance).
+            let m = out.len();
+            for i in 0..m {
+                let end = *out[i].uv.last().unwrap();
+                let next = &mut out[(i + 1) % m];
+                let close3 = surface
+                    .point(end.x, end.y)
+                    .distance(surface.point(next.uv[0].x, next.uv[0].y))
+                    < self.geo_tol;
+                if next.uv[0].distance(end) <= tol
+                    || (close3 && next.uv[0].distance(end) < 1e3 * tol)
+                {
+                    next.uv[0] = end;
                 }
             }
-        }
-        // Snap: each coedge starts exactly where the previous one ended (the two are one
-        // vertex in 3D, within the data's tolerance).
-        let m = out.len();
-        for i in 0..m {
-            let end = *out[i].uv.last().unwrap();
-            let next = &mut out[(i + 1) % m];
-            let close3 = surface
-                .point(end.x, end.y)
-                .distance(surface.point(next.uv[0].x, next.uv[0].y))
-                < b.geo_tol;
-            if next.uv[0].distance(end) <= tol || (close3 && next.uv[0].distance(end) < 1e3 * tol) {
-                next.uv[0] = end;
-            }
-        }
-        let mut l = Loop {
-            coedges: out,
-            uv_area: 0.0,
-        };
-        l.uv_area = signed_area(&l.polygon());
-        loops.push(l);
-    }
-
-    // 3a. Loops that enclose nothing (a boundary that runs out and back along itself): the
-    // face has no area to mesh, and calling it a hole would make the whole surface the face.
-    if !loops.is_empty()
-        && loops
-            .iter()
-            .all(|l| encloses_nothing(l.uv_area, &l.polygon()))
-    {
-        return Err("zero-area face: its loops enclose no area".into());
-    }
-
-    // 3b. Only holes (a closed surface with holes drilled in it): the natural bounds are the
-    // outer loop.
-    let mut same_sense = same_sense;
-    if !loops.iter().any(|l| l.uv_area * b.sense > 0.0) {
-        let biggest = loops.iter().map(|l| l.uv_area.abs()).fold(0.0, f64::max);
-        // The seam of the natural bounds goes through the widest gap between the holes, so no
-        // hole straddles it.
-        let [pu, pv] = surface.periods();
-        let corner = DVec2::new(
-            pu.map_or(0.0, |p| widest_gap(&loops, 0, p)),
-            pv.map_or(0.0, |p| widest_gap(&loops, 1, p)),
-        );
-        let natural = if pu.is_some() || pv.is_some() {
-            b.natural_bounds_at(None, Some(corner))
-        } else {
-            b.natural_bounds(None)
-        };
-        match natural {
-            // A closed surface (finite natural bounds) with holes only: the natural bounds are
-            // the outer loop when they hold the holes.
-            Ok(l) if l.uv_area.abs() > biggest * (1.0 + 1e-9) && loops.len() > 1 => {
-                warnings.push("no loop bounds the face from outside: its natural bounds do".into());
-                loops.insert(0, l);
-            }
-            _ => {
-                warnings.push("the face's sense disagrees with its loops (outer loop clockwise about the face normal): following the loops".into());
-                same_sense = !same_sense;
-                b.sense = -b.sense;
-            }
-        }
-    }
-
-    // 4. Outer loop first (largest area); holes moved into the outer loop's copy of the domain.
-    loops.sort_by(|a, b| b.uv_area.abs().total_cmp(&a.uv_area.abs()));
-    if let Some(outer) = loops.first() {
-        let outer_poly = outer.polygon();
-        let mut moved = Vec::new();
-        for (li, l) in loops.iter().enumerate().skip(1) {
-            // A hole may touch the outer loop: judge by most of its points, not one.
-            let poly = l.polygon();
-            let step = (poly.len() / 15).max(1);
-            let probes: Vec<DVec2> = poly.iter().step_by(step).copied().collect();
-            let inside_with = |off: DVec2| {
-                probes
-                    .iter()
-                    .filter(|q| point_in_polygon(**q + off, &outer_poly))
-                    .count()
-                    * 2
-                    > probes.len()
+            let mut l = Loop {
+                coedges: out,
+                uv_area: 0.0,
             };
-            if inside_with(DVec2::ZERO) {
-                continue;
-            }
-            let mut fixed = None;
-            'search: for ku in -1i32..=1 {
-                for kv in -1i32..=1 {
-                    let off = DVec2::new(
-                        ku as f64 * periods[0].unwrap_or(0.0),
-                        kv as f64 * periods[1].unwrap_or(0.0),
-                    );
-                    if off != DVec2::ZERO && inside_with(off) {
-                        fixed = Some(off);
-                        break 'search;
-                    }
+            l.uv_area = signed_area(&l.polygon());
+            loops.push(l);
+        }
+        loops
+    }
+
+    /// Step 3b: only holes (a closed surface with holes drilled in it): the natural bounds
+    /// are the outer loop; or else the face's sense disagrees with its loops and the loops
+    /// win. Returns the face's sense.
+    fn bound_holes_only(&mut self, loops: &mut Vec<Loop>, same_sense: bool) -> bool {
+        let surface = self.surface.clone();
+        let mut same_sense = same_sense;
+        if !loops.iter().any(|l| l.uv_area * self.sense > 0.0) {
+            let biggest = loops.iter().map(|l| l.uv_area.abs()).fold(0.0, f64::max);
+            // The seam of the natural bounds goes through the widest gap between the holes, so no
+            // hole straddles it.
+            let [pu, pv] = surface.periods();
+            let corner = DVec2::new(
+                pu.map_or(0.0, |p| widest_gap(loops, 0, p)),
+                pv.map_or(0.0, |p| widest_gap(loops, 1, p)),
+            );
+            let natural = if pu.is_some() || pv.is_some() {
+                self.natural_bounds_at(None, Some(corner))
+            } else {
+                self.natural_bounds(None)
+            };
+            match natural {
+                // A closed surface (finite natural bounds) with holes only: the natural bounds are
+                // the outer loop when they hold the holes.
+                Ok(l) if l.uv_area.abs() > biggest * (1.0 + 1e-9) && loops.len() > 1 => {
+                    self.warnings
+                        .push("no loop bounds the face from outside: its natural bounds do".into());
+                    loops.insert(0, l);
+                }
+                _ => {
+                    self.warnings.push("the face's sense disagrees with its loops (outer loop clockwise about the face normal): following the loops".into());
+                    same_sense = !same_sense;
+                    self.sense = -self.sense;
                 }
             }
-            match fixed {
-                Some(off) => moved.push((li, off)),
-                None => warnings.push(format!(
-                    "hole loop {li} lies outside the outer loop in (u,v)"
-                )),
-            }
         }
-        for (li, off) in moved {
-            for c in &mut loops[li].coedges {
-                shift(c, 0, off.x);
-                shift(c, 1, off.y);
+        same_sense
+    }
+
+    /// Step 4: outer loop first (largest area); holes moved into the outer loop's copy of the
+    /// domain.
+    fn order_loops(&mut self, loops: &mut [Loop]) {
+        let periods = self.surface.periods();
+        loops.sort_by(|a, b| b.uv_area.abs().total_cmp(&a.uv_area.abs()));
+        if let Some(outer) = loops.first() {
+            let outer_poly = outer.polygon();
+            let mut moved = Vec::new();
+            for (li, l) in loops.iter().enumerate().skip(1) {
+                // A hole may touch the outer loop: judge by most of its points, not one.
+                let poly = l.polygon();
+                let step = (poly.len() / 15).max(1);
+                let probes: Vec<DVec2> = poly.iter().step_by(step).copied().collect();
+                let inside_with = |off: DVec2| {
+                    probes
+                        .iter()
+                        .filter(|q| point_in_polygon(**q + off, &outer_poly))
+                        .count()
+                        * 2
+                        > probes.len()
+                };
+                if inside_with(DVec2::ZERO) {
+                    continue;
+                }
+                let mut fixed = None;
+                'search: for ku in -1i32..=1 {
+                    for kv in -1i32..=1 {
+                        let off = DVec2::new(
+                            ku as f64 * periods[0].unwrap_or(0.0),
+                            kv as f64 * periods[1].unwrap_or(0.0),
+                        );
+                        if off != DVec2::ZERO && inside_with(off) {
+                            fixed = Some(off);
+                            break 'search;
+                        }
+                    }
+                }
+                match fixed {
+                    Some(off) => moved.push((li, off)),
+                    None => self.warnings.push(format!(
+                        "hole loop {li} lies outside the outer loop in (u,v)"
+                    )),
+                }
             }
-        }
-        for l in loops.iter().skip(1) {
-            if l.uv_area * b.sense > 0.0 {
-                warnings.push("a hole loop runs the same way as the outer loop".into());
-                break;
+            for (li, off) in moved {
+                for c in &mut loops[li].coedges {
+                    shift(c, 0, off.x);
+                    shift(c, 1, off.y);
+                }
+            }
+            for l in loops.iter().skip(1) {
+                if l.uv_area * self.sense > 0.0 {
+                    self.warnings
+                        .push("a hole loop runs the same way as the outer loop".into());
+                    break;
+                }
             }
         }
     }
-    Ok(FaceLoops {
-        loops,
-        same_sense,
-        warnings,
-    })
 }
 
 /// Whether segments a-b and p-q cross at a point inside both (touching at an end, as a cut
@@ -1093,67 +1137,6 @@ fn close_to_boundary(
     w.coedges.push(down);
     w.starts.push(vb);
     Ok(())
-}
-
-/// Where the loop builder followed a face's loops against its stated sense, but the face's
-/// neighbours use its edges in the same directions as it does (so its loops, not its sense,
-/// are the reversed ones: a FACE_BOUND flagged .F. that the writer did not mean, as
-/// OpenCASCADE's wire-orientation fix assumes), reverses the face's loops and restores the
-/// stated sense. Returns the faces changed. Runs once per model, after all faces are built.
-pub fn settle_overruled_senses(model: &mut Model) -> usize {
-    const MARK: &str = "the face's sense disagrees with its loops";
-    let overruled: Vec<u64> = model
-        .warnings
-        .iter()
-        .filter(|w| w.message.starts_with(MARK))
-        .filter_map(|w| w.entity)
-        .collect();
-    if overruled.is_empty() {
-        return 0;
-    }
-    // Every use of every edge: (face, forward).
-    let mut uses: std::collections::HashMap<u32, Vec<(usize, bool)>> = Default::default();
-    for (fi, f) in model.faces.iter().enumerate() {
-        for c in f.loops.iter().flat_map(|l| &l.coedges) {
-            if let CoedgeKind::Edge { edge, forward } = c.kind {
-                uses.entry(edge.0).or_default().push((fi, forward));
-            }
-        }
-    }
-    let mut changed = 0;
-    for fi in 0..model.faces.len() {
-        let f = &model.faces[fi];
-        if !f.step_id.is_some_and(|id| overruled.contains(&id)) {
-            continue;
-        }
-        let (mut same, mut opposite) = (0, 0);
-        for c in f.loops.iter().flat_map(|l| &l.coedges) {
-            if let CoedgeKind::Edge { edge, forward } = c.kind {
-                for &(g, fw) in &uses[&edge.0] {
-                    if g != fi {
-                        if fw == forward {
-                            same += 1;
-                        } else {
-                            opposite += 1;
-                        }
-                    }
-                }
-            }
-        }
-        if same > opposite {
-            let face = &mut model.faces[fi];
-            face.loops = face.loops.iter().map(reverse_loop).collect();
-            face.same_sense = !face.same_sense;
-            let id = face.step_id;
-            model.warnings.push(crate::model::Diagnostic {
-                entity: id,
-                entity_type: Some("face".into()),
-                message: "its neighbours use its edges as its stated sense does: its loops were reversed instead".into(),
-            });
-            changed += 1;
-        }
-    }
-    changed
 }
 
 #[cfg(test)]

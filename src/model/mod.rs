@@ -6,6 +6,8 @@
 //! All lengths are millimetres. Each face carries its boundary loops already expressed in its
 //! own (u, v): seams unwrapped, poles as explicit boundary segments, outer loop first.
 
+pub mod field;
+pub mod heal;
 pub mod loops;
 
 use crate::geom::{Curve, Surface, SurfaceKind};
@@ -15,9 +17,11 @@ use std::sync::Arc;
 
 macro_rules! id_type {
     ($name:ident) => {
+        /// A typed index into the model's arena.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
         pub struct $name(pub u32);
         impl $name {
+            /// The index into its vector.
             pub fn index(self) -> usize {
                 self.0 as usize
             }
@@ -32,8 +36,10 @@ id_type!(FaceId);
 id_type!(ShellId);
 id_type!(PartId);
 
+/// A model vertex.
 #[derive(Debug, Clone)]
 pub struct Vertex {
+    /// Where, mm.
     pub point: DVec3,
     /// STEP entity id, when the vertex came from one (None: made by the loop builder).
     pub step_id: Option<u64>,
@@ -42,11 +48,17 @@ pub struct Vertex {
 /// A bounded piece of a curve, run from `t_start` to `t_end` (which may decrease).
 #[derive(Debug, Clone)]
 pub struct Edge {
+    /// Its curve.
     pub curve: CurveId,
+    /// Curve parameter at its start.
     pub t_start: f64,
+    /// Curve parameter at its end.
     pub t_end: f64,
+    /// Start vertex.
     pub start: VertexId,
+    /// End vertex.
     pub end: VertexId,
+    /// Its STEP entity id.
     pub step_id: Option<u64>,
     /// Parameter-space images of this edge on particular surfaces (STEP pcurves), each
     /// sharing the edge curve's parameter; used only after being checked against the surface.
@@ -56,6 +68,7 @@ pub struct Edge {
 /// One use of an edge (or of a pole) in a face's loop, with its (u, v) image.
 #[derive(Debug, Clone)]
 pub struct Coedge {
+    /// What it runs along.
     pub kind: CoedgeKind,
     /// Samples in the face's (u, v), in loop order, continuous along the loop.
     pub uv: Vec<DVec2>,
@@ -63,16 +76,27 @@ pub struct Coedge {
     pub t: Vec<f64>,
 }
 
+/// What a coedge runs along.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CoedgeKind {
     /// An edge run forward (start -> end) or backward.
-    Edge { edge: EdgeId, forward: bool },
+    Edge {
+        /// The edge.
+        edge: EdgeId,
+        /// Run from its start to its end.
+        forward: bool,
+    },
     /// A segment of the (u, v) boundary that maps to one point in 3D (sphere pole, cone apex).
-    Pole { vertex: VertexId },
+    Pole {
+        /// The vertex it is.
+        vertex: VertexId,
+    },
 }
 
+/// A closed loop of coedges in a face's (u, v).
 #[derive(Debug, Clone)]
 pub struct Loop {
+    /// Its coedges, head to tail.
     pub coedges: Vec<Coedge>,
     /// Signed area in (u, v); positive counter-clockwise.
     pub uv_area: f64,
@@ -90,8 +114,10 @@ impl Loop {
     }
 }
 
+/// A face: a trimmed region of a surface.
 #[derive(Debug, Clone)]
 pub struct Face {
+    /// Its surface.
     pub surface: SurfaceId,
     /// False when the face's normal is opposite to S_u x S_v.
     pub same_sense: bool,
@@ -101,28 +127,36 @@ pub struct Face {
     pub inside_curves: Vec<Coedge>,
     /// Points inside the face on which a mesh node must lie.
     pub inside_vertices: Vec<(VertexId, DVec2)>,
+    /// Its STEP entity id.
     pub step_id: Option<u64>,
+    /// Its name.
     pub name: String,
+    /// Its colour, linear RGBA.
     pub color: Option<[f32; 4]>,
     /// Why the face's boundary could not be built, if it could not (the face is kept, never
     /// dropped; its loops are then empty and the mesher must degrade it).
     pub error: Option<String>,
-    /// A metric specification given with the face (patch files), for the metric stage.
-    pub metric: Option<serde_json::Value>,
+    /// A metric field given with the face (patch files), for the metric stage.
+    pub metric: Option<field::FieldSpec>,
 }
 
+/// A shell: faces joined along their edges.
 #[derive(Debug, Clone)]
 pub struct Shell {
+    /// Its faces.
     pub faces: Vec<FaceId>,
     /// Declared closed (CLOSED_SHELL) or open.
     pub closed: bool,
+    /// Its STEP entity id.
     pub step_id: Option<u64>,
 }
 
 /// A shape definition: what one product's representation holds.
 #[derive(Debug, Clone)]
 pub struct Part {
+    /// The product's name.
     pub name: String,
+    /// Its shells.
     pub shells: Vec<ShellId>,
     /// The STEP item the part was read from (solid, shell model, face set).
     pub step_id: Option<u64>,
@@ -135,6 +169,7 @@ pub struct Body {
     pub name: String,
     /// The instance's own name (the assembly usage's), when it has one.
     pub instance: Option<String>,
+    /// The part it places.
     pub part: PartId,
     /// Part coordinates (mm) to model coordinates (mm).
     pub placement: DAffine3,
@@ -147,6 +182,7 @@ pub struct Diagnostic {
     pub entity: Option<u64>,
     /// STEP entity type or patch element.
     pub entity_type: Option<String>,
+    /// What it says.
     pub message: String,
 }
 
@@ -164,60 +200,82 @@ impl std::fmt::Display for Diagnostic {
 /// File-level facts that `info` reports.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Provenance {
+    /// `step` or `patch-json`.
     pub format: String,
+    /// FILE_SCHEMA.
     pub schema: String,
+    /// FILE_NAME's originating system.
     pub originating_system: String,
+    /// FILE_NAME's preprocessor.
     pub preprocessor: String,
     /// The length unit of the file, e.g. "mm" or "inch", and its size in mm.
     pub unit_name: String,
+    /// The size of the file's length unit in mm (the model is in mm).
     pub unit_mm: f64,
     /// Faces the file declares (ADVANCED_FACE and friends, counted in the text).
     pub faces_in_file: usize,
 }
 
+/// An arena B-rep; see the module contract.
 #[derive(Debug, Default)]
 pub struct Model {
+    /// Vertices.
     pub vertices: Vec<Vertex>,
+    /// Curves.
     pub curves: Vec<Arc<Curve>>,
+    /// Surfaces.
     pub surfaces: Vec<Arc<Surface>>,
+    /// Edges.
     pub edges: Vec<Edge>,
+    /// Faces.
     pub faces: Vec<Face>,
+    /// Shells.
     pub shells: Vec<Shell>,
+    /// Parts (shape definitions).
     pub parts: Vec<Part>,
+    /// Bodies (placed parts).
     pub bodies: Vec<Body>,
+    /// What reading found worth saying.
     pub warnings: Vec<Diagnostic>,
     /// Faces that could not be built, with the reason; they are counted, never silently lost.
     pub errors: Vec<Diagnostic>,
     /// Geometric tolerance of the data (mm), used by loop closure and `check`.
     pub tolerance: f64,
+    /// Where the model came from.
     pub provenance: Provenance,
 }
 
 impl Model {
+    /// Adds a vertex.
     pub fn add_vertex(&mut self, point: DVec3, step_id: Option<u64>) -> VertexId {
         self.vertices.push(Vertex { point, step_id });
         VertexId(self.vertices.len() as u32 - 1)
     }
 
+    /// Adds a curve.
     pub fn add_curve(&mut self, c: Curve) -> CurveId {
         self.curves.push(Arc::new(c));
         CurveId(self.curves.len() as u32 - 1)
     }
 
+    /// Adds a surface.
     pub fn add_surface(&mut self, s: Surface) -> SurfaceId {
         self.surfaces.push(Arc::new(s));
         SurfaceId(self.surfaces.len() as u32 - 1)
     }
 
+    /// Adds an edge.
     pub fn add_edge(&mut self, e: Edge) -> EdgeId {
         self.edges.push(e);
         EdgeId(self.edges.len() as u32 - 1)
     }
 
+    /// A face's surface.
     pub fn surface(&self, f: &Face) -> &Surface {
         &self.surfaces[f.surface.index()]
     }
 
+    /// An edge's curve.
     pub fn edge_curve(&self, e: EdgeId) -> &Curve {
         &self.curves[self.edges[e.index()].curve.index()]
     }
@@ -238,6 +296,7 @@ impl Model {
             .sum()
     }
 
+    /// Placed faces by surface kind, every kind listed.
     pub fn faces_by_kind(&self) -> Vec<(SurfaceKind, usize)> {
         let mut counts = std::collections::BTreeMap::new();
         for b in &self.bodies {

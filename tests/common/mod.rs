@@ -306,7 +306,7 @@ pub fn dense_face_ratios(
                 ] {
                     let wc = 1.0 - wa - wb;
                     let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
-                    let hint = fm.uv[a] * wa + fm.uv[b] * wb + fm.uv[c] * wc;
+                    let hint = fm.uv()[a] * wa + fm.uv()[b] * wb + fm.uv()[c] * wc;
                     let q = s.project(p, Some(hint));
                     worst = worst.max(p.distance(s.point(q.x, q.y)) / tol);
                 }

@@ -1391,7 +1391,103 @@ struct Product {
     reps: Vec<u64>,
 }
 
-/// Decodes a parsed STEP file into a model.
+/// A representation's items and its context.
+type RepItems = HashMap<u64, (Vec<u64>, u64)>;
+
+/// One child product placed in a parent: (child, placement, instance name).
+type Placement = (u64, DAffine3, Option<String>);
+
+/// The file's product structure, gathered before any geometry is decoded.
+#[derive(Default)]
+struct Structure {
+    /// Every shape representation's items and context.
+    rep_items: RepItems,
+    /// Products by PRODUCT_DEFINITION id.
+    products: HashMap<u64, Product>,
+    /// Representations joined by plain representation relationships (one space).
+    same_space: HashMap<u64, Vec<u64>>,
+    /// Relationships with a transformation: (relationship, rep1, rep2, transformation).
+    transformed: Vec<(u64, u64, u64, u64)>,
+    /// Assembly links: the children placed in each parent product.
+    children: HashMap<u64, Vec<Placement>>,
+    /// Products placed in another.
+    is_child: HashSet<u64>,
+    /// Representations an assembly transformation places (not orphans).
+    placed_by_transform: HashSet<u64>,
+}
+
+impl Structure {
+    /// `rep` and every representation in the same space as it.
+    fn group(&self, rep: u64) -> Vec<u64> {
+        let mut seen = vec![rep];
+        let mut i = 0;
+        while i < seen.len() {
+            for n in self.same_space.get(&seen[i]).into_iter().flatten() {
+                if !seen.contains(n) {
+                    seen.push(*n);
+                }
+            }
+            i += 1;
+        }
+        seen
+    }
+
+    /// The representations of product `pd`, with those in the same space.
+    fn product_reps(&self, pd: u64) -> Vec<u64> {
+        self.products
+            .get(&pd)
+            .map(|p| p.reps.iter().flat_map(|r| self.group(*r)).collect())
+            .unwrap_or_default()
+    }
+}
+
+/// What a PRODUCT_DEFINITION_SHAPE defines (a product definition or an assembly usage); a
+/// PROPERTY_DEFINITION of a SHAPE_ASPECT (AutoCAD's loose faces) leads to the aspect's shape.
+fn pds_def(f: &StepFile, pds: u64) -> Option<u64> {
+    let mut id = pds;
+    for _ in 0..4 {
+        let e = f.get(id)?;
+        if let Some(a) = e.part("PRODUCT_DEFINITION_SHAPE") {
+            return a.get(2)?.as_ref();
+        }
+        if let Some(a) = e.part("PROPERTY_DEFINITION") {
+            id = a.get(2)?.as_ref()?;
+        } else if let Some(a) = e.part("SHAPE_ASPECT") {
+            id = a.get(2)?.as_ref()?;
+        } else {
+            return None;
+        }
+    }
+    None
+}
+
+/// The name of a PRODUCT_DEFINITION's product (its name, else its id).
+fn product_name(f: &StepFile, pd: &RawEntity) -> String {
+    let form = pd
+        .part("PRODUCT_DEFINITION")
+        .and_then(|a| a.get(2))
+        .and_then(|p| p.as_ref())
+        .and_then(|r| f.get(r));
+    let prod = form
+        .and_then(|fe| fe.parts[0].1.get(2))
+        .and_then(|p| p.as_ref())
+        .and_then(|r| f.get(r));
+    prod.and_then(|p| p.part("PRODUCT"))
+        .map(|a| {
+            let id = a.first().and_then(|x| x.as_str()).unwrap_or("");
+            let name = a.get(1).and_then(|x| x.as_str()).unwrap_or("");
+            if name.is_empty() {
+                id.to_string()
+            } else {
+                name.to_string()
+            }
+        })
+        .unwrap_or_default()
+}
+
+/// Decodes a parsed STEP file into a model: the header, colours, the product structure
+/// (representations, products, relationships, assemblies), then one body per geometric item
+/// per placed product, then the representations no product reaches.
 pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     let mut d = Decoder {
         f,
@@ -1407,393 +1503,380 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         reached_faces: HashSet::new(),
         nesting: std::cell::Cell::new(0),
     };
-    d.m.provenance.format = "step".into();
-    d.m.provenance.schema = header_string(f, "FILE_SCHEMA", 0);
-    d.m.provenance.originating_system = header_string(f, "FILE_NAME", 5);
-    d.m.provenance.preprocessor = header_string(f, "FILE_NAME", 4);
-    d.m.provenance.faces_in_file = f
-        .entities
-        .iter()
-        .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)))
-        .count();
+    d.provenance();
+    d.colours();
+    let mut s = Structure {
+        rep_items: d.representations(),
+        products: d.products(),
+        ..Structure::default()
+    };
+    d.relationships(&mut s);
+    d.assemblies(&mut s);
+    let mut geometry = Geometry::default();
+    d.place_products(&s, &mut geometry);
+    d.orphans(&s, &mut geometry);
+    d.m.provenance.unit_name = if geometry.unit_name.is_empty() {
+        "mm".into()
+    } else {
+        geometry.unit_name
+    };
+    d.m.provenance.unit_mm = d.scale;
+    d.unreached_faces();
+    Ok(d.m)
+}
 
-    // Colours: STYLED_ITEM (and OVER_RIDING_STYLED_ITEM) -> item.
-    for e in &f.entities {
-        if let Some(a) = e
-            .part("STYLED_ITEM")
-            .or_else(|| e.part("OVER_RIDING_STYLED_ITEM"))
-        {
-            if let (Some(styles), Some(Param::Ref(item))) = (a.get(1), a.get(2)) {
-                let mut colour = None;
-                for s in styles.as_list().unwrap_or(&[]) {
-                    if let Some(r) = s.as_ref() {
-                        colour = find_colour(f, r, 0);
-                        if colour.is_some() {
-                            break;
+/// What placing products builds up: the parts made of each geometric item, the
+/// representations used, the length unit's name.
+#[derive(Default)]
+struct Geometry {
+    part_of_item: HashMap<u64, Vec<PartId>>,
+    used_reps: HashSet<u64>,
+    unit_name: String,
+}
+
+impl Decoder<'_> {
+    /// The header's schema and systems, and the count of face entities.
+    fn provenance(&mut self) {
+        let f = self.f;
+        self.m.provenance.format = "step".into();
+        self.m.provenance.schema = header_string(f, "FILE_SCHEMA", 0);
+        self.m.provenance.originating_system = header_string(f, "FILE_NAME", 5);
+        self.m.provenance.preprocessor = header_string(f, "FILE_NAME", 4);
+        self.m.provenance.faces_in_file = f
+            .entities
+            .iter()
+            .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)))
+            .count();
+    }
+
+    /// Colours: STYLED_ITEM (and OVER_RIDING_STYLED_ITEM) -> item.
+    fn colours(&mut self) {
+        let f = self.f;
+        for e in &f.entities {
+            if let Some(a) = e
+                .part("STYLED_ITEM")
+                .or_else(|| e.part("OVER_RIDING_STYLED_ITEM"))
+            {
+                if let (Some(styles), Some(Param::Ref(item))) = (a.get(1), a.get(2)) {
+                    let mut colour = None;
+                    for s in styles.as_list().unwrap_or(&[]) {
+                        if let Some(r) = s.as_ref() {
+                            colour = find_colour(f, r, 0);
+                            if colour.is_some() {
+                                break;
+                            }
                         }
                     }
-                }
-                if let Some(c) = colour {
-                    d.colors.entry(*item).or_insert(c);
+                    if let Some(c) = colour {
+                        self.colors.entry(*item).or_insert(c);
+                    }
                 }
             }
         }
     }
 
-    // Representations: items and context.
-    let mut rep_items: HashMap<u64, (Vec<u64>, u64)> = HashMap::new();
-    for e in &f.entities {
-        let rep = e
-            .parts
-            .iter()
-            .find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION") || n == "REPRESENTATION");
-        if let Some((_, a)) = rep {
-            if e.has("DEFINITIONAL_REPRESENTATION") {
-                continue;
+    /// Representations: items and context.
+    fn representations(&self) -> RepItems {
+        let mut rep_items = RepItems::new();
+        for e in &self.f.entities {
+            let rep = e
+                .parts
+                .iter()
+                .find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION") || n == "REPRESENTATION");
+            if let Some((_, a)) = rep {
+                if e.has("DEFINITIONAL_REPRESENTATION") {
+                    continue;
+                }
+                let args = e.part("REPRESENTATION").unwrap_or(a);
+                let items: Vec<u64> = args
+                    .get(1)
+                    .and_then(|p| p.as_list())
+                    .map(|l| l.iter().filter_map(|p| p.as_ref()).collect())
+                    .unwrap_or_default();
+                let ctx = args.get(2).and_then(|p| p.as_ref()).unwrap_or(0);
+                rep_items.insert(e.id, (items, ctx));
             }
-            let args = e.part("REPRESENTATION").unwrap_or(a);
-            let items: Vec<u64> = args
-                .get(1)
-                .and_then(|p| p.as_list())
-                .map(|l| l.iter().filter_map(|p| p.as_ref()).collect())
-                .unwrap_or_default();
-            let ctx = args.get(2).and_then(|p| p.as_ref()).unwrap_or(0);
-            rep_items.insert(e.id, (items, ctx));
         }
+        rep_items
     }
 
-    // Products: PRODUCT_DEFINITION -> name; SHAPE_DEFINITION_REPRESENTATION -> reps.
-    let mut products: HashMap<u64, Product> = HashMap::new();
-    let pd_name = |pd: &RawEntity| -> String {
-        let form = pd
-            .part("PRODUCT_DEFINITION")
-            .and_then(|a| a.get(2))
-            .and_then(|p| p.as_ref())
-            .and_then(|r| f.get(r));
-        let prod = form
-            .and_then(|fe| fe.parts[0].1.get(2))
-            .and_then(|p| p.as_ref())
-            .and_then(|r| f.get(r));
-        prod.and_then(|p| p.part("PRODUCT"))
-            .map(|a| {
-                let id = a.first().and_then(|x| x.as_str()).unwrap_or("");
-                let name = a.get(1).and_then(|x| x.as_str()).unwrap_or("");
-                if name.is_empty() {
-                    id.to_string()
+    /// Products: PRODUCT_DEFINITION -> name; SHAPE_DEFINITION_REPRESENTATION -> reps.
+    fn products(&self) -> HashMap<u64, Product> {
+        let f = self.f;
+        let mut products: HashMap<u64, Product> = HashMap::new();
+        for e in &f.entities {
+            if e.has("PRODUCT_DEFINITION") {
+                let name = product_name(f, e);
+                products.insert(e.id, Product { name, reps: vec![] });
+            }
+        }
+        // Representations of the product's own shape come before those of its shape aspects,
+        // so that a face in both (AutoCAD writes each face again per aspect) is placed once.
+        let mut aspect_reps: Vec<(u64, u64)> = Vec::new();
+        for e in &f.entities {
+            if let Some(a) = e.part("SHAPE_DEFINITION_REPRESENTATION") {
+                let (Some(pds), Some(rep)) = (
+                    a.first().and_then(|p| p.as_ref()),
+                    a.get(1).and_then(|p| p.as_ref()),
+                ) else {
+                    continue;
+                };
+                let direct = f
+                    .get(pds)
+                    .is_some_and(|x| x.has("PRODUCT_DEFINITION_SHAPE"));
+                if let Some(def) = pds_def(f, pds) {
+                    if direct {
+                        if let Some(p) = products.get_mut(&def) {
+                            p.reps.push(rep);
+                        }
+                    } else {
+                        aspect_reps.push((def, rep));
+                    }
+                }
+            }
+        }
+        for (def, rep) in aspect_reps {
+            if let Some(p) = products.get_mut(&def) {
+                p.reps.push(rep);
+            }
+        }
+        products
+    }
+
+    /// Plain SHAPE_REPRESENTATION_RELATIONSHIPs join representations of one product; those
+    /// with a transformation are kept for the assembly links.
+    fn relationships(&self, s: &mut Structure) {
+        for e in &self.f.entities {
+            if let Some(a) = e
+                .part("REPRESENTATION_RELATIONSHIP")
+                .or_else(|| e.part("SHAPE_REPRESENTATION_RELATIONSHIP"))
+            {
+                let (Some(r1), Some(r2)) = (
+                    a.get(2).and_then(|p| p.as_ref()),
+                    a.get(3).and_then(|p| p.as_ref()),
+                ) else {
+                    continue;
+                };
+                if let Some(t) = e
+                    .part("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION")
+                    .and_then(|t| t.first())
+                    .and_then(|p| p.as_ref())
+                {
+                    s.transformed.push((e.id, r1, r2, t));
                 } else {
-                    name.to_string()
+                    s.same_space.entry(r1).or_default().push(r2);
+                    s.same_space.entry(r2).or_default().push(r1);
                 }
-            })
-            .unwrap_or_default()
-    };
-    for e in &f.entities {
-        if e.has("PRODUCT_DEFINITION") {
-            products.insert(
-                e.id,
-                Product {
-                    name: pd_name(e),
-                    reps: vec![],
-                },
-            );
+            }
         }
     }
-    // What a PRODUCT_DEFINITION_SHAPE defines (a product definition or an assembly usage); a
-    // PROPERTY_DEFINITION of a SHAPE_ASPECT (AutoCAD's loose faces) leads to the aspect's shape.
-    let pds_def = |pds: u64| -> Option<u64> {
-        let mut id = pds;
-        for _ in 0..4 {
-            let e = f.get(id)?;
-            if let Some(a) = e.part("PRODUCT_DEFINITION_SHAPE") {
-                return a.get(2)?.as_ref();
-            }
-            if let Some(a) = e.part("PROPERTY_DEFINITION") {
-                id = a.get(2)?.as_ref()?;
-            } else if let Some(a) = e.part("SHAPE_ASPECT") {
-                id = a.get(2)?.as_ref()?;
-            } else {
-                return None;
-            }
-        }
-        None
-    };
-    // Representations of the product's own shape come before those of its shape aspects, so
-    // that a face in both (AutoCAD writes each face again per aspect) is placed once.
-    let mut aspect_reps: Vec<(u64, u64)> = Vec::new();
-    for e in &f.entities {
-        if let Some(a) = e.part("SHAPE_DEFINITION_REPRESENTATION") {
-            let (Some(pds), Some(rep)) = (
+
+    /// Assembly links: child product definitions placed in parent ones.
+    fn assemblies(&mut self, s: &mut Structure) {
+        let f = self.f;
+        for e in &f.entities {
+            let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else {
+                continue;
+            };
+            let (Some(rel), Some(pds)) = (
                 a.first().and_then(|p| p.as_ref()),
                 a.get(1).and_then(|p| p.as_ref()),
             ) else {
                 continue;
             };
-            let direct = f
-                .get(pds)
-                .is_some_and(|x| x.has("PRODUCT_DEFINITION_SHAPE"));
-            if let Some(def) = pds_def(pds) {
-                if direct {
-                    if let Some(p) = products.get_mut(&def) {
-                        p.reps.push(rep);
-                    }
-                } else {
-                    aspect_reps.push((def, rep));
-                }
-            }
-        }
-    }
-    for (def, rep) in aspect_reps {
-        if let Some(p) = products.get_mut(&def) {
-            p.reps.push(rep);
-        }
-    }
-    // Plain SHAPE_REPRESENTATION_RELATIONSHIPs join representations of one product.
-    let mut same_space: HashMap<u64, Vec<u64>> = HashMap::new();
-    let mut transformed: Vec<(u64, u64, u64, u64)> = Vec::new(); // (srr, rep1, rep2, transform)
-    for e in &f.entities {
-        if let Some(a) = e
-            .part("REPRESENTATION_RELATIONSHIP")
-            .or_else(|| e.part("SHAPE_REPRESENTATION_RELATIONSHIP"))
-        {
-            let (Some(r1), Some(r2)) = (
-                a.get(2).and_then(|p| p.as_ref()),
-                a.get(3).and_then(|p| p.as_ref()),
+            let Some(nauo) = pds_def(f, pds).and_then(|n| f.get(n)) else {
+                continue;
+            };
+            let Some(na) = nauo
+                .part("NEXT_ASSEMBLY_USAGE_OCCURRENCE")
+                .or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE"))
+            else {
+                continue;
+            };
+            let (Some(parent), Some(child)) = (
+                na.get(3).and_then(|p| p.as_ref()),
+                na.get(4).and_then(|p| p.as_ref()),
             ) else {
                 continue;
             };
-            if let Some(t) = e
-                .part("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION")
-                .and_then(|t| t.first())
-                .and_then(|p| p.as_ref())
-            {
-                transformed.push((e.id, r1, r2, t));
+            // The occurrence's name (else its id), as CAD systems show instances.
+            let instance = [na.get(1), na.first()]
+                .into_iter()
+                .flatten()
+                .filter_map(|p| p.as_str())
+                .find(|s| !s.is_empty())
+                .map(str::to_string);
+            let Some(&(_, r1, r2, t)) = s.transformed.iter().find(|x| x.0 == rel) else {
+                self.m.warnings.push(diag(
+                    e,
+                    "assembly link without a transformation: placed at the origin",
+                ));
+                s.children
+                    .entry(parent)
+                    .or_default()
+                    .push((child, DAffine3::IDENTITY, instance));
+                s.is_child.insert(child);
+                continue;
+            };
+            let child_reps = s.product_reps(child);
+            let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) {
+                (r2, r1)
             } else {
-                same_space.entry(r1).or_default().push(r2);
-                same_space.entry(r2).or_default().push(r1);
-            }
-        }
-    }
-    let group = |rep: u64| -> Vec<u64> {
-        let mut seen = vec![rep];
-        let mut i = 0;
-        while i < seen.len() {
-            for n in same_space.get(&seen[i]).into_iter().flatten() {
-                if !seen.contains(n) {
-                    seen.push(*n);
+                (r1, r2)
+            };
+            s.placed_by_transform.insert(child_rep);
+            let xf = match transform_of(self, &s.rep_items, t, child_rep, parent_rep) {
+                Ok(x) => x,
+                Err(diag) => {
+                    self.m.warnings.push(diag);
+                    DAffine3::IDENTITY
                 }
-            }
-            i += 1;
-        }
-        seen
-    };
-    // Assembly links: child pd placed in parent pd.
-    let mut children: HashMap<u64, Vec<(u64, DAffine3, Option<String>)>> = HashMap::new();
-    let mut is_child: HashSet<u64> = HashSet::new();
-    let mut placed_by_transform: HashSet<u64> = HashSet::new();
-    for e in &f.entities {
-        let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else {
-            continue;
-        };
-        let (Some(rel), Some(pds)) = (
-            a.first().and_then(|p| p.as_ref()),
-            a.get(1).and_then(|p| p.as_ref()),
-        ) else {
-            continue;
-        };
-        let Some(nauo) = pds_def(pds).and_then(|n| f.get(n)) else {
-            continue;
-        };
-        let Some(na) = nauo
-            .part("NEXT_ASSEMBLY_USAGE_OCCURRENCE")
-            .or_else(|| nauo.part("PRODUCT_DEFINITION_USAGE"))
-        else {
-            continue;
-        };
-        let (Some(parent), Some(child)) = (
-            na.get(3).and_then(|p| p.as_ref()),
-            na.get(4).and_then(|p| p.as_ref()),
-        ) else {
-            continue;
-        };
-        // The occurrence's name (else its id), as CAD systems show instances.
-        let instance = [na.get(1), na.first()]
-            .into_iter()
-            .flatten()
-            .filter_map(|p| p.as_str())
-            .find(|s| !s.is_empty())
-            .map(str::to_string);
-        let Some(&(_, r1, r2, t)) = transformed.iter().find(|x| x.0 == rel) else {
-            d.m.warnings.push(diag(
-                e,
-                "assembly link without a transformation: placed at the origin",
-            ));
-            children
+            };
+            s.children
                 .entry(parent)
                 .or_default()
-                .push((child, DAffine3::IDENTITY, instance));
-            is_child.insert(child);
-            continue;
-        };
-        let child_reps: Vec<u64> = products
-            .get(&child)
-            .map(|p| p.reps.iter().flat_map(|r| group(*r)).collect())
-            .unwrap_or_default();
-        let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) {
-            (r2, r1)
-        } else {
-            (r1, r2)
-        };
-        placed_by_transform.insert(child_rep);
-        let xf = match transform_of(&mut d, &rep_items, t, child_rep, parent_rep) {
-            Ok(x) => x,
-            Err(diag) => {
-                d.m.warnings.push(diag);
-                DAffine3::IDENTITY
-            }
-        };
-        children
-            .entry(parent)
-            .or_default()
-            .push((child, xf, instance));
-        is_child.insert(child);
+                .push((child, xf, instance));
+            s.is_child.insert(child);
+        }
     }
 
-    // Walk from the roots, making one body per geometric item per placed product.
-    let mut roots: Vec<u64> = products
-        .keys()
-        .copied()
-        .filter(|p| !is_child.contains(p))
-        .collect();
-    roots.sort();
-    let mut part_of_item: HashMap<u64, Vec<PartId>> = HashMap::new();
-    let mut used_reps: HashSet<u64> = HashSet::new();
-    let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots
-        .iter()
-        .rev()
-        .map(|r| (*r, DAffine3::IDENTITY, 0, None))
-        .collect();
-    let mut unit_name = String::new();
-    while let Some((pd, xf, depth, instance)) = stack.pop() {
-        if depth > 32 {
-            d.m.warnings.push(Diagnostic {
-                entity: Some(pd),
-                entity_type: Some("PRODUCT_DEFINITION".into()),
-                message: "assembly nests too deeply (a cycle?)".into(),
-            });
-            continue;
-        }
-        let name = products
-            .get(&pd)
-            .map(|p| p.name.clone())
-            .unwrap_or_default();
-        let reps: Vec<u64> = products
-            .get(&pd)
-            .map(|p| p.reps.iter().flat_map(|r| group(*r)).collect())
-            .unwrap_or_default();
-        let mut reps_ordered: Vec<u64> = Vec::new();
-        for r in reps {
-            if !reps_ordered.contains(&r) {
-                reps_ordered.push(r);
+    /// Walks from the root products, making one body per geometric item per placed product.
+    fn place_products(&mut self, s: &Structure, g: &mut Geometry) {
+        let mut roots: Vec<u64> = s
+            .products
+            .keys()
+            .copied()
+            .filter(|p| !s.is_child.contains(p))
+            .collect();
+        roots.sort();
+        let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots
+            .iter()
+            .rev()
+            .map(|r| (*r, DAffine3::IDENTITY, 0, None))
+            .collect();
+        while let Some((pd, xf, depth, instance)) = stack.pop() {
+            if depth > 32 {
+                self.m.warnings.push(Diagnostic {
+                    entity: Some(pd),
+                    entity_type: Some("PRODUCT_DEFINITION".into()),
+                    message: "assembly nests too deeply (a cycle?)".into(),
+                });
+                continue;
+            }
+            let name = s
+                .products
+                .get(&pd)
+                .map(|p| p.name.clone())
+                .unwrap_or_default();
+            let mut reps_ordered: Vec<u64> = Vec::new();
+            for r in s.product_reps(pd) {
+                if !reps_ordered.contains(&r) {
+                    reps_ordered.push(r);
+                }
+            }
+            // One body per part per placement, however many representations reach the part,
+            // and none for a part whose faces this placement already has.
+            let mut placed: Vec<PartId> = Vec::new();
+            let mut placed_faces: HashSet<FaceId> = HashSet::new();
+            for rep in reps_ordered {
+                g.used_reps.insert(rep);
+                let parts = make_parts(
+                    self,
+                    &s.rep_items,
+                    rep,
+                    &mut g.part_of_item,
+                    &name,
+                    &mut g.unit_name,
+                );
+                for p in parts {
+                    let faces: Vec<FaceId> = self.m.part_faces(p).collect();
+                    if placed.contains(&p)
+                        || (!faces.is_empty() && faces.iter().all(|f| placed_faces.contains(f)))
+                    {
+                        continue;
+                    }
+                    placed.push(p);
+                    placed_faces.extend(faces);
+                    self.m.bodies.push(Body {
+                        name: self.m.parts[p.index()].name.clone(),
+                        instance: instance.clone(),
+                        part: p,
+                        placement: xf,
+                    });
+                }
+            }
+            let mut kids = s.children.get(&pd).cloned().unwrap_or_default();
+            kids.reverse();
+            for (c, t, inst) in kids {
+                stack.push((c, xf * t, depth + 1, inst));
             }
         }
-        // One body per part per placement, however many representations reach the part, and
-        // none for a part whose faces this placement already has.
-        let mut placed: Vec<PartId> = Vec::new();
-        let mut placed_faces: HashSet<FaceId> = HashSet::new();
-        for rep in reps_ordered {
-            used_reps.insert(rep);
-            for p in make_parts(
-                &mut d,
-                &rep_items,
+    }
+
+    /// Shape representations no product reaches: still meshed, at the origin, with a warning.
+    fn orphans(&mut self, s: &Structure, g: &mut Geometry) {
+        let mut orphan_reps: Vec<u64> = s
+            .rep_items
+            .keys()
+            .copied()
+            .filter(|r| !g.used_reps.contains(r) && !s.placed_by_transform.contains(r))
+            .collect();
+        orphan_reps.sort();
+        for rep in orphan_reps {
+            let before = self.m.bodies.len();
+            let parts = make_parts(
+                self,
+                &s.rep_items,
                 rep,
-                &mut part_of_item,
-                &name,
-                &mut unit_name,
-            ) {
-                let faces: Vec<FaceId> = d.m.part_faces(p).collect();
-                if placed.contains(&p)
-                    || (!faces.is_empty() && faces.iter().all(|f| placed_faces.contains(f)))
-                {
-                    continue;
-                }
-                placed.push(p);
-                placed_faces.extend(faces);
-                d.m.bodies.push(Body {
-                    name: d.m.parts[p.index()].name.clone(),
-                    instance: instance.clone(),
+                &mut g.part_of_item,
+                "",
+                &mut g.unit_name,
+            );
+            let fresh: Vec<PartId> = parts
+                .into_iter()
+                .filter(|p| self.m.bodies.iter().all(|b| b.part != *p))
+                .collect();
+            for p in fresh {
+                self.m.bodies.push(Body {
+                    name: self.m.parts[p.index()].name.clone(),
+                    instance: None,
                     part: p,
-                    placement: xf,
+                    placement: DAffine3::IDENTITY,
+                });
+            }
+            if self.m.bodies.len() > before {
+                self.m.warnings.push(Diagnostic {
+                    entity: Some(rep),
+                    entity_type: Some("SHAPE_REPRESENTATION".into()),
+                    message: "geometry not attached to any product: placed at the origin".into(),
                 });
             }
         }
-        let mut kids = children.get(&pd).cloned().unwrap_or_default();
-        kids.reverse();
-        for (c, t, inst) in kids {
-            stack.push((c, xf * t, depth + 1, inst));
-        }
     }
-    // Shape representations no product reaches: still meshed, at the origin, with a warning.
-    let mut orphan_reps: Vec<u64> = rep_items
-        .keys()
-        .copied()
-        .filter(|r| !used_reps.contains(r) && !placed_by_transform.contains(r))
-        .collect();
-    orphan_reps.sort();
-    for rep in orphan_reps {
-        let before = d.m.bodies.len();
-        let parts = make_parts(
-            &mut d,
-            &rep_items,
-            rep,
-            &mut part_of_item,
-            "",
-            &mut unit_name,
-        );
-        let fresh: Vec<PartId> = parts
-            .into_iter()
-            .filter(|p| d.m.bodies.iter().all(|b| b.part != *p))
-            .collect();
-        for p in fresh {
-            d.m.bodies.push(Body {
-                name: d.m.parts[p.index()].name.clone(),
-                instance: None,
-                part: p,
-                placement: DAffine3::IDENTITY,
-            });
-        }
-        if d.m.bodies.len() > before {
-            d.m.warnings.push(Diagnostic {
-                entity: Some(rep),
-                entity_type: Some("SHAPE_REPRESENTATION".into()),
-                message: "geometry not attached to any product: placed at the origin".into(),
+
+    /// Face entities no shape reaches: counted in a warning (never silently dropped).
+    fn unreached_faces(&mut self) {
+        let unreached = self
+            .f
+            .entities
+            .iter()
+            .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)) && !self.reached_faces.contains(&e.id))
+            .count();
+        if unreached > 0 {
+            self.m.warnings.push(Diagnostic {
+                entity: None,
+                entity_type: None,
+                message: format!("{unreached} face entities of the file belong to no shape representation and are not in the model"),
             });
         }
     }
-    d.m.provenance.unit_name = if unit_name.is_empty() {
-        "mm".into()
-    } else {
-        unit_name
-    };
-    d.m.provenance.unit_mm = d.scale;
-    let unreached = f
-        .entities
-        .iter()
-        .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)) && !d.reached_faces.contains(&e.id))
-        .count();
-    if unreached > 0 {
-        d.m.warnings.push(Diagnostic {
-            entity: None,
-            entity_type: None,
-            message: format!("{unreached} face entities of the file belong to no shape representation and are not in the model"),
-        });
-    }
-    Ok(d.m)
 }
 
 /// The placement (child rep coordinates -> parent rep coordinates) of an
 /// ITEM_DEFINED_TRANSFORMATION, in mm.
 fn transform_of(
     d: &mut Decoder,
-    reps: &HashMap<u64, (Vec<u64>, u64)>,
+    reps: &RepItems,
     t: u64,
     child_rep: u64,
     parent_rep: u64,
@@ -1827,7 +1910,7 @@ fn transform_of(
 /// Parts (one per geometric item) of a representation, made once per item.
 fn make_parts(
     d: &mut Decoder,
-    reps: &HashMap<u64, (Vec<u64>, u64)>,
+    reps: &RepItems,
     rep: u64,
     part_of_item: &mut HashMap<u64, Vec<PartId>>,
     product: &str,

@@ -9,25 +9,33 @@
 
 use std::collections::HashMap;
 
+/// One parameter of an entity instance.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Param {
     /// `$`
     Null,
     /// `*`
     Derived,
+    /// An integer.
     Int(i64),
+    /// A real.
     Real(f64),
+    /// A string, decoded.
     Str(String),
     /// `.NAME.` (booleans and logicals are enumerations: T, F, U).
     Enum(String),
+    /// A reference `#id`.
     Ref(u64),
+    /// A list `( ... )`.
     List(Vec<Param>),
     /// A typed value such as `LENGTH_MEASURE(2.5)`.
     Typed(String, Vec<Param>),
+    /// A binary literal.
     Binary(String),
 }
 
 impl Param {
+    /// The number, integer or real.
     pub fn as_f64(&self) -> Option<f64> {
         match self {
             Param::Real(x) => Some(*x),
@@ -36,24 +44,28 @@ impl Param {
             _ => None,
         }
     }
+    /// The referenced id.
     pub fn as_ref(&self) -> Option<u64> {
         match self {
             Param::Ref(r) => Some(*r),
             _ => None,
         }
     }
+    /// The list's items.
     pub fn as_list(&self) -> Option<&[Param]> {
         match self {
             Param::List(v) => Some(v),
             _ => None,
         }
     }
+    /// The enumeration's name.
     pub fn as_enum(&self) -> Option<&str> {
         match self {
             Param::Enum(s) => Some(s),
             _ => None,
         }
     }
+    /// `.T.` or `.F.`.
     pub fn as_bool(&self) -> Option<bool> {
         match self.as_enum()? {
             "T" | "TRUE" => Some(true),
@@ -61,6 +73,7 @@ impl Param {
             _ => None,
         }
     }
+    /// The string.
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Param::Str(s) => Some(s),
@@ -72,8 +85,11 @@ impl Param {
 /// One entity instance; a simple instance has one part, a complex one several, in file order.
 #[derive(Debug, Clone)]
 pub struct RawEntity {
+    /// Its `#id`.
     pub id: u64,
+    /// Its parts: (entity type, parameters).
     pub parts: Vec<(String, Vec<Param>)>,
+    /// The line it starts on.
     pub line: u32,
 }
 
@@ -85,6 +101,7 @@ impl RawEntity {
             .find(|(n, _)| n == name)
             .map(|(_, p)| p.as_slice())
     }
+    /// Whether one of its parts has this type.
     pub fn has(&self, name: &str) -> bool {
         self.parts.iter().any(|(n, _)| n == name)
     }
@@ -105,17 +122,22 @@ impl RawEntity {
     }
 }
 
+/// A parsed Part 21 file.
 #[derive(Debug, Default)]
 pub struct StepFile {
+    /// HEADER entries: (name, parameters).
     pub header: Vec<(String, Vec<Param>)>,
+    /// The DATA section's instances, in file order.
     pub entities: Vec<RawEntity>,
     index: HashMap<u64, usize>,
 }
 
 impl StepFile {
+    /// The instance `#id`.
     pub fn get(&self, id: u64) -> Option<&RawEntity> {
         self.index.get(&id).map(|&i| &self.entities[i])
     }
+    /// The parameters of a HEADER entry.
     pub fn header_entry(&self, name: &str) -> Option<&[Param]> {
         self.header
             .iter()
@@ -124,10 +146,13 @@ impl StepFile {
     }
 }
 
+/// Where and why the file is not valid Part 21.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("line {line}: {message}")]
 pub struct ParseError {
+    /// The line.
     pub line: u32,
+    /// What is wrong.
     pub message: String,
 }
 

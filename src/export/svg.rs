@@ -27,7 +27,7 @@ pub fn face_document(
     metric: Option<&crate::metric::FaceMetric>,
     title: &str,
 ) -> Document {
-    let (lo, hi) = crate::geom::uv_bounds(&fm.uv)
+    let (lo, hi) = crate::geom::uv_bounds(fm.uv())
         .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
         .unwrap_or((DVec2::ZERO, DVec2::ONE));
     let ext = (hi - lo).max(DVec2::splat(1e-12));
@@ -62,7 +62,7 @@ pub fn face_document(
             .set("fill-opacity", 0.35)
             .set("stroke", "#3182bd")
             .set("stroke-width", 0.5);
-        for q in &fm.uv {
+        for q in fm.uv() {
             // M in picture units: S^-1 M S^-1 (the y flip only mirrors the angle).
             let m = inv * metric.m_uv(*q) * inv;
             let (l, e) = eigen2(m);
@@ -141,7 +141,7 @@ pub fn write_faces(
             fm.face.index(),
             f.step_id.map(|i| format!(" #{i}")).unwrap_or_default(),
             model.surface(f).kind().name(),
-            fm.uv.len(),
+            fm.uv().len(),
             fm.triangles.len(),
             fm.quality.eps_t,
             fm.quality.eps_g
