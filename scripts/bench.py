@@ -43,6 +43,7 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
+import benchdoc  # noqa: E402
 import crosscheck  # noqa: E402
 
 from OCP.BRepAdaptor import BRepAdaptor_Surface  # noqa: E402
@@ -352,7 +353,8 @@ def main(argv=None):
         table = markdown(results, peers)
         print(table)
         if args.markdown:
-            pathlib.Path(args.markdown).write_text(table)
+            benchdoc.write(args.markdown, "Meshers at the same verified tolerance",
+                           "scripts/bench.py --from-json --markdown", table)
         return 0
 
     files = FILES
@@ -394,7 +396,8 @@ def main(argv=None):
     table = markdown(results, [m.name for m in meshers])
     print(table)
     if args.markdown:
-        pathlib.Path(args.markdown).write_text(table)
+        benchdoc.write(args.markdown, "Meshers at the same verified tolerance",
+                       "scripts/bench.py --markdown", table)
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1, default=str))
     if args.check:

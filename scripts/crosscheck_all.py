@@ -3,7 +3,7 @@
 every mesh against the exact B-rep and against OpenCASCADE's BRepMesh at the same tolerance
 (scripts/crosscheck.py), and with FreeCAD where freecadcmd is installed
 (scripts/freecad_check.py); prints a Markdown table and exits with 1 if any bubblemesh mesh
-fails a check. Run by .ci/run; its table is the one in the README.
+fails a check. Run by .ci/run; `--markdown docs/benchmarks/crosscheck.md` writes its table there.
 
     .venv/bin/python scripts/crosscheck_all.py [--bubblemesh BIN] [--corpus DIR]
         [--json OUT.json] [--files NAME ...]
@@ -33,7 +33,7 @@ import crosscheck  # noqa: E402
 ROOT = HERE.parent
 FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fillet_box", "lofted",
             "assembly", "open_shell", "sliver_step"]
-# A spread of CAD systems and surface kinds that fits CI's time (see README, "Cross-checks").
+# A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
 CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "roundcube_freecad",
@@ -112,6 +112,7 @@ def main():
     ap.add_argument("--bubblemesh", default=str(ROOT / "target/release/bubblemesh"))
     ap.add_argument("--corpus", default=str(ROOT.parent / "shared/step-corpus"))
     ap.add_argument("--json")
+    ap.add_argument("--markdown", help="also write the table to this benchmark document")
     ap.add_argument("--files", nargs="*", help="only these (fixture or corpus names)")
     ap.add_argument("--samples", type=int, default=20000)
     args = ap.parse_args()
@@ -146,10 +147,13 @@ def main():
                   f"{status} {'; '.join(b['failures'])} [{r['check_seconds']:.0f} s]", file=sys.stderr, flush=True)
             if status == "FAIL":
                 failed.append(step.stem)
-    print("| " + " | ".join(HEADER) + " |")
-    print("|" + "---|" * len(HEADER))
-    for r in results:
-        print("| " + " | ".join(row(r)) + " |")
+    table = "\n".join(["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+                      + ["| " + " | ".join(row(r)) + " |" for r in results])
+    print(table)
+    if args.markdown:
+        import benchdoc
+        benchdoc.write(args.markdown, "Cross-checks against OpenCASCADE and FreeCAD",
+                       "scripts/crosscheck_all.py --markdown", table)
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1))
     if failed:

@@ -53,3 +53,8 @@ pub use mesh::{
 };
 pub use metric::{FieldChoice, MetricOptions, UserField};
 pub use model::Model;
+
+/// The README's code blocks, compiled and run as doctests so the README stays true.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
