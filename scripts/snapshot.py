@@ -71,14 +71,21 @@ def snapshot(binary, outdir):
 
 
 def compare(a, b):
-    ra = (a / "hashes.tsv").read_text().splitlines()
-    rb = (b / "hashes.tsv").read_text().splitlines()
-    differ = [f"{x}\n  != {y}" for x, y in zip(ra, rb) if x != y]
-    if len(ra) != len(rb):
-        differ.append(f"{len(ra)} rows against {len(rb)}")
-    for d in differ:
-        print(d)
-    print(f"{len(ra)} rows, {len(differ)} differ")
+    """Rows by name: which of exit code, output and report differ, and rows in one only."""
+    def rows(d):
+        return {r[0]: r[1:] for r in (line.split("\t") for line in (d / "hashes.tsv").read_text().splitlines())}
+    ra, rb = rows(a), rows(b)
+    differ = 0
+    for name in sorted(ra.keys() | rb.keys()):
+        if name not in ra or name not in rb:
+            print(f"{name}: only in {a if name in ra else b}")
+            differ += 1
+            continue
+        what = [k for k, x, y in zip(("exit code", "output", "report"), ra[name], rb[name]) if x != y]
+        if what:
+            print(f"{name}: {', '.join(what)} differ")
+            differ += 1
+    print(f"{len(ra)} and {len(rb)} rows, {differ} differ")
     return 1 if differ else 0
 
 

@@ -155,7 +155,8 @@ pub struct BodyReport {
     pub vertices: usize,
     /// Triangles of its mesh.
     pub triangles: usize,
-    /// Closed, oriented and 2-manifold (bodies of closed shells), or manifold (open ones).
+    /// Closed, oriented and 2-manifold (bodies of closed shells), or manifold (open ones),
+    /// and every face of it has triangles.
     pub watertight: bool,
     /// Its edge counts.
     #[serde(flatten)]
@@ -194,10 +195,12 @@ pub struct MeshReport {
     /// Triangles over all bodies.
     pub triangles: usize,
     /// Every body of closed shells is closed, oriented and 2-manifold with no degenerate
-    /// triangle; bodies of open shells are manifold.
+    /// triangle; bodies of open shells are manifold; and every face has triangles.
     pub watertight: bool,
     /// Bodies with an open shell (free edges expected there).
     pub open_bodies: usize,
+    /// Faces with no triangles (failed ones), counted per placed body: holes in the bodies.
+    pub empty_faces: usize,
     /// Edges used by one triangle, over all bodies.
     pub boundary_edges: usize,
     /// Edges used by more than two triangles or twice the same way.
@@ -240,6 +243,7 @@ impl MeshReport {
             triangles: 0,
             watertight: false,
             open_bodies: 0,
+            empty_faces: 0,
             boundary_edges: 0,
             nonmanifold_edges: 0,
             degenerate_triangles: 0,
@@ -254,45 +258,51 @@ impl MeshReport {
         }
     }
 
-    /// The one-line summary printed per file.
+    /// The one-line summary printed per file; a degraded file says so first, with its counts.
     pub fn to_text(&self) -> String {
-        match &self.error {
-            Some(e) if self.status == FileStatus::Failed => {
-                format!("{}: FAILED: {e}\n", self.input)
-            }
-            _ => format!(
-                "{} -> {}: {} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {}, {}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
-                self.input,
-                self.output.as_deref().unwrap_or("-"),
-                self.bodies,
-                self.faces,
-                self.faces_degraded,
-                self.faces_failed,
-                self.vertices,
-                self.triangles,
-                if self.watertight {
-                    "watertight".to_string()
-                } else {
-                    format!(
-                        "NOT watertight ({} boundary, {} non-manifold edges)",
-                        self.boundary_edges, self.nonmanifold_edges
-                    )
-                },
-                match self.relative {
-                    None => format!(
-                        "max chord {:.3e} mm (tolerance {})",
-                        self.max_chord_error, self.tolerance
-                    ),
-                    Some(f) => format!(
-                        "max chord {:.3} of tolerance ({f} of each body's size, at most {:.3e} mm)",
-                        self.chord_ratio, self.tolerance
-                    ),
-                },
-                self.eps_t,
-                self.eps_g,
-                self.seconds.total()
-            ),
+        if let (FileStatus::Failed, Some(e)) = (self.status, &self.error) {
+            return format!("{}: FAILED: {e}\n", self.input);
         }
+        let degraded = if self.status == FileStatus::Degraded {
+            format!(
+                "DEGRADED ({} failed and {} degraded of {} faces): ",
+                self.faces_failed, self.faces_degraded, self.faces
+            )
+        } else {
+            String::new()
+        };
+        let watertight = if self.watertight {
+            "watertight".to_string()
+        } else {
+            format!(
+                "NOT watertight ({} boundary, {} non-manifold edges, {} faces without triangles)",
+                self.boundary_edges, self.nonmanifold_edges, self.empty_faces
+            )
+        };
+        let chord = match self.relative {
+            None => format!(
+                "max chord {:.3e} mm (tolerance {})",
+                self.max_chord_error, self.tolerance
+            ),
+            Some(f) => format!(
+                "max chord {:.3} of tolerance ({f} of each body's size, at most {:.3e} mm)",
+                self.chord_ratio, self.tolerance
+            ),
+        };
+        format!(
+            "{} -> {}: {degraded}{} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {watertight}, {chord}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
+            self.input,
+            self.output.as_deref().unwrap_or("-"),
+            self.bodies,
+            self.faces,
+            self.faces_degraded,
+            self.faces_failed,
+            self.vertices,
+            self.triangles,
+            self.eps_t,
+            self.eps_g,
+            self.seconds.total()
+        )
     }
 }
 
@@ -354,14 +364,31 @@ pub fn mesh_file(
         Err(why) => return fail(tol, format!("{}: {}", input.display(), stop_message(&why))),
     };
     seconds.stages = tess.seconds;
+    let mut tess = tess;
     let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
     let tol = if tol > 0.0 {
         tol
     } else {
         opts.mesh.metric.tolerance
     };
+    if !tess.faces.is_empty() && tess.faces.iter().all(|f| f.triangles.is_empty()) {
+        // A file none of whose faces meshed (a misspelt surface entity, say) is not a
+        // degraded mesh but no mesh: it fails, and nothing is written.
+        let first = tess.faces.iter().find_map(|f| match &f.status {
+            FaceStatus::Failed(r) | FaceStatus::Degraded(r) => Some(r.as_str()),
+            FaceStatus::Ok => None,
+        });
+        let why = format!(
+            "{}: no face could be meshed ({} faces; the first: {}); nothing written",
+            input.display(),
+            tess.faces.len(),
+            first.unwrap_or("no triangles")
+        );
+        return fail(tol, why);
+    }
     let t1 = std::time::Instant::now();
     let bodies = assemble(&model, &tess);
+    degrade_faces_at_open_edges(&mut tess, &bodies);
     seconds.assembly = t1.elapsed().as_secs_f64();
     let t2 = std::time::Instant::now();
     if let Err(e) = export(&model, &tess, &bodies, input, output, opts) {
@@ -369,6 +396,24 @@ pub fn mesh_file(
     }
     seconds.export = t2.elapsed().as_secs_f64();
     MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds)
+}
+
+/// A body that should be closed and is not, though its faces are `ok`: the conformity between
+/// neighbouring faces failed somewhere. Each `ok` face at one of its boundary or non-manifold
+/// edges is degraded, with the counts, so the file says so instead of passing as ok.
+fn degrade_faces_at_open_edges(tess: &mut Tessellation, bodies: &[BodyMesh]) {
+    for b in bodies.iter().filter(|b| b.closed && !b.edges.watertight()) {
+        for (face, boundary, nonmanifold) in crate::mesh::assemble::faces_at_open_edges(b) {
+            let f = &mut tess.faces[face.index()];
+            if f.status == FaceStatus::Ok {
+                f.status = FaceStatus::Degraded(format!(
+                    "conformity: {boundary} boundary and {nonmanifold} non-manifold mesh edges \
+                     in the closed body '{}' (its neighbours' meshes do not meet it there)",
+                    b.name
+                ));
+            }
+        }
+    }
 }
 
 /// Why a file stopped, with the option that set the limit and what to do about it.
@@ -457,6 +502,7 @@ impl MeshReport {
             triangles: sum(|b| b.triangles.len()),
             watertight: bodies.iter().all(|b| b.watertight()),
             open_bodies: bodies.iter().filter(|b| !b.closed).count(),
+            empty_faces: sum(|b| b.empty_faces()),
             boundary_edges: sum(|b| b.edges.boundary_edges),
             nonmanifold_edges: sum(|b| b.edges.nonmanifold_edges),
             degenerate_triangles: sum(|b| b.edges.degenerate_triangles),

@@ -113,6 +113,10 @@ pub struct MeshArgs {
     /// No per-file lines on standard output.
     #[arg(short = 'q', long)]
     pub quiet: bool,
+    /// Exit 0 when no file failed, even if some are degraded (by default a degraded file
+    /// makes the exit code 3).
+    #[arg(long)]
+    pub allow_degraded: bool,
     #[command(flatten)]
     pub inputs: Inputs,
 }

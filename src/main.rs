@@ -1,5 +1,5 @@
 //! Thin entry point: parse the command line, run the command, map the outcome to an exit code
-//! (0 every file ok, 1 some file failed, 2 usage error).
+//! (0 every file ok, 1 some file failed, 2 usage error, 3 some file degraded and none failed).
 
 mod cli;
 
@@ -54,7 +54,10 @@ fn metric(args: cli::MetricArgs) -> Result<ExitCode, String> {
     ))
 }
 
-/// `bubblemesh mesh`: exit 1 when some file failed.
+/// Exit code of `mesh` when some file is degraded and none failed (0 with --allow-degraded).
+const DEGRADED: u8 = 3;
+
+/// `bubblemesh mesh`: exit 1 when some file failed, else 3 when some file is degraded.
 fn mesh(args: cli::MeshArgs) -> Result<ExitCode, String> {
     let files = prepare(&args.inputs)?;
     let opts = args.batch_options(&files)?;
@@ -78,8 +81,11 @@ fn mesh(args: cli::MeshArgs) -> Result<ExitCode, String> {
             return Ok(ExitCode::from(1));
         }
     }
-    Ok(if reports.iter().any(|r| r.status == FileStatus::Failed) {
+    let any = |status| reports.iter().any(|r| r.status == status);
+    Ok(if any(FileStatus::Failed) {
         ExitCode::from(1)
+    } else if any(FileStatus::Degraded) && !args.allow_degraded {
+        ExitCode::from(DEGRADED)
     } else {
         ExitCode::SUCCESS
     })

@@ -60,14 +60,17 @@ fn assert_meshed(i: usize) {
 }
 
 /// The file as a whole: only the zero-area face failed, the shell is manifold (an open
-/// shell: every edge used once or twice, consistently), and no triangle is degenerate.
+/// shell: every edge used once or twice, consistently), and no triangle is degenerate. The
+/// failed face has no triangles, so the body is not watertight (issue 17: a face without
+/// triangles is a hole, whatever the other edges say).
 #[test]
 fn only_the_zero_area_face_fails_and_the_rest_is_manifold() {
     let (r, obj) = degenerate();
     assert_eq!(r["faces"], 8);
     assert_eq!(r["faces_failed"], 1);
     assert_eq!(r["faces_degraded"], 0);
-    assert_eq!(r["watertight"], true, "open shell manifold");
+    assert_eq!(r["empty_faces"], 1);
+    assert_eq!(r["watertight"], false, "a face without triangles");
     assert_eq!(r["nonmanifold_edges"], 0);
     assert_eq!(r["degenerate_triangles"], 0);
     let (_, nonmanifold, degenerate) = check_closed(&obj.positions, &obj.objects[0]);
@@ -224,7 +227,18 @@ fn invalid_brep() {
     assert_eq!(r["faces_failed"], 0);
     let faces = r["face_reports"].as_array().unwrap();
     let bad: Vec<&Value> = faces.iter().filter(|f| f["status"] != "ok").collect();
-    assert!(bad.len() <= 27, "{} degraded faces", bad.len());
+    // Faces whose own meshing was fine but whose neighbours' meshes do not meet them (the
+    // body is not closed, the file's edges do not meet) are degraded by the conformity check
+    // (issue 17); the others are degraded by their own meshing, at most 27 as before.
+    let conformity = |f: &&Value| {
+        f["reason"]
+            .as_str()
+            .unwrap_or("")
+            .starts_with("conformity: ")
+    };
+    let own = bad.iter().filter(|f| !conformity(f)).count();
+    assert!(own <= 27, "{own} degraded faces");
+    assert_eq!(r["watertight"], false);
     for f in &bad {
         assert_eq!(f["status"], "degraded");
         assert!(f["triangles"].as_u64().unwrap() > 0, "{f}");
@@ -232,7 +246,8 @@ fn invalid_brep() {
         assert!(
             (why.starts_with("boundary: ")
                 && why.ends_with("meshed leniently from its boundary nodes"))
-                || why.starts_with("chord error "),
+                || why.starts_with("chord error ")
+                || why.starts_with("conformity: "),
             "{why}"
         );
         assert!(f["step_id"].is_u64(), "{f}");

@@ -173,7 +173,8 @@ fn panic_in_one_face_degrades_that_face() {
         ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    // Degraded, not failed: written, and exit 3 (issue 17).
+    assert_eq!(o.status.code(), Some(3), "{}", stderr_of(&o));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     let r = &r[0];
@@ -252,8 +253,9 @@ fn corpus_output_is_identical_across_threads_and_runs() {
             threads,
             "-q"
         );
-        // spaceship_alias is degraded, not failed: every file is written.
-        assert!(o.status.success(), "{}", stderr_of(&o));
+        // spaceship_alias is degraded, not failed: every file is written, and the exit code
+        // says some file is degraded (3).
+        assert_eq!(o.status.code(), Some(3), "{}", stderr_of(&o));
         out
     };
     let (one, two) = (run("1"), run("2"));

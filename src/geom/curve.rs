@@ -129,6 +129,41 @@ impl Curve {
         }
     }
 
+    /// The period of a closed curve: a periodic one's, or the length of the parameter range
+    /// of a bounded curve that ends where it starts (a closed B-spline profile, a trimmed
+    /// full circle), within a millionth of its size. A surface swept along such a curve is
+    /// periodic in that direction.
+    pub fn closed_period(&self) -> Option<f64> {
+        if let Some(p) = self.period() {
+            return Some(p);
+        }
+        let (a, b) = self.range();
+        if !(a.is_finite() && b.is_finite() && b > a) {
+            return None;
+        }
+        let (start, end) = (self.point(a), self.point(b));
+        let size = [0.25, 0.5, 0.75]
+            .iter()
+            .map(|f| self.point(a + (b - a) * f).distance(start))
+            .fold(0.0, f64::max);
+        (size > 0.0 && start.distance(end) <= 1e-6 * size).then_some(b - a)
+    }
+
+    /// `t` brought into the parameter range of a closed bounded curve (past its end is the
+    /// same point one period back); other curves take `t` as it is.
+    pub fn wrapped(&self, t: f64) -> f64 {
+        if self.period().is_some() {
+            return t;
+        }
+        let (a, b) = self.range();
+        if (t < a || t > b)
+            && let Some(p) = self.closed_period()
+        {
+            return super::wrap(t, a, p);
+        }
+        t
+    }
+
     /// C(t), C'(t), C''(t).
     pub fn eval2(&self, t: f64) -> [DVec3; 3] {
         match self {

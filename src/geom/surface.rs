@@ -303,11 +303,13 @@ impl Surface {
     /// their parameter range (evaluation wraps into that range).
     pub fn periods(&self) -> [Option<f64>; 2] {
         match self {
-            Surface::Plane { .. } | Surface::Extrusion { .. } => [None, None],
+            Surface::Plane { .. } => [None, None],
+            // Swept along a closed curve, the surface closes along it.
+            Surface::Extrusion { curve, .. } => [curve.closed_period(), None],
             Surface::Cylinder { .. } | Surface::Cone { .. } | Surface::Sphere { .. } => {
                 [Some(TAU), None]
             }
-            Surface::Revolution { .. } => [Some(TAU), None],
+            Surface::Revolution { curve, .. } => [Some(TAU), curve.closed_period()],
             Surface::Torus { .. } => [Some(TAU), Some(TAU)],
             Surface::Nurbs(b) => {
                 let (u0, u1) = b.nurbs.range_u();
@@ -419,7 +421,7 @@ impl Surface {
                 origin,
                 axis,
             } => {
-                let [c, c1, c2] = curve.eval2(v);
+                let [c, c1, c2] = curve.eval2(curve.wrapped(v));
                 let [p, pu, puu] = rotate3(c - *origin, *axis, u);
                 let [d1, d1u, _] = rotate3(c1, *axis, u);
                 let [d2, _, _] = rotate3(c2, *axis, u);
@@ -433,7 +435,7 @@ impl Surface {
                 }
             }
             Surface::Extrusion { curve, dir } => {
-                let [c, c1, c2] = curve.eval2(u);
+                let [c, c1, c2] = curve.eval2(curve.wrapped(u));
                 SurfaceDerivs {
                     p: c + *dir * v,
                     su: c1,

@@ -70,12 +70,21 @@ pub struct BodyMesh {
 impl BodyMesh {
     /// Closed bodies: closed, oriented, 2-manifold, no degenerate triangle. Open bodies (loose
     /// faces, open shells) have free edges by design; they must still be manifold.
+    ///
+    /// Either way every face of the body must have triangles: a face with none is a hole,
+    /// whatever the edges of the others say.
     pub fn watertight(&self) -> bool {
-        if self.closed {
+        let edges = if self.closed {
             self.edges.watertight()
         } else {
             self.edges.nonmanifold_edges == 0 && self.edges.degenerate_triangles == 0
-        }
+        };
+        edges && self.empty_faces() == 0
+    }
+
+    /// Faces of the body with no triangles.
+    pub fn empty_faces(&self) -> usize {
+        self.faces.iter().filter(|f| f.triangles.is_empty()).count()
     }
 }
 
@@ -95,6 +104,54 @@ impl EdgeCheck {
     pub fn watertight(&self) -> bool {
         self.boundary_edges == 0 && self.nonmanifold_edges == 0 && self.degenerate_triangles == 0
     }
+}
+
+/// The faces of `body` whose triangles use one of its boundary or non-manifold edges, with
+/// how many of each they touch, in face order: where a body that should be closed is not.
+pub fn faces_at_open_edges(body: &BodyMesh) -> Vec<(FaceId, usize, usize)> {
+    let mut owner = vec![0usize; body.triangles.len()];
+    for (k, f) in body.faces.iter().enumerate() {
+        owner[f.triangles.clone()].fill(k);
+    }
+    let mut half: Vec<(u32, u32, bool, usize)> = Vec::with_capacity(body.triangles.len() * 3);
+    for (ti, t) in body.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            half.push((p.min(q), p.max(q), p < q, owner[ti]));
+        }
+    }
+    half.sort_unstable();
+    let mut counts = vec![(0usize, 0usize); body.faces.len()];
+    let mut i = 0;
+    while i < half.len() {
+        let mut j = i;
+        while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
+            j += 1;
+        }
+        let bad = match j - i {
+            1 => Some(true),
+            2 if half[i].2 != half[i + 1].2 => None,
+            _ => Some(false),
+        };
+        if let Some(boundary) = bad {
+            let mut faces: Vec<usize> = half[i..j].iter().map(|h| h.3).collect();
+            faces.dedup();
+            for k in faces {
+                if boundary {
+                    counts[k].0 += 1;
+                } else {
+                    counts[k].1 += 1;
+                }
+            }
+        }
+        i = j;
+    }
+    body.faces
+        .iter()
+        .zip(counts)
+        .filter(|(_, (b, n))| b + n > 0)
+        .map(|(f, (b, n))| (f.face, b, n))
+        .collect()
 }
 
 /// Counts the edge uses (module contract). Closed, consistently oriented and 2-manifold means

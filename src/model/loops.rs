@@ -670,8 +670,27 @@ impl Builder<'_> {
             }
             // A loop that closes up to a whole number of periods winds around; one whose ends
             // differ otherwise closes through a pole (step 3 inserts that segment).
-            let total = w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
-            let k = (total / per).round();
+            let mut total =
+                w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
+            let mut k = (total / per).round();
+            // At a pole or apex the direction around is free: a loop that passes through one
+            // (a cone sector whose edges meet at the apex) turns there, it does not wind. The
+            // chain above may have turned the wrong way at that junction (the two ways are
+            // equally near): the coedges after it are moved back by the winding.
+            if k != 0.0 && (total - k * per).abs() < 1e-6 * per {
+                let n = w.coedges.len();
+                let at_pole = (0..n - 1).find(|&i| {
+                    let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[i + 1].uv[0]);
+                    (a[dir] - z[dir]).abs() > 1e-9 * per && collapses(&surface, a, z, self.geo_tol)
+                });
+                if let Some(i) = at_pole {
+                    for c in &mut w.coedges[i + 1..] {
+                        shift(c, dir, -k * per);
+                    }
+                    total -= k * per;
+                    k = 0.0;
+                }
+            }
             winding.push(if (total - k * per).abs() < 1e-6 * per {
                 k as i64
             } else {

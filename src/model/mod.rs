@@ -176,7 +176,7 @@ pub struct Body {
 }
 
 /// A problem found while reading, tied to where it is.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Diagnostic {
     /// STEP entity id (#123) or patch index, when known.
     pub entity: Option<u64>,

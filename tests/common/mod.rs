@@ -264,14 +264,18 @@ pub fn mesh_report(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Valu
         args.extend(["-t", "0.05"].map(std::ffi::OsStr::new));
     }
     let o = bubblemesh(&args);
-    assert!(
-        o.status.success(),
-        "{}: {}",
-        input.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    // Exit 0 for an ok file, 3 for a degraded one (issue 17's exit codes).
+    let expected = if r[0]["status"] == "degraded" { 3 } else { 0 };
+    assert_eq!(
+        o.status.code(),
+        Some(expected),
+        "{}: {} {}",
+        input.display(),
+        r[0]["status"],
+        String::from_utf8_lossy(&o.stderr)
+    );
     r[0].clone()
 }
 

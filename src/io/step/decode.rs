@@ -50,6 +50,9 @@ struct Decoder<'f> {
     /// Nesting of curve, surface and shell definitions being decoded: a reference cycle in a
     /// broken file must end in an error, not a stack overflow.
     nesting: std::cell::Cell<u32>,
+    /// Warnings found while decoding geometry (which borrows the decoder shared), moved into
+    /// the model's warnings at the end, once each.
+    notes: std::cell::RefCell<Vec<Diagnostic>>,
 }
 
 /// Holds one level of [`Decoder::nesting`] while alive.
@@ -392,8 +395,18 @@ impl<'f> Decoder<'f> {
             }
             "TRIMMED_CURVE" => {
                 let basis = self.curve(self.rf(e, a, 1)?, length, depth + 1)?;
-                let t1 = self.trim_param(e, &basis, self.list(e, a, 2)?, length)?;
-                let mut t2 = self.trim_param(e, &basis, self.list(e, a, 3)?, length)?;
+                let master = a.get(5).and_then(|p| p.as_enum()).unwrap_or("UNSPECIFIED");
+                let t1 = self.trim_param(e, &basis, self.list(e, a, 2)?, length, master)?;
+                let t2 = self.trim_param(e, &basis, self.list(e, a, 3)?, length, master)?;
+                let (Some(t1), Some(mut t2)) = (t1, t2) else {
+                    // ISO 10303-42 gives a trim as a parameter, a point or both; with neither,
+                    // the edge's own vertices bound its part of the basis curve.
+                    self.note(
+                        e,
+                        "a trim has neither a parameter nor a point: the edge's vertices bound the curve",
+                    );
+                    return Ok(basis);
+                };
                 let sense = self.boolean(e, a, 4)?;
                 if let Some(p) = basis.period() {
                     // A trimmed circle runs from t1 to t2 in its sense, wrapping at most once.
@@ -455,31 +468,69 @@ impl<'f> Decoder<'f> {
         }
     }
 
-    fn trim_param(&self, e: &RawEntity, basis: &Curve, sel: &[Param], length: bool) -> R<f64> {
-        // Prefer the parameter value (master representation usually); else a point.
+    /// One trim of a TRIMMED_CURVE (ISO 10303-42, trimming_select): a parameter value
+    /// (PARAMETER_VALUE, or a bare number as some writers put it), a point, or both. Where
+    /// both are given, the master representation decides (`.CARTESIAN.` the point, otherwise
+    /// the parameter), and a note says when they disagree. None when the trim has neither.
+    fn trim_param(
+        &self,
+        e: &RawEntity,
+        basis: &Curve,
+        sel: &[Param],
+        length: bool,
+        master: &str,
+    ) -> R<Option<f64>> {
+        let mut param = None;
         for p in sel {
-            if let Param::Typed(n, v) = p {
-                if n == "PARAMETER_VALUE" {
-                    let x = v
-                        .first()
+            let x = match p {
+                Param::Typed(n, v) if n == "PARAMETER_VALUE" => Some(
+                    v.first()
                         .and_then(|x| x.as_f64())
-                        .ok_or_else(|| diag(e, "bad PARAMETER_VALUE"))?;
-                    // Circle and ellipse parameters are angles, in the context's angle unit.
-                    return Ok(if basis.period().is_some() {
-                        x * self.angle
-                    } else {
-                        x
-                    });
+                        .ok_or_else(|| diag(e, "bad PARAMETER_VALUE"))?,
+                ),
+                Param::Real(x) => Some(*x),
+                Param::Int(i) => Some(*i as f64),
+                _ => None,
+            };
+            if let Some(x) = x {
+                // Circle and ellipse parameters are angles, in the context's angle unit.
+                param = Some(if basis.period().is_some() {
+                    x * self.angle
+                } else {
+                    x
+                });
+                break;
+            }
+        }
+        let point = sel
+            .iter()
+            .find_map(|p| p.as_ref())
+            .map(|r| self.point(r, length))
+            .transpose()?;
+        Ok(match (param, point) {
+            (Some(t), Some(q)) => {
+                let by_point = basis.project(q, None);
+                let apart = basis.point(t).distance(q);
+                let tol = (100.0 * self.m.tolerance).max(1e-6 * self.scale).max(1e-4);
+                let use_point = master == "CARTESIAN";
+                if apart > tol {
+                    let kept = if use_point { "point" } else { "parameter" };
+                    self.note(
+                        e,
+                        format!("a trim's parameter and point are {apart:.3e} mm apart: the {kept} is used (master representation {master})"),
+                    );
                 }
+                Some(if use_point { by_point } else { t })
             }
-        }
-        for p in sel {
-            if let Param::Ref(r) = p {
-                let q = self.point(*r, length)?;
-                return Ok(basis.project(q, None));
-            }
-        }
-        Err(diag(e, "trim has neither a parameter nor a point"))
+            (Some(t), None) => Some(t),
+            (None, Some(q)) => Some(basis.project(q, None)),
+            (None, None) => None,
+        })
+    }
+
+    /// A warning about entity `e`, kept for the model (geometry is decoded through `&self`).
+    fn note(&self, e: &RawEntity, message: impl Into<String>) {
+        self.notes.borrow_mut().push(diag(e, message));
     }
 
     /// The 2D curve of a DEFINITIONAL_REPRESENTATION (a pcurve), in parameter space.
@@ -1502,6 +1553,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         colors: HashMap::new(),
         reached_faces: HashSet::new(),
         nesting: std::cell::Cell::new(0),
+        notes: Default::default(),
     };
     d.provenance();
     d.colours();
@@ -1522,6 +1574,11 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     };
     d.m.provenance.unit_mm = d.scale;
     d.unreached_faces();
+    for note in d.notes.take() {
+        if !d.m.warnings.contains(&note) {
+            d.m.warnings.push(note);
+        }
+    }
     Ok(d.m)
 }
 

@@ -1,0 +1,373 @@
+#!/usr/bin/env python3
+"""STEP fixtures written as text, for entities and defects OpenCASCADE will not build (issue 17):
+
+- fixtures/trims_prism.step: an octagonal prism whose eight sides are extrusions of
+  TRIMMED_CURVEs of lines (as ANSA writes blade surfaces), one side per way ISO 10303-42 lets
+  a trim be written and per way writers get it wrong: bare numbers (ANSA writes `(0.0)` for
+  `(PARAMETER_VALUE(0.0))`), points only, parameter and point agreeing, parameter and point
+  disagreeing under each master representation, neither, and a reversed sense.
+- fixtures/split_edge_cube.step: a 10 mm cube in which two neighbouring faces each have their
+  own EDGE_CURVE along their common edge (same vertices, same line): the solid is closed in
+  3D but its faces share no edge there, so their meshes cannot meet by construction. A
+  converter must say so (the faces are degraded, the body not watertight), not pass it as ok.
+
+- fixtures/swept_closed_profiles.step: three cylinders written as extrusions of a closed
+  rational B-spline circle (class 1, loops on periodic surfaces): two closed loops without a
+  seam edge, one loop through a seam edge, and a clockwise profile from another start point.
+
+Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
+byte (into fixtures/ by default).
+"""
+
+import pathlib
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+# Cube corners and faces (corner indices counter-clockwise seen from outside).
+CORNERS = [(x, y, z) for z in (0.0, 10.0) for y in (0.0, 10.0) for x in (0.0, 10.0)]
+FACES = [  # (corners, outward normal)
+    ((0, 2, 3, 1), (0, 0, -1)),
+    ((4, 5, 7, 6), (0, 0, 1)),
+    ((0, 1, 5, 4), (0, -1, 0)),
+    ((2, 6, 7, 3), (0, 1, 0)),
+    ((0, 4, 6, 2), (-1, 0, 0)),
+    ((1, 3, 7, 5), (1, 0, 0)),
+]
+
+
+class Step:
+    """Numbered entities in the order they are added."""
+
+    def __init__(self):
+        self.lines = []
+
+    def add(self, text):
+        self.lines.append(text)
+        return f"#{len(self.lines)}"
+
+    def point(self, p):
+        return self.add(f"CARTESIAN_POINT('',({p[0]:.6f},{p[1]:.6f},{p[2]:.6f}))")
+
+    def direction(self, d):
+        return self.add(f"DIRECTION('',({d[0]:.9f},{d[1]:.9f},{d[2]:.9f}))")
+
+    def text(self, name):
+        head = ("ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('bubblemesh fixture'),'2;1');\n"
+                f"FILE_NAME('{name}','2026-12-17T00:00:00',(''),(''),"
+                "'scripts/make_step_fixtures.py','bubblemesh','');\n"
+                "FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));\nENDSEC;\nDATA;\n")
+        body = "".join(f"#{i + 1}={t};\n" for i, t in enumerate(self.lines))
+        return head + body + "ENDSEC;\nEND-ISO-10303-21;\n"
+
+
+def unit(a, b):
+    d = [bb - aa for aa, bb in zip(a, b)]
+    n = sum(x * x for x in d) ** 0.5
+    return [x / n for x in d], n
+
+
+def solid(name, corners, faces, split=None):
+    """A closed solid: `faces` are (corner indices counter-clockwise from outside, surface
+    builder `surface(s, corners)` -> (entity, same sense)); edges are lines. `split` is an edge (a, b) whose
+    second face gets its own copy of the EDGE_CURVE."""
+    s = Step()
+    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
+                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
+    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
+    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
+    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
+    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    pts = [s.point(c) for c in corners]
+    verts = [s.add(f"VERTEX_POINT('',{p})") for p in pts]
+    edges = {}
+
+    def edge(a, b, copy=False):
+        key = (min(a, b), max(a, b), copy)
+        if key not in edges:
+            lo, hi = key[0], key[1]
+            curve = line(s, corners[lo], corners[hi])[0]
+            edges[key] = s.add(f"EDGE_CURVE('',{verts[lo]},{verts[hi]},{curve},.T.)")
+        return edges[key], a < b
+
+    out = []
+    seen_split = False
+    for loop_corners, surface in faces:
+        oriented = []
+        uses_split = False
+        n = len(loop_corners)
+        for i in range(n):
+            a, b = loop_corners[i], loop_corners[(i + 1) % n]
+            on_split = split is not None and {a, b} == set(split)
+            e, forward = edge(a, b, on_split and seen_split)
+            uses_split |= on_split
+            oriented.append(s.add(f"ORIENTED_EDGE('',*,*,{e},{'.T.' if forward else '.F.'})"))
+        seen_split |= uses_split
+        loop = s.add(f"EDGE_LOOP('',({','.join(oriented)}))")
+        bound = s.add(f"FACE_OUTER_BOUND('',{loop},.T.)")
+        surf, same_sense = surface(s, [corners[c] for c in loop_corners])
+        out.append(s.add(f"ADVANCED_FACE('',({bound}),{surf},{'.T.' if same_sense else '.F.'})"))
+    shell = s.add(f"CLOSED_SHELL('',({','.join(out)}))")
+    brep = s.add(f"MANIFOLD_SOLID_BREP('{name}',{shell})")
+    origin = s.point((0, 0, 0))
+    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{brep}),{ctx})")
+    app = s.add("APPLICATION_CONTEXT('automotive design')")
+    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
+    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
+    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
+    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
+    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
+    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
+    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    return s.text(f"{name}.step")
+
+
+def plane(normal):
+    """A plane through the loop's first corner, its x axis along the first side."""
+    def build(s, pts):
+        ref, _ = unit(pts[0], pts[1])
+        axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point(pts[0])},{s.direction(normal)},{s.direction(ref)})")
+        return s.add(f"PLANE('',{axis})"), True
+    return build
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def line(s, a, b):
+    d, n = unit(a, b)
+    return s.add(f"LINE('',{s.point(a)},{s.add(f'VECTOR({chr(39)}{chr(39)},{s.direction(d)},1.0)')})"), n
+
+
+def trimmed_extrusion(style):
+    """A side face: SURFACE_OF_LINEAR_EXTRUSION of a TRIMMED_CURVE of the line along its
+    bottom side (corners 0 -> 1 of its loop), trimmed in `style`, swept 10 mm up."""
+    def build(s, pts):
+        a, b = pts[0], pts[1]
+        basis, n = line(s, a, b)
+        pa, pb = s.point(a), s.point(b)
+        sense = ".T."
+        if style == "bare":
+            t1, t2, master = "(0.0)", f"({n:.6f})", ".PARAMETER."
+        elif style == "points":
+            t1, t2, master = f"({pa})", f"({pb})", ".CARTESIAN."
+        elif style == "both_agree":
+            t1, t2, master = f"(PARAMETER_VALUE(0.0),{pa})", f"(PARAMETER_VALUE({n:.6f}),{pb})", ".PARAMETER."
+        elif style == "both_disagree_cartesian":
+            # The parameters cover a third of the side; the points, the master, all of it.
+            t1, t2, master = f"(PARAMETER_VALUE(1.0),{pa})", f"(PARAMETER_VALUE(2.0),{pb})", ".CARTESIAN."
+        elif style == "both_disagree_parameter":
+            off = s.point(tuple(x + 3.0 for x in a))
+            t1, t2, master = f"(PARAMETER_VALUE(0.0),{off})", f"(PARAMETER_VALUE({n:.6f}),{pb})", ".PARAMETER."
+        elif style == "neither":
+            t1, t2, master = "()", "()", ".UNSPECIFIED."
+        elif style == "unspecified_bare":
+            t1, t2, master = "(0.0)", f"({n:.6f})", ".UNSPECIFIED."
+        else:  # reversed: from b back to a, sense .F.
+            t1, t2, master, sense = f"(PARAMETER_VALUE({n:.6f}))", "(PARAMETER_VALUE(0.0))", ".PARAMETER.", ".F."
+        trimmed = s.add(f"TRIMMED_CURVE('',{basis},{t1},{t2},{sense},{master})")
+        up = s.add(f"VECTOR('',{s.direction((0, 0, 1))},10.0)")
+        # A reversed trim runs the swept curve backwards: the surface's normal points in.
+        surface = s.add(f"SURFACE_OF_LINEAR_EXTRUSION('',{trimmed},{up})")
+        return surface, sense == ".T."
+    return build
+
+
+# One trim style per side of the octagonal prism.
+TRIM_STYLES = ["bare", "points", "both_agree", "both_disagree_cartesian",
+               "both_disagree_parameter", "neither", "unspecified_bare", "reversed"]
+
+
+def trims_prism():
+    import math
+    n = len(TRIM_STYLES)
+    base = [(round(10 * math.cos(2 * math.pi * i / n), 6), round(10 * math.sin(2 * math.pi * i / n), 6))
+            for i in range(n)]
+    corners = [(x, y, 0.0) for x, y in base] + [(x, y, 10.0) for x, y in base]
+    faces = [(list(reversed(range(n))), plane((0, 0, -1))), (list(range(n, 2 * n)), plane((0, 0, 1)))]
+    for i, style in enumerate(TRIM_STYLES):
+        j = (i + 1) % n
+        faces.append(([i, j, j + n, i + n], trimmed_extrusion(style)))
+    return solid("trims_prism", corners, faces)
+
+
+def split_edge_cube():
+    faces = [(c, plane(nrm)) for c, nrm in FACES]
+    # Edge 0-2 is shared by the bottom face (first) and the face x = 0 (fifth).
+    return solid("split_edge_cube", CORNERS, faces, split=(0, 2))
+
+
+def circle_spline(s, centre, radius, z, clockwise=False, start=0):
+    """A full circle as a closed rational quadratic B-spline (how many writers export a
+    circle), counter-clockwise seen from +z unless `clockwise`, starting at control point
+    `start` of the eight (rotating where the curve closes)."""
+    import math
+    w = math.sqrt(0.5)
+    ring = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)]
+    weights = [1, w, 1, w, 1, w, 1, w]
+    if clockwise:
+        ring = [ring[0]] + ring[:0:-1]
+        weights = [weights[0]] + weights[:0:-1]
+    k = 2 * start
+    ring, weights = ring[k:] + ring[:k], weights[k:] + weights[:k]
+    pts = [s.point((centre[0] + radius * x, centre[1] + radius * y, z)) for x, y in ring]
+    pts.append(pts[0])
+    weights = weights + [1]
+    ws = ",".join(f"{x:.12f}" for x in weights)
+    return s.add(
+        "( BOUNDED_CURVE() B_SPLINE_CURVE(2,(" + ",".join(pts) + "),.CIRCULAR_ARC.,.T.,.F.) "
+        "B_SPLINE_CURVE_WITH_KNOTS((3,2,2,2,3),(0.,1.,2.,3.,4.),.UNSPECIFIED.) CURVE() "
+        f"GEOMETRIC_REPRESENTATION_ITEM() RATIONAL_B_SPLINE_CURVE(({ws})) REPRESENTATION_ITEM('') )")
+
+
+def swept_closed_profiles():
+    """Three cylinders written as extrusions of a closed B-spline circle, one per way writers
+    bound such a face (class 1, loops on periodic surfaces): two closed loops with no seam
+    edge; one loop through a seam edge used twice; and no seam with the profile running
+    clockwise (the face then against its surface's normal) from another start point."""
+    s = Step()
+    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
+                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
+    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
+    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
+    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
+    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    radius, height = 10.0, 15.0
+    solids = []
+    for k, (seam, clockwise, start) in enumerate([(False, False, 0), (True, False, 0), (False, True, 1)]):
+        c = (30.0 * k, 0.0)
+        bottom = circle_spline(s, c, radius, 0.0, clockwise, start)
+        top = circle_spline(s, c, radius, height, clockwise, start)
+        # Where the profile starts (and closes): its first control point.
+        import math
+        ang = (-1 if clockwise else 1) * math.pi / 2 * start
+        p0 = (c[0] + radius * math.cos(ang), c[1] + radius * math.sin(ang))
+        v0 = s.add(f"VERTEX_POINT('',{s.point((p0[0], p0[1], 0.0))})")
+        v1 = s.add(f"VERTEX_POINT('',{s.point((p0[0], p0[1], height))})")
+        e_bottom = s.add(f"EDGE_CURVE('',{v0},{v0},{bottom},.T.)")
+        e_top = s.add(f"EDGE_CURVE('',{v1},{v1},{top},.T.)")
+        up = s.add(f"VECTOR('',{s.direction((0, 0, 1))},1.0)")
+        side = s.add(f"SURFACE_OF_LINEAR_EXTRUSION('',{bottom},{up})")
+        # The side's normal is C' x z: outward for a counter-clockwise profile.
+        side_sense = ".F." if clockwise else ".T."
+        # Seen from outside, the bottom circle runs counter-clockwise about the side's outward
+        # normal when it runs with the profile (for a counter-clockwise profile) ...
+        fwd = ".F." if clockwise else ".T."
+        rev = ".T." if clockwise else ".F."
+        oe = lambda e, o: s.add(f"ORIENTED_EDGE('',*,*,{e},{o})")
+        if seam:
+            line = s.add(f"LINE('',{s.point((p0[0], p0[1], 0.0))},{s.add(f'VECTOR({chr(39)}{chr(39)},{s.direction((0, 0, 1))},1.0)')})")
+            e_seam = s.add(f"EDGE_CURVE('',{v0},{v1},{line},.T.)")
+            loop = s.add(f"EDGE_LOOP('',({oe(e_bottom, fwd)},{oe(e_seam, '.T.')},{oe(e_top, rev)},{oe(e_seam, '.F.')}))")
+            bounds = [s.add(f"FACE_OUTER_BOUND('',{loop},.T.)")]
+        else:
+            lb = s.add(f"EDGE_LOOP('',({oe(e_bottom, fwd)}))")
+            lt = s.add(f"EDGE_LOOP('',({oe(e_top, rev)}))")
+            bounds = [s.add(f"FACE_BOUND('',{lb},.T.)"), s.add(f"FACE_BOUND('',{lt},.T.)")]
+        side_face = s.add(f"ADVANCED_FACE('',({','.join(bounds)}),{side},{side_sense})")
+        caps = []
+        for z, normal, e, o in [(0.0, (0, 0, -1), e_bottom, rev), (height, (0, 0, 1), e_top, fwd)]:
+            axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((c[0], c[1], z))},{s.direction(normal)},{s.direction((1, 0, 0))})")
+            plane = s.add(f"PLANE('',{axis})")
+            loop = s.add(f"EDGE_LOOP('',({oe(e, o)}))")
+            bound = s.add(f"FACE_OUTER_BOUND('',{loop},.T.)")
+            caps.append(s.add(f"ADVANCED_FACE('',({bound}),{plane},.T.)"))
+        shell = s.add(f"CLOSED_SHELL('',({side_face},{caps[0]},{caps[1]}))")
+        solids.append(s.add(f"MANIFOLD_SOLID_BREP('profile {k}',{shell})"))
+    name = "swept_closed_profiles"
+    origin = s.point((0, 0, 0))
+    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{','.join(solids)}),{ctx})")
+    app = s.add("APPLICATION_CONTEXT('automotive design')")
+    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
+    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
+    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
+    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
+    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
+    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
+    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    return s.text(f"{name}.step")
+
+
+def cone_sectors():
+    """Half cones whose two straight edges meet at the apex, u half a period apart (class 2,
+    poles and apexes on loops), in both halves and with the cone face's loop started at each of
+    its three edges: at the apex the loop turns, and which way round it turns is a tie that
+    must not make it wind around the axis."""
+    import math
+    s = Step()
+    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
+                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
+    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
+    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
+    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
+    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    radius, depth = 10.0, 15.0
+    oe = lambda e, o: s.add(f"ORIENTED_EDGE('',*,*,{e},{o})")
+    solids = []
+    for k, (half, start) in enumerate([(h, r) for h in (-1, 1) for r in range(3)]):
+        x0 = 30.0 * k
+        apex, b0, bpi = (x0, 0.0, -depth), (x0 + radius, 0.0, 0.0), (x0 - radius, 0.0, 0.0)
+        va, v0, vpi = (s.add(f"VERTEX_POINT('',{s.point(p)})") for p in (apex, b0, bpi))
+
+        def line_edge(va_, vb_, a, b):
+            return s.add(f"EDGE_CURVE('',{va_},{vb_},{line(s, a, b)[0]},.T.)")
+        frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+        circle = s.add(f"CIRCLE('',{frame},{radius})")
+        diameter = line_edge(vpi, v0, bpi, b0)
+        if half < 0:  # u in [pi, 2 pi]: y < 0
+            e1, e2 = line_edge(vpi, va, bpi, apex), line_edge(va, v0, apex, b0)
+            arc = s.add(f"EDGE_CURVE('',{vpi},{v0},{circle},.T.)")
+            cone_loop = [(e1, ".T."), (e2, ".T."), (arc, ".F.")]
+            tri_loop = [(e1, ".F."), (diameter, ".T."), (e2, ".F.")]
+            base_loop = [(arc, ".T."), (diameter, ".F.")]
+            tri_normal = (0, 1, 0)
+        else:  # u in [0, pi]: y > 0
+            e1, e2 = line_edge(v0, va, b0, apex), line_edge(va, vpi, apex, bpi)
+            arc = s.add(f"EDGE_CURVE('',{v0},{vpi},{circle},.T.)")
+            cone_loop = [(e1, ".T."), (e2, ".T."), (arc, ".F.")]
+            tri_loop = [(e1, ".F."), (diameter, ".F."), (e2, ".F.")]
+            base_loop = [(arc, ".T."), (diameter, ".T.")]
+            tri_normal = (0, -1, 0)
+        cone_loop = cone_loop[start:] + cone_loop[:start]
+        axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+        cone = s.add(f"CONICAL_SURFACE('',{axis},{radius},{math.atan(radius / depth):.15f})")
+        faces = []
+        for loop, surface in [
+            (cone_loop, cone),
+            (tri_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point(apex)},{s.direction(tri_normal)},{s.direction((1, 0, 0))})')})")),
+            (base_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})')})")),
+        ]:
+            el = s.add(f"EDGE_LOOP('',({','.join(oe(e, o) for e, o in loop)}))")
+            bound = s.add(f"FACE_OUTER_BOUND('',{el},.T.)")
+            faces.append(s.add(f"ADVANCED_FACE('',({bound}),{surface},.T.)"))
+        shell = s.add(f"CLOSED_SHELL('',({','.join(faces)}))")
+        solids.append(s.add(f"MANIFOLD_SOLID_BREP('sector {k}',{shell})"))
+    name = "cone_sectors"
+    origin = s.point((0, 0, 0))
+    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{','.join(solids)}),{ctx})")
+    app = s.add("APPLICATION_CONTEXT('automotive design')")
+    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
+    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
+    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
+    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
+    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
+    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
+    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    return s.text(f"{name}.step")
+
+
+def main():
+    out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
+           "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors()}
+    folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
+    for name, text in out.items():
+        (folder / name).write_text(text)
+        print(f"fixtures/{name}: {text.count(chr(10))} lines")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,241 @@
+//! Issue 17's honest reporting, through the binary: the exit code says whether every file is
+//! ok (0), some failed (1) or some are degraded and none failed (3, or 0 with
+//! `--allow-degraded`); a degraded file's line says so first; `watertight` needs every face
+//! of a body to have triangles; a file none of whose faces meshed is failed, with nothing
+//! written. And the named regressions of the failure classes the project's fixtures show.
+
+mod common;
+
+use common::fixture;
+use std::path::{Path, PathBuf};
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "bubblemesh-reporting-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Meshes `inputs` into `dir` with a report; (exit code, stdout, report).
+fn mesh(dir: &Path, inputs: &[PathBuf], extra: &[&str]) -> (i32, String, Vec<serde_json::Value>) {
+    let report = dir.join("report.json");
+    // One input: -o names the file; several: the directory.
+    let out = if inputs.len() == 1 {
+        dir.join("out.glb")
+    } else {
+        dir.join("out")
+    };
+    let mut args: Vec<std::ffi::OsString> = vec!["mesh".into(), "-t".into(), "0.05".into()];
+    args.extend(["-o".into(), out.into_os_string()]);
+    args.extend(["--report".into(), report.clone().into_os_string()]);
+    args.extend(extra.iter().map(|a| a.into()));
+    args.extend(inputs.iter().map(|p| p.clone().into_os_string()));
+    let o = common::bubblemesh(&args);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let text = std::fs::read_to_string(&report).unwrap();
+    let reports: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    (o.status.code().unwrap_or(-1), stdout, reports)
+}
+
+/// A copy of the holed plate whose surface entities are all misspelt: no face can be built.
+fn every_face_fails(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(fixture("holed_plate.step")).unwrap();
+    let broken = text
+        .replace("PLANE(", "PLANEX(")
+        .replace("CYLINDRICAL_SURFACE(", "CYLINDRICAL_SURFACEX(");
+    let path = dir.join("every_face_fails.step");
+    std::fs::write(&path, broken).unwrap();
+    path
+}
+
+/// An ok file exits 0; a degraded one (a zero-area patch fails) exits 3 and its line starts
+/// with DEGRADED and the counts; --allow-degraded restores 0 for scripts that want it.
+#[test]
+fn degraded_file_exits_3_and_says_so_first() {
+    let dir = temp("degraded");
+    let (code, stdout, r) = mesh(&dir, &[fixture("holed_plate.step")], &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert_eq!(r[0]["status"], "ok");
+    assert!(!stdout.contains("DEGRADED"), "{stdout}");
+
+    let (code, stdout, r) = mesh(&dir, &[fixture("degenerate.json")], &[]);
+    assert_eq!(code, 3, "{stdout}");
+    assert_eq!(r[0]["status"], "degraded");
+    let line = stdout.lines().next().unwrap();
+    let after_arrow = line.split(": ").nth(1).unwrap();
+    assert!(
+        after_arrow.starts_with("DEGRADED (1 failed and 0 degraded of 8 faces)"),
+        "{line}"
+    );
+    let (code, _, _) = mesh(&dir, &[fixture("degenerate.json")], &["--allow-degraded"]);
+    assert_eq!(code, 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A face with no triangles is a hole: the body is not watertight, whatever the edges of the
+/// others say (here an open shell, whose free edges are allowed).
+#[test]
+fn a_face_without_triangles_makes_its_body_not_watertight() {
+    let dir = temp("holes");
+    let (_, stdout, r) = mesh(&dir, &[fixture("degenerate.json")], &[]);
+    assert_eq!(r[0]["faces_failed"], 1);
+    assert_eq!(r[0]["empty_faces"], 1);
+    assert_eq!(r[0]["watertight"], false, "{stdout}");
+    assert_eq!(r[0]["body_reports"][0]["watertight"], false);
+    assert!(stdout.contains("1 faces without triangles"), "{stdout}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A file none of whose faces could be meshed is failed: exit 1, nothing written, and the
+/// reason names the first face's error.
+#[test]
+fn a_file_whose_every_face_failed_is_failed() {
+    let dir = temp("allfail");
+    let input = every_face_fails(&dir);
+    let (code, stdout, r) = mesh(&dir, std::slice::from_ref(&input), &[]);
+    assert_eq!(code, 1, "{stdout}");
+    assert_eq!(r[0]["status"], "failed");
+    let error = r[0]["error"].as_str().unwrap();
+    assert!(
+        error.contains("no face could be meshed (8 faces"),
+        "{error}"
+    );
+    assert!(error.contains("PLANEX"), "{error}");
+    assert!(stdout.contains("FAILED"), "{stdout}");
+    assert!(!dir.join("out.glb").exists(), "nothing is written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// In a batch the exit code is the worst outcome: failed over degraded over ok.
+#[test]
+fn a_batch_exits_with_its_worst_outcome() {
+    let dir = temp("batch");
+    let broken = every_face_fails(&dir);
+    let ok = fixture("holed_plate.step");
+    let degraded = fixture("degenerate.json");
+    let (code, _, r) = mesh(&dir, &[ok.clone(), degraded.clone()], &[]);
+    assert_eq!(code, 3);
+    assert_eq!(
+        (r[0]["status"].as_str(), r[1]["status"].as_str()),
+        (Some("ok"), Some("degraded"))
+    );
+    let (code, _, r) = mesh(&dir, &[ok, degraded, broken], &[]);
+    assert_eq!(code, 1);
+    assert_eq!(r[2]["status"], "failed");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Class 6, holes with no face to blame: fixtures/split_edge_cube.step is closed in 3D, but two
+/// neighbouring faces each have their own EDGE_CURVE along their common edge, so their meshes
+/// share no node there. Both faces are degraded with the conformity reason and the counts,
+/// the body is not watertight, the file is degraded (exit 3).
+#[test]
+fn class6_faces_that_do_not_meet_their_neighbours_are_degraded() {
+    let dir = temp("conformity");
+    let (code, stdout, r) = mesh(&dir, &[fixture("split_edge_cube.step")], &[]);
+    assert_eq!(code, 3, "{stdout}");
+    assert_eq!(r[0]["status"], "degraded");
+    assert_eq!(r[0]["watertight"], false);
+    assert!(r[0]["boundary_edges"].as_u64().unwrap() > 0);
+    let degraded: Vec<&serde_json::Value> = r[0]["face_reports"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["status"] == "degraded")
+        .collect();
+    assert_eq!(degraded.len(), 2, "the two faces along the split edge");
+    for f in degraded {
+        let reason = f["reason"].as_str().unwrap();
+        assert!(reason.starts_with("conformity: "), "{reason}");
+        assert!(
+            reason.contains(
+                "boundary and 0 non-manifold mesh edges in the closed body 'split_edge_cube'"
+            ),
+            "{reason}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Class 5, trimmed curves: fixtures/trims_prism.step's eight sides sweep TRIMMED_CURVEs
+/// trimmed by bare numbers, by points only, by both agreeing, by both disagreeing under
+/// each master representation, by neither, and with a reversed sense. Every face meshes ok,
+/// the solid is watertight and on its planes exactly, and each disagreement or missing trim
+/// is a warning naming the entity and what was used.
+#[test]
+fn class5_trimmed_curves_by_parameter_point_both_or_neither() {
+    let dir = temp("trims");
+    let (code, stdout, r) = mesh(&dir, &[fixture("trims_prism.step")], &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert_eq!(r[0]["status"], "ok");
+    assert_eq!(r[0]["watertight"], true);
+    assert!(r[0]["max_chord_error"].as_f64().unwrap() < 1e-6);
+    let (_, infos, _) = common::info_json(&[&fixture("trims_prism.step")]);
+    let warnings: Vec<&str> = infos[0]["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    let has = |what: &str| {
+        warnings
+            .iter()
+            .any(|w| w.contains("TRIMMED_CURVE") && w.contains(what))
+    };
+    assert!(
+        has("the point is used (master representation CARTESIAN)"),
+        "{warnings:?}"
+    );
+    assert!(
+        has("the parameter is used (master representation PARAMETER)"),
+        "{warnings:?}"
+    );
+    assert!(
+        has("neither a parameter nor a point: the edge's vertices bound the curve"),
+        "{warnings:?}"
+    );
+    assert!(
+        !warnings.iter().any(|w| w.contains("sense disagrees")),
+        "{warnings:?}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Class 1, loops on periodic surfaces: fixtures/swept_closed_profiles.step holds three
+/// cylinders written as extrusions of a closed rational B-spline circle, bounded by two closed
+/// loops with no seam edge, by one loop through a seam edge, and by two loops of a clockwise
+/// profile that starts elsewhere. An extrusion of a closed curve is periodic along it: every
+/// face meshes ok, every body is watertight, within the tolerance.
+#[test]
+fn class1_extrusions_of_closed_profiles_with_and_without_seams() {
+    let dir = temp("swept");
+    let (code, stdout, r) = mesh(&dir, &[fixture("swept_closed_profiles.step")], &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert_eq!(r[0]["status"], "ok", "{}", r[0]["error"]);
+    assert_eq!(r[0]["bodies"], 3);
+    for b in r[0]["body_reports"].as_array().unwrap() {
+        assert_eq!(b["watertight"], true, "{b}");
+    }
+    assert!(r[0]["chord_ratio"].as_f64().unwrap() <= 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Class 2, poles and apexes on loops: fixtures/cone_sectors.step holds six half cones whose
+/// two straight edges meet at the apex half a period apart, in both halves of the cone and
+/// with the cone face's loop started at each of its edges. At the apex the loop turns, and
+/// the two ways round are equally near in (u, v): the face must not come out winding around
+/// the axis (it did, "boundary segments cross", from one start). Every face ok, watertight.
+#[test]
+fn class2_loops_that_turn_at_an_apex() {
+    let dir = temp("sectors");
+    let (code, stdout, r) = mesh(&dir, &[fixture("cone_sectors.step")], &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert_eq!(r[0]["status"], "ok", "{}", r[0]["error"]);
+    assert_eq!(r[0]["bodies"], 6);
+    assert_eq!(r[0]["watertight"], true);
+    assert!(r[0]["chord_ratio"].as_f64().unwrap() <= 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
