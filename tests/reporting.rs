@@ -239,3 +239,100 @@ fn class2_loops_that_turn_at_an_apex() {
     assert!(r[0]["chord_ratio"].as_f64().unwrap() <= 1.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
+/// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
+/// joining it (a regression) fails the test, so the list stays the truth.
+const CORPUS2_DEGRADED: [(&str, &[&str]); 5] = [
+    ("crankshaft_acis", &["boundary", "conformity"]),
+    ("header_pcblib", &["boundary", "chord error", "conformity"]),
+    ("k1_soliddesigner", &["boundary"]),
+    ("presse_asm_proe2004", &["boundary", "conformity"]),
+    ("t106blade_ansa", &["chord error"]),
+];
+
+/// Every file of the second corpus (skipped when absent) meshes at 1e-3 of its size; every
+/// file OpenCASCADE finds valid is ok, watertight and within its tolerance, except the ones
+/// listed above, which are degraded with those reasons and make the exit code 3.
+#[test]
+fn corpus2_meshes_ok_or_says_why_not() {
+    let Some(dir) = common::corpus2() else {
+        eprintln!("skipped: ../shared/step-corpus-2 not found");
+        return;
+    };
+    let out = temp("corpus2");
+    let report = out.join("report.json");
+    let o = common::bubblemesh(&[
+        std::ffi::OsStr::new("mesh"),
+        dir.as_os_str(),
+        "-o".as_ref(),
+        out.join("meshes").as_os_str(),
+        "--relative".as_ref(),
+        "1e-3".as_ref(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "-q".as_ref(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let reports: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let manifest = common::read_tsv(&dir.join("MANIFEST.tsv"));
+    assert_eq!(reports.len(), manifest.len());
+    let mut problems = vec![];
+    for r in &reports {
+        let name = Path::new(r["input"].as_str().unwrap())
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string();
+        if manifest[&name]["brep_valid"] != "True" {
+            continue;
+        }
+        let known = CORPUS2_DEGRADED.iter().find(|(n, _)| *n == name);
+        match known {
+            None => {
+                let clean = r["status"] == "ok"
+                    && r["watertight"] == true
+                    && r["chord_ratio"].as_f64().unwrap() <= 1.0;
+                if !clean {
+                    problems.push(format!(
+                        "{name}: {} watertight {} chord {} {}",
+                        r["status"], r["watertight"], r["chord_ratio"], r["error"]
+                    ));
+                }
+            }
+            Some((_, kinds)) => {
+                if r["status"] != "degraded" {
+                    problems.push(format!("{name}: now {} (update the list)", r["status"]));
+                    continue;
+                }
+                let mut seen: Vec<&str> = r["face_reports"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|f| f["status"] != "ok")
+                    .map(|f| {
+                        let why = f["reason"].as_str().unwrap();
+                        kinds
+                            .iter()
+                            .find(|k| why.starts_with(*k))
+                            .copied()
+                            .unwrap_or(why)
+                    })
+                    .collect();
+                seen.sort_unstable();
+                seen.dedup();
+                if seen != *kinds {
+                    problems.push(format!("{name}: reasons {seen:?}, listed {kinds:?}"));
+                }
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    std::fs::remove_dir_all(&out).unwrap();
+}

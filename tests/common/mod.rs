@@ -20,6 +20,12 @@ pub fn corpus() -> Option<PathBuf> {
     p.join("MANIFEST.tsv").exists().then_some(p)
 }
 
+/// The second shared corpus (files bubblemesh was not written against), when present.
+pub fn corpus2() -> Option<PathBuf> {
+    let p = root().join("../shared/step-corpus-2");
+    p.join("MANIFEST.tsv").exists().then_some(p)
+}
+
 /// Runs the real binary with these arguments.
 pub fn bubblemesh<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bubblemesh"))
