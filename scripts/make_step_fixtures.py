@@ -11,6 +11,12 @@
   3D but its faces share no edge there, so their meshes cannot meet by construction. A
   converter must say so (the faces are degraded, the body not watertight), not pass it as ok.
 
+- fixtures/torus_patches.step: quarter patches of a ring, a spindle (outer and inner part)
+  and a horn torus (class 4, tori as some writers define them), one open face each.
+- fixtures/cone_patches.step: quarter patches of cones on either side of v = 0, on the far
+  nappe beyond the apex, on a cone of radius 0, and with a negative semi-angle (class 4).
+- fixtures/cone_sectors.step: half cones whose straight edges meet at the apex, the cone's
+  loop started at each edge (class 2, loops that turn at an apex).
 - fixtures/swept_closed_profiles.step: three cylinders written as extrusions of a closed
   rational B-spline circle (class 1, loops on periodic surfaces): two closed loops without a
   seam edge, one loop through a seam edge, and a clockwise profile from another start point.
@@ -52,6 +58,44 @@ class Step:
     def direction(self, d):
         return self.add(f"DIRECTION('',({d[0]:.9f},{d[1]:.9f},{d[2]:.9f}))")
 
+    def context(self):
+        """The millimetre, radian context with its uncertainty (entities #1 to #5)."""
+        ctx = self.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
+                       "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
+        self.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
+        self.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
+        self.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
+        self.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+        return ctx
+
+    def product(self, name, kind, items, ctx):
+        """A product whose shape is a representation of `kind` holding `items`."""
+        origin = self.point((0, 0, 0))
+        axis = self.add(f"AXIS2_PLACEMENT_3D('',{origin},{self.direction((0, 0, 1))},{self.direction((1, 0, 0))})")
+        rep = self.add(f"{kind}('{name}',({axis},{','.join(items)}),{ctx})")
+        app = self.add("APPLICATION_CONTEXT('automotive design')")
+        pc = self.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
+        prod = self.add(f"PRODUCT('{name}','{name}','',({pc}))")
+        form = self.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
+        pdc = self.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
+        pd = self.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
+        pds = self.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
+        self.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+
+    def corners(self, at, us, vs):
+        """Vertices at(u, v) for every pair of `us` and `vs`, keyed by their indices."""
+        return {(i, j): self.add(f"VERTEX_POINT('',{self.point(at(u, v))})")
+                for i, u in enumerate(us) for j, v in enumerate(vs)}
+
+    def open_patch(self, label, loop, surface):
+        """One face on `surface` bounded by `loop` ((edge, orientation) pairs), as a surface
+        model of its own."""
+        oriented = ",".join(self.add(f"ORIENTED_EDGE('',*,*,{e},{o})") for e, o in loop)
+        bound = self.add(f"FACE_OUTER_BOUND('',{self.add(f'EDGE_LOOP({chr(39)}{chr(39)},({oriented}))')},.T.)")
+        face = self.add(f"ADVANCED_FACE('',({bound}),{surface},.T.)")
+        shell = self.add(f"OPEN_SHELL('',({face}))")
+        return self.add(f"SHELL_BASED_SURFACE_MODEL('{label}',({shell}))")
+
     def text(self, name):
         head = ("ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('bubblemesh fixture'),'2;1');\n"
                 f"FILE_NAME('{name}','2026-12-17T00:00:00',(''),(''),"
@@ -72,12 +116,7 @@ def solid(name, corners, faces, split=None):
     builder `surface(s, corners)` -> (entity, same sense)); edges are lines. `split` is an edge (a, b) whose
     second face gets its own copy of the EDGE_CURVE."""
     s = Step()
-    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
-                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
-    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
-    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
-    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
-    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    ctx = s.context()
     pts = [s.point(c) for c in corners]
     verts = [s.add(f"VERTEX_POINT('',{p})") for p in pts]
     edges = {}
@@ -109,17 +148,7 @@ def solid(name, corners, faces, split=None):
         out.append(s.add(f"ADVANCED_FACE('',({bound}),{surf},{'.T.' if same_sense else '.F.'})"))
     shell = s.add(f"CLOSED_SHELL('',({','.join(out)}))")
     brep = s.add(f"MANIFOLD_SOLID_BREP('{name}',{shell})")
-    origin = s.point((0, 0, 0))
-    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
-    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{brep}),{ctx})")
-    app = s.add("APPLICATION_CONTEXT('automotive design')")
-    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
-    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
-    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
-    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
-    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
-    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
-    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    s.product(name, "ADVANCED_BREP_SHAPE_REPRESENTATION", [brep], ctx)
     return s.text(f"{name}.step")
 
 
@@ -228,12 +257,7 @@ def swept_closed_profiles():
     edge; one loop through a seam edge used twice; and no seam with the profile running
     clockwise (the face then against its surface's normal) from another start point."""
     s = Step()
-    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
-                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
-    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
-    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
-    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
-    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    ctx = s.context()
     radius, height = 10.0, 15.0
     solids = []
     for k, (seam, clockwise, start) in enumerate([(False, False, 0), (True, False, 0), (False, True, 1)]):
@@ -277,17 +301,7 @@ def swept_closed_profiles():
         shell = s.add(f"CLOSED_SHELL('',({side_face},{caps[0]},{caps[1]}))")
         solids.append(s.add(f"MANIFOLD_SOLID_BREP('profile {k}',{shell})"))
     name = "swept_closed_profiles"
-    origin = s.point((0, 0, 0))
-    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
-    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{','.join(solids)}),{ctx})")
-    app = s.add("APPLICATION_CONTEXT('automotive design')")
-    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
-    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
-    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
-    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
-    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
-    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
-    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    s.product(name, "ADVANCED_BREP_SHAPE_REPRESENTATION", solids, ctx)
     return s.text(f"{name}.step")
 
 
@@ -298,12 +312,7 @@ def cone_sectors():
     must not make it wind around the axis."""
     import math
     s = Step()
-    ctx = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
-                "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
-    s.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
-    s.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
-    s.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
-    s.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
+    ctx = s.context()
     radius, depth = 10.0, 15.0
     oe = lambda e, o: s.add(f"ORIENTED_EDGE('',*,*,{e},{o})")
     solids = []
@@ -346,23 +355,104 @@ def cone_sectors():
         shell = s.add(f"CLOSED_SHELL('',({','.join(faces)}))")
         solids.append(s.add(f"MANIFOLD_SOLID_BREP('sector {k}',{shell})"))
     name = "cone_sectors"
-    origin = s.point((0, 0, 0))
-    axis = s.add(f"AXIS2_PLACEMENT_3D('',{origin},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
-    rep = s.add(f"ADVANCED_BREP_SHAPE_REPRESENTATION('{name}',({axis},{','.join(solids)}),{ctx})")
-    app = s.add("APPLICATION_CONTEXT('automotive design')")
-    pc = s.add(f"PRODUCT_CONTEXT('',{app},'mechanical')")
-    prod = s.add(f"PRODUCT('{name}','{name}','',({pc}))")
-    form = s.add(f"PRODUCT_DEFINITION_FORMATION('','',{prod})")
-    pdc = s.add(f"PRODUCT_DEFINITION_CONTEXT('part definition',{app},'design')")
-    pd = s.add(f"PRODUCT_DEFINITION('design','',{form},{pdc})")
-    pds = s.add(f"PRODUCT_DEFINITION_SHAPE('','',{pd})")
-    s.add(f"SHAPE_DEFINITION_REPRESENTATION({pds},{rep})")
+    s.product(name, "ADVANCED_BREP_SHAPE_REPRESENTATION", solids, ctx)
+    return s.text(f"{name}.step")
+
+
+def torus_patches():
+    """Quarter patches of tori as some writers define them (class 4): a ring torus (R > r), the
+    outer and the inner part of a spindle torus (r > R, as thread run-outs are written), and a
+    horn torus (r = R), each one face bounded by two parallels and two meridians, in an open
+    shell of its own."""
+    import math
+    s = Step()
+    ctx = s.context()
+    items = []
+    # (major R, minor r, v range): the inner spindle part has R + r cos v < 0.
+    cases = [(10.0, 4.0, (0.3, 1.3)), (5.0, 8.0, (0.3, 1.5)), (5.0, 8.0, (2.6, 3.0)), (6.0, 6.0, (0.5, 2.5))]
+    for k, (big, small, (v1, v2)) in enumerate(cases):
+        ox = 40.0 * k
+        u1 = math.pi / 2
+        at = lambda u, v: (ox + (big + small * math.cos(v)) * math.cos(u),
+                           (big + small * math.cos(v)) * math.sin(u), small * math.sin(v))
+        corners = s.corners(at, (0.0, u1), (v1, v2))
+
+        def parallel(j, v):
+            ring = big + small * math.cos(v)
+            # A parallel of the inner spindle part runs round the axis the other way.
+            frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((ox, 0.0, small * math.sin(v)))},"
+                          f"{s.direction((0, 0, 1 if ring > 0 else -1))},{s.direction((1 if ring > 0 else -1, 0, 0))})")
+            c = s.add(f"CIRCLE('',{frame},{abs(ring):.12f})")
+            return s.add(f"EDGE_CURVE('',{corners[(0, j)]},{corners[(1, j)]},{c},{'.T.' if ring > 0 else '.F.'})")
+
+        def meridian(i, u):
+            centre = (ox + big * math.cos(u), big * math.sin(u), 0.0)
+            frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point(centre)},"
+                          f"{s.direction((math.sin(u), -math.cos(u), 0))},"
+                          f"{s.direction((math.cos(u), math.sin(u), 0))})")
+            c = s.add(f"CIRCLE('',{frame},{small})")
+            return s.add(f"EDGE_CURVE('',{corners[(i, 0)]},{corners[(i, 1)]},{c},.T.)")
+        p1, p2 = parallel(0, v1), parallel(1, v2)
+        m0, m1 = meridian(0, 0.0), meridian(1, u1)
+        axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((ox, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+        torus = s.add(f"TOROIDAL_SURFACE('',{axis},{big},{small})")
+        loop = [(p1, ".T."), (m1, ".T."), (p2, ".F."), (m0, ".F.")]
+        items.append(s.open_patch(f"torus {k}", loop, torus))
+    name = "torus_patches"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", items, ctx)
+    return s.text(f"{name}.step")
+
+
+def cone_patches():
+    """Quarter patches of cones over every v range ISO 10303-42's cone takes (class 4): on the
+    nappe of the given radius above and below v = 0, on the far nappe beyond the apex
+    (R + v tan a < 0), on a cone of radius 0 (apex at its placement) below the apex, and with
+    a negative semi-angle; one open face each, bounded by two parallels and two straight
+    generatrices."""
+    import math
+    s = Step()
+    ctx = s.context()
+    items = []
+    angle = math.atan(10.0 / 15.0)
+    # (radius at v = 0, v range): the apex of the first three is at v = -15.
+    # A negative semi-angle is outside the standard but written by some systems: the radius
+    # then shrinks along the axis.
+    cases = [(10.0, (2.0, 8.0), angle), (10.0, (-10.0, -2.0), angle), (10.0, (-25.0, -18.0), angle),
+             (0.0, (-10.0, -4.0), angle), (10.0, (2.0, 8.0), -angle)]
+    for k, (radius, (v1, v2), semi) in enumerate(cases):
+        ox = 60.0 * k
+        t = math.tan(semi)
+        u1 = math.pi / 2
+        at = lambda u, v: (ox + (radius + v * t) * math.cos(u), (radius + v * t) * math.sin(u), v)
+        corners = s.corners(at, (0.0, u1), (v1, v2))
+
+        def parallel(j, v):
+            ring = radius + v * t
+            # Beyond the apex the point at u lies on the opposite side: the circle's x axis
+            # points the other way, so its parameter is still u.
+            frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((ox, 0.0, v))},{s.direction((0, 0, 1))},"
+                          f"{s.direction((1 if ring > 0 else -1, 0, 0))})")
+            c = s.add(f"CIRCLE('',{frame},{abs(ring):.12f})")
+            return s.add(f"EDGE_CURVE('',{corners[(0, j)]},{corners[(1, j)]},{c},.T.)")
+
+        def generatrix(i, u):
+            a, b = at(u, v1), at(u, v2)
+            return s.add(f"EDGE_CURVE('',{corners[(i, 0)]},{corners[(i, 1)]},{line(s, a, b)[0]},.T.)")
+        p1, p2 = parallel(0, v1), parallel(1, v2)
+        g0, g1 = generatrix(0, 0.0), generatrix(1, u1)
+        axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((ox, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+        cone = s.add(f"CONICAL_SURFACE('',{axis},{radius},{semi:.15f})")
+        loop = [(p1, ".T."), (g1, ".T."), (p2, ".F."), (g0, ".F.")]
+        items.append(s.open_patch(f"cone {k}", loop, cone))
+    name = "cone_patches"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", items, ctx)
     return s.text(f"{name}.step")
 
 
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
-           "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors()}
+           "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
+           "torus_patches.step": torus_patches(), "cone_patches.step": cone_patches()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -90,12 +90,7 @@ fn corpus_topology_is_sound_where_the_brep_is_valid() {
     let (_, reports, _) = info_json(&[&dir]);
     let mut bad = Vec::new();
     for r in &reports {
-        let name = std::path::Path::new(r["input"].as_str().unwrap())
-            .file_stem()
-            .unwrap()
-            .to_str()
-            .unwrap()
-            .to_string();
+        let name = common::input_stem(r);
         if manifest[&name]["brep_valid"] != "True" {
             continue;
         }

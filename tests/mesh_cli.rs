@@ -10,7 +10,7 @@ use bubblemesh::mesh::tessellate::{FaceStatus, MeshOptions, tessellate};
 use bubblemesh::metric::MetricOptions;
 use common::*;
 use glam::DVec3;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 const CLOSED: [&str; 9] = [
     "holed_plate.step",
@@ -305,12 +305,7 @@ fn corpus_closed_solids_mesh_watertight() {
     assert_eq!(reports.len(), manifest.len());
     let mut problems = vec![];
     for r in &reports {
-        let input = r["input"].as_str().unwrap();
-        let name = Path::new(input)
-            .file_stem()
-            .unwrap()
-            .to_string_lossy()
-            .to_string();
+        let name = common::input_stem(r);
         if manifest[&name]["brep_valid"] != "True" {
             continue;
         }

@@ -285,11 +285,7 @@ fn corpus2_meshes_ok_or_says_why_not() {
     assert_eq!(reports.len(), manifest.len());
     let mut problems = vec![];
     for r in &reports {
-        let name = Path::new(r["input"].as_str().unwrap())
-            .file_stem()
-            .unwrap()
-            .to_string_lossy()
-            .to_string();
+        let name = common::input_stem(r);
         if manifest[&name]["brep_valid"] != "True" {
             continue;
         }
@@ -335,4 +331,67 @@ fn corpus2_meshes_ok_or_says_why_not() {
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Class 4, tori as some writers define them: fixtures/torus_patches.step holds a quarter
+/// patch of a ring torus, of the outer and of the inner part of a spindle torus (minor radius
+/// larger than the major, as thread run-outs are written) and of a horn torus (equal radii).
+/// The inner spindle part lies beyond the axis and was projected onto the outer part (its
+/// loops millimetres off their edges, and meshing it ran for minutes); every face is now ok
+/// within the tolerance.
+#[test]
+fn class4_spindle_and_horn_tori() {
+    let warnings = faces_ok_within("torus_patches.step", 0.01, 4);
+    assert!(warnings.is_empty(), "{warnings:?}");
+}
+
+/// Class 4, cones over every range: fixtures/cone_patches.step holds quarter patches of a cone
+/// above and below v = 0, on the far nappe beyond the apex, on a cone of radius 0 below its
+/// apex, and on one written with a negative semi-angle (outside the standard, but written:
+/// it failed as "semi-angle not in (0, pi/2)"; now read as the cone about the reversed axis,
+/// with a warning). Every face ok within the tolerance.
+#[test]
+fn class4_cones_on_both_nappes_and_negative_angles() {
+    let warnings = faces_ok_within("cone_patches.step", 0.01, 5);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("negative semi-angle"), "{warnings:?}");
+}
+
+/// Meshes a fixture at `tolerance` (exit 0) and checks that it has `faces` faces, each ok
+/// within the tolerance; returns the warnings `info` gives for it.
+fn faces_ok_within(name: &str, tolerance: f64, faces: u64) -> Vec<String> {
+    let dir = temp(name);
+    let report = dir.join("r.json");
+    let tol = tolerance.to_string();
+    let o = common::bubblemesh(&[
+        "mesh",
+        fixture(name).to_str().unwrap(),
+        "-t",
+        &tol,
+        "-o",
+        dir.join("m.glb").to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let r: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r[0]["faces"], faces);
+    for f in r[0]["face_reports"].as_array().unwrap() {
+        assert_eq!(f["status"], "ok", "{f}");
+        assert!(f["max_chord_error"].as_f64().unwrap() <= tolerance, "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let (_, infos, _) = common::info_json(&[&fixture(name)]);
+    infos[0]["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap().to_string())
+        .collect()
 }

@@ -525,11 +525,47 @@ impl Surface {
                 let l = frame.to_local(p);
                 DVec2::new(wrap(l.y.atan2(l.x), 0.0, TAU), l.z.atan2(l.x.hypot(l.y)))
             }
-            Surface::Torus { frame, major, .. } => {
+            Surface::Torus {
+                frame,
+                major,
+                minor,
+            } => {
                 let l = frame.to_local(p);
                 let u = l.y.atan2(l.x);
                 let rho = l.x.hypot(l.y) - major;
-                DVec2::new(wrap(u, 0.0, TAU), wrap(l.z.atan2(rho), 0.0, TAU))
+                let near = DVec2::new(wrap(u, 0.0, TAU), wrap(l.z.atan2(rho), 0.0, TAU));
+                // The meridian on the other side of the axis: where the minor radius is the
+                // larger (a spindle or horn torus, r >= R) its circle crosses the axis, and
+                // the part of the surface beyond the axis (R + r cos v < 0) is reached only
+                // from there. Whichever meridian's circle is nearer holds the foot point; on
+                // the circle where the surface meets itself both do, and the hint decides.
+                let rho_far = -l.x.hypot(l.y) - major;
+                let off = |rho: f64| (rho.hypot(l.z) - minor).abs();
+                let (d_near, d_far) = (off(rho), off(rho_far));
+                let far = DVec2::new(
+                    wrap(u + std::f64::consts::PI, 0.0, TAU),
+                    wrap(l.z.atan2(rho_far), 0.0, TAU),
+                );
+                let tie = 1e-9 * (major + minor);
+                let nearer_hint = |a: DVec2, b: DVec2, h: DVec2| {
+                    let d = |q: DVec2| {
+                        let du = (q.x - h.x + std::f64::consts::PI).rem_euclid(TAU)
+                            - std::f64::consts::PI;
+                        let dv = (q.y - h.y + std::f64::consts::PI).rem_euclid(TAU)
+                            - std::f64::consts::PI;
+                        du.hypot(dv)
+                    };
+                    d(b) < d(a)
+                };
+                if d_far + tie < d_near
+                    || ((d_far - d_near).abs() <= tie
+                        && minor >= major
+                        && hint.is_some_and(|h| nearer_hint(near, far, h)))
+                {
+                    far
+                } else {
+                    near
+                }
             }
             _ => {
                 let start = hint.unwrap_or_else(|| self.grid_guess(p));

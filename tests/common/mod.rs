@@ -20,6 +20,15 @@ pub fn corpus() -> Option<PathBuf> {
     p.join("MANIFEST.tsv").exists().then_some(p)
 }
 
+/// The file name, without its extension, of a report's `input`.
+pub fn input_stem(report: &serde_json::Value) -> String {
+    Path::new(report["input"].as_str().expect("a report names its input"))
+        .file_stem()
+        .expect("an input file name")
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// The second shared corpus (files bubblemesh was not written against), when present.
 pub fn corpus2() -> Option<PathBuf> {
     let p = root().join("../shared/step-corpus-2");

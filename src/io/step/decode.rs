@@ -736,7 +736,20 @@ impl<'f> Decoder<'f> {
                 radius: positive(self.real(e, a, 2)? * s, "radius")?,
             }),
             "CONICAL_SURFACE" => {
-                let semi = self.real(e, a, 3)? * self.angle;
+                let mut semi = self.real(e, a, 3)? * self.angle;
+                let mut frame = self.frame(self.rf(e, a, 1)?, true)?;
+                if semi < 0.0 && semi > -std::f64::consts::FRAC_PI_2 {
+                    // Outside the standard (a positive angle) but written: the same surface is
+                    // the cone of angle -semi about the reversed axis, with u and v reversed
+                    // (S_u x S_v, hence the face's sense, unchanged).
+                    self.note(
+                        e,
+                        "negative semi-angle: read as the cone about the reversed axis",
+                    );
+                    semi = -semi;
+                    frame.y = -frame.y;
+                    frame.z = -frame.z;
+                }
                 if !(semi > 0.0 && semi < std::f64::consts::FRAC_PI_2) {
                     return Err(diag(
                         e,
@@ -748,7 +761,7 @@ impl<'f> Decoder<'f> {
                     return Err(diag(e, "radius is negative"));
                 }
                 Ok(Surface::Cone {
-                    frame: self.frame(self.rf(e, a, 1)?, true)?,
+                    frame,
                     radius: r,
                     semi_angle: semi,
                 })
