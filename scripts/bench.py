@@ -147,7 +147,9 @@ class Bubblemesh(Mesher):
     def run(self, ctx, setting, out):
         report = out.with_suffix(".json")
         r = run_wait4([self.binary, "mesh", str(ctx.step), "-o", str(out), "-t", repr(setting),
-                       "--normals", "none", "-q", "--report", str(report)])
+                       "--normals", "none", "-q", "--report", str(report),
+                       # A degraded mesh is still measured (its exit code would be 3).
+                       "--allow-degraded"])
         if r["status"] != "ok":
             return r
         f = json.loads(report.read_text())[0]

@@ -47,8 +47,9 @@ KNOWN = {}
 
 def run_bubblemesh(binary, step, out, tolerance):
     start = time.perf_counter()
-    subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(tolerance), "-q"],
-                   check=True)
+    # --allow-degraded: a degraded mesh is written and the cross-check judges it.
+    subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(tolerance), "-q",
+                    "--allow-degraded"], check=True)
     return time.perf_counter() - start
 
 
