@@ -32,7 +32,11 @@ import crosscheck  # noqa: E402
 
 ROOT = HERE.parent
 FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fillet_box", "lofted",
-            "assembly", "open_shell", "sliver_step"]
+            "assembly", "open_shell", "sliver_step",
+            # STEP text of issue 17's classes that OpenCASCADE also reads right (trims_prism and
+            # cone_patches it does not: it drops a face or loses the pcurves of one; the
+            # tests check those against their exact planes and cones instead).
+            "swept_closed_profiles", "cone_sectors", "torus_patches"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
