@@ -358,13 +358,12 @@ pub fn mesh_file(
     progress.faces_started(input, model.faces.len());
     let budget = Budget::new(opts.timeout, opts.max_triangles);
     let face_done = || progress.face_done();
-    let tess = match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &face_done)
-    {
-        Ok(t) => t,
-        Err(why) => return fail(tol, format!("{}: {}", input.display(), stop_message(&why))),
-    };
+    let mut tess =
+        match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &face_done) {
+            Ok(t) => t,
+            Err(why) => return fail(tol, format!("{}: {}", input.display(), stop_message(&why))),
+        };
     seconds.stages = tess.seconds;
-    let mut tess = tess;
     let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
     let tol = if tol > 0.0 {
         tol

@@ -149,19 +149,18 @@ impl Curve {
         (size > 0.0 && start.distance(end) <= 1e-6 * size).then_some(b - a)
     }
 
-    /// `t` brought into the parameter range of a closed bounded curve (past its end is the
-    /// same point one period back); other curves take `t` as it is.
-    pub fn wrapped(&self, t: f64) -> f64 {
+    /// `t` brought into the parameter range of a closed bounded curve whose `closed_period`
+    /// is `period` (past its end is the same point one period back); periodic curves and
+    /// open ones take `t` as it is.
+    pub fn wrapped(&self, t: f64, period: Option<f64>) -> f64 {
         if self.period().is_some() {
             return t;
         }
         let (a, b) = self.range();
-        if (t < a || t > b)
-            && let Some(p) = self.closed_period()
-        {
-            return super::wrap(t, a, p);
+        match period {
+            Some(p) if t < a || t > b => super::wrap(t, a, p),
+            _ => t,
         }
-        t
     }
 
     /// C(t), C'(t), C''(t).

@@ -122,6 +122,8 @@ pub enum Surface {
         origin: DVec3,
         /// The axis direction.
         axis: DVec3,
+        /// The profile's closed period (`Curve::closed_period`): the surface's in v.
+        period: Option<f64>,
     },
     /// S(u, v) = C(u) + v dir.
     Extrusion {
@@ -129,6 +131,8 @@ pub enum Surface {
         curve: Box<Curve>,
         /// The extrusion vector.
         dir: DVec3,
+        /// The profile's closed period (`Curve::closed_period`): the surface's in u.
+        period: Option<f64>,
     },
     /// S = B + d N_B.
     Offset {
@@ -270,6 +274,28 @@ fn rotate3(q: DVec3, d: DVec3, a: f64) -> [DVec3; 3] {
 }
 
 impl Surface {
+    /// The surface of revolution of `curve` about the axis through `origin` along `axis`,
+    /// closed in v when the curve is (its period found once, here).
+    pub fn revolution(curve: Curve, origin: DVec3, axis: DVec3) -> Surface {
+        let period = curve.closed_period();
+        Surface::Revolution {
+            curve: Box::new(curve),
+            origin,
+            axis,
+            period,
+        }
+    }
+
+    /// The extrusion of `curve` along `dir`, closed in u when the curve is.
+    pub fn extrusion(curve: Curve, dir: DVec3) -> Surface {
+        let period = curve.closed_period();
+        Surface::Extrusion {
+            curve: Box::new(curve),
+            dir,
+            period,
+        }
+    }
+
     /// Parameter lines along which the surface is only C0 (creases): interior knots of a
     /// B-spline surface repeated at least its degree times, as (u values, v values). A mesh
     /// whose triangles straddle one misses the ridge between their samples.
@@ -305,11 +331,11 @@ impl Surface {
         match self {
             Surface::Plane { .. } => [None, None],
             // Swept along a closed curve, the surface closes along it.
-            Surface::Extrusion { curve, .. } => [curve.closed_period(), None],
+            Surface::Extrusion { period, .. } => [*period, None],
             Surface::Cylinder { .. } | Surface::Cone { .. } | Surface::Sphere { .. } => {
                 [Some(TAU), None]
             }
-            Surface::Revolution { curve, .. } => [Some(TAU), curve.closed_period()],
+            Surface::Revolution { period, .. } => [Some(TAU), *period],
             Surface::Torus { .. } => [Some(TAU), Some(TAU)],
             Surface::Nurbs(b) => {
                 let (u0, u1) = b.nurbs.range_u();
@@ -420,8 +446,9 @@ impl Surface {
                 curve,
                 origin,
                 axis,
+                period,
             } => {
-                let [c, c1, c2] = curve.eval2(curve.wrapped(v));
+                let [c, c1, c2] = curve.eval2(curve.wrapped(v, *period));
                 let [p, pu, puu] = rotate3(c - *origin, *axis, u);
                 let [d1, d1u, _] = rotate3(c1, *axis, u);
                 let [d2, _, _] = rotate3(c2, *axis, u);
@@ -434,8 +461,8 @@ impl Surface {
                     svv: d2,
                 }
             }
-            Surface::Extrusion { curve, dir } => {
-                let [c, c1, c2] = curve.eval2(curve.wrapped(u));
+            Surface::Extrusion { curve, dir, period } => {
+                let [c, c1, c2] = curve.eval2(curve.wrapped(u, *period));
                 SurfaceDerivs {
                     p: c + *dir * v,
                     su: c1,
@@ -630,6 +657,7 @@ impl Surface {
                 curve,
                 origin,
                 axis,
+                ..
             } => {
                 let rel = p - *origin;
                 let (h, rad) = (rel.dot(*axis), (rel - *axis * rel.dot(*axis)).length());
@@ -655,7 +683,7 @@ impl Surface {
                 DVec2::new(wrap(u, 0.0, TAU), best.1)
             }
             // The curve point nearest p seen along the extrusion, then the height.
-            Surface::Extrusion { curve, dir } => {
+            Surface::Extrusion { curve, dir, .. } => {
                 let d = dir.normalize_or_zero();
                 let flat = |x: DVec3| x - d * x.dot(d);
                 let (a, b) = bounded(curve.range());
@@ -989,18 +1017,15 @@ pub(crate) mod tests {
             ),
             (Surface::Nurbs(BSplineFace::new(nurbs)), unit.clone()),
             (
-                Surface::Revolution {
-                    curve: Box::new(profile.clone()),
-                    origin: DVec3::new(0.0, 0.5, 0.0),
-                    axis: DVec3::new(0.0, 0.0, 1.0),
-                },
+                Surface::revolution(
+                    profile.clone(),
+                    DVec3::new(0.0, 0.5, 0.0),
+                    DVec3::new(0.0, 0.0, 1.0),
+                ),
                 unit.iter().map(|&(u, v)| (u * 6.0, v)).collect(),
             ),
             (
-                Surface::Extrusion {
-                    curve: Box::new(profile),
-                    dir: DVec3::new(0.2, 1.0, 0.3),
-                },
+                Surface::extrusion(profile, DVec3::new(0.2, 1.0, 0.3)),
                 unit.clone(),
             ),
             (

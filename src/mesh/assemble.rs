@@ -113,39 +113,24 @@ pub fn faces_at_open_edges(body: &BodyMesh) -> Vec<(FaceId, usize, usize)> {
     for (k, f) in body.faces.iter().enumerate() {
         owner[f.triangles.clone()].fill(k);
     }
-    let mut half: Vec<(u32, u32, bool, usize)> = Vec::with_capacity(body.triangles.len() * 3);
-    for (ti, t) in body.triangles.iter().enumerate() {
-        for k in 0..3 {
-            let (p, q) = (t[k], t[(k + 1) % 3]);
-            half.push((p.min(q), p.max(q), p < q, owner[ti]));
-        }
-    }
-    half.sort_unstable();
     let mut counts = vec![(0usize, 0usize); body.faces.len()];
-    let mut i = 0;
-    while i < half.len() {
-        let mut j = i;
-        while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
-            j += 1;
+    let mut faces = Vec::new();
+    for_each_edge(&body.triangles, |kind, uses| {
+        if kind == EdgeKind::Manifold {
+            return;
         }
-        let bad = match j - i {
-            1 => Some(true),
-            2 if half[i].2 != half[i + 1].2 => None,
-            _ => Some(false),
-        };
-        if let Some(boundary) = bad {
-            let mut faces: Vec<usize> = half[i..j].iter().map(|h| h.3).collect();
-            faces.dedup();
-            for k in faces {
-                if boundary {
-                    counts[k].0 += 1;
-                } else {
-                    counts[k].1 += 1;
-                }
+        faces.clear();
+        faces.extend(uses.iter().map(|&t| owner[t as usize]));
+        faces.sort_unstable();
+        faces.dedup();
+        for &k in &faces {
+            if kind == EdgeKind::Boundary {
+                counts[k].0 += 1;
+            } else {
+                counts[k].1 += 1;
             }
         }
-        i = j;
-    }
+    });
     body.faces
         .iter()
         .zip(counts)
@@ -154,10 +139,51 @@ pub fn faces_at_open_edges(body: &BodyMesh) -> Vec<(FaceId, usize, usize)> {
         .collect()
 }
 
+/// How a mesh edge is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum EdgeKind {
+    /// By two triangles running it opposite ways.
+    Manifold,
+    /// By one triangle.
+    Boundary,
+    /// By more than two, or by two running it the same way.
+    NonManifold,
+}
+
+/// Calls `visit` once per undirected edge of `triangles` with how it is used and the
+/// triangles (indices) using it: every directed edge of a closed, consistently oriented
+/// 2-manifold is used once and its reverse once.
+fn for_each_edge(triangles: &[[u32; 3]], mut visit: impl FnMut(EdgeKind, &[u32])) {
+    let mut half: Vec<(u32, u32, bool, u32)> = Vec::with_capacity(triangles.len() * 3);
+    for (ti, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            half.push((p.min(q), p.max(q), p < q, ti as u32));
+        }
+    }
+    half.sort_unstable();
+    let mut uses = Vec::new();
+    let mut i = 0;
+    while i < half.len() {
+        let mut j = i;
+        while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
+            j += 1;
+        }
+        let kind = match j - i {
+            1 => EdgeKind::Boundary,
+            2 if half[i].2 != half[i + 1].2 => EdgeKind::Manifold,
+            _ => EdgeKind::NonManifold,
+        };
+        uses.clear();
+        uses.extend(half[i..j].iter().map(|h| h.3));
+        visit(kind, &uses);
+        i = j;
+    }
+}
+
 /// Counts the edge uses (module contract). Closed, consistently oriented and 2-manifold means
 /// every directed edge is used once and its reverse once.
 pub fn edge_check(positions: &[DVec3], triangles: &[[u32; 3]]) -> EdgeCheck {
-    let mut half: Vec<(u32, u32, bool)> = Vec::with_capacity(triangles.len() * 3);
     let mut out = EdgeCheck::default();
     let scale = crate::geom::bbox_diagonal(positions.iter().copied()).max(1e-300);
     for t in triangles {
@@ -169,25 +195,12 @@ pub fn edge_check(positions: &[DVec3], triangles: &[[u32; 3]]) -> EdgeCheck {
         {
             out.degenerate_triangles += 1;
         }
-        for k in 0..3 {
-            let (p, q) = (t[k], t[(k + 1) % 3]);
-            half.push((p.min(q), p.max(q), p < q));
-        }
     }
-    half.sort_unstable();
-    let mut i = 0;
-    while i < half.len() {
-        let mut j = i;
-        while j < half.len() && (half[j].0, half[j].1) == (half[i].0, half[i].1) {
-            j += 1;
-        }
-        match j - i {
-            1 => out.boundary_edges += 1,
-            2 if half[i].2 != half[i + 1].2 => {}
-            _ => out.nonmanifold_edges += 1,
-        }
-        i = j;
-    }
+    for_each_edge(triangles, |kind, _| match kind {
+        EdgeKind::Manifold => {}
+        EdgeKind::Boundary => out.boundary_edges += 1,
+        EdgeKind::NonManifold => out.nonmanifold_edges += 1,
+    });
     out
 }
 

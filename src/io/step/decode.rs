@@ -790,19 +790,12 @@ impl<'f> Decoder<'f> {
                     Some(Param::Ref(r)) => self.direction(*r)?,
                     _ => DVec3::Z,
                 };
-                Ok(Surface::Revolution {
-                    curve: Box::new(curve),
-                    origin,
-                    axis,
-                })
+                Ok(Surface::revolution(curve, origin, axis))
             }
             "SURFACE_OF_LINEAR_EXTRUSION" => {
                 let curve = self.curve(self.rf(e, a, 1)?, true, 1)?;
                 let dir = self.vector(self.rf(e, a, 2)?)?;
-                Ok(Surface::Extrusion {
-                    curve: Box::new(curve),
-                    dir,
-                })
+                Ok(Surface::extrusion(curve, dir))
             }
             "OFFSET_SURFACE" => {
                 let basis = self.surface(self.rf(e, a, 1)?, depth + 1)?;
