@@ -6,7 +6,7 @@ every mesh against the exact B-rep and against OpenCASCADE's BRepMesh at the sam
 fails a check. Run by .ci/run; `--markdown docs/benchmarks/crosscheck.md` writes its table there.
 
     .venv/bin/python scripts/crosscheck_all.py [--bubblemesh BIN] [--corpus DIR]
-        [--json OUT.json] [--files NAME ...]
+        [--corpus2 [DIR]] [--json OUT.json] [--files NAME ...]
 
 Tolerances: 0.05 mm on the fixtures; on a corpus file 1e-3 of its bounding-box diagonal (as
 OpenCASCADE measures it), given to both meshers as the same absolute tolerance. The exact
@@ -36,7 +36,9 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             # STEP text of issue 17's classes that OpenCASCADE also reads right (trims_prism and
             # cone_patches it does not: it drops a face or loses the pcurves of one; the
             # tests check those against their exact planes and cones instead).
-            "swept_closed_profiles", "cone_sectors", "torus_patches"]
+            "swept_closed_profiles", "cone_sectors", "torus_patches",
+            # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
+            "sphere_pole_inside", "coinciding_chords"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
@@ -47,6 +49,28 @@ CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "ro
 # None now: screw_fusion was here at 1.41 E until the reference was read at E / 100
 # (crosscheck.read_reference); at the file's own 0.01 mm, its pcurves stood 1.75 E off its edges.
 KNOWN = {}
+# The second corpus (issue 17), every file OpenCASCADE finds valid, with `--corpus2`; those
+# bubblemesh still meshes degraded are known gaps there (docs/validation.md, "Unseen files").
+KNOWN_CORPUS2 = {
+    "crankshaft_acis": "class 1: one B-spline face's loops cross; neighbours degraded",
+    "header_pcblib": "class 3: planes not flat to the tolerance",
+    "k1_soliddesigner": "coinciding nodes on two planes, crossing segments on an extrusion",
+    "t106blade_ansa": "an edge 0.73 mm off its extrusion surface (the file's gap)",
+}
+
+
+def corpus2_files(folder):
+    """The files of the second corpus whose B-rep OpenCASCADE finds valid (its MANIFEST)."""
+    lines = (folder / "MANIFEST.tsv").read_text().splitlines()
+    head = lines[0].split("\t")
+    rows = [dict(zip(head, line.split("\t"))) for line in lines[1:] if line.strip()]
+    names = []
+    for r in rows:
+        if r.get("brep_valid") != "True":
+            continue
+        found = [folder / f"{r['name']}{ext}" for ext in (".step", ".stp", ".STEP", ".STP")]
+        names += [f for f in found if f.exists()][:1]
+    return sorted(names)
 
 
 def run_bubblemesh(binary, step, out, tolerance):
@@ -116,6 +140,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--bubblemesh", default=str(ROOT / "target/release/bubblemesh"))
     ap.add_argument("--corpus", default=str(ROOT.parent / "shared/step-corpus"))
+    ap.add_argument("--corpus2", nargs="?", const=str(ROOT.parent / "shared/step-corpus-2"),
+                    help="also every valid file of the second corpus (default ../shared/step-corpus-2)")
     ap.add_argument("--json")
     ap.add_argument("--markdown", help="also write the table to this benchmark document")
     ap.add_argument("--files", nargs="*", help="only these (fixture or corpus names)")
@@ -127,6 +153,14 @@ def main():
         jobs += [(corpus / f"{n}.step", 1e-3) for n in CORPUS]
     else:
         print(f"corpus not found at {corpus}: fixtures only", file=sys.stderr)
+    known = dict(KNOWN)
+    if args.corpus2:
+        folder = pathlib.Path(args.corpus2)
+        if (folder / "MANIFEST.tsv").exists():
+            jobs += [(f, 1e-3) for f in corpus2_files(folder)]
+            known.update(KNOWN_CORPUS2)
+        else:
+            print(f"second corpus not found at {folder}: skipped", file=sys.stderr)
     if args.files:
         jobs = [j for j in jobs if j[0].stem in args.files]
     results, failed = [], []
@@ -144,8 +178,8 @@ def main():
             results.append(r)
             b = r["bubblemesh"]
             status = "PASS" if b["pass"] and (r["freecad"] is None or r["freecad"]["pass"]) else "FAIL"
-            if status == "FAIL" and step.stem in KNOWN:
-                status = "KNOWN GAP (" + KNOWN[step.stem] + ")"
+            if status == "FAIL" and step.stem in known:
+                status = "KNOWN GAP (" + known[step.stem] + ")"
             print(f"{step.stem}: E {tol}, {b['triangles']} triangles, mesh->exact "
                   f"{b['mesh_to_exact']['max'] / tol:.3f} E, exact->mesh {b['exact_to_mesh']['max'] / tol:.3f} E,"
                   f" OCC {r['occ']['triangles']} triangles ({r['occ']['mesh_to_exact']['max'] / tol:.3f} E) "

@@ -1,0 +1,578 @@
+#!/usr/bin/env python3
+"""Random valid CAD models that aim at the geometry converters get wrong (issue 17), each meshed
+by bubblemesh and checked against the exact B-rep by scripts/crosscheck.py: the generator that
+finds the next failure class before a user does.
+
+    .venv/bin/python scripts/stress_models.py [--count N] [--seed S] [--jobs J]
+        [--bubblemesh BIN] [--jsonl OUT.jsonl] [--keep DIR] [--markdown OUT.md]
+    .venv/bin/python scripts/stress_models.py --replay SEED:INDEX [--keep DIR]
+
+Model i of seed S is built from `random.Random(f"{S}:{i}")` alone, so any model of a campaign
+is rebuilt from its two numbers (`--replay`), whatever the jobs or count. The families
+(`FAMILIES`), each a recipe of plain data so a failure can be printed, replayed and shrunk:
+
+- `boolean`: a sphere, cone to an apex, frustum, cylinder, torus or box, cut, fused or
+  intersected with one to three tools placed on its poles, apex, seam or rim at random angles,
+  then filleted or chamfered along random edges; the whole turned to a random orientation;
+- `revolve`: a profile with an arc that touches or crosses the axis, revolved by a random angle
+  (poles on the axis, lemon and apple shapes, sectors with seam-side planes);
+- `loft` / `sweep`: ruled and smooth lofts of circles, ellipses and rectangles; circles and
+  rectangles swept along arcs and helices;
+- `shell`: a boolean model with random faces removed (open shells, free edges);
+- `assembly`: two to four such parts, some placed twice, under a named assembly (NAUO).
+
+A model passes when bubblemesh exits 0 (every face `ok`), writes as many faces as the model
+has (each part of an assembly counted once), meshes within `--slow` seconds when that is given
+(the campaign's 10 s: a hard face must cost seconds, not minutes; off by default, as CI times
+nothing), and the cross-check passes (watertight
+where the B-rep is closed, mesh -> exact within 1.05 E, exact -> mesh within 2 E, area and volume
+within their bounds) at E = 1e-3 of the model's diagonal. Models that OpenCASCADE's own checker
+finds invalid, or that it cannot build, are drawn again (counted as `redrawn`). A failing
+`boolean` model is shrunk: tools, edge treatments and the final turn are dropped while it still
+fails, and the smallest recipe is printed and kept (`--keep`) with its STEP file and report, for
+a fixture in scripts/make_fixtures.py and a named test.
+
+Exit status 1 if any model failed. CI runs a bounded sample (tests/stress.rs); the long
+campaign and its findings are in docs/validation.md ("Stress campaign").
+"""
+import argparse
+import json
+import math
+import os
+import pathlib
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+RELATIVE = 1e-3
+# Failures of the CI sample (.ci/run: --seed 20261217 --count 40) that are open, and why. A
+# known failure is reported and does not fail the run; one that passes does ("remove it"),
+# so the list stays the truth.
+KNOWN = {
+    "20261217:3": "class 1, open: a torus face on both sides of a seam edge that its loop also "
+                  "reaches across a corner of the domain comes out 'boundary segments cross'",
+}
+FAMILIES = ["boolean", "boolean", "boolean", "revolve", "loft", "sweep", "shell", "assembly"]
+
+
+# ---- recipes: plain data drawn from the generator -----------------------------------------
+
+def draw_primitive(rng, scale, kinds=("sphere", "apex_cone", "frustum", "cylinder", "torus", "box")):
+    kind = rng.choice(kinds)
+    s = scale * rng.uniform(0.6, 1.4)
+    if kind == "sphere":
+        return {"kind": kind, "r": s}
+    if kind == "apex_cone":
+        return {"kind": kind, "r": s, "h": s * rng.uniform(0.5, 3.0)}
+    if kind == "frustum":
+        return {"kind": kind, "r": s, "r2": s * rng.uniform(0.1, 0.9), "h": s * rng.uniform(0.5, 2.0)}
+    if kind == "cylinder":
+        return {"kind": kind, "r": s, "h": s * rng.uniform(0.3, 3.0)}
+    if kind == "torus":
+        return {"kind": kind, "R": s, "r": s * rng.uniform(0.15, 0.6)}
+    return {"kind": kind, "a": s * rng.uniform(0.8, 2), "b": s * rng.uniform(0.8, 2), "c": s * rng.uniform(0.5, 2)}
+
+
+def feature_points(p):
+    """Points of a primitive (centred at the origin, axis +Z, seam in the +X half of the XZ
+    plane, as OpenCASCADE builds them) where loops meet poles, apexes, seams and rims."""
+    k = p["kind"]
+    if k == "sphere":
+        r = p["r"]
+        return [(0, 0, r), (0, 0, -r), (r, 0, 0), (r * 0.7071, 0, r * 0.7071), (0, r, 0)]
+    if k in ("apex_cone", "frustum", "cylinder"):
+        r, h = p["r"], p["h"]
+        top = (p["r2"] if k == "frustum" else 0.0 if k == "apex_cone" else r)
+        return [(0, 0, h / 2), (0, 0, -h / 2), (r, 0, -h / 2), ((r + top) / 2, 0, 0), (top, 0, h / 2),
+                (0, r, -h / 2)]
+    if k == "torus":
+        R, r = p["R"], p["r"]
+        return [(R + r, 0, 0), (R - r, 0, 0), (R, 0, r), (R, 0, -r), (0, R + r, 0), (0, 0, 0)]
+    a, b, c = p["a"], p["b"], p["c"]
+    return [(a / 2, b / 2, c / 2), (a / 2, 0, 0), (0, 0, c / 2), (a / 2, b / 2, 0)]
+
+
+def draw_turn(rng):
+    return [rng.choice([0, 90, 180, rng.uniform(0, 360)]) for _ in range(3)]
+
+
+def draw_boolean(rng, scale=10.0):
+    base = draw_primitive(rng, scale)
+    ops = []
+    for _ in range(rng.randint(1, 3)):
+        at = list(rng.choice(feature_points(base)))
+        at = [x + rng.choice([0.0, rng.uniform(-0.2, 0.2) * scale]) for x in at]
+        tool = draw_primitive(rng, scale * rng.uniform(0.25, 0.7))
+        ops.append({"op": rng.choice(["cut", "cut", "fuse", "common"]), "tool": tool, "at": at,
+                    "turn": draw_turn(rng)})
+    if rng.random() < 0.5:
+        ops.append({"op": rng.choice(["fillet", "chamfer"]), "size": scale * rng.uniform(0.03, 0.2),
+                    "pick": rng.randrange(1 << 30), "share": rng.uniform(0.2, 1.0)})
+    return {"family": "boolean", "base": base, "ops": ops, "turn": draw_turn(rng)}
+
+
+def draw_revolve(rng, scale=10.0):
+    # An arc from (0, z0) on the axis through (x1, z1) to (x2, z2), closed back to the axis
+    # by straight lines: x2 = 0 puts both ends on the axis (two poles).
+    z0 = -scale * rng.uniform(0.5, 1.0)
+    x1, z1 = scale * rng.uniform(0.4, 1.2), scale * rng.uniform(-0.3, 0.3)
+    x2 = rng.choice([0.0, scale * rng.uniform(0.1, 0.6)])
+    z2 = scale * rng.uniform(0.5, 1.0)
+    return {"family": "revolve", "arc": [[0.0, z0], [x1, z1], [x2, z2]],
+            "angle": rng.choice([360.0, 360.0, rng.uniform(30, 350)]), "turn": draw_turn(rng)}
+
+
+def draw_section(rng, scale):
+    kind = rng.choice(["circle", "ellipse", "rectangle"])
+    a = scale * rng.uniform(0.3, 1.0)
+    return {"kind": kind, "a": a, "b": a * rng.uniform(0.4, 1.0), "spin": rng.uniform(0, 180)}
+
+
+def draw_loft(rng, scale=10.0):
+    n = rng.randint(2, 4)
+    sections = [dict(draw_section(rng, scale), z=i * scale * rng.uniform(0.5, 1.5)) for i in range(n)]
+    for i in range(1, n):
+        sections[i]["z"] += sections[i - 1]["z"]
+    if rng.random() < 0.7:  # lofts join like sections (mixed ones often make invalid solids)
+        kind = sections[0]["kind"]
+        for s in sections:
+            s["kind"] = kind
+    return {"family": "loft", "sections": sections, "ruled": rng.random() < 0.4, "turn": draw_turn(rng)}
+
+
+def draw_sweep(rng, scale=10.0):
+    path = rng.choice(["arc", "helix"])
+    section = draw_section(rng, scale * 0.25)
+    section["kind"] = rng.choice(["circle", "rectangle"])
+    return {"family": "sweep", "path": path, "radius": scale * rng.uniform(0.8, 2.0),
+            "angle": rng.uniform(30, 300), "pitch": scale * rng.uniform(0.8, 2.0),
+            "turns": rng.uniform(0.5, 2.0), "section": section, "turn": draw_turn(rng)}
+
+
+def draw_shell(rng, scale=10.0):
+    model = draw_boolean(rng, scale)
+    return {"family": "shell", "solid": model, "keep": rng.uniform(0.4, 0.9), "pick": rng.randrange(1 << 30)}
+
+
+def draw_assembly(rng, scale=10.0):
+    parts = []
+    for i in range(rng.randint(2, 4)):
+        part = rng.choice([draw_boolean, draw_revolve, draw_loft])(rng, scale)
+        places = [[rng.uniform(-3, 3) * scale for _ in range(3)] for _ in range(rng.choice([1, 1, 2]))]
+        parts.append({"name": f"part{i}", "model": part, "places": places, "turn": draw_turn(rng)})
+    return {"family": "assembly", "parts": parts}
+
+
+DRAW = {"boolean": draw_boolean, "revolve": draw_revolve, "loft": draw_loft, "sweep": draw_sweep,
+        "shell": draw_shell, "assembly": draw_assembly}
+
+
+def draw(seed, index, attempt):
+    rng = random.Random(f"{seed}:{index}:{attempt}")
+    family = rng.choice(FAMILIES)
+    return DRAW[family](rng)
+
+
+# ---- building a recipe with build123d ----------------------------------------------------
+
+def build_primitive(bd, p):
+    k = p["kind"]
+    if k == "sphere":
+        return bd.Sphere(p["r"])
+    if k == "apex_cone":
+        return bd.Cone(p["r"], 0, p["h"])
+    if k == "frustum":
+        return bd.Cone(p["r"], p["r2"], p["h"])
+    if k == "cylinder":
+        return bd.Cylinder(p["r"], p["h"])
+    if k == "torus":
+        return bd.Torus(p["R"], p["r"])
+    return bd.Box(p["a"], p["b"], p["c"])
+
+
+def turned(bd, shape, turn):
+    return bd.Rot(*turn) * shape
+
+
+def picked(items, pick, share):
+    """A deterministic subset of `items` (at least one) chosen by the integer `pick`."""
+    rng = random.Random(pick)
+    chosen = [x for x in items if rng.random() < share]
+    return chosen or [items[rng.randrange(len(items))]]
+
+
+def build_boolean(bd, r):
+    shape = build_primitive(bd, r["base"])
+    for op in r["ops"]:
+        if op["op"] in ("fillet", "chamfer"):
+            edges = picked(list(shape.edges()), op["pick"], op["share"])
+            f = bd.fillet if op["op"] == "fillet" else bd.chamfer
+            shape = f(edges, op["size"])
+            continue
+        tool = bd.Pos(*op["at"]) * turned(bd, build_primitive(bd, op["tool"]), op["turn"])
+        shape = {"cut": lambda a, b: a - b, "fuse": lambda a, b: a + b, "common": lambda a, b: a & b}[op["op"]](shape, tool)
+    return turned(bd, shape, r["turn"])
+
+
+def build_revolve(bd, r):
+    (x0, z0), (x1, z1), (x2, z2) = r["arc"]
+    pts = [bd.Vector(x0, 0, z0), bd.Vector(x1, 0, z1), bd.Vector(x2, 0, z2)]
+    edges = [bd.Edge.make_three_point_arc(*pts)]
+    if x2 > 0:
+        edges.append(bd.Edge.make_line(pts[2], bd.Vector(0, 0, z2)))
+    edges.append(bd.Edge.make_line(bd.Vector(0, 0, z2) if x2 > 0 else pts[2], pts[0]))
+    face = bd.Face(bd.Wire(edges))
+    return turned(bd, bd.revolve(face, bd.Axis.Z, r["angle"]), r["turn"])
+
+
+def build_section(bd, s, plane):
+    with bd.BuildSketch(plane) as sk:
+        if s["kind"] == "circle":
+            bd.Circle(s["a"])
+        elif s["kind"] == "ellipse":
+            bd.Ellipse(s["a"], s["b"], rotation=s["spin"])
+        else:
+            bd.Rectangle(s["a"] * 2, s["b"] * 2, rotation=s["spin"])
+    return sk.sketch
+
+
+def build_loft(bd, r):
+    sections = [build_section(bd, s, bd.Plane.XY.offset(s["z"])) for s in r["sections"]]
+    return turned(bd, bd.loft(sections, ruled=r["ruled"]), r["turn"])
+
+
+def build_sweep(bd, r):
+    if r["path"] == "arc":
+        path = bd.Wire([bd.Edge.make_circle(r["radius"], start_angle=0, end_angle=r["angle"])])
+    else:
+        path = bd.Wire([bd.Edge.make_helix(r["pitch"], r["pitch"] * r["turns"], r["radius"])])
+    start = path @ 0
+    tangent = path % 0
+    plane = bd.Plane(origin=start, z_dir=tangent)
+    section = build_section(bd, r["section"], plane)
+    return turned(bd, bd.sweep(section, path, is_frenet=r["path"] == "helix"), r["turn"])
+
+
+def build_shell(bd, r):
+    solid = build_boolean(bd, r["solid"])
+    faces = list(solid.faces())
+    kept = picked(faces, r["pick"], r["keep"])
+    if len(kept) == len(faces):
+        kept = kept[1:] or kept
+    return bd.Shell(kept)
+
+
+def build_assembly(bd, r):
+    children = []
+    for part in r["parts"]:
+        shape = build(bd, part["model"])
+        for j, at in enumerate(part["places"]):
+            placed = bd.Pos(*at) * turned(bd, shape, part["turn"])
+            placed.label = f"{part['name']}_{j}"
+            children.append(placed)
+    asm = bd.Compound(children=children)
+    asm.label = "stress_assembly"
+    return asm
+
+
+def build(bd, recipe):
+    return {"boolean": build_boolean, "revolve": build_revolve, "loft": build_loft,
+            "sweep": build_sweep, "shell": build_shell, "assembly": build_assembly}[recipe["family"]](bd, recipe)
+
+
+def distinct_faces(bd, recipe):
+    """The model's faces, each placed part's counted once (as a STEP file holds them)."""
+    if recipe["family"] == "assembly":
+        return sum(len(build(bd, part["model"]).faces()) for part in recipe["parts"])
+    return len(build(bd, recipe).faces())
+
+
+def valid(shape):
+    """OpenCASCADE's own verdict on the shape, and whether it has any face at all."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    if shape is None or shape.wrapped is None or not shape.faces():
+        return False
+    if len(shape.faces()) > 300:
+        return False
+    return BRepCheck_Analyzer(shape.wrapped).IsValid()
+
+
+# ---- meshing and checking one model -----------------------------------------------------
+
+def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=0.0):
+    """Builds, exports, meshes and cross-checks one recipe. Returns (outcome, failures), or
+    (None, reason) if the recipe does not make a valid model."""
+    try:
+        shape = build(bd, recipe)
+    except Exception as e:  # noqa: BLE001 (any construction failure: draw again)
+        return None, f"build: {type(e).__name__}"
+    if not valid(shape):
+        return None, "invalid"
+    step = workdir / f"{name}.step"
+    if not bd.export_step(shape, str(step), timestamp="2026-01-01T00:00:00"):
+        return None, "export"
+    # The model as built is the reference (OpenCASCADE's reading of its own file can differ:
+    # stress 1:61, a sphere face read back with half again its area).
+    reference = shape.wrapped
+    e = RELATIVE * crosscheck.diagonal(reference)
+    out, report = workdir / f"{name}.glb", workdir / f"{name}.json"
+    start = time.perf_counter()
+    run = subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(e), "-q",
+                          "--allow-degraded", "--report", str(report), "--threads", str(threads),
+                          "--timeout", "120"],
+                         capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    outcome = {"tolerance": e, "seconds": round(seconds, 3), "exit": run.returncode}
+    failures = []
+    if run.returncode != 0 or not report.exists():
+        failures.append(f"exit {run.returncode}: {run.stderr.strip()[:300]}")
+        return outcome, failures
+    rep = json.loads(report.read_text())[0]
+    outcome.update(faces=rep["faces"], triangles=rep["triangles"], status=rep["status"],
+                   chord_ratio=rep["chord_ratio"])
+    if rep["status"] != "ok":
+        reasons = sorted({f.get("reason", f["status"]) for f in rep.get("face_reports", [])
+                          if f["status"] != "ok"})
+        failures.append(f"{rep['status']}: {rep['faces_degraded']} degraded, {rep['faces_failed']} failed"
+                        + (f" ({'; '.join(r[:160] for r in reasons[:3])})" if reasons else ""))
+    ref = crosscheck.Reference(reference, e, samples, 1)
+    faces = distinct_faces(bd, recipe)
+    if rep["faces"] != faces:
+        failures.append(f"faces: {rep['faces']} against the model's {faces}")
+    if slow and seconds > slow:
+        failures.append(f"slow: {seconds:.1f} s")
+    if out.exists():
+        mesh = crosscheck.read_mesh(out)
+        figures = crosscheck.evaluate(ref, *mesh)
+        if figures["failures"]:
+            # OpenCASCADE's writer can lose what its shape holds (stress 1:78: a revolved
+            # arc written as the whole circle's revolution, bounded by a vertex loop alone):
+            # a mesh of what the file says is right. Judged then against OpenCASCADE's
+            # reading of the file, and counted apart (`roundtrip`).
+            reread = crosscheck.read_reference(step, e)
+            again = crosscheck.Reference(reread, e, samples, 1)
+            if abs(again.facts["area"] - ref.facts["area"]) > 1e-3 * ref.facts["area"]:
+                outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
+                second = crosscheck.evaluate(again, *mesh)
+                if not second["failures"]:
+                    figures = second
+        outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
+        failures += figures["failures"]
+    else:
+        failures.append("no output written")
+    return outcome, failures
+
+
+def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow=0.0):
+    """The smallest `boolean` recipe (fewer ops, no turn) that still fails in the same first
+    way: one op or the turn dropped at a time, while the failure stays."""
+    if recipe["family"] != "boolean":
+        return recipe
+    key = failures[0].split(":")[0]
+    best = recipe
+    changed = True
+    while changed:
+        changed = False
+        candidates = [dict(best, ops=best["ops"][:i] + best["ops"][i + 1:]) for i in range(len(best["ops"]))]
+        if any(best["turn"]):
+            candidates.append(dict(best, turn=[0, 0, 0]))
+        for c in candidates:
+            outcome, f = check(bd, crosscheck, c, binary, workdir, "shrink", samples, threads, slow)
+            if outcome is not None and f and f[0].split(":")[0] == key:
+                best, changed = c, True
+                break
+    return best
+
+
+def worker(task):
+    seed, index, binary, keep, samples, threads, do_shrink, slow = task
+    import build123d as bd
+    import crosscheck
+    with tempfile.TemporaryDirectory() as tmp:
+        workdir = pathlib.Path(tmp)
+        redrawn = []
+        for attempt in range(20):
+            recipe = draw(seed, index, attempt)
+            outcome, failures = check(bd, crosscheck, recipe, binary, workdir, "model", samples, threads, slow)
+            if outcome is not None:
+                break
+            redrawn.append(failures)
+        else:
+            return {"seed": seed, "index": index, "family": None, "redrawn": len(redrawn), "pass": None}
+        row = {"seed": seed, "index": index, "attempt": attempt, "family": recipe["family"],
+               "redrawn": len(redrawn), **outcome, "failures": failures, "pass": not failures}
+        if failures:
+            row["recipe"] = recipe
+            if do_shrink:
+                small = shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow)
+                if small is not recipe:
+                    row["shrunk"] = small
+            if keep:
+                dest = pathlib.Path(keep)
+                dest.mkdir(parents=True, exist_ok=True)
+                stem = f"stress_{seed}_{index}"
+                for suffix in (".step", ".json", ".glb"):
+                    src = workdir / f"model{suffix}"
+                    if src.exists():
+                        (dest / f"{stem}{suffix if suffix != '.json' else '.report.json'}").write_bytes(src.read_bytes())
+                (dest / f"{stem}.recipe.json").write_text(json.dumps(row, indent=1) + "\n")
+        return row
+
+
+def forked(tasks, jobs, limit):
+    """`worker` over `tasks` in forked children, at most `jobs` at a time, yielding rows in
+    task order. A child still running after `limit` seconds (OpenCASCADE itself can take
+    minutes: BRepMesh in the reference's sampling, a boolean) is killed and its model counted
+    apart (`harness_timeout`), not as bubblemesh's failure: bubblemesh's own time is bounded
+    by the `--timeout` it is given. Forking after build123d is imported costs no import."""
+    import multiprocessing
+    import build123d  # noqa: F401  (imported once, before the forks)
+    import crosscheck  # noqa: F401
+    ctx = multiprocessing.get_context("fork")
+    pending = list(enumerate(tasks))
+    running = {}
+    done = {}
+    following = 0
+    while pending or running:
+        while pending and len(running) < jobs:
+            k, task = pending.pop(0)
+            recv, send = ctx.Pipe(duplex=False)
+            child = ctx.Process(target=lambda t=task, c=send: c.send(worker(t)))
+            child.start()
+            send.close()
+            running[k] = (child, recv, time.monotonic(), task)
+        for k, (child, recv, started, task) in list(running.items()):
+            if recv.poll(0.05):
+                try:
+                    done[k] = recv.recv()
+                except EOFError:
+                    done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                               "pass": None, "harness_error": f"child exited {child.exitcode}"}
+                child.join()
+                del running[k]
+            elif not child.is_alive():
+                child.join()
+                done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                           "pass": None, "harness_error": f"child exited {child.exitcode}"}
+                del running[k]
+            elif time.monotonic() - started > limit:
+                child.kill()
+                child.join()
+                done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                           "pass": None, "harness_timeout": limit}
+                del running[k]
+        while following in done:
+            yield done.pop(following)
+            following += 1
+
+
+def markdown(rows, seconds):
+    families = sorted({r["family"] for r in rows if r["family"]})
+    lines = ["| family | models | passed | failed | redrawn (invalid) | file differs from model | median s | max s | triangles |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for fam in families + ["all"]:
+        rs = [r for r in rows if r["family"] and (fam == "all" or r["family"] == fam)]
+        secs = sorted(r["seconds"] for r in rs)
+        lines.append(f"| {fam} | {len(rs)} | {sum(r['pass'] for r in rs)} | {sum(not r['pass'] for r in rs)} | "
+                     f"{sum(r['redrawn'] for r in rs)} | {sum('roundtrip' in r for r in rs)} | {secs[len(secs) // 2]:.2f} | {secs[-1]:.2f} | "
+                     f"{sum(r.get('triangles', 0) for r in rs)} |")
+    lost = [r for r in rows if r["pass"] is None]
+    lines += ["", f"Wall time {seconds:.0f} s. Models lost to the harness (OpenCASCADE building or "
+              f"sampling the reference past the time limit, or crashing; not bubblemesh): {len(lost)}"
+              + (f" ({', '.join(str(r['seed']) + ':' + str(r['index']) for r in lost)})" if lost else "") + "."]
+    fails = [r for r in rows if r["family"] and not r["pass"]]
+    if fails:
+        lines += ["", "| model | family | first failure |", "|---|---|---|"]
+        lines += [f"| {r['seed']}:{r['index']} | {r['family']} | {r['failures'][0][:120]} |" for r in fails]
+    return "\n".join(lines) + "\n"
+
+
+def check_recipe(recipe, args):
+    """One recipe built, kept as `recipe.step` (with its mesh and report) and checked."""
+    import build123d as bd
+    import crosscheck
+    recipe = recipe.get("shrunk", recipe.get("recipe", recipe))
+    dest = pathlib.Path(args.keep or ".")
+    dest.mkdir(parents=True, exist_ok=True)
+    outcome, failures = check(bd, crosscheck, recipe, args.bubblemesh, dest, "recipe", args.samples, 2)
+    print(json.dumps({"outcome": outcome, "failures": failures}, indent=1))
+    return 1 if failures or outcome is None else 0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--count", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--start", type=int, default=0, help="first model index")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--bubblemesh", default=str(ROOT / "target" / "release" / "bubblemesh"))
+    ap.add_argument("--samples", type=int, default=4000, help="exact-surface samples per model")
+    ap.add_argument("--jsonl", help="append one JSON line per model here")
+    ap.add_argument("--keep", help="keep each failing model's STEP, report, mesh and recipe here")
+    ap.add_argument("--markdown", help="write the campaign's table here")
+    ap.add_argument("--no-shrink", action="store_true")
+    ap.add_argument("--harness-limit", type=float, default=300.0,
+                    help="seconds one model may take in all (building, meshing, checking) before "
+                    "its child is killed and the model counted as a harness timeout (default 300)")
+    ap.add_argument("--slow", type=float, default=0.0,
+                    help="fail a model whose meshing takes longer than this many seconds (0: no limit)")
+    ap.add_argument("--replay", help="SEED:INDEX: rebuild and check one model")
+    ap.add_argument("--recipe", help="a recipe (JSON, as a failure prints it): write its STEP "
+                    "file to --keep (default .) and check it")
+    args = ap.parse_args(argv)
+    if args.recipe:
+        return check_recipe(json.loads(pathlib.Path(args.recipe).read_text()), args)
+    threads = 1 if args.jobs > 1 else 0
+    if args.replay:
+        seed, index = (int(x) for x in args.replay.split(":"))
+        tasks = [(seed, index, args.bubblemesh, args.keep, args.samples, threads or 2, not args.no_shrink,
+                  args.slow)]
+    else:
+        tasks = [(args.seed, i, args.bubblemesh, args.keep, args.samples, threads or 2, not args.no_shrink,
+                  args.slow) for i in range(args.start, args.start + args.count)]
+    start = time.perf_counter()
+    rows = []
+    sink = open(args.jsonl, "a") if args.jsonl else None
+    results = forked(tasks, args.jobs, args.harness_limit)
+    for row in results:
+        rows.append(row)
+        if sink:
+            sink.write(json.dumps(row) + "\n")
+            sink.flush()
+        mark = ("time" if "harness_timeout" in row else "skip") if row["pass"] is None else "ok  " if row["pass"] else "FAIL"
+        detail = "" if row["pass"] is not False else "  " + "; ".join(row["failures"])
+        print(f"{mark} {row['seed']}:{row['index']} {row['family'] or '-'} "
+              f"{row.get('seconds', 0):.2f} s {row.get('triangles', 0)} triangles{detail}", flush=True)
+        if row["pass"] is False and "shrunk" in row:
+            print("     shrunk to " + json.dumps(row["shrunk"]), flush=True)
+    seconds = time.perf_counter() - start
+    done = [r for r in rows if r["family"]]
+    failed = []
+    for r in done:
+        key = f"{r['seed']}:{r['index']}"
+        if key in KNOWN and not r["pass"]:
+            print(f"known {key}: {KNOWN[key]}")
+        elif key in KNOWN:
+            print(f"FAIL {key} is in KNOWN but passes now: remove it from KNOWN")
+            failed.append(r)
+        elif not r["pass"]:
+            failed.append(r)
+    harness = [r for r in rows if r["pass"] is None]
+    print(f"{len(done)} models, {len(failed)} failed, {sum(r['redrawn'] for r in rows)} redrawn, "
+          f"{len(harness)} lost to the harness (OpenCASCADE over its time limit or crashed), {seconds:.0f} s")
+    if args.markdown:
+        import benchdoc
+        benchdoc.write(args.markdown, "Stress campaign",
+                       f"scripts/stress_models.py --count {args.count} --seed {args.seed} --start {args.start}",
+                       markdown(rows, seconds))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
