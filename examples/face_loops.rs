@@ -53,9 +53,11 @@ fn main() {
                     c.uv.last().unwrap(),
                     c.uv.len()
                 );
-                if std::env::var("SAMPLES").is_ok() && dev > 1e-2 {
+                if std::env::var("SAMPLES").is_ok_and(|v| v == "all")
+                    || (std::env::var("SAMPLES").is_ok() && dev > 1e-2)
+                {
                     if let CoedgeKind::Edge { edge, .. } = c.kind {
-                        for (q, t) in c.uv.iter().zip(&c.t).take(12) {
+                        for (q, t) in c.uv.iter().zip(&c.t).take(40) {
                             println!(
                                 "      t {t:.5} uv {q:?} off {:.3e} degenerate {:?}",
                                 s.point(q.x, q.y).distance(m.edge_curve(edge).point(*t)),

@@ -10,6 +10,8 @@ import pathlib
 import re
 import sys
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
 import build123d as bd
 from OCP.BRepAdaptor import BRepAdaptor_Surface
 from OCP.GeomAbs import (GeomAbs_BSplineSurface, GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Plane,
@@ -95,6 +97,43 @@ def sliver_step():
     return bd.Box(20, 20, 10) + bd.Pos(2.5, 0, 5.002) * bd.Box(10, 10, 0.004)
 
 
+# Failures found by scripts/stress_models.py, kept as the recipes its shrinker printed (built
+# by stress_models.build, so the numbers are the very ones that failed).
+STRESS_SPHERE_POLE_INSIDE = {  # stress 1:49
+    "family": "boolean",
+    "base": {"kind": "frustum", "r": 9.504968228290547, "r2": 1.963453954386589, "h": 12.4500471530595},
+    "ops": [{"op": "fuse", "tool": {"kind": "sphere", "r": 3.3268107887172413},
+             "at": [0.0, 9.504968228290547, -6.22502357652975], "turn": [0, 90, 101.3300423302053]}],
+    "turn": [0, 0, 0]}
+STRESS_COINCIDING_CHORDS = {  # stress 1:184
+    "family": "boolean",
+    "base": {"kind": "torus", "R": 6.305054867996126, "r": 2.5892871265176813},
+    "ops": [{"op": "fuse", "tool": {"kind": "frustum", "r": 4.19677644775642, "r2": 3.1591575792837947,
+                                    "h": 7.315239476870534},
+             "at": [-1.371595706104216, 0.0, -0.6756708964306113], "turn": [33.69616615156319, 180, 0]},
+            {"op": "cut", "tool": {"kind": "box", "a": 8.322217696759283, "b": 6.711004081535068,
+                                   "c": 7.881654408712405},
+             "at": [-0.5659818316213547, -1.9988667900956991, 1.3490127687619742],
+             "turn": [180, 48.93621933427447, 123.3816554043447]}],
+    "turn": [0, 0, 0]}
+
+
+def sphere_pole_inside():
+    """A frustum fused with a sphere centred on its base rim (stress 1:49): the sphere's face is
+    the sphere less a lens, written as one hole loop and a vertex loop at the pole the face
+    holds. Read as one loop whose sense the writer got wrong, the face was the lens."""
+    import stress_models
+    return stress_models.build(bd, STRESS_SPHERE_POLE_INSIDE)
+
+
+def coinciding_chords():
+    """A torus fused with a frustum and cut by a box (stress 1:184): a cone face touches the line
+    where two planes meet, and its own triangulation joined the same two nodes by a chord (a
+    mesh edge of four triangles, non-manifold, though every face was right on its own)."""
+    import stress_models
+    return stress_models.build(bd, STRESS_COINCIDING_CHORDS)
+
+
 FIXTURES = [
     ("holed_plate", holed_plate, bd.Unit.MM),
     ("sphere", sphere, bd.Unit.MM),
@@ -105,6 +144,8 @@ FIXTURES = [
     ("open_shell", open_shell, bd.Unit.MM),
     ("assembly", assembly, bd.Unit.MM),
     ("sliver_step", sliver_step, bd.Unit.MM),
+    ("sphere_pole_inside", sphere_pole_inside, bd.Unit.MM),
+    ("coinciding_chords", coinciding_chords, bd.Unit.MM),
 ]
 
 

@@ -309,14 +309,18 @@ def cone_sectors():
     """Half cones whose two straight edges meet at the apex, u half a period apart (class 2,
     poles and apexes on loops), in both halves and with the cone face's loop started at each of
     its three edges: at the apex the loop turns, and which way round it turns is a tie that
-    must not make it wind around the axis."""
+    must not make it wind around the axis. Three more (sectors 6-8) have the lower half's cone
+    face written the other way (its loop reversed, the face's sense .F.), started at each edge,
+    one of them at the apex, as presse_asm_proe2004 writes its cones (whose pcurves there also
+    start the apex a period off, which these sectors, having no pcurves, do not)."""
     import math
     s = Step()
     ctx = s.context()
     radius, depth = 10.0, 15.0
     oe = lambda e, o: s.add(f"ORIENTED_EDGE('',*,*,{e},{o})")
     solids = []
-    for k, (half, start) in enumerate([(h, r) for h in (-1, 1) for r in range(3)]):
+    combos = [(h, r, False) for h in (-1, 1) for r in range(3)] + [(-1, r, True) for r in range(3)]
+    for k, (half, start, reverse) in enumerate(combos):
         x0 = 30.0 * k
         apex, b0, bpi = (x0, 0.0, -depth), (x0 + radius, 0.0, 0.0), (x0 - radius, 0.0, 0.0)
         va, v0, vpi = (s.add(f"VERTEX_POINT('',{s.point(p)})") for p in (apex, b0, bpi))
@@ -340,18 +344,23 @@ def cone_sectors():
             tri_loop = [(e1, ".F."), (diameter, ".F."), (e2, ".F.")]
             base_loop = [(arc, ".T."), (diameter, ".T.")]
             tri_normal = (0, -1, 0)
+        sense = ".T."
+        if reverse:
+            flip = {".T.": ".F.", ".F.": ".T."}
+            cone_loop = [(e, flip[o]) for e, o in reversed(cone_loop)]
+            sense = ".F."
         cone_loop = cone_loop[start:] + cone_loop[:start]
         axis = s.add(f"AXIS2_PLACEMENT_3D('',{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
         cone = s.add(f"CONICAL_SURFACE('',{axis},{radius},{math.atan(radius / depth):.15f})")
         faces = []
-        for loop, surface in [
-            (cone_loop, cone),
-            (tri_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point(apex)},{s.direction(tri_normal)},{s.direction((1, 0, 0))})')})")),
-            (base_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})')})")),
+        for loop, surface, face_sense in [
+            (cone_loop, cone, sense),
+            (tri_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point(apex)},{s.direction(tri_normal)},{s.direction((1, 0, 0))})')})"), ".T."),
+            (base_loop, s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point((x0, 0.0, 0.0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})')})"), ".T."),
         ]:
             el = s.add(f"EDGE_LOOP('',({','.join(oe(e, o) for e, o in loop)}))")
             bound = s.add(f"FACE_OUTER_BOUND('',{el},.T.)")
-            faces.append(s.add(f"ADVANCED_FACE('',({bound}),{surface},.T.)"))
+            faces.append(s.add(f"ADVANCED_FACE('',({bound}),{surface},{face_sense})"))
         shell = s.add(f"CLOSED_SHELL('',({','.join(faces)}))")
         solids.append(s.add(f"MANIFOLD_SOLID_BREP('sector {k}',{shell})"))
     name = "cone_sectors"

@@ -223,7 +223,7 @@ fn class1_extrusions_of_closed_profiles_with_and_without_seams() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Class 2, poles and apexes on loops: fixtures/cone_sectors.step holds six half cones whose
+/// Class 2, poles and apexes on loops: fixtures/cone_sectors.step holds nine half cones whose
 /// two straight edges meet at the apex half a period apart, in both halves of the cone and
 /// with the cone face's loop started at each of its edges. At the apex the loop turns, and
 /// the two ways round are equally near in (u, v): the face must not come out winding around
@@ -234,20 +234,76 @@ fn class2_loops_that_turn_at_an_apex() {
     let (code, stdout, r) = mesh(&dir, &[fixture("cone_sectors.step")], &[]);
     assert_eq!(code, 0, "{stdout}");
     assert_eq!(r[0]["status"], "ok", "{}", r[0]["error"]);
-    assert_eq!(r[0]["bodies"], 6);
+    assert_eq!(r[0]["bodies"], 9);
     assert_eq!(r[0]["watertight"], true);
     assert!(r[0]["chord_ratio"].as_f64().unwrap() <= 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Found by scripts/stress_models.py (model 1:49), kept as fixtures/sphere_pole_inside.step:
+/// a sphere face that is the sphere less a lens, written as one hole loop and a vertex loop at
+/// the pole inside the face. Read as a loop whose sense the writer got wrong, the face came
+/// out as the lens, `ok` and watertight but 100 mm^2 short. The mesh's area must be the
+/// B-rep's (OpenCASCADE's, in fixtures/MANIFEST.tsv) within the chord error's 1%.
+#[test]
+fn stress_sphere_face_that_holds_its_pole() {
+    let dir = temp("pole_inside");
+    let out = dir.join("out.obj");
+    let o = common::bubblemesh(&[
+        "mesh".as_ref(),
+        fixture("sphere_pole_inside.step").as_os_str(),
+        "-t".as_ref(),
+        "0.05".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let obj = common::read_obj(&out);
+    let tris: Vec<[usize; 3]> = obj.objects.concat();
+    let p = &obj.positions;
+    let area: f64 = tris
+        .iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
+        .sum();
+    let manifest = common::read_tsv(&fixture("MANIFEST.tsv"));
+    let exact: f64 = manifest["sphere_pole_inside"]["area_mm2"].parse().unwrap();
+    assert!(
+        (area - exact).abs() < 0.01 * exact,
+        "area {area} against {exact}"
+    );
+    let (boundary, nonmanifold, _) = common::check_closed(p, &tris);
+    assert_eq!((boundary, nonmanifold), (0, 0));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Found by scripts/stress_models.py (model 1:184), kept as fixtures/coinciding_chords.step:
+/// a cone face touches the line where two planes meet, and its own triangulation joined the
+/// two nodes there by a chord, the very segment of the planes' common edge: a mesh edge of
+/// four triangles. Each face is meshed alone, so the chord is split after all faces are
+/// (mesh::pinches): every face ok, the body watertight, exit 0.
+#[test]
+fn stress_chords_two_faces_share_are_split() {
+    let dir = temp("chords");
+    let (code, stdout, r) = mesh(&dir, &[fixture("coinciding_chords.step")], &[]);
+    assert_eq!(code, 0, "{stdout}");
+    assert_eq!(r[0]["status"], "ok");
+    assert_eq!(r[0]["watertight"], true);
+    assert_eq!(r[0]["nonmanifold_edges"], 0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.
-const CORPUS2_DEGRADED: [(&str, &[&str]); 5] = [
+const CORPUS2_DEGRADED: [(&str, &[&str]); 4] = [
     ("crankshaft_acis", &["boundary", "conformity"]),
     ("header_pcblib", &["boundary", "chord error", "conformity"]),
     ("k1_soliddesigner", &["boundary"]),
-    ("presse_asm_proe2004", &["boundary", "conformity"]),
     ("t106blade_ansa", &["chord error"]),
 ];
 

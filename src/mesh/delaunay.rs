@@ -528,6 +528,25 @@ impl TriMesh {
         }
     }
 
+    /// Its triangles turned to a face's sense, without those collapsed at a pole (two
+    /// corners of one global node, `global` giving the fixed nodes' ids); and how many were
+    /// collapsed.
+    pub fn oriented_triangles(&self, global: &[u32], same_sense: bool) -> (Vec<[u32; 3]>, usize) {
+        let gid = |i: u32| -> Option<u32> { global.get(i as usize).copied() };
+        let same =
+            |x: u32, y: u32| x == y || matches!((gid(x), gid(y)), (Some(a), Some(b)) if a == b);
+        let mut out = Vec::with_capacity(self.tri.len());
+        let mut collapsed = 0;
+        for &[p, q, r] in &self.tri {
+            if same(p, q) || same(q, r) || same(r, p) {
+                collapsed += 1;
+                continue;
+            }
+            out.push(if same_sense { [p, q, r] } else { [p, r, q] });
+        }
+        (out, collapsed)
+    }
+
     /// Undirected edges, each once, as (a, b, constrained).
     pub fn edges(&self) -> Vec<(u32, u32, bool)> {
         let mut out = Vec::new();

@@ -1,6 +1,7 @@
 //! Meshing by bubble packing (paper Sections 5-6), in dimension order: vertices (fixed nodes,
 //! `boundary`), edges (`edges`), faces (`faces`), then triangulation (`delaunay`), chord
-//! control (`refine`), quality (`quality`) and watertight assembly (`assemble`);
+//! control (`refine`), chords two faces share split (`pinches`), quality (`quality`) and
+//! watertight assembly (`assemble`);
 //! `tessellate` runs them. `bubble` is the kernel the packing stages share.
 
 pub mod assemble;
@@ -12,6 +13,7 @@ pub mod delaunay;
 pub mod edges;
 pub mod faces;
 pub mod orient;
+pub mod pinches;
 pub mod pins;
 pub mod quality;
 pub mod refine;

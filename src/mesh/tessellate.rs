@@ -16,6 +16,7 @@ use super::delaunay::{
 };
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
 use super::faces::{FacePacking, PackedFace, pack_face};
+use super::pinches::{ChordFace, split_coinciding_chords};
 use super::quality::{Quality, measure};
 use super::refine::{chord_error, out_of_tolerance};
 use crate::metric::{FaceMetric, MetricOptions, UserField};
@@ -236,7 +237,7 @@ fn triangulate_flipped(
 /// attempts ([`FaceJob::pack`]) and the chord-error refinement ([`FaceJob::refine`]).
 fn mesh_face(
     model: &Model,
-    nodes: &NodeTable,
+    conformed: &Conformed,
     face: FaceId,
     input: Result<(&FaceMetric, &(FaceBoundary, PlaneMap)), &str>,
     opts: &MeshOptions,
@@ -247,6 +248,7 @@ fn mesh_face(
     if pack {
         injected_panic(face);
     }
+    let nodes = &conformed.nodes;
     let f = &model.faces[face.index()];
     let (metric, (b, map)) = match input {
         Ok(x) => x,
@@ -595,18 +597,9 @@ fn finish_face(
         ));
     }
     out.quality = measure(&mesh, b.global.len(), |q| metric.m_uv(q));
-    let gid = |i: u32| -> Option<u32> { b.global.get(i as usize).copied() };
-    for t in &mesh.tri {
-        let [p, q, r] = *t;
-        let same =
-            |x: u32, y: u32| x == y || matches!((gid(x), gid(y)), (Some(a), Some(b)) if a == b);
-        if same(p, q) || same(q, r) || same(r, p) {
-            out.stats.collapsed += 1;
-            continue;
-        }
-        out.triangles
-            .push(if same_sense { [p, q, r] } else { [p, r, q] });
-    }
+    let (triangles, collapsed) = mesh.oriented_triangles(&b.global, same_sense);
+    out.triangles = triangles;
+    out.stats.collapsed += collapsed;
     // The triangulation was made of these very nodes: the face keeps one copy.
     debug_assert_eq!(uv, mesh.uv);
     drop(uv);
@@ -637,6 +630,25 @@ pub struct Conformed {
     pub nodes: NodeTable,
     /// Per face: its fixed nodes and plane map (None where it has no boundary or metric).
     pub boundaries: Vec<Boundary>,
+    /// Every boundary segment of every face, as (low, high) global node pairs.
+    pub segments: std::collections::HashSet<(u32, u32)>,
+}
+
+/// The (low, high) global node pairs of every face's boundary segments.
+fn global_segments(boundaries: &[Boundary]) -> std::collections::HashSet<(u32, u32)> {
+    boundaries
+        .iter()
+        .flatten()
+        .flat_map(|(b, _)| {
+            b.loop_segments
+                .iter()
+                .chain(&b.inner_segments)
+                .map(|&[i, j]| {
+                    let (a, c) = (b.global[i as usize], b.global[j as usize]);
+                    (a.min(c), a.max(c))
+                })
+        })
+        .collect()
 }
 
 /// Stage 3: where an edge's chords (straight in a face's (u, v)) cross another boundary
@@ -696,6 +708,7 @@ pub fn conforming_stage(
             return Conformed {
                 edges,
                 nodes,
+                segments: global_segments(&faces),
                 boundaries: faces,
             };
         }
@@ -716,6 +729,7 @@ pub fn conforming_stage(
     Conformed {
         edges,
         nodes,
+        segments: global_segments(&boundaries),
         boundaries,
     }
 }
@@ -755,7 +769,33 @@ pub fn tessellate_within(
         conforming_stage(model, &metrics, edges)
     });
     let faces = timed(&mut seconds.faces, || {
-        face_stage(model, &conformed, &metrics, &settings, budget, face_done)
+        let mut faces = face_stage(model, &conformed, &metrics, &settings, budget, face_done);
+        let mut views: Vec<ChordFace> = faces
+            .iter_mut()
+            .map(|fm| {
+                let f = &model.faces[fm.face.index()];
+                ChordFace {
+                    global: &fm.global,
+                    uv_mesh: &mut fm.uv_mesh,
+                    points: &mut fm.points,
+                    triangles: &mut fm.triangles,
+                    added: &mut fm.stats.refined_nodes,
+                    surface: model.surface(f),
+                    same_sense: f.same_sense,
+                }
+            })
+            .collect();
+        let changed = split_coinciding_chords(&mut views, &conformed.segments);
+        drop(views);
+        for fi in changed {
+            let fm = &mut faces[fi];
+            let surface = model.surface(&model.faces[fi]);
+            fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &fm.points, surface);
+            if let Ok(metric) = &metrics[fi] {
+                fm.quality = measure(&fm.uv_mesh, fm.fixed(), |q| metric.m_uv(q));
+            }
+        }
+        faces
     });
     if let Some(why) = budget.reason() {
         return Err(why);
@@ -940,7 +980,7 @@ fn face_stage(
                 crate::error::catch_bug(|| {
                     mesh_face(
                         model,
-                        &conformed.nodes,
+                        conformed,
                         face,
                         input,
                         &settings.opts[f],

@@ -167,10 +167,12 @@ impl Builder<'_> {
             }
             let mut q = surf.project(p, start);
             if let Some(h) = prev {
-                if let Some(per) = pu {
+                // Not near a pole's arbitrary coordinate: that would pick a copy at random.
+                let free = surf.degenerate_direction(h.x, h.y);
+                if let (Some(per), false) = (pu, free == Some(0)) {
                     q.x = unwrap_near(q.x, h.x, per);
                 }
-                if let Some(per) = pv {
+                if let (Some(per), false) = (pv, free == Some(1)) {
                     q.y = unwrap_near(q.y, h.y, per);
                 }
             }
@@ -183,6 +185,7 @@ impl Builder<'_> {
             uv.push(q);
             prev = Some(q);
         }
+        settle_pole_samples(surf, &mut uv);
         // Refine where the (u, v) polygon strays from the curve: the midpoint of a segment,
         // mapped to the surface, must lie within 1/200 of the chord of the curve's midpoint, so
         // that the polygon bounds the face's area to a few 1e-4 (containment tests and areas
@@ -205,12 +208,13 @@ impl Builder<'_> {
                         uv[i]
                     };
                     let mut q = project(tm, Some(hint));
-                    // Keep the midpoint in the copy of the domain of its left neighbour.
+                    // Keep the midpoint in the copy of the domain of its left neighbour (its
+                    // right one where the left is a pole).
                     if let Some(per) = pu {
-                        q.x = unwrap_near(q.x, uv[i].x, per);
+                        q.x = unwrap_near(q.x, hint.x, per);
                     }
                     if let Some(per) = pv {
-                        q.y = unwrap_near(q.y, uv[i].y, per);
+                        q.y = unwrap_near(q.y, hint.y, per);
                     }
                     uv2.push(q);
                     refined = true;
@@ -224,26 +228,7 @@ impl Builder<'_> {
                 break;
             }
         }
-        // At a pole the degenerate coordinate is arbitrary: take the limit along the edge.
-        let m = uv.len();
-        for i in 0..m {
-            if let Some(d) = surf.degenerate_direction(uv[i].x, uv[i].y) {
-                let nb = if i + 1 < m
-                    && surf
-                        .degenerate_direction(uv[i + 1].x, uv[i + 1].y)
-                        .is_none()
-                {
-                    Some(i + 1)
-                } else if i > 0 {
-                    Some(i - 1)
-                } else {
-                    None
-                };
-                if let Some(j) = nb {
-                    uv[i][d] = uv[j][d];
-                }
-            }
-        }
+        settle_pole_samples(surf, &mut uv);
         Coedge {
             kind: CoedgeKind::Edge { edge, forward },
             uv,
@@ -401,6 +386,31 @@ impl Builder<'_> {
     }
 }
 
+/// At a pole the degenerate coordinate of a sample is arbitrary: it takes the limit along the
+/// edge (its neighbour's value), before refinement (whose midpoints would otherwise land
+/// between two copies of the domain) and after.
+fn settle_pole_samples(surf: &Surface, uv: &mut [DVec2]) {
+    let m = uv.len();
+    for i in 0..m {
+        if let Some(d) = surf.degenerate_direction(uv[i].x, uv[i].y) {
+            let nb = if i + 1 < m
+                && surf
+                    .degenerate_direction(uv[i + 1].x, uv[i + 1].y)
+                    .is_none()
+            {
+                Some(i + 1)
+            } else if i > 0 {
+                Some(i - 1)
+            } else {
+                None
+            };
+            if let Some(j) = nb {
+                uv[i][d] = uv[j][d];
+            }
+        }
+    }
+}
+
 /// The middle of the widest gap, modulo `period`, between the ranges the loops cover in
 /// direction `dir` (the loops' own parameter where there is no gap).
 fn widest_gap(loops: &[Loop], dir: usize, period: f64) -> f64 {
@@ -495,6 +505,10 @@ pub fn build_face_loops(
             b.unwrap_direction(&mut works, dir, per)?;
         }
     }
+    // A vertex loop at a pole that no cut consumed marks the pole as inside the face.
+    let pole_inside = works
+        .iter()
+        .any(|w| w.pole.is_some() && w.coedges.is_empty());
     works.retain(|w| !w.coedges.is_empty());
     b.open_lune(&mut works);
     let mut loops = b.close_loops(works);
@@ -507,7 +521,7 @@ pub fn build_face_loops(
     {
         return Err("zero-area face: its loops enclose no area".into());
     }
-    let same_sense = b.bound_holes_only(&mut loops, same_sense);
+    let same_sense = b.bound_holes_only(&mut loops, same_sense, pole_inside);
     b.order_loops(&mut loops);
     Ok(FaceLoops {
         loops,
@@ -826,8 +840,16 @@ impl Builder<'_> {
 
     /// Step 3b: only holes (a closed surface with holes drilled in it): the natural bounds
     /// are the outer loop; or else the face's sense disagrees with its loops and the loops
-    /// win. Returns the face's sense.
-    fn bound_holes_only(&mut self, loops: &mut Vec<Loop>, same_sense: bool) -> bool {
+    /// win. One hole alone is read as a sense the writer got wrong, unless the face also has
+    /// a vertex loop at a pole (`pole_inside`: OpenCASCADE writes one for a sphere's pole
+    /// that lies inside the face), which shows that the face extends beyond the loop.
+    /// Returns the face's sense.
+    fn bound_holes_only(
+        &mut self,
+        loops: &mut Vec<Loop>,
+        same_sense: bool,
+        pole_inside: bool,
+    ) -> bool {
         let surface = self.surface.clone();
         let mut same_sense = same_sense;
         if !loops.iter().any(|l| l.uv_area * self.sense > 0.0) {
@@ -847,9 +869,16 @@ impl Builder<'_> {
             match natural {
                 // A closed surface (finite natural bounds) with holes only: the natural bounds are
                 // the outer loop when they hold the holes.
-                Ok(l) if l.uv_area.abs() > biggest * (1.0 + 1e-9) && loops.len() > 1 => {
-                    self.warnings
-                        .push("no loop bounds the face from outside: its natural bounds do".into());
+                Ok(l)
+                    if l.uv_area.abs() > biggest * (1.0 + 1e-9)
+                        && (loops.len() > 1 || pole_inside) =>
+                {
+                    // With a vertex loop at a pole, the file says so itself: nothing to warn of.
+                    if !pole_inside {
+                        self.warnings.push(
+                            "no loop bounds the face from outside: its natural bounds do".into(),
+                        );
+                    }
                     loops.insert(0, l);
                 }
                 _ => {
