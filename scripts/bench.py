@@ -215,10 +215,10 @@ class Context:
         self.elliptic = ELLIPTIC.get(name)
 
     def verify(self, out):
-        p, t = crosscheck.read_mesh(out)
+        p, t, body = crosscheck.read_mesh(out)
         if len(t) == 0:
             return {"max_e": math.inf, "watertight": False, "failures": ["no triangles"]}
-        fig = crosscheck.evaluate(self.ref, p, t)
+        fig = crosscheck.evaluate(self.ref, p, t, body)
         extra = {}
         if self.elliptic:
             inside, _ = self.elliptic

@@ -33,7 +33,7 @@ def run_occ(step, deflection, mode, out):
     start = time.perf_counter()
     BRepMesh_IncrementalMesh(shape, float(deflection), False, 0.5, mode == "parallel")
     mesh_s = time.perf_counter() - start
-    p, t = crosscheck.occ_triangles(shape)
+    p, t, _ = crosscheck.occ_triangles(shape)
     write_obj(out, p.tolist(), t.tolist())
     return {"read_s": read_s, "mesh_s": mesh_s, "triangles": len(t)}
 

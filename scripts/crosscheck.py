@@ -28,9 +28,11 @@ parallel, timed):
   edges: the strip between a boundary chord and its curve is at most E wide, on both faces
   of the edge) + 1e-6 A;
 - watertightness: vertices at identical coordinates are one vertex (exact equality, no
-  tolerance); boundary edges (used once), non-manifold edges (more than twice, or twice the
-  same way: misoriented), degenerate triangles (repeated vertex or zero area). Boundary edges
-  are allowed only where the B-rep itself has free edges.
+  tolerance) within each body (a glTF node, an OBJ object; a BRepMesh face's solid), as two
+  parts of an assembly that touch share positions, not edges; boundary edges (used once),
+  non-manifold edges (more than twice, or twice the same way: misoriented), degenerate
+  triangles (repeated vertex or zero area). Boundary edges are allowed only where the B-rep
+  itself has free edges.
 
 --check exits with 1 unless the mesh passes: watertight as above, mesh -> exact max <= 1.05 E
 (the 5% allow for the samples between the points a mesher checks), exact -> mesh max <= 2 E,
@@ -112,20 +114,26 @@ def read_reference(path, tolerance, loose=None):
 
 
 def read_obj(path):
-    """Positions (mm) and triangles of an OBJ file (`f a b c`, `f a//n ...`, 1-based)."""
-    positions, triangles = [], []
+    """Positions (mm), triangles and each vertex's body (its `o` object) of an OBJ file
+    (`f a b c`, `f a//n ...`, 1-based)."""
+    positions, triangles, body = [], [], []
+    objects = -1
     for line in pathlib.Path(path).read_text().splitlines():
         parts = line.split()
         if not parts:
             continue
+        if parts[0] == "o":
+            objects += 1
         if parts[0] == "v":
             positions.append([float(x) for x in parts[1:4]])
+            body.append(max(objects, 0))
         elif parts[0] == "f":
             ids = [int(p.split("/")[0]) for p in parts[1:]]
             ids = [i - 1 if i > 0 else len(positions) + i for i in ids]
             for k in range(1, len(ids) - 1):  # fan any polygon
                 triangles.append([ids[0], ids[k], ids[k + 1]])
-    return np.array(positions, float).reshape(-1, 3), np.array(triangles, np.int64).reshape(-1, 3)
+    return (np.array(positions, float).reshape(-1, 3), np.array(triangles, np.int64).reshape(-1, 3),
+            np.array(body, np.int64))
 
 
 def _gltf_document(path):
@@ -190,16 +198,19 @@ def _node_matrix(node):
 
 
 def read_gltf(path):
-    """Positions (mm, +Z up) and triangles of every mesh primitive of the default scene."""
+    """Positions (mm, +Z up), triangles and each vertex's body (the node that places it) of
+    every mesh primitive of the default scene."""
     doc, buffers = _gltf_document(path)
-    positions, triangles = [], []
+    positions, triangles, bodies = [], [], []
     count = 0
+    placed = 0
 
     def visit(index, parent):
-        nonlocal count
+        nonlocal count, placed
         node = doc["nodes"][index]
         m = parent @ _node_matrix(node)
         if "mesh" in node:
+            placed += 1
             for prim in doc["meshes"][node["mesh"]]["primitives"]:
                 p = _accessor(doc, buffers, prim["attributes"]["POSITION"]).astype(float)
                 p = (m @ np.c_[p, np.ones(len(p))].T).T[:, :3]
@@ -209,6 +220,7 @@ def read_gltf(path):
                     idx = np.arange(len(p)).reshape(-1, 3)
                 positions.append(p)
                 triangles.append(idx + count)
+                bodies.append(np.full(len(p), placed - 1, np.int64))
                 count += len(p)
         for c in node.get("children", []):
             visit(c, m)
@@ -220,7 +232,7 @@ def read_gltf(path):
     t = np.concatenate(triangles) if triangles else np.zeros((0, 3), np.int64)
     # glTF metres, +Y up -> CAD millimetres, +Z up: (x, y, z) -> (x, -z, y) * 1000.
     p = np.c_[p[:, 0], -p[:, 2], p[:, 1]] * 1000.0
-    return p, t
+    return p, t, (np.concatenate(bodies) if bodies else np.zeros(0, np.int64))
 
 
 def read_mesh(path):
@@ -268,10 +280,22 @@ def face_triangulation(f):
 
 
 def occ_triangles(shape):
-    """The triangulations BRepMesh left on the faces, oriented by each face."""
-    positions, triangles = [], []
+    """The triangulations BRepMesh left on the faces, oriented by each face, and each node's
+    body (the solid the face bounds; one more for faces of no solid)."""
+    owned = []  # (face, body): the faces of each solid, then those of no solid
+    exp = TopExp_Explorer(shape, TopAbs_SOLID)
+    solids = 0
+    while exp.More():
+        solids += 1
+        owned += [(f, solids) for f in faces_of(exp.Current())]
+        exp.Next()
+    loose = TopExp_Explorer(shape, TopAbs_FACE, TopAbs_SOLID)
+    while loose.More():
+        owned.append((TopoDS.Face(loose.Current()), 0))
+        loose.Next()
+    positions, triangles, bodies = [], [], []
     count = 0
-    for f in faces_of(shape):
+    for f, body in owned:
         found = face_triangulation(f)
         if found is None:
             continue
@@ -280,10 +304,11 @@ def occ_triangles(shape):
             t = t[:, [0, 2, 1]]
         positions.append(p)
         triangles.append(t + count)
+        bodies.append(np.full(len(p), body, np.int64))
         count += len(p)
     p = np.concatenate(positions) if positions else np.zeros((0, 3))
     t = np.concatenate(triangles) if triangles else np.zeros((0, 3), np.int64)
-    return p, t
+    return p, t, (np.concatenate(bodies) if bodies else np.zeros(0, np.int64))
 
 
 def occ_mesh(shape, tolerance):
@@ -291,16 +316,19 @@ def occ_mesh(shape, tolerance):
     start = time.perf_counter()
     BRepMesh_IncrementalMesh(shape, tolerance, False, 0.5, True)
     seconds = time.perf_counter() - start
-    p, t = occ_triangles(shape)
+    p, t, body = occ_triangles(shape)
     BRepTools.Clean_s(shape)
-    return p, t, seconds
+    return p, t, seconds, body
 
 
 # ---- measures ----------------------------------------------------------------------------
 
-def topology(p, t):
-    """Boundary, non-manifold and degenerate counts, vertices welded by exact equality."""
-    _, weld = np.unique(p, axis=0, return_inverse=True)
+def topology(p, t, body=None):
+    """Boundary, non-manifold and degenerate counts, vertices welded by exact equality within
+    each body (`body`: per vertex; two parts of an assembly that touch share positions, not
+    edges)."""
+    key = p if body is None or len(body) != len(p) else np.c_[body, p]
+    _, weld = np.unique(key, axis=0, return_inverse=True)
     weld = weld.reshape(-1)
     w = weld[t]
     a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
@@ -621,12 +649,12 @@ class Reference:
                            + 2.0 * tolerance * self.facts["edge_length"] + 1e-6 * self.facts["area"])
 
 
-def evaluate(ref, p, t):
-    """Every figure of the mesh (positions p, triangles t) against the reference, with the
-    list of checks it fails."""
+def evaluate(ref, p, t, body=None):
+    """Every figure of the mesh (positions p, triangles t, each vertex's body) against the
+    reference, with the list of checks it fails."""
     exact, facts, tolerance = ref.exact, ref.facts, ref.tolerance
     samples, rng, area_bound = ref.samples, ref.rng, ref.area_bound
-    figures = topology(p, t)
+    figures = topology(p, t, body)
     pts = mesh_samples(p, t, rng)
     d = exact.distances(pts)
     figures["mesh_to_exact"] = {"max": float(d.max()), "rms": float(np.sqrt(np.mean(d * d))),
@@ -679,8 +707,8 @@ def main(argv=None):
     result = {"step": str(args.step), "mesh": str(args.mesh), "tolerance": e, "exact": facts}
     result["bubblemesh"] = evaluate(ref, *read_mesh(args.mesh))
     if args.occ:
-        op, ot, seconds = occ_mesh(shape, e)
-        result["occ"] = evaluate(ref, op, ot)
+        op, ot, seconds, obody = occ_mesh(shape, e)
+        result["occ"] = evaluate(ref, op, ot, obody)
         result["occ"]["seconds"] = seconds
     if args.json:
         print(json.dumps(result, indent=1))

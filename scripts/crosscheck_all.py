@@ -56,6 +56,9 @@ KNOWN_CORPUS2 = {
     "header_pcblib": "class 3: planes not flat to the tolerance",
     "k1_soliddesigner": "coinciding nodes on two planes, crossing segments on an extrusion",
     "t106blade_ansa": "an edge 0.73 mm off its extrusion surface (the file's gap)",
+    # Not bubblemesh's: OpenCASCADE places none of the 11 occurrences, whose links give the
+    # assembly as rep_1 (bubblemesh places them and warns); the reference is the unplaced parts.
+    "s1_alibre": "OpenCASCADE leaves its 11 occurrences unplaced (links written the other way round)",
 }
 
 
@@ -100,8 +103,8 @@ def check_file(binary, step, tolerance, workdir, samples, loose=None):
     ref = crosscheck.Reference(shape, tolerance, samples, seed=1)
     ours = crosscheck.evaluate(ref, *crosscheck.read_mesh(glb))
     ours["seconds"] = seconds
-    op, ot, occ_seconds = crosscheck.occ_mesh(shape, tolerance)
-    occ = crosscheck.evaluate(ref, op, ot)
+    op, ot, occ_seconds, obody = crosscheck.occ_mesh(shape, tolerance)
+    occ = crosscheck.evaluate(ref, op, ot, obody)
     occ["seconds"] = occ_seconds
     facts = ref.facts
     return {"file": step.stem, "tolerance": tolerance, "exact": facts, "bubblemesh": ours,

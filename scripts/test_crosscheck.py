@@ -45,8 +45,15 @@ def main():
         tmp = pathlib.Path(tmp)
         good = tmp / "torus.obj"
         subprocess.run([binary, "mesh", str(step), "-o", str(good), "-t", str(E), "-q"], check=True)
-        p, t = crosscheck.read_obj(good)
+        p, t, body = crosscheck.read_obj(good)
         assert check(step, good) == 0, "the undamaged mesh must pass"
+
+        # Two bodies at the same place (parts of an assembly that touch share positions):
+        # welded as one they are non-manifold everywhere; welded per body, both are closed.
+        twice_p, twice_t = np.r_[p, p], np.r_[t, t + len(p)]
+        assert crosscheck.topology(twice_p, twice_t)["nonmanifold_edges"] > 0
+        per_body = crosscheck.topology(twice_p, twice_t, np.r_[body, body + 1])
+        assert per_body["nonmanifold_edges"] == per_body["boundary_edges"] == 0, per_body
 
         holed = tmp / "holed.obj"
         write_obj(holed, p, np.delete(t, np.arange(0, len(t), 10), axis=0))

@@ -297,6 +297,34 @@ fn stress_chords_two_faces_share_are_split() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Class 7, face and body counts: s1_alibre (corpus-2) has 11 assembly occurrences of 8
+/// products (three used twice), each link written with the assembly as rep_1 and the
+/// component as rep_2, the reverse of the recommended practice; OpenCASCADE reads 8 solids,
+/// none placed. bubblemesh places all 11 (139 faces, 104 of them distinct, as the file has
+/// 104 ADVANCED_FACEs) and says why its count differs, once, naming the first link.
+#[test]
+fn class7_assembly_links_written_the_other_way_round() {
+    let Some(dir) = common::corpus2() else {
+        eprintln!("skipped: ../shared/step-corpus-2 not found");
+        return;
+    };
+    let (code, r, stderr) = common::info_json(&[&dir.join("s1_alibre.step")]);
+    assert_eq!(code, 0, "{stderr}");
+    let r = &r[0];
+    assert_eq!(r["bodies"].as_array().unwrap().len(), 11);
+    assert_eq!((r["faces"].as_u64(), r["faces_unique"].as_u64()), (Some(139), Some(104)));
+    assert_eq!(r["faces_in_file"].as_u64(), Some(104));
+    let said: Vec<&str> = r["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|w| w.as_str())
+        .filter(|w| w.contains("assembly links give the assembly's representation as rep_1"))
+        .collect();
+    assert_eq!(said.len(), 1, "{:?}", r["warnings"]);
+    assert!(said[0].starts_with("#10 CONTEXT_DEPENDENT_SHAPE_REPRESENTATION: 11 "), "{}", said[0]);
+}
+
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.

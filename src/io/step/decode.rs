@@ -1737,6 +1737,9 @@ impl Decoder<'_> {
     /// Assembly links: child product definitions placed in parent ones.
     fn assemblies(&mut self, s: &mut Structure) {
         let f = self.f;
+        // Links that give the assembly as rep_1 and the component as rep_2 (the first, and
+        // how many): said once per file.
+        let mut swapped: Option<(&RawEntity, usize)> = None;
         for e in &f.entities {
             let Some(a) = e.part("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else {
                 continue;
@@ -1783,6 +1786,8 @@ impl Decoder<'_> {
             };
             let child_reps = s.product_reps(child);
             let (child_rep, parent_rep) = if child_reps.contains(&r2) && !child_reps.contains(&r1) {
+                let first = swapped.map_or(e, |(first, _)| first);
+                swapped = Some((first, swapped.map_or(1, |(_, n)| n + 1)));
                 (r2, r1)
             } else {
                 (r1, r2)
@@ -1800,6 +1805,17 @@ impl Decoder<'_> {
                 .or_default()
                 .push((child, xf, instance));
             s.is_child.insert(child);
+        }
+        if let Some((first, n)) = swapped {
+            self.m.warnings.push(diag(
+                first,
+                format!(
+                    "{n} assembly links give the assembly's representation as rep_1 and the component's as \
+                     rep_2 (the recommended practice has them the other way round): each is placed \
+                     by the representation that belongs to its component (a reader that takes \
+                     rep_1 for the component places none of them)"
+                ),
+            ));
         }
     }
 
