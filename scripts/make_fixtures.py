@@ -117,6 +117,16 @@ STRESS_COINCIDING_CHORDS = {  # stress 1:184
              "turn": [180, 48.93621933427447, 123.3816554043447]}],
     "turn": [0, 0, 0]}
 
+STRESS_POLE_CHORDS = {  # stress 2:396
+    "family": "boolean",
+    "base": {"kind": "box", "a": 14.019236727169606, "b": 14.083756843889716, "c": 10.257308823270474},
+    "ops": [{"op": "fuse", "tool": {"kind": "sphere", "r": 3.1466187441366853},
+             "at": [7.30127504004164, 7.041878421944858, 5.128654411635237], "turn": [180, 180, 90]},
+            {"op": "common", "tool": {"kind": "sphere", "r": 4.257172251609235},
+             "at": [7.009618363584803, 6.986554361452375, -0.17655436868914354],
+             "turn": [180, 90, 51.765754675432504]}],
+    "turn": [0, 0, 0]}
+
 
 def sphere_pole_inside():
     """A frustum fused with a sphere centred on its base rim (stress 1:49): the sphere's face is
@@ -134,6 +144,16 @@ def coinciding_chords():
     return stress_models.build(bd, STRESS_COINCIDING_CHORDS)
 
 
+def pole_chords():
+    """A box with a sphere fused at a corner, intersected with a second sphere whose pole lies
+    0.05 mm inside a box face (stress 2:396): the edge where that face cuts the sphere passes
+    the pole, and its straight (u, v) chords swung around it, taking the face's region with
+    them: interior nodes landed outside the face, 0.22 mm off at a 0.014 mm tolerance, with
+    every face `ok`."""
+    import stress_models
+    return stress_models.build(bd, STRESS_POLE_CHORDS)
+
+
 FIXTURES = [
     ("holed_plate", holed_plate, bd.Unit.MM),
     ("sphere", sphere, bd.Unit.MM),
@@ -146,6 +166,7 @@ FIXTURES = [
     ("sliver_step", sliver_step, bd.Unit.MM),
     ("sphere_pole_inside", sphere_pole_inside, bd.Unit.MM),
     ("coinciding_chords", coinciding_chords, bd.Unit.MM),
+    ("pole_chords", pole_chords, bd.Unit.MM),
 ]
 
 

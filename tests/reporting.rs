@@ -297,6 +297,44 @@ fn stress_chords_two_faces_share_are_split() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Found by scripts/stress_models.py (model 2:396), kept as fixtures/pole_chords.step: a box
+/// face y = 7.0419 cuts a sphere 0.05 mm from its pole, and the (u, v) chords of that edge
+/// swung around the pole, taking the face's region with them: at the model's 0.014 mm (1e-3
+/// of its diagonal) nodes landed at y = 7.265, outside the box, with every face `ok`. Near
+/// the pole (x < 4, away from the other sphere) no vertex may pass the box face.
+#[test]
+fn stress_chords_near_a_pole_follow_their_edge() {
+    let dir = temp("pole_chords");
+    let out = dir.join("out.obj");
+    let o = common::bubblemesh(&[
+        "mesh".as_ref(),
+        fixture("pole_chords.step").as_os_str(),
+        "-t".as_ref(),
+        "0.014".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let obj = common::read_obj(&out);
+    let box_face = 14.083756843889716 / 2.0;
+    let worst = obj
+        .positions
+        .iter()
+        .filter(|p| p.x < 4.0)
+        .map(|p| p.y)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        worst <= box_face + 0.014,
+        "a vertex at y = {worst}, past the box face y = {box_face}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Class 7, face and body counts: s1_alibre (corpus-2) has 11 assembly occurrences of 8
 /// products (three used twice), each link written with the assembly as rep_1 and the
 /// component as rep_2, the reverse of the recommended practice; OpenCASCADE reads 8 solids,
@@ -312,7 +350,10 @@ fn class7_assembly_links_written_the_other_way_round() {
     assert_eq!(code, 0, "{stderr}");
     let r = &r[0];
     assert_eq!(r["bodies"].as_array().unwrap().len(), 11);
-    assert_eq!((r["faces"].as_u64(), r["faces_unique"].as_u64()), (Some(139), Some(104)));
+    assert_eq!(
+        (r["faces"].as_u64(), r["faces_unique"].as_u64()),
+        (Some(139), Some(104))
+    );
     assert_eq!(r["faces_in_file"].as_u64(), Some(104));
     let said: Vec<&str> = r["warnings"]
         .as_array()
@@ -322,7 +363,11 @@ fn class7_assembly_links_written_the_other_way_round() {
         .filter(|w| w.contains("assembly links give the assembly's representation as rep_1"))
         .collect();
     assert_eq!(said.len(), 1, "{:?}", r["warnings"]);
-    assert!(said[0].starts_with("#10 CONTEXT_DEPENDENT_SHAPE_REPRESENTATION: 11 "), "{}", said[0]);
+    assert!(
+        said[0].starts_with("#10 CONTEXT_DEPENDENT_SHAPE_REPRESENTATION: 11 "),
+        "{}",
+        said[0]
+    );
 }
 
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of

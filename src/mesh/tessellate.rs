@@ -634,6 +634,64 @@ pub struct Conformed {
     pub segments: std::collections::HashSet<(u32, u32)>,
 }
 
+/// The loop segments of a face that stray from their edge near a pole (see
+/// [`conforming_stage`]), as (edge, interval).
+fn straying_near_a_pole(
+    model: &Model,
+    face: FaceId,
+    b: &FaceBoundary,
+    edges: &[EdgeNodes],
+    strays: f64,
+) -> Vec<(EdgeId, usize)> {
+    use crate::geom::Surface;
+    let f = &model.faces[face.index()];
+    let surface = model.surface(f);
+    if !matches!(
+        surface,
+        Surface::Sphere { .. }
+            | Surface::Cone { .. }
+            | Surface::Torus { .. }
+            | Surface::Revolution { .. }
+    ) {
+        return Vec::new();
+    }
+    b.loop_segments
+        .iter()
+        .zip(&b.segment_source)
+        .filter_map(|(&[i, j], src)| {
+            let (e, k) = (*src)?;
+            let mid = b.uv[i as usize].lerp(b.uv[j as usize], 0.5);
+            let d = surface.derivs(mid.x, mid.y);
+            let (a, c) = (d.su.length(), d.sv.length());
+            if a.min(c) >= 0.5 * a.max(c) {
+                return None;
+            }
+            let t = &edges[e.index()].t;
+            let t_mid = 0.5 * (t[k] + t[k + 1]);
+            // The edge's own (u, v) curve at the interval's middle, on the surface too.
+            let along = f
+                .loops
+                .iter()
+                .flat_map(|l| &l.coedges)
+                .filter(
+                    |c| matches!(c.kind, crate::model::CoedgeKind::Edge { edge, .. } if edge == e),
+                )
+                .filter_map(|c| uv_at(c, t_mid))
+                .map(|q| surface.point(q.x, q.y).distance(d.p))
+                .fold(f64::INFINITY, f64::min);
+            (along.is_finite() && along > strays).then_some((e, k))
+        })
+        .collect()
+}
+
+/// A coedge's (u, v) at edge parameter `t`, between its samples (None outside them).
+fn uv_at(c: &crate::model::Coedge, t: f64) -> Option<DVec2> {
+    c.t.windows(2).zip(c.uv.windows(2)).find_map(|(ts, qs)| {
+        let (lo, hi) = (ts[0].min(ts[1]), ts[0].max(ts[1]));
+        (lo <= t && t <= hi && hi > lo).then(|| qs[0].lerp(qs[1], (t - ts[0]) / (ts[1] - ts[0])))
+    })
+}
+
 /// The (low, high) global node pairs of every face's boundary segments.
 fn global_segments(boundaries: &[Boundary]) -> std::collections::HashSet<(u32, u32)> {
     boundaries
@@ -652,12 +710,21 @@ fn global_segments(boundaries: &[Boundary]) -> std::collections::HashSet<(u32, u
 }
 
 /// Stage 3: where an edge's chords (straight in a face's (u, v)) cross another boundary
-/// segment of the face, splits the crossing intervals of the edges at their parameter
-/// midpoints, for every face that uses them, until no face has a crossing (at most 8
-/// rounds). Returns the edges, their node table and every face's boundary over it.
+/// segment of the face, or stray from the edge near a pole, splits those intervals of the
+/// edges at their parameter midpoints, for every face that uses them, until no face has one
+/// (at most 8 rounds). Returns the edges, their node table and every face's boundary over it.
+///
+/// Straying: on a sphere, cone, torus or surface of revolution, where the parametrisation
+/// degenerates towards a pole (one tangent under half the other), a straight (u, v) segment
+/// between two nodes of an edge swings around the pole, and the face's (u, v) region with it:
+/// interior nodes then land outside the face (stress model 2:396, 0.22 mm off at 0.014 mm).
+/// A chord strays when the surface point of its (u, v) midpoint is more than twice the face's
+/// tolerance from the surface point of the edge's own (u, v) curve there. (B-splines are left
+/// out: an edge off its B-spline, as key_alias's, strays at every node.)
 pub fn conforming_stage(
     model: &Model,
     metrics: &[Result<FaceMetric, String>],
+    settings: &FaceSettings,
     mut edges: Vec<EdgeNodes>,
 ) -> Conformed {
     let boundaries = |nodes: &NodeTable| -> Vec<Boundary> {
@@ -679,7 +746,8 @@ pub fn conforming_stage(
         let faces = boundaries(&nodes);
         let mut splits: Vec<(EdgeId, usize)> = faces
             .par_iter()
-            .flat_map_iter(|fb| {
+            .enumerate()
+            .flat_map_iter(|(fi, fb)| {
                 let Some((b, map)) = fb else {
                     return Vec::new();
                 };
@@ -701,6 +769,14 @@ pub fn conforming_stage(
                         .into_iter()
                         .filter_map(|i| b.segment_source[i]),
                 );
+                let strays = 2.0 * settings.opts[fi].metric.tolerance;
+                out.extend(straying_near_a_pole(
+                    model,
+                    FaceId(fi as u32),
+                    b,
+                    &edges,
+                    strays,
+                ));
                 out
             })
             .collect();
@@ -766,7 +842,7 @@ pub fn tessellate_within(
         return Err(why);
     }
     let conformed = timed(&mut seconds.conforming, || {
-        conforming_stage(model, &metrics, edges)
+        conforming_stage(model, &metrics, &settings, edges)
     });
     let faces = timed(&mut seconds.faces, || {
         let mut faces = face_stage(model, &conformed, &metrics, &settings, budget, face_done);
