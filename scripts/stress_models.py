@@ -286,11 +286,12 @@ def build(bd, recipe):
             "sweep": build_sweep, "shell": build_shell, "assembly": build_assembly}[recipe["family"]](bd, recipe)
 
 
-def distinct_faces(bd, recipe):
-    """The model's faces, each placed part's counted once (as a STEP file holds them)."""
+def distinct_faces(shape, recipe):
+    """The built model's faces, each placed part's counted once (as a STEP file holds them):
+    an assembly's first placement of each part (`build_assembly` labels it `<part>_0`)."""
     if recipe["family"] == "assembly":
-        return sum(len(build(bd, part["model"]).faces()) for part in recipe["parts"])
-    return len(build(bd, recipe).faces())
+        return sum(len(c.faces()) for c in shape.children if c.label.endswith("_0"))
+    return len(shape.faces())
 
 
 def valid(shape):
@@ -342,7 +343,7 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
         failures.append(f"{rep['status']}: {rep['faces_degraded']} degraded, {rep['faces_failed']} failed"
                         + (f" ({'; '.join(r[:160] for r in reasons[:3])})" if reasons else ""))
     ref = crosscheck.Reference(reference, e, samples, 1)
-    faces = distinct_faces(bd, recipe)
+    faces = distinct_faces(shape, recipe)
     if rep["faces"] != faces:
         failures.append(f"faces: {rep['faces']} against the model's {faces}")
     if slow and seconds > slow:
@@ -528,13 +529,13 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.recipe:
         return check_recipe(json.loads(pathlib.Path(args.recipe).read_text()), args)
-    threads = 1 if args.jobs > 1 else 0
+    threads = 1 if args.jobs > 1 else 2
     if args.replay:
         seed, index = (int(x) for x in args.replay.split(":"))
-        tasks = [(seed, index, args.bubblemesh, args.keep, args.samples, threads or 2, not args.no_shrink,
+        tasks = [(seed, index, args.bubblemesh, args.keep, args.samples, threads, not args.no_shrink,
                   args.slow)]
     else:
-        tasks = [(args.seed, i, args.bubblemesh, args.keep, args.samples, threads or 2, not args.no_shrink,
+        tasks = [(args.seed, i, args.bubblemesh, args.keep, args.samples, threads, not args.no_shrink,
                   args.slow) for i in range(args.start, args.start + args.count)]
     start = time.perf_counter()
     rows = []

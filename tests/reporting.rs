@@ -249,20 +249,9 @@ fn class2_loops_that_turn_at_an_apex() {
 fn stress_sphere_face_that_holds_its_pole() {
     let dir = temp("pole_inside");
     let out = dir.join("out.obj");
-    let o = common::bubblemesh(&[
-        "mesh".as_ref(),
-        fixture("sphere_pole_inside.step").as_os_str(),
-        "-t".as_ref(),
-        "0.05".as_ref(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    // mesh_report checks the exit code: 0 for an ok file.
+    let r = common::mesh_report(&fixture("sphere_pole_inside.step"), &out, &["-t", "0.05"]);
+    assert_eq!(r["status"], "ok");
     let obj = common::read_obj(&out);
     let tris: Vec<[usize; 3]> = obj.objects.concat();
     let p = &obj.positions;
@@ -306,20 +295,8 @@ fn stress_chords_two_faces_share_are_split() {
 fn stress_chords_near_a_pole_follow_their_edge() {
     let dir = temp("pole_chords");
     let out = dir.join("out.obj");
-    let o = common::bubblemesh(&[
-        "mesh".as_ref(),
-        fixture("pole_chords.step").as_os_str(),
-        "-t".as_ref(),
-        "0.014".as_ref(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    let r = common::mesh_report(&fixture("pole_chords.step"), &out, &["-t", "0.014"]);
+    assert_eq!(r["status"], "ok");
     let obj = common::read_obj(&out);
     let box_face = 14.083756843889716 / 2.0;
     let worst = obj

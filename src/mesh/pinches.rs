@@ -11,7 +11,7 @@
 //! face's boundary also joins is split in every face that has it; a chord that several faces
 //! have is split in all but the first. Splitting inserts the surface point at the chord's
 //! midpoint in (u, v) and replaces its two triangles by four, so nothing else of the face
-//! changes and the output stays deterministic. Returns the number of chords split.
+//! changes and the output stays deterministic. Returns the faces changed, in order.
 
 use super::delaunay::TriMesh;
 use crate::geom::Surface;
@@ -148,11 +148,10 @@ mod tests {
     use super::*;
     use glam::DVec2;
 
-    /// A unit square of four boundary nodes cut by its diagonal 0-2: the diagonal is the one
-    /// chord; splitting it leaves four triangles around a new centre node, each with one
-    /// boundary edge, still counter-clockwise and covering the square.
-    #[test]
-    fn a_square_split_along_its_diagonal() {
+    /// A unit square in z = 0 of four boundary nodes with global ids `global`, cut by its
+    /// diagonal 0-2, sides 1-2 and 3-0 marked as constraints: its (u, v) mesh, points and
+    /// oriented triangles.
+    fn square(global: &[u32; 4]) -> (TriMesh, Vec<DVec3>, Vec<[u32; 3]>) {
         let uv = vec![
             DVec2::new(0.0, 0.0),
             DVec2::new(1.0, 0.0),
@@ -166,20 +165,30 @@ mod tests {
             fixed: vec![0b001, 0b010],
         };
         mesh.link();
+        let points = uv.iter().map(|q| q.extend(0.0)).collect();
+        let triangles = mesh.oriented_triangles(global, true).0;
+        (mesh, points, triangles)
+    }
+
+    const PLANE: Surface = Surface::Plane {
+        frame: crate::geom::Frame::WORLD,
+    };
+
+    /// The diagonal is the square's one chord; splitting it leaves four triangles around a
+    /// new centre node, each with one boundary edge, still counter-clockwise and covering the
+    /// square.
+    #[test]
+    fn a_square_split_along_its_diagonal() {
         let global = [10, 11, 12, 13];
-        let mut points: Vec<DVec3> = uv.iter().map(|q| q.extend(0.0)).collect();
-        let mut triangles = mesh.oriented_triangles(&global, true).0;
+        let (mut mesh, mut points, mut triangles) = square(&global);
         let mut added = 0;
-        let plane = Surface::Plane {
-            frame: crate::geom::Frame::WORLD,
-        };
         let mut face = ChordFace {
             global: &global,
             uv_mesh: &mut mesh,
             points: &mut points,
             triangles: &mut triangles,
             added: &mut added,
-            surface: &plane,
+            surface: &PLANE,
             same_sense: true,
         };
         assert_eq!(face_chords(&face), vec![((10, 12), 0, 2)]);
@@ -208,39 +217,19 @@ mod tests {
     /// second face only; a chord that another face's boundary joins is split wherever it is.
     #[test]
     fn which_faces_split_a_shared_chord() {
-        let square = |global: [u32; 4]| {
-            let uv = vec![
-                DVec2::new(0.0, 0.0),
-                DVec2::new(1.0, 0.0),
-                DVec2::new(1.0, 1.0),
-                DVec2::new(0.0, 1.0),
-            ];
-            let mut mesh = TriMesh {
-                uv: uv.clone(),
-                tri: vec![[0, 1, 2], [0, 2, 3]],
-                nbr: vec![],
-                fixed: vec![0b001, 0b010],
-            };
-            mesh.link();
-            let points: Vec<DVec3> = uv.iter().map(|q| q.extend(0.0)).collect();
-            let tris = mesh.oriented_triangles(&global, true).0;
-            (global, mesh, points, tris, 0usize)
-        };
-        let plane = Surface::Plane {
-            frame: crate::geom::Frame::WORLD,
-        };
         let run = |segments: HashSet<(u32, u32)>| {
-            let mut a = square([1, 2, 3, 4]);
-            let mut b = square([1, 5, 3, 6]);
-            let mut faces: Vec<ChordFace> = [&mut a, &mut b]
-                .into_iter()
-                .map(|f| ChordFace {
-                    global: &f.0,
-                    uv_mesh: &mut f.1,
-                    points: &mut f.2,
-                    triangles: &mut f.3,
-                    added: &mut f.4,
-                    surface: &plane,
+            let globals = [[1, 2, 3, 4], [1, 5, 3, 6]];
+            let mut squares: Vec<_> = globals.iter().map(|g| (square(g), 0usize)).collect();
+            let mut faces: Vec<ChordFace> = squares
+                .iter_mut()
+                .zip(&globals)
+                .map(|(((mesh, points, triangles), added), global)| ChordFace {
+                    global,
+                    uv_mesh: mesh,
+                    points,
+                    triangles,
+                    added,
+                    surface: &PLANE,
                     same_sense: true,
                 })
                 .collect();

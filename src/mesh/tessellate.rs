@@ -846,31 +846,7 @@ pub fn tessellate_within(
     });
     let faces = timed(&mut seconds.faces, || {
         let mut faces = face_stage(model, &conformed, &metrics, &settings, budget, face_done);
-        let mut views: Vec<ChordFace> = faces
-            .iter_mut()
-            .map(|fm| {
-                let f = &model.faces[fm.face.index()];
-                ChordFace {
-                    global: &fm.global,
-                    uv_mesh: &mut fm.uv_mesh,
-                    points: &mut fm.points,
-                    triangles: &mut fm.triangles,
-                    added: &mut fm.stats.refined_nodes,
-                    surface: model.surface(f),
-                    same_sense: f.same_sense,
-                }
-            })
-            .collect();
-        let changed = split_coinciding_chords(&mut views, &conformed.segments);
-        drop(views);
-        for fi in changed {
-            let fm = &mut faces[fi];
-            let surface = model.surface(&model.faces[fi]);
-            fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &fm.points, surface);
-            if let Ok(metric) = &metrics[fi] {
-                fm.quality = measure(&fm.uv_mesh, fm.fixed(), |q| metric.m_uv(q));
-            }
-        }
+        split_shared_chords(model, &conformed, &metrics, &mut faces);
         faces
     });
     if let Some(why) = budget.reason() {
@@ -1027,6 +1003,41 @@ pub fn edge_stage(
             pack_edge(model, EdgeId(e as u32), &usable, &edge_opts, &pins[e])
         })
         .collect()
+}
+
+/// After stage 4: the chords two faces share split (`mesh::pinches`), and the changed faces'
+/// chord error and quality measured again.
+fn split_shared_chords(
+    model: &Model,
+    conformed: &Conformed,
+    metrics: &[Result<FaceMetric, String>],
+    faces: &mut [FaceMesh],
+) {
+    let mut views: Vec<ChordFace> = faces
+        .iter_mut()
+        .map(|fm| {
+            let f = &model.faces[fm.face.index()];
+            ChordFace {
+                global: &fm.global,
+                uv_mesh: &mut fm.uv_mesh,
+                points: &mut fm.points,
+                triangles: &mut fm.triangles,
+                added: &mut fm.stats.refined_nodes,
+                surface: model.surface(f),
+                same_sense: f.same_sense,
+            }
+        })
+        .collect();
+    let changed = split_coinciding_chords(&mut views, &conformed.segments);
+    drop(views);
+    for fi in changed {
+        let fm = &mut faces[fi];
+        let surface = model.surface(&model.faces[fi]);
+        fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &fm.points, surface);
+        if let Ok(metric) = &metrics[fi] {
+            fm.quality = measure(&fm.uv_mesh, fm.fixed(), |q| metric.m_uv(q));
+        }
+    }
 }
 
 /// Stage 4: every face meshed (in parallel, gathered in face order). A panic here is a bug;
