@@ -236,24 +236,12 @@ fn gltf_validator_accepts_fixture_outputs() {
 /// trimesh, an independent reader, loads the GLB with the triangle count of the report.
 #[test]
 fn trimesh_loads_the_glb() {
-    let Some(mut python) = venv_python("trimesh") else {
-        return;
-    };
     let out = tmp("trimesh-assembly.glb");
     let r = mesh_report(&fixture("assembly.step"), &out, &[]);
-    let o = python
-        .args([
-            "-c",
-            "import sys, trimesh\n\
-             s = trimesh.load(sys.argv[1], force='scene', process=False)\n\
-             print(sum(len(g.faces) for g in s.dump()))",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .expect("python runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let count: u64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
-    assert_eq!(count, r["triangles"].as_u64().unwrap());
+    let Some(counts) = trimesh_triangle_counts(std::slice::from_ref(&out)) else {
+        return;
+    };
+    assert_eq!(counts, [r["triangles"].as_u64().unwrap()]);
 }
 
 /// `--angle` bounds the turn of the normal along elements: on the sphere fixture with a loose

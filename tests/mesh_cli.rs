@@ -359,39 +359,14 @@ fn corpus_closed_solids_mesh_watertight() {
         assert!(o.status.success(), "{stdout}");
         assert_eq!(stdout.matches(": 0 errors, 0 warnings").count(), glbs.len());
     }
-    if let Some(mut python) = venv_python("trimesh") {
-        let o = python
-            .arg("-c")
-            .arg(
-                "import sys, trimesh\n\
-                 for f in sys.argv[1:]:\n\
-                 \x20   s = trimesh.load(f, force='scene', process=False)\n\
-                 \x20   print(sum(len(g.faces) for g in s.dump()))",
-            )
-            .args(&glbs)
-            .output()
-            .expect("python runs");
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let counts: Vec<u64> = String::from_utf8_lossy(&o.stdout)
-            .lines()
-            .map(|l| l.trim().parse().unwrap())
-            .collect();
-        let expected: Vec<u64> = reports
-            .iter()
-            .map(|r| r["triangles"].as_u64().unwrap())
-            .collect();
+    if let Some(counts) = trimesh_triangle_counts(&glbs) {
         let differ: Vec<String> = reports
             .iter()
-            .zip(counts.iter().zip(&expected))
-            .filter(|(_, (a, b))| a != b)
-            .map(|(r, (a, b))| format!("{}: trimesh {a}, report {b}", r["input"]))
+            .zip(&counts)
+            .filter(|(r, n)| r["triangles"].as_u64() != Some(**n))
+            .map(|(r, n)| format!("{}: trimesh {n}, report {}", r["input"], r["triangles"]))
             .collect();
-        assert!(
-            counts.len() == expected.len() && differ.is_empty(),
-            "trimesh triangle counts: {differ:?} ({} of {} read)",
-            counts.len(),
-            expected.len()
-        );
+        assert!(differ.is_empty(), "trimesh triangle counts: {differ:?}");
     }
 }
 

@@ -254,6 +254,34 @@ pub fn venv_python(module: &str) -> Option<Command> {
     None
 }
 
+/// Triangles trimesh (an independent glTF reader) finds in each of `files`, every mesh
+/// instance counted; None where trimesh is not installed (as for [`gltf_validator`]).
+///
+/// Primitives are merged per mesh on load: trimesh names each further primitive's scene node
+/// with 6 random hex digits, so on a file of ~1,000 faces two collide in about one load in
+/// thirty and a face silently goes missing from the scene.
+pub fn trimesh_triangle_counts(files: &[PathBuf]) -> Option<Vec<u64>> {
+    let mut python = venv_python("trimesh")?;
+    let o = python
+        .arg("-c")
+        .arg(
+            "import sys, trimesh\n\
+             for f in sys.argv[1:]:\n\
+             \x20   s = trimesh.load(f, force='scene', process=False, merge_primitives=True)\n\
+             \x20   print(sum(len(g.faces) for g in s.dump()))",
+        )
+        .args(files)
+        .output()
+        .expect("python runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let counts: Vec<u64> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect();
+    assert_eq!(counts.len(), files.len(), "trimesh read every file");
+    Some(counts)
+}
+
 fn require_tools(what: &str) {
     if std::env::var_os("BUBBLEMESH_REQUIRE_TOOLS").is_some() {
         panic!("{what} is required (BUBBLEMESH_REQUIRE_TOOLS is set) but not installed");
