@@ -368,7 +368,10 @@ class ExactFaces:
         boxes = []
         for f in self.faces:
             box = Bnd_Box()
-            BRepBndLib.Add_s(f, box)
+            # The optimal box, from the surface itself: BRepBndLib.Add's box of a thin torus
+            # strip (stress model 2:358) stopped 0.2 mm short of the face, so points on the
+            # face were measured against its neighbours and a correct mesh failed at 2.6 E.
+            BRepBndLib.AddOptimal_s(f, box, False, False)
             if box.IsVoid():
                 boxes.append((0, 0, 0, -1, -1, -1))
             else:
@@ -628,8 +631,14 @@ def brep_facts(shape):
     # edge_tolerance: OpenCASCADE's largest edge tolerance, the B-rep's own uncertainty (how far
     # an edge's 3D curve and its pcurves on its faces may disagree); far below E, or the
     # reference is not exact enough to judge a mesh against E.
+    face_areas = []
+    for f in faces_of(shape):
+        fp = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(f, fp)
+        face_areas.append(fp.Mass())
     return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
-            "free_edges": free, "edge_length": length, "edge_tolerance": edge_tolerance}
+            "face_areas": face_areas, "free_edges": free, "edge_length": length,
+            "edge_tolerance": edge_tolerance}
 
 
 class Reference:

@@ -358,16 +358,24 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
             # reading of the file, and counted apart (`roundtrip`).
             reread = crosscheck.read_reference(step, e)
             again = crosscheck.Reference(reread, e, samples, 1)
-            if abs(again.facts["area"] - ref.facts["area"]) > 1e-3 * ref.facts["area"]:
+            if file_differs(ref.facts, again.facts):
                 outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
-                second = crosscheck.evaluate(again, *mesh)
-                if not second["failures"]:
-                    figures = second
+                figures = crosscheck.evaluate(again, *mesh)
         outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
         failures += figures["failures"]
     else:
         failures.append("no output written")
     return outcome, failures
+
+
+def file_differs(built, read):
+    """The file OpenCASCADE wrote says something else than the model it wrote: the face
+    counts differ, or some face's area differs by more than 1e-3 of it (stress 2:981: two
+    small B-spline faces 2% larger in the file, the whole model's area within 2e-4)."""
+    if len(built["face_areas"]) != len(read["face_areas"]):
+        return True
+    return any(abs(a - b) > 1e-3 * max(a, b) for a, b in
+               zip(sorted(built["face_areas"]), sorted(read["face_areas"])))
 
 
 def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow=0.0):
