@@ -57,7 +57,7 @@ fn main() {
                     || (std::env::var("SAMPLES").is_ok() && dev > 1e-2)
                 {
                     if let CoedgeKind::Edge { edge, .. } = c.kind {
-                        for (q, t) in c.uv.iter().zip(&c.t).take(40) {
+                        for (q, t) in c.uv.iter().zip(&c.t) {
                             println!(
                                 "      t {t:.5} uv {q:?} off {:.3e} degenerate {:?}",
                                 s.point(q.x, q.y).distance(m.edge_curve(edge).point(*t)),

@@ -127,6 +127,11 @@ STRESS_POLE_CHORDS = {  # stress 2:396
              "turn": [180, 90, 51.765754675432504]}],
     "turn": [0, 0, 0]}
 
+STRESS_REVOLVED_ARC_POLES = {  # stress 2:602
+    "family": "revolve",
+    "arc": [[0.0, -9.47407091746268], [5.475024187162303, 0.8295668808539275], [0.0, 9.821029137018042]],
+    "angle": 265.96352123499764, "turn": [180, 180, 180]}
+
 
 def sphere_pole_inside():
     """A frustum fused with a sphere centred on its base rim (stress 1:49): the sphere's face is
@@ -154,6 +159,16 @@ def pole_chords():
     return stress_models.build(bd, STRESS_POLE_CHORDS)
 
 
+def revolved_arc_poles():
+    """An arc from the axis to the axis revolved by 266 degrees (stress 2:602): two poles.
+    Refinement measured triangles a few micrometres wide at a pole through (u, v) samples
+    interpolated between corners a period apart, asked for nodes there round after round,
+    piled 300 within 0.02 mm of the pole and folded two triangles onto one another (a
+    non-manifold edge in a closed solid)."""
+    import stress_models
+    return stress_models.build(bd, STRESS_REVOLVED_ARC_POLES)
+
+
 FIXTURES = [
     ("holed_plate", holed_plate, bd.Unit.MM),
     ("sphere", sphere, bd.Unit.MM),
@@ -167,6 +182,7 @@ FIXTURES = [
     ("sphere_pole_inside", sphere_pole_inside, bd.Unit.MM),
     ("coinciding_chords", coinciding_chords, bd.Unit.MM),
     ("pole_chords", pole_chords, bd.Unit.MM),
+    ("revolved_arc_poles", revolved_arc_poles, bd.Unit.MM),
 ]
 
 

@@ -312,6 +312,29 @@ fn stress_chords_near_a_pole_follow_their_edge() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Found by scripts/stress_models.py (model 2:602), kept as fixtures/revolved_arc_poles.step:
+/// an arc from the axis to the axis revolved by 266 degrees. At its tolerance (1e-3 of
+/// OpenCASCADE's diagonal) refinement asked again and again for nodes in triangles a few
+/// micrometres wide at a pole (their (u, v) samples, interpolated between corners a period
+/// apart, land far from them), piled 300 nodes within 0.02 mm of the pole and folded two
+/// triangles onto one another: one non-manifold edge, the face degraded. A triangle that
+/// small is within the tolerance by its size and the curvature alone.
+#[test]
+fn stress_no_node_pile_at_a_pole() {
+    let dir = temp("arc_poles");
+    let out = dir.join("out.glb");
+    // mesh_report checks the exit code: 0 for an ok file.
+    let r = common::mesh_report(
+        &fixture("revolved_arc_poles.step"),
+        &out,
+        &["-t", "0.024768807969982595"],
+    );
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert_eq!(r["nonmanifold_edges"], 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Class 7, face and body counts: s1_alibre (corpus-2) has 11 assembly occurrences of 8
 /// products (three used twice), each link written with the assembly as rep_1 and the
 /// component as rep_2, the reverse of the recommended practice; OpenCASCADE reads 8 solids,

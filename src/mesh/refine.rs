@@ -124,6 +124,22 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
 /// with it the grid found every case within the tolerance.
 pub const SAMPLE_MARGIN: f64 = 0.95;
 
+/// A triangle with corners on the surface and no side longer than `longest` (under half
+/// the chord target) departs from it by at most k longest^2 / 6, k the largest principal
+/// curvature: interpolation error of a quadratic over the triangle's smallest enclosing
+/// circle, of radius at most longest / sqrt(3). Near a pole the samples' (u, v), interpolated
+/// between corners a period apart, land far from the triangle and its projection can
+/// measure an error that is not there (stress 2:602: refinement piled 300 nodes within
+/// 0.02 mm of the pole, folding two triangles over one another).
+fn within_by_size(surface: &Surface, uc: DVec2, longest: f64, target: f64) -> bool {
+    if longest >= 0.5 * target {
+        return false;
+    }
+    let k = crate::metric::curvature::principal(surface, uc.x, uc.y).k;
+    let kmax = k[0].abs().max(k[1].abs());
+    kmax * longest * longest / 6.0 <= target
+}
+
 /// The excess reported for insertions not asked by a chord deviation (folds, creases, normal
 /// turns): as if 1.56 times over, a size shrink of 0.8.
 pub const OTHER_EXCESS: f64 = 1.5625;
@@ -182,10 +198,10 @@ pub fn out_of_tolerance(
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
-        // A triangle far smaller than the tolerance is within it whatever its shape; splitting
-        // it (a fold at a seam) would only pile up nodes.
+        // A triangle small against the tolerance is within it whatever its (u, v) shape;
+        // splitting it (a fold at a seam, a fan at a pole) would only pile up nodes.
         let longest = pa.distance(pb).max(pb.distance(pc)).max(pc.distance(pa));
-        if longest < 0.05 * tolerance {
+        if longest < 0.05 * tolerance || within_by_size(surface, uc, longest, target) {
             continue;
         }
         let before = out.len();
@@ -295,6 +311,23 @@ mod tests {
         assert!(
             (point_segment_distance(DVec3::new(2.0, 1.0, 0.0), a, b) - 2f64.sqrt()).abs() < 1e-15
         );
+    }
+
+    /// The size test on spheres at a 0.01 target: a triangle of 0.004 on a sphere of radius 1
+    /// departs at most 2.7e-6 (within, whatever its samples would say); on one of radius
+    /// 1e-4 (curvature 1e4) it may depart 0.027, so it is measured; one of 0.006 is over half
+    /// the target and always measured.
+    #[test]
+    fn small_triangles_are_within_by_size_unless_sharply_curved() {
+        use crate::geom::Frame;
+        let sphere = |radius| Surface::Sphere {
+            frame: Frame::WORLD,
+            radius,
+        };
+        let uc = DVec2::new(0.3, 0.2);
+        assert!(within_by_size(&sphere(1.0), uc, 0.004, 0.01));
+        assert!(!within_by_size(&sphere(1e-4), uc, 0.004, 0.01));
+        assert!(!within_by_size(&sphere(1.0), uc, 0.006, 0.01));
     }
 
     /// A round that skips what the last round found clean asks for exactly the nodes a round
