@@ -58,13 +58,13 @@ class Step:
     def direction(self, d):
         return self.add(f"DIRECTION('',({d[0]:.9f},{d[1]:.9f},{d[2]:.9f}))")
 
-    def context(self):
+    def context(self, uncertainty="1.E-07"):
         """The millimetre, radian context with its uncertainty (entities #1 to #5)."""
         ctx = self.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
                        "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
         self.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
         self.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
-        self.add("UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE(1.E-07),#2,'distance_accuracy_value','')")
+        self.add(f"UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({uncertainty}),#2,'distance_accuracy_value','')")
         self.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
         return ctx
 
@@ -458,10 +458,37 @@ def cone_patches():
     return s.text(f"{name}.step")
 
 
+def whole_spheres(uncertainty):
+    """Whole spheres, each a closed shell of one face bounded by a vertex loop alone, as
+    OpenCASCADE writes them: the vertex at the frame's +z pole (v = +pi/2), at its -z pole,
+    and at the +z pole of a tilted frame. `uncertainty` is the file's declared accuracy: 1e-7,
+    or the 2 mm of stress model 2:868 (a 3.3 mm sphere in a file of 2 mm uncertainty)."""
+    import math
+    s = Step()
+    ctx = s.context(uncertainty)
+    radius = 3.3
+    tilt = (math.sin(0.3), 0.0, math.cos(0.3))
+    cases = [((0, 0, 1), (1, 0, 0), 1), ((0, 0, 1), (1, 0, 0), -1), (tilt, (tilt[2], 0.0, -tilt[0]), 1)]
+    items = []
+    for k, (z, x, pole) in enumerate(cases):
+        centre = (10.0 * k, 0.0, 0.0)
+        frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point(centre)},{s.direction(z)},{s.direction(x)})")
+        sphere = s.add(f"SPHERICAL_SURFACE('',{frame},{radius})")
+        vertex = s.add(f"VERTEX_POINT('',{s.point(tuple(c + pole * radius * d for c, d in zip(centre, z)))})")
+        bound = s.add(f"FACE_BOUND('',{s.add(f'VERTEX_LOOP({chr(39)}{chr(39)},{vertex})')},.T.)")
+        face = s.add(f"ADVANCED_FACE('',({bound}),{sphere},.T.)")
+        items.append(s.add(f"MANIFOLD_SOLID_BREP('sphere {k}',{s.add(f'CLOSED_SHELL({chr(39)}{chr(39)},({face}))')})"))
+    name = "whole_spheres" if uncertainty == "1.E-07" else "whole_spheres_coarse"
+    s.product(name, "ADVANCED_BREP_SHAPE_REPRESENTATION", items, ctx)
+    return s.text(f"{name}.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
-           "torus_patches.step": torus_patches(), "cone_patches.step": cone_patches()}
+           "torus_patches.step": torus_patches(), "cone_patches.step": cone_patches(),
+           "whole_spheres.step": whole_spheres("1.E-07"),
+           "whole_spheres_coarse.step": whole_spheres("2.")}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

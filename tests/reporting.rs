@@ -486,6 +486,21 @@ fn class4_cones_on_both_nappes_and_negative_angles() {
     assert!(warnings[0].contains("negative semi-angle"), "{warnings:?}");
 }
 
+/// Class 2, whole spheres bounded by a vertex loop alone (as OpenCASCADE writes them):
+/// fixtures/whole_spheres.step has the vertex at the frame's +z pole, at its -z pole, and at
+/// the +z pole of a tilted frame; whole_spheres_coarse.step is the same with the 2 mm
+/// uncertainty of stress model 2:868. The vertex was put on the first corner of the natural
+/// bounds whichever pole it was (the tilted sphere's south pole took the north pole's place:
+/// triangles from pole to pole, 3.3 mm off), and the 2 mm uncertainty merged the two poles
+/// and a pole with a seam node 1.7 mm away. Every face is now ok within the tolerance.
+#[test]
+fn class2_whole_spheres_bounded_by_a_vertex() {
+    for name in ["whole_spheres.step", "whole_spheres_coarse.step"] {
+        let warnings = faces_ok_within(name, 0.01, 3);
+        assert!(warnings.is_empty(), "{name}: {warnings:?}");
+    }
+}
+
 /// Meshes a fixture at `tolerance` (exit 0) and checks that it has `faces` faces, each ok
 /// within the tolerance; returns the warnings `info` gives for it.
 fn faces_ok_within(name: &str, tolerance: f64, faces: u64) -> Vec<String> {

@@ -268,7 +268,11 @@ pub fn face_boundary(
 /// such a vertex, it becomes that node, so the triangles between the two collapse (and are
 /// dropped, as at any pole) instead of standing degenerate between two coincident vertices.
 fn merge_synthetic_vertices(model: &Model, nodes: &NodeTable, b: &mut FaceBoundary) {
-    let tol = model.tolerance.max(1e-12);
+    // Within the file's uncertainty, but never a sizeable part of the face: a file that
+    // declared 2 mm on a 16 mm model (stress 2:868) merged a sphere's pole with the seam
+    // node 1.7 mm from it.
+    let extent = crate::geom::bbox_diagonal(b.global.iter().map(|&g| nodes.points[g as usize]));
+    let tol = model.tolerance.min(1e-2 * extent).max(1e-12);
     let synthetic = |g: u32| {
         (g as usize) < model.vertices.len() && model.vertices[g as usize].step_id.is_none()
     };

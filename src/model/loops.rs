@@ -321,14 +321,29 @@ impl Builder<'_> {
             DVec2::new(u1, v1),
             DVec2::new(u0, v1),
         ];
-        // Corner vertices, merged where they coincide in 3D (periodic sides, poles).
+        // Corner vertices, merged where they coincide in 3D (periodic sides, poles). The given
+        // vertex goes where it lies, not always on the first corner: a sphere's vertex loop
+        // at its v = +pi/2 pole put there made both poles one node (stress 2:868: triangles
+        // from pole to pole, 3.3 mm off at a 0.012 mm tolerance).
+        // The corners are the surface's own points, so coincident ones agree to rounding: the
+        // merge distance is the loop tolerance only while that is small against the model
+        // (the same file declared an uncertainty of 2 mm on a 16 mm model, which merged the
+        // poles whichever vertex went where).
+        let grid = (0..25).map(|k| {
+            let (a, b) = ((k % 5) as f64 / 4.0, (k / 5) as f64 / 4.0);
+            s.point(u0 + a * (u1 - u0), v0 + b * (v1 - v0))
+        });
+        let merge = self
+            .geo_tol
+            .min(1e-4 * crate::geom::bbox_diagonal(grid).max(1e-300));
+        let given = corner.and_then(|c| c.0);
         let mut verts: Vec<VertexId> = Vec::new();
         for (i, q) in corners.iter().enumerate() {
             let p = s.point(q.x, q.y);
-            let found = (0..i).find(|&j| self.vertex_point(verts[j]).distance(p) < self.geo_tol);
-            let v = match (found, i, corner) {
-                (Some(j), _, _) => verts[j],
-                (None, 0, Some((Some(v), _))) => v,
+            let found = (0..i).find(|&j| self.vertex_point(verts[j]).distance(p) < merge);
+            let v = match (found, given) {
+                (Some(j), _) => verts[j],
+                (None, Some(v)) if self.vertex_point(v).distance(p) < merge => v,
                 _ => self.model.add_vertex(p, None),
             };
             verts.push(v);
