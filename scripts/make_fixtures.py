@@ -132,6 +132,18 @@ STRESS_REVOLVED_ARC_POLES = {  # stress 2:602
     "arc": [[0.0, -9.47407091746268], [5.475024187162303, 0.8295668808539275], [0.0, 9.821029137018042]],
     "angle": 265.96352123499764, "turn": [180, 180, 180]}
 
+STRESS_HYPERBOLA_EDGES = {  # stress 2:603, shrunk
+    "family": "boolean",
+    "base": {"kind": "cylinder", "r": 9.294347330536691, "h": 9.633055772665415},
+    "ops": [{"op": "cut", "tool": {"kind": "frustum", "r": 2.7738983676997018, "r2": 2.14318580696327,
+                                   "h": 5.272108613445162},
+             "at": [9.470442496135844, 0.0, 4.8165278863327075], "turn": [180, 90, 180]},
+            {"op": "common", "tool": {"kind": "frustum", "r": 5.9686159629489515, "r2": 1.3083841982727176,
+                                      "h": 10.659793428941478},
+             "at": [10.044345476350038, -0.6946998845989607, 4.8165278863327075],
+             "turn": [32.16517024646022, 180, 90]}],
+    "turn": [0, 0, 0]}
+
 
 def sphere_pole_inside():
     """A frustum fused with a sphere centred on its base rim (stress 1:49): the sphere's face is
@@ -169,6 +181,15 @@ def revolved_arc_poles():
     return stress_models.build(bd, STRESS_REVOLVED_ARC_POLES)
 
 
+def hyperbola_edges():
+    """A cylinder cut by one frustum and intersected with another (stress 2:603): planes
+    parallel to the cones' axes cut them in hyperbolas. One hyperbola edge ended at its own
+    vertex (t = 0) instead of its end vertex (t = 0.605): the cone face's loop had a gap of
+    1.5 in (u, v), the face came out degraded at 10 E and part of it was missing."""
+    import stress_models
+    return stress_models.build(bd, STRESS_HYPERBOLA_EDGES)
+
+
 FIXTURES = [
     ("holed_plate", holed_plate, bd.Unit.MM),
     ("sphere", sphere, bd.Unit.MM),
@@ -183,6 +204,7 @@ FIXTURES = [
     ("coinciding_chords", coinciding_chords, bd.Unit.MM),
     ("pole_chords", pole_chords, bd.Unit.MM),
     ("revolved_arc_poles", revolved_arc_poles, bd.Unit.MM),
+    ("hyperbola_edges", hyperbola_edges, bd.Unit.MM),
 ]
 
 

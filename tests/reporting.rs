@@ -335,6 +335,31 @@ fn stress_no_node_pile_at_a_pole() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Found by scripts/stress_models.py (model 2:603), kept as fixtures/hyperbola_edges.step:
+/// planes parallel to two cones' axes cut them in hyperbolas, and one hyperbola edge ended at
+/// its own vertex (t = 0) instead of its end vertex (t = 0.605): a search over uniform
+/// samples of the unbounded range started there, where Newton's step overshoots. The cone
+/// face's loop had a gap, the face was degraded at 9.7 times the tolerance.
+#[test]
+fn stress_hyperbola_edges_reach_their_vertices() {
+    let dir = temp("hyperbola_edges");
+    let out = dir.join("out.glb");
+    // mesh_report checks the exit code: 0 for an ok file.
+    let r = common::mesh_report(
+        &fixture("hyperbola_edges.step"),
+        &out,
+        &["-t", "0.01344874127037971"],
+    );
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert!(
+        r["chord_ratio"].as_f64().unwrap() <= 1.0,
+        "{}",
+        r["chord_ratio"]
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Class 7, face and body counts: s1_alibre (corpus-2) has 11 assembly occurrences of 8
 /// products (three used twice), each link written with the assembly as rep_1 and the
 /// component as rep_2, the reverse of the recommended practice; OpenCASCADE reads 8 solids,

@@ -281,6 +281,22 @@ impl Curve {
             }
             return t;
         }
+        // Hyperbolas and parabolas from their own coordinates (the foot of a point on the
+        // curve exactly, else a start Newton refines): a search over uniform samples of an
+        // unbounded range found only t = 0 on a hyperbola, where Newton's step is a hundred
+        // times too long, and a vertex at t = 0.605 was taken to be at 0 (stress 2:603).
+        if let Curve::Hyperbola { frame, b, .. } | Curve::Parabola { frame, focal: b } = self {
+            let l = frame.to_local(p);
+            let t = match self {
+                Curve::Hyperbola { .. } => (l.y / b).asinh(),
+                _ => l.y / (2.0 * b),
+            };
+            let (a, z) = match range {
+                Some((a, z)) => (a.min(z), a.max(z)),
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            return self.newton(p, t.clamp(a, z), (a, z));
+        }
         if let Curve::Line { origin, dir } = self {
             let t = (p - *origin).dot(*dir) / dir.length_squared();
             return match range {
@@ -380,6 +396,34 @@ mod tests {
             Some(DVec3::new(0.3, -0.2, 1.0)),
             Some(DVec3::X),
         )
+    }
+
+    /// The inverse over a wide range of an unbounded conic, from no range and from a range
+    /// around the point: stress 2:603's hyperbola (a = 7.34, b = 3.21) took its end vertex at
+    /// t = 0.605 to be at t = 0, where a search over uniform samples of (-1e3, 1e3) started.
+    #[test]
+    fn hyperbola_and_parabola_inverse_far_from_their_vertex() {
+        let f = skew_frame();
+        for c in [
+            Curve::Hyperbola {
+                frame: f,
+                a: 7.342442033427,
+                b: 3.209957286937,
+            },
+            Curve::Parabola {
+                frame: f,
+                focal: 0.7,
+            },
+        ] {
+            for k in -12..=12 {
+                let t = 0.25 * k as f64 + 0.105;
+                let p = c.point(t);
+                for range in [None, Some((t - 1.0, t + 2.0))] {
+                    let back = c.project(p, range);
+                    assert!((back - t).abs() < 1e-9, "{} at {t}: {back}", c.kind());
+                }
+            }
+        }
     }
 
     #[test]
