@@ -321,14 +321,13 @@ impl Builder<'_> {
             DVec2::new(u1, v1),
             DVec2::new(u0, v1),
         ];
-        // Corner vertices, merged where they coincide in 3D (periodic sides, poles). The given
-        // vertex goes where it lies, not always on the first corner: a sphere's vertex loop
-        // at its v = +pi/2 pole put there made both poles one node (stress 2:868: triangles
-        // from pole to pole, 3.3 mm off at a 0.012 mm tolerance).
-        // The corners are the surface's own points, so coincident ones agree to rounding: the
-        // merge distance is the loop tolerance only while that is small against the model
-        // (the same file declared an uncertainty of 2 mm on a 16 mm model, which merged the
-        // poles whichever vertex went where).
+        // Corner vertices, merged where they coincide in 3D (periodic sides, poles); the given
+        // vertex goes on the corner where it lies, not always on the first (a sphere's vertex
+        // loop at its v = +pi/2 pole put there made both poles one node: stress 2:868,
+        // triangles from pole to pole, 3.3 mm off at a 0.012 mm tolerance). The corners are
+        // the surface's own points, so coincident ones agree to rounding: they merge within
+        // the loop tolerance only while that is small against the surface (the same file
+        // declared a 2 mm uncertainty on a 16 mm model, which merged the two poles).
         let grid = (0..25).map(|k| {
             let (a, b) = ((k % 5) as f64 / 4.0, (k / 5) as f64 / 4.0);
             s.point(u0 + a * (u1 - u0), v0 + b * (v1 - v0))
