@@ -55,8 +55,9 @@ RELATIVE = 1e-3
 # known failure is reported and does not fail the run; one that passes does ("remove it"),
 # so the list stays the truth.
 KNOWN = {
-    "20261217:3": "class 1, open: a torus face on both sides of a seam edge that its loop also "
-                  "reaches across a corner of the domain comes out 'boundary segments cross'",
+    "20261217:3": "open: two edges of a plane face (#1732, #681) coincide within 0.3 um along "
+                  "their length (a zero-width slit a tangential boolean left), so their chords "
+                  "cross: 'boundary segments cross'",
 }
 FAMILIES = ["boolean", "boolean", "boolean", "revolve", "loft", "sweep", "shell", "assembly"]
 
