@@ -483,12 +483,48 @@ def whole_spheres(uncertainty):
     return s.text(f"{name}.step")
 
 
+def slit_plate():
+    """A 20 mm square plate face (an open shell) with a slit of no width cut into it from the
+    middle of its lower side: two edges on one circle (radius 8 about (2, 0, 0)), from the
+    side to a tip and back, as tangential booleans leave them (stress 1:15, k1_soliddesigner's
+    planes). Each edge packed alone put its nodes on the same places of the same curve, and
+    the face failed as "nodes coincide"; or elsewhere, and their chords crossed."""
+    import math
+    s = Step()
+    ctx = s.context()
+    corners = [(0.0, 0.0, 0.0), (20.0, 0.0, 0.0), (20.0, 20.0, 0.0), (0.0, 20.0, 0.0)]
+    centre, radius = (2.0, 0.0, 0.0), 8.0
+    root = (centre[0] + radius, 0.0, 0.0)
+    angle = 1.2
+    tip = (centre[0] + radius * math.cos(angle), radius * math.sin(angle), 0.0)
+    v = [s.add(f"VERTEX_POINT('',{s.point(c)})") for c in corners]
+    v_root = s.add(f"VERTEX_POINT('',{s.point(root)})")
+    v_tip = s.add(f"VERTEX_POINT('',{s.point(tip)})")
+
+    def straight(a, b, va, vb):
+        return s.add(f"EDGE_CURVE('',{va},{vb},{line(s, a, b)[0]},.T.)")
+    frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point(centre)},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+    circle = s.add(f"CIRCLE('',{frame},{radius})")
+    slit_in = s.add(f"EDGE_CURVE('',{v_root},{v_tip},{circle},.T.)")
+    slit_back = s.add(f"EDGE_CURVE('',{v_root},{v_tip},{circle},.T.)")
+    loop = [(straight(corners[0], root, v[0], v_root), ".T."), (slit_in, ".T."), (slit_back, ".F."),
+            (straight(root, corners[1], v_root, v[1]), ".T."),
+            (straight(corners[1], corners[2], v[1], v[2]), ".T."),
+            (straight(corners[2], corners[3], v[2], v[3]), ".T."),
+            (straight(corners[3], corners[0], v[3], v[0]), ".T.")]
+    plane = s.add(f"PLANE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point((0, 0, 0))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})')})")
+    name = "slit_plate"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", [s.open_patch("slit plate", loop, plane)], ctx)
+    return s.text(f"{name}.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
            "torus_patches.step": torus_patches(), "cone_patches.step": cone_patches(),
            "whole_spheres.step": whole_spheres("1.E-07"),
-           "whole_spheres_coarse.step": whole_spheres("2.")}
+           "whole_spheres_coarse.step": whole_spheres("2."),
+           "slit_plate.step": slit_plate()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

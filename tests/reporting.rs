@@ -526,6 +526,32 @@ fn class2_whole_spheres_bounded_by_a_vertex() {
     }
 }
 
+/// Zero-width slits (stress 1:15 and six more, k1_soliddesigner's planes): two edges of a
+/// face on one curve, there and back, as tangential booleans leave them.
+/// fixtures/slit_plate.step cuts such a slit along a circle into a square plate. Packed
+/// alone, each edge put its nodes on the same places of the same curve and the face failed
+/// as "nodes coincide" (meshed leniently, degraded); now the second edge takes the first's
+/// node positions, a hair apart in (u, v), and the plate is ok with its whole area (the
+/// slit has none), every triangle facing the same way.
+#[test]
+fn slit_between_two_edges_on_one_curve() {
+    let warnings = faces_ok_within("slit_plate.step", 0.01, 1);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let dir = temp("slit_plate");
+    let out = dir.join("out.obj");
+    common::mesh_report(&fixture("slit_plate.step"), &out, &["-t", "0.01"]);
+    let obj = common::read_obj(&out);
+    let p = &obj.positions;
+    let area: f64 = obj
+        .objects
+        .concat()
+        .iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).z)
+        .sum();
+    assert!((area - 400.0).abs() < 1e-6, "area {area}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Meshes a fixture at `tolerance` (exit 0) and checks that it has `faces` faces, each ok
 /// within the tolerance; returns the warnings `info` gives for it.
 fn faces_ok_within(name: &str, tolerance: f64, faces: u64) -> Vec<String> {

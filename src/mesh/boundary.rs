@@ -260,7 +260,60 @@ pub fn face_boundary(
     }
     b.segment_source.extend(inner_sources);
     merge_synthetic_vertices(model, nodes, &mut b);
+    let face_left = f.loops.first().is_none_or(|l| l.uv_area >= 0.0);
+    separate_slit_nodes(&mut b, face_left);
     b
+}
+
+/// Where two edges of the face are one curve (a slit of no width, `mesh::slits` gave them one
+/// set of node positions), their nodes, distinct, meet at one (u, v), which no triangulation
+/// takes. The later of each pair moves a hair (1e-9 of the boundary's extent) to its face
+/// side: the two chains then run side by side with the slit between them, outside the face.
+/// Only the (u, v) the triangulation sees moves; the node's 3D position is its edge's.
+/// `face_left`: the face lies left of its loops' travel (their outer loop turns
+/// counter-clockwise).
+fn separate_slit_nodes(b: &mut FaceBoundary, face_left: bool) {
+    let extent =
+        b.uv.iter()
+            .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), q| {
+                (lo.min(*q), hi.max(*q))
+            });
+    let size = (extent.1 - extent.0).length();
+    let hair = 1e-9 * size;
+    // Nodes at one (u, v) to rounding (their points are one in 3D, projected from two edges),
+    // found through a grid of cells a hundred hairs wide.
+    let cell = (100.0 * hair).max(1e-300);
+    let key = |q: DVec2| ((q.x / cell).floor() as i64, (q.y / cell).floor() as i64);
+    let mut grid: rustc_hash::FxHashMap<(i64, i64), Vec<u32>> = Default::default();
+    let mut moves = Vec::new();
+    for r in &b.loop_ranges {
+        let segs = &b.loop_segments[r.start as usize..r.end as usize];
+        let n = segs.len();
+        for k in 0..n {
+            let i = segs[k][0];
+            let q = b.uv[i as usize];
+            let (cx, cy) = key(q);
+            let twin = (-1..=1)
+                .flat_map(|dx| (-1..=1).map(move |dy| (cx + dx, cy + dy)))
+                .filter_map(|c| grid.get(&c))
+                .flatten()
+                .copied()
+                .find(|&j| b.uv[j as usize].distance(q) <= 1e-12 * size);
+            match twin {
+                Some(j) if b.global[j as usize] != b.global[i as usize] => {
+                    let (prev, next) = (segs[(k + n - 1) % n][0], segs[k][1]);
+                    let d = b.uv[next as usize] - b.uv[prev as usize];
+                    let left = DVec2::new(-d.y, d.x).normalize_or_zero();
+                    moves.push((i, if face_left { left } else { -left } * hair));
+                }
+                Some(_) => {}
+                None => grid.entry((cx, cy)).or_default().push(i),
+            }
+        }
+    }
+    for (i, by) in moves {
+        b.uv[i as usize] += by;
+    }
 }
 
 /// A vertex the loop builder made (a pole it closed a loop at, the end of a cut) can land on
