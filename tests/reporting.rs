@@ -321,18 +321,8 @@ fn stress_chords_near_a_pole_follow_their_edge() {
 /// small is within the tolerance by its size and the curvature alone.
 #[test]
 fn stress_no_node_pile_at_a_pole() {
-    let dir = temp("arc_poles");
-    let out = dir.join("out.glb");
-    // mesh_report checks the exit code: 0 for an ok file.
-    let r = common::mesh_report(
-        &fixture("revolved_arc_poles.step"),
-        &out,
-        &["-t", "0.024768807969982595"],
-    );
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let r = ok_and_watertight("revolved_arc_poles.step", "0.024768807969982595");
     assert_eq!(r["nonmanifold_edges"], 0);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Found by scripts/stress_models.py (model 2:603), kept as fixtures/hyperbola_edges.step:
@@ -342,22 +332,23 @@ fn stress_no_node_pile_at_a_pole() {
 /// face's loop had a gap, the face was degraded at 9.7 times the tolerance.
 #[test]
 fn stress_hyperbola_edges_reach_their_vertices() {
-    let dir = temp("hyperbola_edges");
-    let out = dir.join("out.glb");
-    // mesh_report checks the exit code: 0 for an ok file.
-    let r = common::mesh_report(
-        &fixture("hyperbola_edges.step"),
-        &out,
-        &["-t", "0.01344874127037971"],
-    );
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let r = ok_and_watertight("hyperbola_edges.step", "0.01344874127037971");
     assert!(
         r["chord_ratio"].as_f64().unwrap() <= 1.0,
         "{}",
         r["chord_ratio"]
     );
+}
+
+/// Meshes a fixture at `tolerance` (exit 0, checked by `mesh_report`) and checks that the
+/// file is ok and watertight; returns its report.
+fn ok_and_watertight(name: &str, tolerance: &str) -> serde_json::Value {
+    let dir = temp(name);
+    let r = common::mesh_report(&fixture(name), &dir.join("out.glb"), &["-t", tolerance]);
+    assert_eq!(r["status"], "ok", "{name}");
+    assert_eq!(r["watertight"], true, "{name}");
     std::fs::remove_dir_all(&dir).unwrap();
+    r
 }
 
 /// Class 7, face and body counts: s1_alibre (corpus-2) has 11 assembly occurrences of 8
