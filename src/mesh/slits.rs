@@ -84,7 +84,10 @@ fn overlap(a: (DVec3, DVec3), b: (DVec3, DVec3)) -> bool {
 fn foot(model: &Model, e: EdgeId, p: DVec3) -> (f64, f64) {
     let edge = &model.edges[e.index()];
     let curve = &model.curves[edge.curve.index()];
-    let t = curve.project(p, Some((edge.t_start, edge.t_end)));
+    // Low end first, as `pins` projects: a circle's foot is wrapped into the period that
+    // starts there.
+    let (t0, t1) = (edge.t_start, edge.t_end);
+    let t = curve.project(p, Some((t0.min(t1), t0.max(t1))));
     (curve.point(t).distance(p), t)
 }
 
