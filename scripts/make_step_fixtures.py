@@ -518,13 +518,54 @@ def slit_plate():
     return s.text(f"{name}.step")
 
 
+def closed_spline_edges():
+    """Three discs of radius 5, each bounded by a closed rational B-spline circle (a clamped
+    curve whose ends meet, parameters 0 to 4: how writers export intersection loops and
+    circles) split in two at its closure point and the opposite one. An edge that ends at the
+    closure must take the end of the range its sense says: the first disc's edges run with
+    the curve (0 -> 2, 2 -> 4), the second's against it (4 -> 2, 2 -> 0), the third's are
+    TRIMMED_CURVEs trimmed by point only. Read by projecting the vertices, an end at the
+    closure lands on 0 or 4 at random, and half the disc is the other half again (stress
+    1:15: a slit of no width crossing itself, the face degraded)."""
+    s = Step()
+    ctx = s.context()
+    items = []
+    for k, style in enumerate(("with", "against", "trimmed")):
+        centre = (15.0 * k, 0.0, 0.0)
+        circle = circle_spline(s, centre, 5.0, 0.0)
+        p0, p1 = (centre[0] + 5.0, 0.0, 0.0), (centre[0] - 5.0, 0.0, 0.0)
+        v0, v1 = (s.add(f"VERTEX_POINT('',{s.point(p)})") for p in (p0, p1))
+        if style == "with":
+            first = s.add(f"EDGE_CURVE('',{v0},{v1},{circle},.T.)")
+            second = s.add(f"EDGE_CURVE('',{v1},{v0},{circle},.T.)")
+            loop = [(first, ".T."), (second, ".T.")]
+        elif style == "against":
+            # Each edge runs against the curve; the loop runs them backwards (counter-clockwise).
+            lower = s.add(f"EDGE_CURVE('',{v1},{v0},{circle},.F.)")
+            upper = s.add(f"EDGE_CURVE('',{v0},{v1},{circle},.F.)")
+            loop = [(lower, ".F."), (upper, ".F.")]
+        else:
+            def trimmed(a, b):
+                return s.add(f"TRIMMED_CURVE('',{circle},({s.point(a)}),({s.point(b)}),.T.,.CARTESIAN.)")
+            first = s.add(f"EDGE_CURVE('',{v0},{v1},{trimmed(p0, p1)},.T.)")
+            second = s.add(f"EDGE_CURVE('',{v1},{v0},{trimmed(p1, p0)},.T.)")
+            loop = [(first, ".T."), (second, ".T.")]
+        frame = f"AXIS2_PLACEMENT_3D('',{s.point(centre)},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})"
+        plane = s.add(f"PLANE('',{s.add(frame)})")
+        items.append(s.open_patch(f"disc {style}", loop, plane))
+    name = "closed_spline_edges"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", items, ctx)
+    return s.text(f"{name}.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
            "torus_patches.step": torus_patches(), "cone_patches.step": cone_patches(),
            "whole_spheres.step": whole_spheres("1.E-07"),
            "whole_spheres_coarse.step": whole_spheres("2."),
-           "slit_plate.step": slit_plate()}
+           "slit_plate.step": slit_plate(),
+           "closed_spline_edges.step": closed_spline_edges()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

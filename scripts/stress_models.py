@@ -54,11 +54,7 @@ RELATIVE = 1e-3
 # Failures of the CI sample (.ci/run: --seed 20261217 --count 40) that are open, and why. A
 # known failure is reported and does not fail the run; one that passes does ("remove it"),
 # so the list stays the truth.
-KNOWN = {
-    "20261217:3": "open: two edges of a plane face (#1732, #681) coincide within 0.3 um along "
-                  "their length (a zero-width slit a tangential boolean left), so their chords "
-                  "cross: 'boundary segments cross'",
-}
+KNOWN = {}
 FAMILIES = ["boolean", "boolean", "boolean", "revolve", "loft", "sweep", "shell", "assembly"]
 
 

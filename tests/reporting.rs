@@ -389,10 +389,9 @@ fn class7_assembly_links_written_the_other_way_round() {
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.
-const CORPUS2_DEGRADED: [(&str, &[&str]); 4] = [
+const CORPUS2_DEGRADED: [(&str, &[&str]); 3] = [
     ("crankshaft_acis", &["boundary", "conformity"]),
     ("header_pcblib", &["boundary", "chord error", "conformity"]),
-    ("k1_soliddesigner", &["boundary"]),
     ("t106blade_ansa", &["chord error"]),
 ];
 
@@ -517,13 +516,12 @@ fn class2_whole_spheres_bounded_by_a_vertex() {
     }
 }
 
-/// Zero-width slits (stress 1:15 and six more, k1_soliddesigner's planes): two edges of a
-/// face on one curve, there and back, as tangential booleans leave them.
-/// fixtures/slit_plate.step cuts such a slit along a circle into a square plate. Packed
-/// alone, each edge put its nodes on the same places of the same curve and the face failed
-/// as "nodes coincide" (meshed leniently, degraded); now the second edge takes the first's
-/// node positions, a hair apart in (u, v), and the plate is ok with its whole area (the
-/// slit has none), every triangle facing the same way.
+/// Zero-width slits (k1_soliddesigner's planes hold one as a hole loop): two edges of a face
+/// on one curve, there and back. fixtures/slit_plate.step cuts such a slit along a circle
+/// into a square plate. Each edge puts its nodes on the same places of the same curve and the
+/// face failed as "nodes coincide" (meshed leniently, degraded); now the later node of each
+/// pair is parted by a hair in (u, v), and the plate is ok with its whole area (the slit has
+/// none), every triangle facing the same way.
 #[test]
 fn slit_between_two_edges_on_one_curve() {
     let warnings = faces_ok_within("slit_plate.step", 0.01, 1);
@@ -540,6 +538,36 @@ fn slit_between_two_edges_on_one_curve() {
         .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).z)
         .sum();
     assert!((area - 400.0).abs() < 1e-6, "area {area}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Edges ending where a closed, clamped B-spline closes (class 5; stress 1:15 and six more
+/// models, first taken for slits): fixtures/closed_spline_edges.step has three discs of
+/// radius 5 bounded by a B-spline circle split at its closure, with the curve, against it and
+/// as TRIMMED_CURVEs trimmed by point. Read by projection, each disc's second edge was its
+/// first again and every face failed ("zero-area face"); now each disc is ok with its area,
+/// short of pi r^2 by less than its perimeter times the tolerance.
+#[test]
+fn class5_edges_ending_where_a_closed_bspline_closes() {
+    let warnings = faces_ok_within("closed_spline_edges.step", 0.01, 3);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let dir = temp("closed_spline_edges");
+    let out = dir.join("out.obj");
+    common::mesh_report(&fixture("closed_spline_edges.step"), &out, &["-t", "0.01"]);
+    let obj = common::read_obj(&out);
+    let p = &obj.positions;
+    assert_eq!(obj.objects.len(), 3);
+    let disc = std::f64::consts::PI * 25.0;
+    for tris in &obj.objects {
+        let area: f64 = tris
+            .iter()
+            .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).z)
+            .sum();
+        assert!(
+            area < disc && disc - area < 2.0 * std::f64::consts::PI * 5.0 * 0.01,
+            "area {area} against {disc}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

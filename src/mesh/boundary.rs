@@ -265,9 +265,9 @@ pub fn face_boundary(
     b
 }
 
-/// Where two edges of the face are one curve (a slit of no width, `mesh::slits` gave them one
-/// set of node positions), their nodes, distinct, meet at one (u, v), which no triangulation
-/// takes. The later of each pair moves a hair (1e-9 of the boundary's extent) to its face
+/// Where two edges of the face are one curve (a slit of no width: an imprinted curve written as
+/// a hole, there and back), their nodes, packed alike on the same curve but distinct, meet at
+/// one (u, v), which no triangulation takes. The later of each pair moves a hair (1e-9 of the boundary's extent) to its face
 /// side: the two chains then run side by side with the slit between them, outside the face.
 /// Only the (u, v) the triangulation sees moves; the node's 3D position is its edge's.
 /// `face_left`: the face lies left of its loops' travel (their outer loop turns

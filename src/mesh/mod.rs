@@ -1,6 +1,5 @@
 //! Meshing by bubble packing (paper Sections 5-6), in dimension order: vertices (fixed nodes,
-//! `boundary`), edges (`edges`, with `slits`: edges of a face on one curve share node
-//! positions), faces (`faces`), then triangulation (`delaunay`), chord
+//! `boundary`), edges (`edges`), faces (`faces`), then triangulation (`delaunay`), chord
 //! control (`refine`), chords two faces share split (`pinches`), quality (`quality`) and
 //! watertight assembly (`assemble`);
 //! `tessellate` runs them. `bubble` is the kernel the packing stages share.
@@ -18,7 +17,6 @@ pub mod pinches;
 pub mod pins;
 pub mod quality;
 pub mod refine;
-pub mod slits;
 pub mod tessellate;
 
 pub use assemble::{BodyMesh, assemble};

@@ -836,15 +836,7 @@ pub fn tessellate_within(
         check_estimate(model, &metrics, limit)?;
     }
     let edges = timed(&mut seconds.edges, || {
-        let mut edges = edge_stage(model, &settings, &metrics, opts, budget);
-        // Edges of one face that run together closer than a quarter of its tolerance (a
-        // slit a tangential boolean left) share node positions there. (Within the whole
-        // tolerance, edges that merely meet at a small angle moved too: part11752_inv2013
-        // came out degraded.)
-        super::slits::match_slits(model, &mut edges, &|f| {
-            0.25 * settings.opts[f.index()].metric.tolerance
-        });
-        edges
+        edge_stage(model, &settings, &metrics, opts, budget)
     });
     if let Some(why) = budget.reason() {
         return Err(why);

@@ -398,7 +398,7 @@ impl<'f> Decoder<'f> {
                 let master = a.get(5).and_then(|p| p.as_enum()).unwrap_or("UNSPECIFIED");
                 let t1 = self.trim_param(e, &basis, self.list(e, a, 2)?, length, master)?;
                 let t2 = self.trim_param(e, &basis, self.list(e, a, 3)?, length, master)?;
-                let (Some(t1), Some(mut t2)) = (t1, t2) else {
+                let (Some(t1), Some(t2)) = (t1, t2) else {
                     // ISO 10303-42 gives a trim as a parameter, a point or both; with neither,
                     // the edge's own vertices bound its part of the basis curve.
                     self.note(
@@ -408,6 +408,7 @@ impl<'f> Decoder<'f> {
                     return Ok(basis);
                 };
                 let sense = self.boolean(e, a, 4)?;
+                let (t1, mut t2) = closure_by_sense(&basis, t1, t2, sense);
                 if let Some(p) = basis.period() {
                     // A trimmed circle runs from t1 to t2 in its sense, wrapping at most once.
                     t2 = if sense {
@@ -1263,9 +1264,31 @@ pub fn edge_params(c: &Curve, p1: DVec3, p2: DVec3, closed: bool, same_sense: bo
     {
         return if same_sense { (a, b) } else { (b, a) };
     }
-    let t1 = c.project(p1, None);
-    let t2 = c.project(p2, None);
-    (t1, t2)
+    closure_by_sense(c, c.project(p1, None), c.project(p2, None), same_sense)
+}
+
+/// On a closed curve that is not periodic (a clamped B-spline whose ends meet: an
+/// intersection loop), the closure point is at both ends of the range, and a trim or a
+/// vertex there projects to either. The sense says which: the part from `t1` to `t2` runs up
+/// the curve when `forward`. (Stress model 1:15: an edge from t = 0.596 to the closure was
+/// read as running down to t = 0, over the other part of the loop, where another edge of its
+/// face lies: a slit of no width that crossed itself all along.)
+fn closure_by_sense(c: &Curve, t1: f64, t2: f64, forward: bool) -> (f64, f64) {
+    let (a, b) = c.range();
+    if c.period().is_some() || !a.is_finite() || !b.is_finite() {
+        return (t1, t2);
+    }
+    let (pa, pb) = (c.point(a), c.point(b));
+    let near = 1e-6 * (1.0 + pa.length());
+    if pa.distance(pb) >= near {
+        return (t1, t2);
+    }
+    let at_closure = |t: f64| c.point(t).distance(pa) < near;
+    let (low, high) = if forward { (a, b) } else { (b, a) };
+    (
+        if at_closure(t1) { low } else { t1 },
+        if at_closure(t2) { high } else { t2 },
+    )
 }
 
 // ---- units, contexts, products, colours --------------------------------------------------
@@ -2100,6 +2123,26 @@ mod tests {
         format!(
             "ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n{d}ENDSEC;\nEND-ISO-10303-21;\n"
         )
+    }
+
+    /// A closed polyline square (range 0 to 4, its closure at the origin): an edge's end at
+    /// the closure is 0 or 4 as its sense says, so each edge covers its own half (stress 1:15:
+    /// read as the other half, over another edge of its face).
+    #[test]
+    fn edges_ending_at_a_closure_take_the_end_their_sense_says() {
+        use super::edge_params;
+        let c = crate::geom::Curve::Polyline(vec![
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::Y,
+            DVec3::ZERO,
+        ]);
+        let (o, far) = (DVec3::ZERO, DVec3::new(1.0, 1.0, 0.0));
+        assert_eq!(edge_params(&c, o, far, false, true), (0.0, 2.0));
+        assert_eq!(edge_params(&c, far, o, false, true), (2.0, 4.0));
+        assert_eq!(edge_params(&c, o, far, false, false), (4.0, 2.0));
+        assert_eq!(edge_params(&c, far, o, false, false), (2.0, 0.0));
     }
 
     fn refs(n: usize) -> String {
