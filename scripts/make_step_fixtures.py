@@ -558,6 +558,48 @@ def closed_spline_edges():
     return s.text(f"{name}.step")
 
 
+def beyond_bspline_edges():
+    """A thin face on a B-spline arch (x in [0, 10] straight, y in [0, 10] a parabola 4 mm
+    high) whose two long edges run from their common vertex just outside the patch, at
+    x = -0.03 mm (an edge of a tolerant B-rep, within the 0.05 mm tolerance but beyond the
+    surface's parameter range, as crankshaft_acis's are by 0.17 mm), one all along, the other
+    for its last 1.8 mm. Projected onto the patch, both land on its boundary line x = 0 there,
+    one over the other, and the face crossed itself ("boundary segments cross", degraded)."""
+    s = Step()
+    ctx = s.context()
+    arch = [(0.0, 0.0), (5.0, 8.0), (10.0, 0.0)]
+
+    def blossom(a, b):
+        """The quadratic arch's blossom: (y, z) of control point b(a, b)."""
+        w = [(1 - a) * (1 - b), (1 - a) * b + a * (1 - b), a * b]
+        return tuple(sum(wk * q[d] for wk, q in zip(w, arch)) for d in range(2))
+
+    net = [[s.point((10.0 * i, arch[j][0], arch[j][1])) for j in range(3)] for i in range(2)]
+    rows = ",".join("(" + ",".join(r) + ")" for r in net)
+    patch = s.add(f"B_SPLINE_SURFACE_WITH_KNOTS('',1,2,({rows}),.UNSPECIFIED.,.F.,.F.,.F.,"
+                  "(2,2),(3,3),(0.,1.),(0.,1.),.UNSPECIFIED.)")
+
+    def on_arch(t0, t1, xs):
+        """The arch from t0 to t1 as a quadratic curve, x given at its three control points."""
+        ctrl = [blossom(t0, t0), blossom(t0, t1), blossom(t1, t1)]
+        pts = ",".join(s.point((x, y, z)) for x, (y, z) in zip(xs, ctrl))
+        return s.add(f"B_SPLINE_CURVE_WITH_KNOTS('',2,({pts}),.UNSPECIFIED.,.F.,.F.,(3,3),(0.,1.),.UNSPECIFIED.)")
+
+    def at(x, t):
+        y, z = blossom(t, t)
+        return s.add(f"VERTEX_POINT('',{s.point((x, y, z))})")
+    a, b, c = at(-0.03, 0.9), at(-0.01, 0.1), at(0.5, 0.1)
+    # Near their vertex the second runs 0.07 degrees off the first, on the side of the face.
+    down = s.add(f"EDGE_CURVE('',{a},{b},{on_arch(0.9, 0.1, (-0.03, -0.02, -0.01))},.T.)")
+    y, z = blossom(0.1, 0.1)
+    across = s.add(f"EDGE_CURVE('',{b},{c},{line(s, (-0.01, y, z), (0.5, y, z))[0]},.T.)")
+    back = s.add(f"EDGE_CURVE('',{c},{a},{on_arch(0.1, 0.9, (0.5, -0.015, -0.03))},.T.)")
+    loop = [(down, ".T."), (across, ".T."), (back, ".T.")]
+    name = "beyond_bspline_edges"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", [s.open_patch("thin face", loop, patch)], ctx)
+    return s.text(f"{name}.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -565,7 +607,8 @@ def main():
            "whole_spheres.step": whole_spheres("1.E-07"),
            "whole_spheres_coarse.step": whole_spheres("2."),
            "slit_plate.step": slit_plate(),
-           "closed_spline_edges.step": closed_spline_edges()}
+           "closed_spline_edges.step": closed_spline_edges(),
+           "beyond_bspline_edges.step": beyond_bspline_edges()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -389,8 +389,7 @@ fn class7_assembly_links_written_the_other_way_round() {
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.
-const CORPUS2_DEGRADED: [(&str, &[&str]); 3] = [
-    ("crankshaft_acis", &["boundary", "conformity"]),
+const CORPUS2_DEGRADED: [(&str, &[&str]); 2] = [
     ("header_pcblib", &["boundary", "chord error", "conformity"]),
     ("t106blade_ansa", &["chord error"]),
 ];
@@ -568,6 +567,51 @@ fn class5_edges_ending_where_a_closed_bspline_closes() {
             "area {area} against {disc}"
         );
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Edges beyond a B-spline face's parameter range (class 3's neighbour: a tolerant B-rep;
+/// crankshaft_acis's face #1605 has edges 0.17 mm outside it): fixtures/beyond_bspline_edges.step
+/// is a thin face on a B-spline arch whose two long edges meet just outside the patch at
+/// 0.07 degrees. Projected onto the patch both landed on its boundary line, one over the
+/// other, and the face was degraded ("a node lies on the boundary segment"); projected past
+/// the end of the range they keep their order, and the face is ok with the area its edges
+/// bound: the integral of the gap between them along the arch (OpenCASCADE's 1.596 mm^2
+/// clips the face at the patch's end).
+#[test]
+fn class3_edges_beyond_a_bspline_range_keep_their_order() {
+    // The gap is the file's, and said: each edge is off the patch by up to 0.03 mm.
+    let warnings = faces_ok_within("beyond_bspline_edges.step", 0.05, 1);
+    assert!(
+        warnings.len() == 3 && warnings.iter().all(|w| w.contains("off its curve")),
+        "{warnings:?}"
+    );
+    let dir = temp("beyond_bspline_edges");
+    let out = dir.join("out.obj");
+    common::mesh_report(&fixture("beyond_bspline_edges.step"), &out, &["-t", "0.05"]);
+    let obj = common::read_obj(&out);
+    let p = &obj.positions;
+    let area: f64 = obj.objects[0]
+        .iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
+        .sum();
+    // The face between the edges, x_down(y) to x_back(y) for y in [1, 9], on the arch
+    // z = 16 t (1 - t), y = 10 t (make_step_fixtures.py: beyond_bspline_edges).
+    let n = 10_000;
+    let exact: f64 = (0..n)
+        .map(|i| {
+            let s = (i as f64 + 0.5) / n as f64;
+            let (y, t) = (1.0 + 8.0 * s, 0.1 + 0.8 * s);
+            let back = 0.5 * (1.0 - s).powi(2) - 0.03 * s * (1.0 - s) - 0.03 * s * s;
+            let down = -0.03 + 0.02 * (9.0 - y) / 8.0;
+            let slope = 16.0 * (1.0 - 2.0 * t) / 10.0;
+            (back - down) * (1.0 + slope * slope).sqrt() * 8.0 / n as f64
+        })
+        .sum();
+    assert!(
+        (area - exact).abs() < 1e-2 * exact,
+        "area {area} against {exact}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -517,6 +517,48 @@ impl Surface {
         DVec3::Z
     }
 
+    /// [`Self::project`] for a point of a face's boundary, which may lie beyond the edge of a
+    /// B-spline's parameter range (an edge of a tolerant B-rep: crankshaft_acis has edges
+    /// 0.17 mm off their B-spline face, outside it): where the foot is held at a bounded end
+    /// of the range and the point lies beyond it along the surface, the parameter goes on
+    /// past the end by the first-order step r.S_x / |S_x|^2. Two such edges that meet at a
+    /// small angle then keep their order in (u, v) instead of both landing on the boundary
+    /// line, one over the other. (The surface evaluates out-of-range parameters at the end.)
+    pub fn project_boundary(&self, p: DVec3, hint: Option<DVec2>) -> DVec2 {
+        let mut uv = self.project(p, hint);
+        let Surface::Nurbs(b) = self else {
+            return uv;
+        };
+        if self.degenerate_direction(uv.x, uv.y).is_some() {
+            return uv;
+        }
+        let d = self.derivs(uv.x, uv.y);
+        let r = p - d.p;
+        let periods = self.periods();
+        let range = self.natural_range();
+        let mut step = DVec2::ZERO;
+        for dir in 0..2 {
+            let (lo, hi) = range[dir];
+            if periods[dir].is_some() || !(hi > lo) {
+                continue;
+            }
+            let tangent = if dir == 0 { d.su } else { d.sv };
+            let len2 = tangent.length_squared();
+            if len2 <= 0.0 {
+                continue;
+            }
+            let s = r.dot(tangent) / len2;
+            let at_low = uv[dir] <= lo + 1e-12 * (hi - lo) && s < 0.0;
+            let at_high = uv[dir] >= hi - 1e-12 * (hi - lo) && s > 0.0;
+            // Beyond rounding: a point on the boundary stays on it.
+            if (at_low || at_high) && s.abs() * len2.sqrt() > 1e-7 * b.size {
+                step[dir] = s;
+            }
+        }
+        uv += step;
+        uv
+    }
+
     /// Parameters of the point of the surface closest to `p`. With a `hint` Newton starts
     /// there; without one it starts from the closed form (analytic kinds) or from the nearest
     /// sample of a cached grid. Periodic coordinates come back near the hint, else in the
@@ -943,6 +985,45 @@ fn c0_knots(knots: &[f64], degree: usize) -> Vec<f64> {
 pub(crate) mod tests {
     use super::*;
     use crate::geom::nurbs::NurbsCurve;
+
+    /// A flat patch (0..10 mm over parameters 0..1): a point 0.5 mm beyond its u = 0 side
+    /// projects onto that side, and as a boundary point 0.05 past it (first order, exact on
+    /// a plane); a point on the side, or off the patch along its normal, projects as before.
+    #[test]
+    fn boundary_points_beyond_a_bspline_go_past_its_range() {
+        let pts: Vec<Vec<DVec3>> = (0..2)
+            .map(|i| {
+                (0..2)
+                    .map(|j| DVec3::new(10.0 * i as f64, 10.0 * j as f64, 0.0))
+                    .collect()
+            })
+            .collect();
+        let n = NurbsSurface::new(
+            1,
+            1,
+            vec![0.0, 0.0, 1.0, 1.0],
+            vec![0.0, 0.0, 1.0, 1.0],
+            &pts,
+            &[],
+        )
+        .unwrap();
+        let s = Surface::Nurbs(BSplineFace::new(n));
+        let beyond = DVec3::new(-0.5, 5.0, 0.0);
+        assert!(s.project(beyond, None).distance(DVec2::new(0.0, 0.5)) < 1e-12);
+        assert!(
+            s.project_boundary(beyond, None)
+                .distance(DVec2::new(-0.05, 0.5))
+                < 1e-12
+        );
+        let on = DVec3::new(0.0, 5.0, 0.0);
+        assert!(s.project_boundary(on, None).distance(DVec2::new(0.0, 0.5)) < 1e-12);
+        let above = DVec3::new(3.0, 5.0, 2.0);
+        assert!(
+            s.project_boundary(above, None)
+                .distance(DVec2::new(0.3, 0.5))
+                < 1e-12
+        );
+    }
 
     /// A triple interior knot of a cubic is a crease; a double one is not; the ends never.
     #[test]

@@ -144,7 +144,7 @@ pub fn uv_on_coedge(curve: &Curve, surface: &Surface, coedge: &Coedge, t: f64) -
             break;
         }
     }
-    let q = surface.project(curve.point(t), Some(hint));
+    let q = surface.project_boundary(curve.point(t), Some(hint));
     // Stay in the coedge's copy of a periodic domain.
     let [pu, pv] = surface.periods();
     DVec2::new(

@@ -165,7 +165,7 @@ impl Builder<'_> {
                     start = Some(q);
                 }
             }
-            let mut q = surf.project(p, start);
+            let mut q = surf.project_boundary(p, start);
             if let Some(h) = prev {
                 // Not near a pole's arbitrary coordinate: that would pick a copy at random.
                 let free = surf.degenerate_direction(h.x, h.y);
