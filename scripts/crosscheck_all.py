@@ -37,7 +37,7 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             # cone_patches it does not: it drops a face or loses the pcurves of one; the
             # tests check those against their exact planes and cones instead).
             "swept_closed_profiles", "cone_sectors", "torus_patches", "closed_spline_edges",
-            "beyond_bspline_edges",
+            "beyond_bspline_edges", "shifted_lines_cube",
             # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
             "sphere_pole_inside", "coinciding_chords", "pole_chords", "revolved_arc_poles",
             "hyperbola_edges"]
@@ -54,7 +54,6 @@ KNOWN = {}
 # The second corpus (issue 17), every file OpenCASCADE finds valid, with `--corpus2`; those
 # bubblemesh still meshes degraded are known gaps there (docs/validation.md, "Unseen files").
 KNOWN_CORPUS2 = {
-    "header_pcblib": "class 3: planes not flat to the tolerance",
     "t106blade_ansa": "an edge 0.73 mm off its extrusion surface (the file's gap)",
     # Not bubblemesh's: OpenCASCADE places none of the 11 occurrences, whose links give the
     # assembly as rep_1 (bubblemesh places them and warns); the reference is the unplaced parts.

@@ -111,10 +111,11 @@ def unit(a, b):
     return [x / n for x in d], n
 
 
-def solid(name, corners, faces, split=None):
+def solid(name, corners, faces, split=None, shift=None):
     """A closed solid: `faces` are (corner indices counter-clockwise from outside, surface
     builder `surface(s, corners)` -> (entity, same sense)); edges are lines. `split` is an edge (a, b) whose
-    second face gets its own copy of the EDGE_CURVE."""
+    second face gets its own copy of the EDGE_CURVE. `shift(a, b)`, if given, moves the line
+    of edge a-b off its vertices by that vector."""
     s = Step()
     ctx = s.context()
     pts = [s.point(c) for c in corners]
@@ -125,7 +126,11 @@ def solid(name, corners, faces, split=None):
         key = (min(a, b), max(a, b), copy)
         if key not in edges:
             lo, hi = key[0], key[1]
-            curve = line(s, corners[lo], corners[hi])[0]
+            start, end = corners[lo], corners[hi]
+            if shift:
+                off = shift(lo, hi)
+                start, end = (tuple(c + o for c, o in zip(p, off)) for p in (start, end))
+            curve = line(s, start, end)[0]
             edges[key] = s.add(f"EDGE_CURVE('',{verts[lo]},{verts[hi]},{curve},.T.)")
         return edges[key], a < b
 
@@ -226,6 +231,20 @@ def split_edge_cube():
     faces = [(c, plane(nrm)) for c, nrm in FACES]
     # Edge 0-2 is shared by the bottom face (first) and the face x = 0 (fifth).
     return solid("split_edge_cube", CORNERS, faces, split=(0, 2))
+
+
+def shifted_lines_cube():
+    """The 10 mm cube with the line of every edge moved 0.5 mm off its vertices, at right
+    angles to it, as PCB Libraries' FPX Expert writes its lines (header_pcblib: 0.56 to 3 mm
+    off; OpenCASCADE's reader shifts them back). Meshed on the lines, the edges' nodes stood
+    off their faces and the faces crossed themselves, 11 of header_pcblib's 14 degraded."""
+    def shift(a, b):
+        d, _ = unit(CORNERS[a], CORNERS[b])
+        # A unit vector at right angles to the edge, the same for every edge of one direction.
+        perp = (d[1], d[2], d[0])
+        return tuple(0.5 * x for x in perp)
+    faces = [(c, plane(nrm)) for c, nrm in FACES]
+    return solid("shifted_lines_cube", CORNERS, faces, shift=shift)
 
 
 def circle_spline(s, centre, radius, z, clockwise=False, start=0):
@@ -608,7 +627,8 @@ def main():
            "whole_spheres_coarse.step": whole_spheres("2."),
            "slit_plate.step": slit_plate(),
            "closed_spline_edges.step": closed_spline_edges(),
-           "beyond_bspline_edges.step": beyond_bspline_edges()}
+           "beyond_bspline_edges.step": beyond_bspline_edges(),
+           "shifted_lines_cube.step": shifted_lines_cube()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -389,10 +389,7 @@ fn class7_assembly_links_written_the_other_way_round() {
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.
-const CORPUS2_DEGRADED: [(&str, &[&str]); 2] = [
-    ("header_pcblib", &["boundary", "chord error", "conformity"]),
-    ("t106blade_ansa", &["chord error"]),
-];
+const CORPUS2_DEGRADED: [(&str, &[&str]); 1] = [("t106blade_ansa", &["chord error"])];
 
 /// Every file of the second corpus (skipped when absent) meshes at 1e-3 of its size; every
 /// file OpenCASCADE finds valid is ok, watertight and within its tolerance, except the ones
@@ -612,6 +609,35 @@ fn class3_edges_beyond_a_bspline_range_keep_their_order() {
         (area - exact).abs() < 1e-2 * exact,
         "area {area} against {exact}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Lines written off their vertices (class 3, header_pcblib: 0.56 to 3 mm off, parallel to
+/// the segment between them): fixtures/shifted_lines_cube.step moves every edge line of the
+/// 10 mm cube 0.5 mm off. Meshed on the lines, all six faces were degraded (chord 37 E: edge
+/// nodes off their planes); now each edge is the line through its vertices, said once per
+/// edge, and the cube is ok and closed with its exact volume.
+#[test]
+fn class3_lines_off_their_vertices_run_through_them() {
+    let warnings = faces_ok_within("shifted_lines_cube.step", 0.01, 6);
+    assert!(
+        warnings.len() == 12
+            && warnings
+                .iter()
+                .all(|w| w.contains("line misses its vertices by 5.000e-1 mm")),
+        "{warnings:?}"
+    );
+    let dir = temp("shifted_lines_cube");
+    let out = dir.join("out.obj");
+    common::mesh_report(&fixture("shifted_lines_cube.step"), &out, &["-t", "0.01"]);
+    let obj = common::read_obj(&out);
+    let p = &obj.positions;
+    assert_eq!(common::check_closed(p, &obj.objects[0]), (0, 0, 0));
+    let volume: f64 = obj.objects[0]
+        .iter()
+        .map(|t| p[t[0]].dot(p[t[1]].cross(p[t[2]])) / 6.0)
+        .sum();
+    assert!((volume - 1000.0).abs() < 1e-9, "volume {volume}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

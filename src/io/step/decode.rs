@@ -849,11 +849,31 @@ impl<'f> Decoder<'f> {
         }
         let gap = c.point(t1).distance(p1).max(c.point(t2).distance(p2));
         let tol = (100.0 * self.m.tolerance).max(1e-6 * self.scale).max(1e-4);
+        let (mut curve, mut t1, mut t2) = (curve, t1, t2);
         if gap > tol {
-            self.m.warnings.push(diag(
-                e,
-                format!("edge curve misses its vertices by {gap:.3e} mm"),
-            ));
+            let chord = p2 - p1;
+            if matches!(*c, Curve::Line { .. }) && chord.length() > tol {
+                // A line that misses its vertices (header_pcblib's lie 0.56 to 3 mm off,
+                // parallel to the segment between them): the vertices are what the faces
+                // share, so the edge is the line through them (OpenCASCADE's reader shifts
+                // such a line too).
+                curve = self.m.add_curve(Curve::Line {
+                    origin: p1,
+                    dir: chord.normalize(),
+                });
+                (t1, t2) = (0.0, chord.length());
+                self.m.warnings.push(diag(
+                    e,
+                    format!(
+                        "line misses its vertices by {gap:.3e} mm: the line through them is used"
+                    ),
+                ));
+            } else {
+                self.m.warnings.push(diag(
+                    e,
+                    format!("edge curve misses its vertices by {gap:.3e} mm"),
+                ));
+            }
         }
         let x = self.m.add_edge(Edge {
             curve,
