@@ -619,6 +619,30 @@ def beyond_bspline_edges():
     return s.text(f"{name}.step")
 
 
+def lifted_edges_cylinder():
+    """A quarter of a cylinder of radius 10 mm, 10 mm high, whose four edges (two lines, two
+    arcs) lie 0.05 mm outside it, at radius 10.05 (an edge off its face, in the file, as
+    t106blade_ansa's lie 0.73 mm off theirs). The mesh follows the edges, which a neighbour
+    would share; refinement chased the gap at every boundary node for 12 rounds and the face
+    came out degraded at 0.05 mm. The gap is the file's: reported as `boundary_gap`."""
+    import math
+    s = Step()
+    ctx = s.context()
+    r_face, r_edge, h = 10.0, 10.05, 10.0
+    frame = lambda z: s.add(f"AXIS2_PLACEMENT_3D('',{s.point((0, 0, z))},{s.direction((0, 0, 1))},{s.direction((1, 0, 0))})")
+    cylinder = s.add(f"CYLINDRICAL_SURFACE('',{frame(0.0)},{r_face})")
+    corners = [(r_edge, 0.0, 0.0), (0.0, r_edge, 0.0), (0.0, r_edge, h), (r_edge, 0.0, h)]
+    v = [s.add(f"VERTEX_POINT('',{s.point(c)})") for c in corners]
+    bottom = s.add(f"EDGE_CURVE('',{v[0]},{v[1]},{s.add(f'CIRCLE({chr(39)}{chr(39)},{frame(0.0)},{r_edge})')},.T.)")
+    top = s.add(f"EDGE_CURVE('',{v[3]},{v[2]},{s.add(f'CIRCLE({chr(39)}{chr(39)},{frame(h)},{r_edge})')},.T.)")
+    left = s.add(f"EDGE_CURVE('',{v[1]},{v[2]},{line(s, corners[1], corners[2])[0]},.T.)")
+    right = s.add(f"EDGE_CURVE('',{v[0]},{v[3]},{line(s, corners[0], corners[3])[0]},.T.)")
+    loop = [(bottom, ".T."), (left, ".T."), (top, ".F."), (right, ".F.")]
+    name = "lifted_edges_cylinder"
+    s.product(name, "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", [s.open_patch("quarter cylinder", loop, cylinder)], ctx)
+    return s.text(f"{name}.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -628,7 +652,8 @@ def main():
            "slit_plate.step": slit_plate(),
            "closed_spline_edges.step": closed_spline_edges(),
            "beyond_bspline_edges.step": beyond_bspline_edges(),
-           "shifted_lines_cube.step": shifted_lines_cube()}
+           "shifted_lines_cube.step": shifted_lines_cube(),
+           "lifted_edges_cylinder.step": lifted_edges_cylinder()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -26,7 +26,9 @@ has (each part of an assembly counted once), meshes within `--slow` seconds when
 (the campaign's 10 s: a hard face must cost seconds, not minutes; off by default, as CI times
 nothing), and the cross-check passes (watertight
 where the B-rep is closed, mesh -> exact within 1.05 E, exact -> mesh within 2 E, area and volume
-within their bounds) at E = 1e-3 of the model's diagonal. Models that OpenCASCADE's own checker
+within their bounds) at E = 1e-3 of the model's diagonal. Mesh -> exact may exceed 1.05 E by the
+file's own gap where bubblemesh reports one (`max_boundary_gap`: edges off their faces, its
+mesh follows the edges) and OpenCASCADE's edge tolerance shows it too (`file_gap`). Models that OpenCASCADE's own checker
 finds invalid, or that it cannot build, are drawn again (counted as `redrawn`). A failing
 `boolean` model is shrunk: tools, edge treatments and the final turn are dropped while it still
 fails, and the smallest recipe is printed and kept (`--keep`) with its STEP file and report, for
@@ -359,10 +361,25 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
                 outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
                 figures = crosscheck.evaluate(again, *mesh)
         outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
-        failures += figures["failures"]
+        failures += excuse_file_gap(figures, rep, ref.facts, e, outcome)
     else:
         failures.append("no output written")
     return outcome, failures
+
+
+def excuse_file_gap(figures, rep, facts, e, outcome):
+    """The checks' failures, less a mesh -> exact distance that the file's own gap explains:
+    bubblemesh reports edges up to `max_boundary_gap` off their faces (OpenCASCADE's
+    approximate chamfer and fillet faces, stress 2:484: 0.11 mm at 0.037 mm), its mesh follows
+    the edges there, and OpenCASCADE's own edge tolerance must show that gap too. Counted apart
+    (`file_gap`)."""
+    gap = rep.get("max_boundary_gap", 0.0)
+    distance = figures["mesh_to_exact"]["max"]
+    backed = gap > 0.0 and facts["edge_tolerance"] >= 0.9 * gap
+    if not backed or distance > 1.05 * e + gap:
+        return figures["failures"]
+    outcome["file_gap"] = {"boundary_gap": gap, "edge_tolerance": facts["edge_tolerance"]}
+    return [f for f in figures["failures"] if not f.startswith("mesh -> exact")]
 
 
 def file_differs(built, read):

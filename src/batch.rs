@@ -207,8 +207,12 @@ pub struct MeshReport {
     pub nonmanifold_edges: usize,
     /// Triangles with two corners on one vertex.
     pub degenerate_triangles: usize,
-    /// The largest sampled distance from the mesh to the surface, mm.
+    /// The largest sampled distance from the mesh to the surface, mm (the file's own gaps
+    /// between edges and faces not counted: they are `max_boundary_gap`).
     pub max_chord_error: f64,
+    /// The largest distance from a face's boundary nodes (points of its edges) to its
+    /// surface, where the file's edges stand off their faces, mm.
+    pub max_boundary_gap: f64,
     /// The largest ratio of a face's sampled chord error to its tolerance: at most 1 when
     /// every face is within its tolerance.
     pub chord_ratio: f64,
@@ -248,6 +252,7 @@ impl MeshReport {
             nonmanifold_edges: 0,
             degenerate_triangles: 0,
             max_chord_error: 0.0,
+            max_boundary_gap: 0.0,
             chord_ratio: 0.0,
             eps_t: 0.0,
             eps_g: 0.0,
@@ -288,6 +293,16 @@ impl MeshReport {
                 "max chord {:.3} of tolerance ({f} of each body's size, at most {:.3e} mm)",
                 self.chord_ratio, self.tolerance
             ),
+        };
+        // The file's own gap, where its edges stand off their faces by more than the
+        // tolerance: the mesh follows the edges there.
+        let chord = if self.max_boundary_gap > self.tolerance {
+            format!(
+                "{chord}, edges up to {:.3e} mm off their faces (the file's)",
+                self.max_boundary_gap
+            )
+        } else {
+            chord
         };
         format!(
             "{} -> {}: {degraded}{} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {watertight}, {chord}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
@@ -509,6 +524,11 @@ impl MeshReport {
                 .faces
                 .iter()
                 .map(|f| f.stats.max_chord_error)
+                .fold(0.0, f64::max),
+            max_boundary_gap: tess
+                .faces
+                .iter()
+                .map(|f| f.stats.boundary_gap)
                 .fold(0.0, f64::max),
             chord_ratio: tess
                 .faces

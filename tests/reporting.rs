@@ -641,6 +641,60 @@ fn class3_lines_off_their_vertices_run_through_them() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Edges that stand off their face in the file (class 3, "report the gap as data";
+/// t106blade_ansa's lie 0.73 mm off at 0.22 mm): fixtures/lifted_edges_cylinder.step has a
+/// quarter cylinder of radius 10 whose four edges lie at radius 10.05. The mesh follows the
+/// edges; refinement chased the gap at every boundary node for 12 rounds (40,514 triangles)
+/// and the face was degraded at 0.05 mm. Now the chord error measures the face's own
+/// triangles (boundary nodes at their (u, v) on the surface), the face is ok at 0.01 mm, and
+/// the gap is the report's `boundary_gap` and the summary's last word on the chord.
+#[test]
+fn class3_edges_off_their_face_report_the_gap() {
+    let dir = temp("lifted_edges_cylinder");
+    let out = dir.join("out.obj");
+    let report = dir.join("r.json");
+    let o = common::bubblemesh(&[
+        "mesh",
+        fixture("lifted_edges_cylinder.step").to_str().unwrap(),
+        "-t",
+        "0.01",
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        line.contains("edges up to 5.000e-2 mm off their faces (the file's)"),
+        "{line}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let face = &r[0]["face_reports"][0];
+    assert_eq!(face["status"], "ok");
+    let gap = face["boundary_gap"].as_f64().unwrap();
+    assert!((gap - 0.05).abs() < 1e-6, "gap {gap}");
+    assert!((r[0]["max_boundary_gap"].as_f64().unwrap() - gap).abs() < 1e-12);
+    assert!(face["max_chord_error"].as_f64().unwrap() <= 0.01);
+    // Refinement does not chase what it cannot reach.
+    assert!(face["triangles"].as_u64().unwrap() < 1000, "{face}");
+    // The mesh follows the edges: its outermost points are theirs, at radius 10.05.
+    let obj = common::read_obj(&out);
+    let outer = obj
+        .positions
+        .iter()
+        .map(|p| p.truncate().length())
+        .fold(0.0, f64::max);
+    assert!((outer - 10.05).abs() < 1e-9, "outer radius {outer}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Meshes a fixture at `tolerance` (exit 0) and checks that it has `faces` faces, each ok
 /// within the tolerance; returns the warnings `info` gives for it.
 fn faces_ok_within(name: &str, tolerance: f64, faces: u64) -> Vec<String> {

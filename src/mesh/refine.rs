@@ -276,6 +276,15 @@ pub fn out_of_tolerance(
     out
 }
 
+/// `points` with the first `fixed.len()` (a face's boundary nodes) replaced by `fixed`: the
+/// positions the chord error measures them at (`tessellate::fixed_on_surface`).
+pub fn measured_points(points: &[DVec3], fixed: &[DVec3]) -> Vec<DVec3> {
+    let mut out = points.to_vec();
+    let n = fixed.len().min(out.len());
+    out[..n].copy_from_slice(&fixed[..n]);
+    out
+}
+
 /// Largest distance from the mesh to the surface, at the samples of every triangle and of
 /// every edge (boundary edges included), each mesh point projected onto the surface from its
 /// (u, v) as the hint.

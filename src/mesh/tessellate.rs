@@ -100,8 +100,13 @@ pub struct FaceStats {
     pub refined_nodes: usize,
     /// Refinement rounds run.
     pub refine_rounds: usize,
-    /// Largest sampled distance from the face's triangles to its surface (mm).
+    /// Largest sampled distance from the face's triangles to its surface (mm), measured with
+    /// the boundary nodes at their (u, v) on the surface: the file's own gap is not in it.
     pub max_chord_error: f64,
+    /// Largest distance from a boundary node (a point of its edge) to the face's surface,
+    /// where that is the file's gap (its edges off its surface: the mesh follows the edges,
+    /// which its neighbours share), mm; 0 where the edges lie on the surface.
+    pub boundary_gap: f64,
     /// Triangles dropped because two of their corners are one node (at poles).
     pub collapsed: usize,
     /// Times the face was packed again with its metric shrunk where the tolerance was missed.
@@ -124,6 +129,9 @@ pub struct FaceMesh {
     pub triangles: Vec<[u32; 3]>,
     /// The face's (u, v) triangulation before orientation (for quality and pictures).
     pub uv_mesh: TriMesh,
+    /// The boundary nodes as the chord error measures them: on the surface at their (u, v)
+    /// where the file's edges stand off it (see [`fixed_on_surface`]), else their points.
+    pub fixed_on_surface: Vec<DVec3>,
     /// Packing and refinement figures.
     pub stats: FaceStats,
     /// Quality in the metric.
@@ -140,6 +148,7 @@ impl FaceMesh {
             points: vec![],
             triangles: vec![],
             uv_mesh: TriMesh::default(),
+            fixed_on_surface: vec![],
             stats: FaceStats::default(),
             quality: Quality::default(),
         }
@@ -255,6 +264,7 @@ fn mesh_face(
         Err(why) => return FaceMesh::empty(face, FaceStatus::Failed(why.to_string())),
     };
     let surface = model.surface(f);
+    let on_surface = fixed_on_surface(b, nodes, surface, opts.metric.tolerance);
     let domain = match Cdt::new(&b.uv, &b.loop_segments, &b.inner_segments, map) {
         Ok(d) => d,
         Err(e) => {
@@ -279,6 +289,7 @@ fn mesh_face(
                 mesh,
                 b.uv.clone(),
                 points,
+                on_surface,
                 b,
                 metric,
                 (f.same_sense, surface),
@@ -301,6 +312,7 @@ fn mesh_face(
             .collect(),
         creases: surface.crease_lines(),
         domain,
+        fixed_on_surface: on_surface.0.clone(),
     };
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
     let Some(mut packing) = job.pack(metric, pack, &mut out) else {
@@ -312,6 +324,7 @@ fn mesh_face(
         packing.mesh,
         packing.uv,
         packing.points,
+        on_surface,
         b,
         &packing.metric,
         (f.same_sense, surface),
@@ -333,6 +346,59 @@ struct FaceJob<'a> {
     creases: [Vec<f64>; 2],
     /// The constrained triangulation of the boundary nodes: the region to fill.
     domain: Cdt,
+    /// The boundary nodes as the chord error measures them ([`fixed_on_surface`]).
+    fixed_on_surface: Vec<DVec3>,
+}
+
+/// The boundary nodes of a face as its chord error measures them, and the file's gap: a
+/// boundary node is a point of its edge, which may stand off the face's surface (an edge
+/// off its face, in the file; t106blade_ansa's by 0.73 mm at a 0.22 mm tolerance). The mesh
+/// follows the edges, which the neighbours share; what refinement and the chord error judge
+/// is the face's own triangulation, so such a node is measured at its (u, v) on the surface,
+/// and the gap is reported apart (`boundary_gap`). Only where the (u, v) is the point's foot
+/// on the surface, inside its parameter range: a node whose (u, v) is elsewhere (a bug, not
+/// the file) keeps its point, and the chord error shows it.
+fn fixed_on_surface(
+    b: &FaceBoundary,
+    nodes: &NodeTable,
+    surface: &crate::geom::Surface,
+    tolerance: f64,
+) -> (Vec<DVec3>, f64) {
+    let mut gap: f64 = 0.0;
+    let (range, periods) = (surface.natural_range(), surface.periods());
+    let points = b
+        .global
+        .iter()
+        .zip(&b.uv)
+        .map(|(&g, q)| {
+            let p = nodes.points[g as usize];
+            let on = surface.point(q.x, q.y);
+            let off = p.distance(on);
+            // Beyond a bounded end of the range (`Surface::project_boundary`) the surface
+            // stops at its end: the point's overshoot is measured as it is.
+            let beyond = (0..2).any(|d| {
+                let (lo, hi) = range[d];
+                periods[d].is_none() && (q[d] < lo || q[d] > hi)
+            });
+            if off <= 1e-3 * tolerance || beyond {
+                return p;
+            }
+            let foot = [Some(*q), None]
+                .into_iter()
+                .map(|hint| {
+                    let f = surface.project(p, hint);
+                    p.distance(surface.point(f.x, f.y))
+                })
+                .fold(f64::INFINITY, f64::min);
+            if off <= foot + 0.1 * tolerance {
+                gap = gap.max(off);
+                on
+            } else {
+                p
+            }
+        })
+        .collect();
+    (points, gap)
 }
 
 /// A packed face, triangulated and measured against the chord tolerance.
@@ -355,6 +421,11 @@ struct Packing {
 }
 
 impl FaceJob<'_> {
+    /// `points` with the boundary nodes as the chord error measures them.
+    fn measured(&self, points: &[DVec3]) -> Vec<DVec3> {
+        super::refine::measured_points(points, &self.fixed_on_surface)
+    }
+
     /// The position of node i: boundary nodes from the node table, the others on the surface.
     fn point(&self, i: usize, q: DVec2) -> DVec3 {
         if i < self.b.global.len() {
@@ -511,7 +582,7 @@ impl FaceJob<'_> {
         let mut clean = super::refine::Clean::default();
         let missed = out_of_tolerance(
             &mesh,
-            &points,
+            &self.measured(&points),
             surface,
             opts.metric.tolerance,
             opts.metric.angle,
@@ -542,7 +613,7 @@ impl FaceJob<'_> {
             let extra = measured.take().unwrap_or_else(|| {
                 out_of_tolerance(
                     &p.mesh,
-                    &p.points,
+                    &self.measured(&p.points),
                     self.surface,
                     opts.metric.tolerance,
                     opts.metric.angle,
@@ -584,12 +655,16 @@ fn finish_face(
     mesh: TriMesh,
     uv: Vec<DVec2>,
     points: Vec<DVec3>,
+    (fixed_on_surface, boundary_gap): (Vec<DVec3>, f64),
     b: &FaceBoundary,
     metric: &FaceMetric,
     (same_sense, surface): (bool, &crate::geom::Surface),
     opts: &MeshOptions,
 ) -> FaceMesh {
-    out.stats.max_chord_error = chord_error(&mesh, &points, surface);
+    let measured = super::refine::measured_points(&points, &fixed_on_surface);
+    out.stats.max_chord_error = chord_error(&mesh, &measured, surface);
+    out.stats.boundary_gap = boundary_gap;
+    out.fixed_on_surface = fixed_on_surface;
     if out.status == FaceStatus::Ok && out.stats.max_chord_error > opts.metric.tolerance {
         out.status = FaceStatus::Degraded(format!(
             "chord error {:.3e} mm exceeds the tolerance {:.3e} mm after {} refinement rounds",
@@ -1033,7 +1108,8 @@ fn split_shared_chords(
     for fi in changed {
         let fm = &mut faces[fi];
         let surface = model.surface(&model.faces[fi]);
-        fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &fm.points, surface);
+        let measured = super::refine::measured_points(&fm.points, &fm.fixed_on_surface);
+        fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &measured, surface);
         if let Ok(metric) = &metrics[fi] {
             fm.quality = measure(&fm.uv_mesh, fm.fixed(), |q| metric.m_uv(q));
         }
