@@ -857,12 +857,14 @@ impl Surface {
             let newton = (det.abs() > 1e-300 && a > 0.0 && det > 0.0)
                 .then(|| DVec2::new(-(c * g.x - b * g.y) / det, -(a * g.y - b * g.x) / det));
             // At a knot evaluation takes the span to the right; the left one may point home.
-            let left = {
+            // (Evaluated only when the other two steps fail: it costs a derivative.)
+            let at = uv;
+            let left = move || {
                 let h = DVec2::new(
                     1e-9 * (ru.1 - ru.0).abs().clamp(1e-9, 1e9),
                     1e-9 * (rv.1 - rv.0).abs().clamp(1e-9, 1e9),
                 );
-                let dl = self.derivs(uv.x - h.x, uv.y - h.y);
+                let dl = self.derivs(at.x - h.x, at.y - h.y);
                 let gl = DVec2::new(r.dot(dl.su), r.dot(dl.sv));
                 DVec2::new(
                     -gl.x / dl.su.length_squared().max(1e-300),
@@ -883,7 +885,12 @@ impl Surface {
                 });
                 x.clamp(-m, m)
             };
-            for first in [newton, Some(descent), Some(left)] {
+            for k in 0..3 {
+                let first = match k {
+                    0 => newton,
+                    1 => Some(descent),
+                    _ => Some(left()),
+                };
                 let Some(mut step) = first.filter(|s| s.is_finite()) else {
                     continue;
                 };
