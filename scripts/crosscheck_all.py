@@ -40,7 +40,7 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             "beyond_bspline_edges", "shifted_lines_cube",
             # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
             "sphere_pole_inside", "coinciding_chords", "pole_chords", "revolved_arc_poles",
-            "hyperbola_edges"]
+            "hyperbola_edges", "whole_revolution"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.

@@ -132,6 +132,11 @@ STRESS_REVOLVED_ARC_POLES = {  # stress 2:602
     "arc": [[0.0, -9.47407091746268], [5.475024187162303, 0.8295668808539275], [0.0, 9.821029137018042]],
     "angle": 265.96352123499764, "turn": [180, 180, 180]}
 
+STRESS_WHOLE_REVOLUTION = {  # stress 2:321
+    "family": "revolve",
+    "arc": [[0.0, -6.695222785793464], [6.472588036951215, -0.4569102902496147], [0.0, 7.375542615648351]],
+    "angle": 360.0, "turn": [180, 0, 16.06224114593789]}
+
 STRESS_HYPERBOLA_EDGES = {  # stress 2:603, shrunk
     "family": "boolean",
     "base": {"kind": "cylinder", "r": 9.294347330536691, "h": 9.633055772665415},
@@ -181,6 +186,17 @@ def revolved_arc_poles():
     return stress_models.build(bd, STRESS_REVOLVED_ARC_POLES)
 
 
+def whole_revolution():
+    """An arc from the axis to the axis revolved by 360 degrees (stress 2:321): OpenCASCADE
+    writes it as the revolution of the arc's whole circle, one face bounded by a vertex loop
+    alone, so the face is the whole surface, which passes through the axis again inside its
+    range, where the circle's other arc crosses it. Meshed as an ordinary line of the domain,
+    the nodes met at the axis point from every u and two triangles folded there (a
+    non-manifold edge in a closed solid)."""
+    import stress_models
+    return stress_models.build(bd, STRESS_WHOLE_REVOLUTION)
+
+
 def hyperbola_edges():
     """A cylinder cut by one frustum and intersected with another (stress 2:603): planes
     parallel to the cones' axes cut them in hyperbolas. One hyperbola edge ended at its own
@@ -205,6 +221,7 @@ FIXTURES = [
     ("pole_chords", pole_chords, bd.Unit.MM),
     ("revolved_arc_poles", revolved_arc_poles, bd.Unit.MM),
     ("hyperbola_edges", hyperbola_edges, bd.Unit.MM),
+    ("whole_revolution", whole_revolution, bd.Unit.MM),
 ]
 
 

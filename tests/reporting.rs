@@ -340,6 +340,60 @@ fn stress_hyperbola_edges_reach_their_vertices() {
     );
 }
 
+/// Found by scripts/stress_models.py (models 2:321, 2:769), kept as
+/// fixtures/whole_revolution.step: an arc from the axis to the axis revolved by 360 degrees,
+/// which OpenCASCADE writes as the revolution of its whole circle bounded by a vertex loop
+/// alone. The face is then the whole surface (OpenCASCADE reads it so too), which passes
+/// through the axis inside its range; there the nodes met from every u and two triangles
+/// folded (a non-manifold edge, degraded). Now that line is a pole line of the face, all
+/// its nodes the one axis point: ok, closed, and the area is the whole circle's revolution
+/// (Pappus, with the distance to the axis), just under it by the chords.
+#[test]
+fn stress_whole_revolution_meets_the_axis_at_one_point() {
+    let dir = temp("whole_revolution");
+    let out = dir.join("out.obj");
+    let r = common::mesh_report(
+        &fixture("whole_revolution.step"),
+        &out,
+        &["-t", "0.023191275883736547"],
+    );
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert_eq!(r["nonmanifold_edges"], 0);
+    let obj = common::read_obj(&out);
+    let p = &obj.positions;
+    let area: f64 = obj.objects[0]
+        .iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
+        .sum();
+    // The circle through the recipe's three points (radius along x, the axis along z).
+    let pts = [
+        (0.0, -6.695222785793464),
+        (6.472588036951215, -0.4569102902496147),
+        (0.0, 7.375542615648351),
+    ];
+    let (a, b, c) = (pts[0], pts[1], pts[2]);
+    let d = 2.0 * (a.0 * (b.1 - c.1) + b.0 * (c.1 - a.1) + c.0 * (a.1 - b.1));
+    let sq = |q: (f64, f64)| q.0 * q.0 + q.1 * q.1;
+    let cx = (sq(a) * (b.1 - c.1) + sq(b) * (c.1 - a.1) + sq(c) * (a.1 - b.1)) / d;
+    let cz = (sq(a) * (c.0 - b.0) + sq(b) * (a.0 - c.0) + sq(c) * (b.0 - a.0)) / d;
+    let radius = (a.0 - cx).hypot(a.1 - cz);
+    let n = 100_000;
+    let tau = std::f64::consts::TAU;
+    let pappus: f64 = (0..n)
+        .map(|k| (cx + radius * (tau * (k as f64 + 0.5) / n as f64).cos()).abs())
+        .sum::<f64>()
+        * tau
+        * radius
+        * tau
+        / n as f64;
+    assert!(
+        area < pappus && pappus - area < 1e-2 * pappus,
+        "area {area} against {pappus}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Meshes a fixture at `tolerance` (exit 0, checked by `mesh_report`) and checks that the
 /// file is ok and watertight; returns its report.
 fn ok_and_watertight(name: &str, tolerance: &str) -> serde_json::Value {

@@ -10,7 +10,10 @@
 //!   cylinder, a circle bounding a spherical cap) are joined by a synthetic cut edge, or closed
 //!   by the natural boundary / pole they enclose;
 //! - a pole (sphere pole, cone apex, collapsed B-spline row) is a [`CoedgeKind::Pole`] segment;
-//! - a face bounded by nothing but a vertex (FreeCAD's full torus) gets its natural bounds.
+//! - a face bounded by nothing but a vertex (FreeCAD's full torus) gets its natural bounds;
+//!   where its surface collapses along a whole line inside them (a revolved whole circle that
+//!   crosses the axis twice, a spindle torus), that line is a pole: an inside curve
+//!   ([`FaceLoops::inside_curves`]) whose nodes are all one vertex, with the seam split there.
 //!
 //! Synthetic edges are added to the model as ordinary edges (curves on the surface), so later
 //! stages treat them like any other and both sides of a cut share their nodes.
@@ -118,6 +121,8 @@ struct Builder<'m> {
     geo_tol: f64,
     /// What the steps found worth saying.
     warnings: Vec<String>,
+    /// Pole lines inside the face (`interior_pole_lines`), as pole coedges.
+    inside: Vec<Coedge>,
 }
 
 impl Builder<'_> {
@@ -315,12 +320,27 @@ impl Builder<'_> {
         if ![u0, u1, v0, v1].iter().all(|x| x.is_finite()) {
             return Err("the face has no boundary and its surface is unbounded".into());
         }
-        let corners = [
-            DVec2::new(u0, v0),
-            DVec2::new(u1, v0),
-            DVec2::new(u1, v1),
-            DVec2::new(u0, v1),
-        ];
+        // The sides of the domain, counter-clockwise from (u0, v0); the u sides are split where
+        // an interior pole line meets them (their corners are the pole, which the line's
+        // nodes are: `interior_pole_lines`).
+        let poles = interior_pole_lines(&s, (u0, u1), (v0, v1));
+        let mut corners = vec![DVec2::new(u0, v0), DVec2::new(u1, v0)];
+        corners.extend(poles.iter().map(|&v| DVec2::new(u1, v)));
+        corners.push(DVec2::new(u1, v1));
+        corners.push(DVec2::new(u0, v1));
+        corners.extend(poles.iter().rev().map(|&v| DVec2::new(u0, v)));
+        let n = corners.len();
+        // Which side each segment k (corners k -> k + 1) is on: 0 bottom, 1 right, 2 top, 3 left.
+        let side_of = |k: usize| {
+            let (a, b) = (corners[k], corners[(k + 1) % n]);
+            if a.y == b.y {
+                if a.y == v0 { 0 } else { 2 }
+            } else if a.x == u1 {
+                1
+            } else {
+                3
+            }
+        };
         // Corner vertices, merged where they coincide in 3D (periodic sides, poles); the given
         // vertex goes on the corner where it lies, not always on the first (a sphere's vertex
         // loop at its v = +pi/2 pole put there made both poles one node: stress 2:868,
@@ -348,45 +368,68 @@ impl Builder<'_> {
             verts.push(v);
         }
         let mut coedges = Vec::new();
-        let mut made: Vec<(usize, EdgeId)> = Vec::new();
-        for side in 0..4 {
-            let (a, b) = (corners[side], corners[(side + 1) % 4]);
-            let (va, vb) = (verts[side], verts[(side + 1) % 4]);
+        // Segments made as edges, by (side, the segment's v or u range from low to high).
+        let mut made: Vec<(usize, (f64, f64), EdgeId)> = Vec::new();
+        let span = |a: DVec2, b: DVec2, side: usize| {
+            let (x, y) = if side % 2 == 0 {
+                (a.x, b.x)
+            } else {
+                (a.y, b.y)
+            };
+            (x.min(y), x.max(y))
+        };
+        for k in 0..n {
+            let (a, b) = (corners[k], corners[(k + 1) % n]);
+            let (va, vb) = (verts[k], verts[(k + 1) % n]);
+            let side = side_of(k);
             let mid = a.lerp(b, 0.5);
             if va == vb && self.is_pole(mid).is_some() {
                 coedges.push(self.pole_coedge(va, a, b));
                 continue;
             }
             // Opposite sides of a periodic direction are one edge (a seam).
+            let range = span(a, b, side);
             let twin = match side {
-                2 if pv.is_some() => made.iter().find(|(s, _)| *s == 0).map(|x| x.1),
-                3 if pu.is_some() => made.iter().find(|(s, _)| *s == 1).map(|x| x.1),
+                2 if pv.is_some() => made
+                    .iter()
+                    .find(|(s0, r, _)| *s0 == 0 && *r == range)
+                    .map(|x| x.2),
+                3 if pu.is_some() => made
+                    .iter()
+                    .find(|(s0, r, _)| *s0 == 1 && *r == range)
+                    .map(|x| x.2),
                 _ => None,
             };
             match twin {
                 Some(e) => {
-                    // The twin was made running (its a -> b); this side runs the other way,
-                    // shifted by one period.
-                    let mut c = reverse_coedge(&self.straight_coedge(
-                        e,
-                        true,
-                        corners[(side + 2) % 4],
-                        corners[(side + 3) % 4],
-                    ));
+                    // The twin was made running up its side (low to high); this side runs the
+                    // other way, one period over.
                     let (dir, by) = if side == 2 {
                         (1, v1 - v0)
                     } else {
                         (0, u0 - u1)
                     };
+                    let (lo, hi) = (b, a);
+                    let mut from = lo;
+                    let mut to = hi;
+                    from[dir] -= by;
+                    to[dir] -= by;
+                    let mut c = reverse_coedge(&self.straight_coedge(e, true, from, to));
                     shift(&mut c, dir, by);
                     coedges.push(c);
                 }
                 None => {
                     let e = self.add_uv_edge(a, b, va, vb);
-                    made.push((side, e));
+                    made.push((side, range, e));
                     coedges.push(self.straight_coedge(e, true, a, b));
                 }
             }
+        }
+        for (i, &v) in poles.iter().enumerate() {
+            // The corner (u1, v) is the pole line's vertex (corner 2 + i).
+            let vertex = verts[2 + i];
+            self.inside
+                .push(self.pole_coedge(vertex, DVec2::new(u0, v), DVec2::new(u1, v)));
         }
         let mut l = Loop {
             coedges,
@@ -423,6 +466,56 @@ fn settle_pole_samples(surf: &Surface, uv: &mut [DVec2]) {
             }
         }
     }
+}
+
+/// The values v strictly inside (v0, v1) where the surface collapses along u for every u: a
+/// revolved profile that crosses the axis inside its range (OpenCASCADE writes an arc revolved
+/// from axis to axis as the revolution of its whole circle, bounded by a vertex loop alone:
+/// stress 2:321, 2:769), or a spindle torus's tube where it crosses the axis. Meshed as an
+/// ordinary v line, its nodes met at the axis point from many u and folded there (a
+/// non-manifold edge); as a pole line all its nodes are that one point. Scanned at the middle
+/// u, refined by golden section on |S_u| (which vanishes linearly there), checked at two u.
+fn interior_pole_lines(s: &Surface, (u0, u1): (f64, f64), (v0, v1): (f64, f64)) -> Vec<f64> {
+    if !matches!(s, Surface::Revolution { .. } | Surface::Torus { .. }) {
+        return Vec::new();
+    }
+    let um = 0.5 * (u0 + u1);
+    let speed = |v: f64| s.derivs(um, v).su.length();
+    let n = 256;
+    let vs: Vec<f64> = (0..=n)
+        .map(|k| v0 + (v1 - v0) * k as f64 / n as f64)
+        .collect();
+    let sp: Vec<f64> = vs.iter().map(|&v| speed(v)).collect();
+    let scale = vs
+        .iter()
+        .map(|&v| s.derivs(um, v).sv.length())
+        .chain(sp.iter().copied())
+        .fold(0.0, f64::max);
+    let mut out: Vec<f64> = Vec::new();
+    for k in 1..n {
+        if !(sp[k] <= sp[k - 1] && sp[k] <= sp[k + 1] && sp[k] < 0.05 * scale) {
+            continue;
+        }
+        let (mut a, mut b) = (vs[k - 1], vs[k + 1]);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..100 {
+            let (c, d) = (b - g * (b - a), a + g * (b - a));
+            if speed(c) < speed(d) {
+                b = d;
+            } else {
+                a = c;
+            }
+        }
+        let v = 0.5 * (a + b);
+        let end = 1e-9 * (v1 - v0);
+        let on_line = [um, u0 + 0.3 * (u1 - u0)]
+            .iter()
+            .all(|&u| s.degenerate_direction(u, v) == Some(0));
+        if v - v0 > end && v1 - v > end && on_line && out.iter().all(|&w| (w - v).abs() > end) {
+            out.push(v);
+        }
+    }
+    out
 }
 
 /// The middle of the widest gap, modulo `period`, between the ranges the loops cover in
@@ -480,6 +573,9 @@ pub struct FaceLoops {
     pub same_sense: bool,
     /// What the builder found worth saying.
     pub warnings: Vec<String>,
+    /// Pole lines inside the face (a revolved profile that crosses the axis inside the
+    /// face's range), as pole coedges: inside curves whose nodes are all one vertex.
+    pub inside_curves: Vec<Coedge>,
 }
 
 /// Builds a face's loops in (u, v); see the module contract. The steps are the methods of
@@ -499,6 +595,7 @@ pub fn build_face_loops(
         sense: if same_sense { 1.0 } else { -1.0 },
         geo_tol,
         warnings: Vec::new(),
+        inside: Vec::new(),
     };
     let (mut works, natural_corner) = b.sample_loops(raw);
     if works.iter().all(|w| w.coedges.is_empty()) {
@@ -507,6 +604,7 @@ pub fn build_face_loops(
             loops: vec![l],
             same_sense,
             warnings: b.warnings,
+            inside_curves: b.inside,
         });
     }
     if natural_corner.is_some() {
@@ -541,6 +639,7 @@ pub fn build_face_loops(
         loops,
         same_sense,
         warnings: b.warnings,
+        inside_curves: b.inside,
     })
 }
 

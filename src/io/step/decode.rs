@@ -973,8 +973,8 @@ impl<'f> Decoder<'f> {
             Err(d) => (String::new(), Err(d)),
         };
         let face = match result {
-            Ok((surface, same_sense, loops, warnings)) => {
-                for w in warnings {
+            Ok((surface, fl)) => {
+                for w in fl.warnings {
                     self.m.warnings.push(Diagnostic {
                         entity: Some(id),
                         entity_type: Some("face".into()),
@@ -983,9 +983,9 @@ impl<'f> Decoder<'f> {
                 }
                 Face {
                     surface,
-                    same_sense,
-                    loops,
-                    inside_curves: vec![],
+                    same_sense: fl.same_sense,
+                    loops: fl.loops,
+                    inside_curves: fl.inside_curves,
                     inside_vertices: vec![],
                     step_id: Some(id),
                     name,
@@ -1041,7 +1041,7 @@ impl<'f> Decoder<'f> {
         e: &'f RawEntity,
         flip: bool,
         surface: &mut Option<SurfaceId>,
-    ) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+    ) -> R<(SurfaceId, crate::model::loops::FaceLoops)> {
         if let Some(a) = e.part("CURVE_BOUNDED_SURFACE") {
             *surface = Some(self.surface_id(self.rf(e, a, 1)?)?);
             return self.curve_bounded_surface(e, a, flip);
@@ -1057,7 +1057,7 @@ impl<'f> Decoder<'f> {
             raw.push(self.bound(b, flip)?);
         }
         let fl = build_face_loops(&mut self.m, sid, same_sense, &raw).map_err(|m| diag(e, m))?;
-        Ok((sid, fl.same_sense, fl.loops, fl.warnings))
+        Ok((sid, fl))
     }
 
     /// A loose trimmed surface: each boundary curve's segments become edges of this face only.
@@ -1067,7 +1067,7 @@ impl<'f> Decoder<'f> {
         e: &'f RawEntity,
         a: &'f [Param],
         flip: bool,
-    ) -> R<(SurfaceId, bool, Vec<Loop>, Vec<String>)> {
+    ) -> R<(SurfaceId, crate::model::loops::FaceLoops)> {
         let surface = self.surface_id(self.rf(e, a, 1)?)?;
         let implicit_outer = self.boolean(e, a, 3).unwrap_or(false);
         let mut raw = Vec::new();
@@ -1118,13 +1118,10 @@ impl<'f> Decoder<'f> {
             return Err(diag(e, "implicit outer boundary is not supported"));
         }
         // STEP does not orient these boundaries about a normal: the loops decide the sense.
-        let fl = build_face_loops(&mut self.m, surface, !flip, &raw).map_err(|m| diag(e, m))?;
-        let warnings = fl
-            .warnings
-            .into_iter()
-            .filter(|w| !w.contains("disagrees with its loops"))
-            .collect();
-        Ok((surface, fl.same_sense, fl.loops, warnings))
+        let mut fl = build_face_loops(&mut self.m, surface, !flip, &raw).map_err(|m| diag(e, m))?;
+        fl.warnings
+            .retain(|w| !w.contains("disagrees with its loops"));
+        Ok((surface, fl))
     }
 
     fn shell(&mut self, id: u64, flip: bool) -> R<ShellId> {
