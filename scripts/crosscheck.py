@@ -589,9 +589,15 @@ def mesh_samples(p, t, rng):
     return np.concatenate([p[used], 0.5 * (p[e[:, 0]] + p[e[:, 1]]), tri.mean(axis=1), random_pts])
 
 
+# Relative precision of OpenCASCADE's adaptive area and volume integration. Its default
+# (fixed Gauss points) is 1.2% low on the revolution of a whole circle that crosses the axis
+# (stress 2:177: 1421.3 mm^2 against Pappus's 1437.9; adaptive at 1e-7: 1437.916).
+GPROP_EPS = 1e-7
+
+
 def brep_facts(shape):
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(shape, props)
+    BRepGProp.SurfaceProperties_s(shape, props, GPROP_EPS)
     area = props.Mass()
     solids = 0
     exp = TopExp_Explorer(shape, TopAbs_SOLID)
@@ -601,7 +607,7 @@ def brep_facts(shape):
     volume = None
     if solids:
         vp = GProp_GProps()
-        BRepGProp.VolumeProperties_s(shape, vp)
+        BRepGProp.VolumeProperties_s(shape, vp, GPROP_EPS)
         volume = vp.Mass()
     # Free edges: used once by the faces (a seam is used twice by its face; degenerate edges
     # at poles have no extent).
@@ -634,7 +640,7 @@ def brep_facts(shape):
     face_areas = []
     for f in faces_of(shape):
         fp = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(f, fp)
+        BRepGProp.SurfaceProperties_s(f, fp, GPROP_EPS)
         face_areas.append(fp.Mass())
     return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
             "face_areas": face_areas, "free_edges": free, "edge_length": length,
