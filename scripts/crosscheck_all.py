@@ -54,6 +54,7 @@ KNOWN = {}
 # The second corpus (issue 17), every file OpenCASCADE finds valid, with `--corpus2`; those
 # bubblemesh still meshes degraded are known gaps there (docs/validation.md, "Unseen files").
 KNOWN_CORPUS2 = {
+    # bubblemesh is ok and reports the gap (max_boundary_gap 0.66 mm); its mesh follows the edge.
     "t106blade_ansa": "an edge 0.73 mm off its extrusion surface (the file's gap)",
     # Not bubblemesh's: OpenCASCADE places none of the 11 occurrences, whose links give the
     # assembly as rep_1 (bubblemesh places them and warns); the reference is the unplaced parts.

@@ -443,11 +443,11 @@ fn class7_assembly_links_written_the_other_way_round() {
 /// The files of `../shared/step-corpus-2` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 17. A file leaving this list (fixed) or
 /// joining it (a regression) fails the test, so the list stays the truth.
-const CORPUS2_DEGRADED: [(&str, &[&str]); 1] = [("t106blade_ansa", &["chord error"])];
+const CORPUS2_DEGRADED: [(&str, &[&str]); 0] = [];
 
 /// Every file of the second corpus (skipped when absent) meshes at 1e-3 of its size; every
 /// file OpenCASCADE finds valid is ok, watertight and within its tolerance, except the ones
-/// listed above, which are degraded with those reasons and make the exit code 3.
+/// listed above (none now), which are degraded with those reasons and make the exit code 3.
 #[test]
 fn corpus2_meshes_ok_or_says_why_not() {
     let Some(dir) = common::corpus2() else {
@@ -467,9 +467,11 @@ fn corpus2_meshes_ok_or_says_why_not() {
         report.as_os_str(),
         "-q".as_ref(),
     ]);
+    // Exit 3 while a file is degraded, 0 once every one is ok.
+    let expected = if CORPUS2_DEGRADED.is_empty() { 0 } else { 3 };
     assert_eq!(
         o.status.code(),
-        Some(3),
+        Some(expected),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -482,6 +484,14 @@ fn corpus2_meshes_ok_or_says_why_not() {
         let name = common::input_stem(r);
         if manifest[&name]["brep_valid"] != "True" {
             continue;
+        }
+        // t106blade_ansa's blade side has an edge 0.73 mm off its surface: ok, and the gap
+        // said (the mesh follows the edge).
+        if name == "t106blade_ansa" && r["max_boundary_gap"].as_f64().unwrap() <= 0.5 {
+            problems.push(format!(
+                "{name}: gap {} not reported",
+                r["max_boundary_gap"]
+            ));
         }
         let known = CORPUS2_DEGRADED.iter().find(|(n, _)| *n == name);
         match known {

@@ -402,14 +402,32 @@ fn refine_against_surfaces(
         // At the chord's quarter points and middle (as the faces measure it), and only where
         // the measure is sound: the curve's own point there projects close to the surface (a
         // pcurve far off its edge gives hints that find a wrong foot point).
+        // Where the edge stands off a face (the file's gap), the face measures the chord
+        // between its ends' foot points on the surface (`tessellate::fixed_on_surface`):
+        // so is it here, so the surface between two nodes is within the tolerance too
+        // (t106blade_ansa: nodes spaced for an edge 0.73 mm off a blade's rounded side).
         let over = pa.distance(pb) >= 0.05 * tolerance
             && uses.iter().any(|u| {
+                let (range, periods) = (u.surface.natural_range(), u.surface.periods());
+                let foot = |x: f64, p: DVec3| {
+                    let q = uv_on_coedge(curve, u.surface, u.coedge, x);
+                    let beyond = (0..2)
+                        .any(|d| periods[d].is_none() && (q[d] < range[d].0 || q[d] > range[d].1));
+                    let s = u.surface.point(q.x, q.y);
+                    if s.distance(p) > 1e-3 * tolerance && !beyond {
+                        s
+                    } else {
+                        p
+                    }
+                };
+                let (fa, fb) = (foot(a, pa), foot(b, pb));
                 [0.25, 0.5, 0.75].iter().any(|&f| {
                     let tf = a + (b - a) * f;
                     let hint = uv_on_coedge(curve, u.surface, u.coedge, tf);
                     let deviation = |p| crate::mesh::refine::deviation(u.surface, p, hint);
-                    deviation(pa.lerp(pb, f)) > tolerance
-                        && deviation(curve.point(tf)) <= 0.5 * tolerance
+                    (deviation(pa.lerp(pb, f)) > tolerance
+                        && deviation(curve.point(tf)) <= 0.5 * tolerance)
+                        || ((fa != pa || fb != pb) && deviation(fa.lerp(fb, f)) > tolerance)
                 })
             });
         if over && (b - a).abs() > 1e-9 * span {
