@@ -589,16 +589,41 @@ def mesh_samples(p, t, rng):
     return np.concatenate([p[used], 0.5 * (p[e[:, 0]] + p[e[:, 1]]), tri.mean(axis=1), random_pts])
 
 
-# Relative precision of OpenCASCADE's adaptive area and volume integration. Its default
-# (fixed Gauss points) is 1.2% low on the revolution of a whole circle that crosses the axis
-# (stress 2:177: 1421.3 mm^2 against Pappus's 1437.9; adaptive at 1e-7: 1437.916).
+# Relative precision of OpenCASCADE's adaptive area integration. Neither its default (fixed
+# Gauss points) nor the adaptive one is right everywhere: the default is 1.2% low on the
+# revolution of a whole circle that crosses the axis (stress 2:177: 1421.3 mm^2 against
+# Pappus's 1437.9; adaptive 1437.916), the adaptive one 6% low on a cylinder written as the
+# extrusion of a rational B-spline circle (fixtures/swept_closed_profiles.step: 885.9 against
+# 942.5; default 945.4). Where they disagree, the face's BRepMesh triangulation decides.
 GPROP_EPS = 1e-7
 
 
-def brep_facts(shape):
-    props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(shape, props, GPROP_EPS)
-    area = props.Mass()
+def face_area(f, arbitrate):
+    """A face's area: OpenCASCADE's default integration, or where `arbitrate` (the face has a
+    fine BRepMesh triangulation) and the adaptive one disagrees with it by over 1e-4, whichever
+    of the two is nearer the triangulation's area."""
+    fixed = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(f, fixed)
+    if not arbitrate:
+        return fixed.Mass()
+    adaptive = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(f, adaptive, GPROP_EPS)
+    a, b = fixed.Mass(), adaptive.Mass()
+    found = face_triangulation(f)
+    if abs(a - b) <= 1e-4 * max(abs(a), abs(b)) or found is None:
+        return a
+    p, t = found
+    tri = p[t]
+    mesh = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    return a if abs(a - mesh) <= abs(b - mesh) else b
+
+
+def brep_facts(shape, arbitrate=False):
+    """Area, volume, solids, faces, each face's area, free edges, edge length and largest edge
+    tolerance. `arbitrate`: the shape's faces carry a fine BRepMesh triangulation, which
+    decides a face's area where OpenCASCADE's two integrations disagree (`face_area`)."""
+    face_areas = [face_area(f, arbitrate) for f in faces_of(shape)]
+    area = float(sum(face_areas))
     solids = 0
     exp = TopExp_Explorer(shape, TopAbs_SOLID)
     while exp.More():
@@ -607,7 +632,7 @@ def brep_facts(shape):
     volume = None
     if solids:
         vp = GProp_GProps()
-        BRepGProp.VolumeProperties_s(shape, vp, GPROP_EPS)
+        BRepGProp.VolumeProperties_s(shape, vp)
         volume = vp.Mass()
     # Free edges: used once by the faces (a seam is used twice by its face; degenerate edges
     # at poles have no extent).
@@ -637,11 +662,6 @@ def brep_facts(shape):
     # edge_tolerance: OpenCASCADE's largest edge tolerance, the B-rep's own uncertainty (how far
     # an edge's 3D curve and its pcurves on its faces may disagree); far below E, or the
     # reference is not exact enough to judge a mesh against E.
-    face_areas = []
-    for f in faces_of(shape):
-        fp = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(f, fp, GPROP_EPS)
-        face_areas.append(fp.Mass())
     return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
             "face_areas": face_areas, "free_edges": free, "edge_length": length,
             "edge_tolerance": edge_tolerance}
@@ -653,11 +673,13 @@ class Reference:
 
     def __init__(self, shape, tolerance, samples, seed):
         self.tolerance = tolerance
-        self.facts = brep_facts(shape)
         # Distances near the pass mark are verified exactly.
         self.exact = ExactFaces(shape, margin=3.0 * tolerance, verify_above=0.9 * tolerance)
         self.rng = np.random.default_rng(seed)
         self.samples, curvature = self.exact.samples(tolerance, samples, self.rng)
+        # The samples meshed the shape at E / 4: that triangulation decides areas where
+        # OpenCASCADE's two integrations disagree.
+        self.facts = brep_facts(shape, arbitrate=True)
         # Curved faces lose up to 2 E / R of their area; along every edge the strip between
         # chord and curve is at most E wide (counted for both faces of the edge).
         self.area_bound = (2.0 * tolerance * sum(a * k for a, k in curvature)
