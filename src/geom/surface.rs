@@ -517,6 +517,14 @@ impl Surface {
         DVec3::Z
     }
 
+    /// Whether (u, v) lies outside the parameter range in a bounded (non-periodic) direction:
+    /// where [`Self::project_boundary`] went past the range's end (the surface evaluates
+    /// there at the end).
+    pub fn outside_range(&self, q: DVec2) -> bool {
+        let (range, periods) = (self.natural_range(), self.periods());
+        (0..2).any(|d| periods[d].is_none() && (q[d] < range[d].0 || q[d] > range[d].1))
+    }
+
     /// [`Self::project`] for a point of a face's boundary, which may lie beyond the edge of a
     /// B-spline's parameter range (an edge of a tolerant B-rep: crankshaft_acis has edges
     /// 0.17 mm off their B-spline face, outside it): where the foot is held at a bounded end

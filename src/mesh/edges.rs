@@ -408,13 +408,10 @@ fn refine_against_surfaces(
         // (t106blade_ansa: nodes spaced for an edge 0.73 mm off a blade's rounded side).
         let over = pa.distance(pb) >= 0.05 * tolerance
             && uses.iter().any(|u| {
-                let (range, periods) = (u.surface.natural_range(), u.surface.periods());
                 let foot = |x: f64, p: DVec3| {
                     let q = uv_on_coedge(curve, u.surface, u.coedge, x);
-                    let beyond = (0..2)
-                        .any(|d| periods[d].is_none() && (q[d] < range[d].0 || q[d] > range[d].1));
                     let s = u.surface.point(q.x, q.y);
-                    if s.distance(p) > 1e-3 * tolerance && !beyond {
+                    if s.distance(p) > 1e-3 * tolerance && !u.surface.outside_range(q) {
                         s
                     } else {
                         p

@@ -365,7 +365,6 @@ fn fixed_on_surface(
     tolerance: f64,
 ) -> (Vec<DVec3>, f64) {
     let mut gap: f64 = 0.0;
-    let (range, periods) = (surface.natural_range(), surface.periods());
     let points = b
         .global
         .iter()
@@ -376,11 +375,7 @@ fn fixed_on_surface(
             let off = p.distance(on);
             // Beyond a bounded end of the range (`Surface::project_boundary`) the surface
             // stops at its end: the point's overshoot is measured as it is.
-            let beyond = (0..2).any(|d| {
-                let (lo, hi) = range[d];
-                periods[d].is_none() && (q[d] < lo || q[d] > hi)
-            });
-            if off <= 1e-3 * tolerance || beyond {
+            if off <= 1e-3 * tolerance || surface.outside_range(*q) {
                 return p;
             }
             let foot = [Some(*q), None]

@@ -409,12 +409,9 @@ impl Builder<'_> {
                     } else {
                         (0, u0 - u1)
                     };
-                    let (lo, hi) = (b, a);
-                    let mut from = lo;
-                    let mut to = hi;
-                    from[dir] -= by;
-                    to[dir] -= by;
-                    let mut c = reverse_coedge(&self.straight_coedge(e, true, from, to));
+                    let mut back = DVec2::ZERO;
+                    back[dir] = by;
+                    let mut c = reverse_coedge(&self.straight_coedge(e, true, b - back, a - back));
                     shift(&mut c, dir, by);
                     coedges.push(c);
                 }
@@ -485,12 +482,14 @@ fn interior_pole_lines(s: &Surface, (u0, u1): (f64, f64), (v0, v1): (f64, f64)) 
     let vs: Vec<f64> = (0..=n)
         .map(|k| v0 + (v1 - v0) * k as f64 / n as f64)
         .collect();
-    let sp: Vec<f64> = vs.iter().map(|&v| speed(v)).collect();
-    let scale = vs
+    let (sp, sv): (Vec<f64>, Vec<f64>) = vs
         .iter()
-        .map(|&v| s.derivs(um, v).sv.length())
-        .chain(sp.iter().copied())
-        .fold(0.0, f64::max);
+        .map(|&v| {
+            let d = s.derivs(um, v);
+            (d.su.length(), d.sv.length())
+        })
+        .unzip();
+    let scale = sp.iter().chain(&sv).copied().fold(0.0, f64::max);
     let mut out: Vec<f64> = Vec::new();
     for k in 1..n {
         if !(sp[k] <= sp[k - 1] && sp[k] <= sp[k + 1] && sp[k] < 0.05 * scale) {
