@@ -77,13 +77,7 @@ fn closed_fixtures_mesh_watertight() {
                 "{name} body {k}"
             );
             // Outward orientation: the enclosed volume is positive.
-            let vol: f64 = t
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|i| obj.positions[i]);
-                    a.dot(b.cross(c)) / 6.0
-                })
-                .sum();
+            let vol = volume(&obj.positions, t);
             assert!(vol > 0.0, "{name} body {k}: volume {vol}");
         }
     }
@@ -470,13 +464,7 @@ fn touching_loops_pinch_at_one_node() {
     assert_eq!(r["status"], "ok", "{}", r["error"]);
     let obj = read_obj(&out);
     let tris = &obj.objects[0];
-    let area: f64 = tris
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| obj.positions[i]);
-            0.5 * (b - a).cross(c - a).z
-        })
-        .sum();
+    let area = area_along(&obj.positions, tris, DVec3::Z);
     assert!((area - 1330.0).abs() < 1e-6, "area {area}");
     let (_, nonmanifold, degenerate) = check_closed(&obj.positions, tris);
     assert_eq!((nonmanifold, degenerate), (0, 0));

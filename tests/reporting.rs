@@ -7,6 +7,7 @@
 mod common;
 
 use common::fixture;
+use glam::DVec3;
 use std::path::{Path, PathBuf};
 
 fn temp(name: &str) -> PathBuf {
@@ -247,18 +248,11 @@ fn class2_loops_that_turn_at_an_apex() {
 /// B-rep's (OpenCASCADE's, in fixtures/MANIFEST.tsv) within the chord error's 1%.
 #[test]
 fn stress_sphere_face_that_holds_its_pole() {
-    let dir = temp("pole_inside");
-    let out = dir.join("out.obj");
     // mesh_report checks the exit code: 0 for an ok file.
-    let r = common::mesh_report(&fixture("sphere_pole_inside.step"), &out, &["-t", "0.05"]);
+    let (dir, r, obj) = mesh_obj("sphere_pole_inside.step", "0.05");
     assert_eq!(r["status"], "ok");
-    let obj = common::read_obj(&out);
-    let tris: Vec<[usize; 3]> = obj.objects.concat();
-    let p = &obj.positions;
-    let area: f64 = tris
-        .iter()
-        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
-        .sum();
+    let (p, tris) = (&obj.positions, obj.objects.concat());
+    let area = common::area(p, &tris);
     let manifest = common::read_tsv(&fixture("MANIFEST.tsv"));
     let exact: f64 = manifest["sphere_pole_inside"]["area_mm2"].parse().unwrap();
     assert!(
@@ -350,22 +344,11 @@ fn stress_hyperbola_edges_reach_their_vertices() {
 /// (Pappus, with the distance to the axis), just under it by the chords.
 #[test]
 fn stress_whole_revolution_meets_the_axis_at_one_point() {
-    let dir = temp("whole_revolution");
-    let out = dir.join("out.obj");
-    let r = common::mesh_report(
-        &fixture("whole_revolution.step"),
-        &out,
-        &["-t", "0.023191275883736547"],
-    );
+    let (dir, r, obj) = mesh_obj("whole_revolution.step", "0.023191275883736547");
     assert_eq!(r["status"], "ok");
     assert_eq!(r["watertight"], true);
     assert_eq!(r["nonmanifold_edges"], 0);
-    let obj = common::read_obj(&out);
-    let p = &obj.positions;
-    let area: f64 = obj.objects[0]
-        .iter()
-        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
-        .sum();
+    let area = common::area(&obj.positions, &obj.objects[0]);
     // The circle through the recipe's three points (radius along x, the axis along z).
     let pts = [
         (0.0, -6.695222785793464),
@@ -392,6 +375,16 @@ fn stress_whole_revolution_meets_the_axis_at_one_point() {
         "area {area} against {pappus}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Meshes a fixture at `tolerance` into an OBJ in a fresh folder (the exit code checked by
+/// `mesh_report`): the folder (for the test to remove), the file's report and the mesh.
+fn mesh_obj(name: &str, tolerance: &str) -> (PathBuf, serde_json::Value, common::Obj) {
+    let dir = temp(name);
+    let out = dir.join("out.obj");
+    let r = common::mesh_report(&fixture(name), &out, &["-t", tolerance]);
+    let obj = common::read_obj(&out);
+    (dir, r, obj)
 }
 
 /// Meshes a fixture at `tolerance` (exit 0, checked by `mesh_report`) and checks that the
@@ -586,17 +579,8 @@ fn class2_whole_spheres_bounded_by_a_vertex() {
 fn slit_between_two_edges_on_one_curve() {
     let warnings = faces_ok_within("slit_plate.step", 0.01, 1);
     assert!(warnings.is_empty(), "{warnings:?}");
-    let dir = temp("slit_plate");
-    let out = dir.join("out.obj");
-    common::mesh_report(&fixture("slit_plate.step"), &out, &["-t", "0.01"]);
-    let obj = common::read_obj(&out);
-    let p = &obj.positions;
-    let area: f64 = obj
-        .objects
-        .concat()
-        .iter()
-        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).z)
-        .sum();
+    let (dir, _, obj) = mesh_obj("slit_plate.step", "0.01");
+    let area = common::area_along(&obj.positions, &obj.objects.concat(), DVec3::Z);
     assert!((area - 400.0).abs() < 1e-6, "area {area}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -611,18 +595,11 @@ fn slit_between_two_edges_on_one_curve() {
 fn class5_edges_ending_where_a_closed_bspline_closes() {
     let warnings = faces_ok_within("closed_spline_edges.step", 0.01, 3);
     assert!(warnings.is_empty(), "{warnings:?}");
-    let dir = temp("closed_spline_edges");
-    let out = dir.join("out.obj");
-    common::mesh_report(&fixture("closed_spline_edges.step"), &out, &["-t", "0.01"]);
-    let obj = common::read_obj(&out);
-    let p = &obj.positions;
+    let (dir, _, obj) = mesh_obj("closed_spline_edges.step", "0.01");
     assert_eq!(obj.objects.len(), 3);
     let disc = std::f64::consts::PI * 25.0;
     for tris in &obj.objects {
-        let area: f64 = tris
-            .iter()
-            .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).z)
-            .sum();
+        let area = common::area_along(&obj.positions, tris, DVec3::Z);
         assert!(
             area < disc && disc - area < 2.0 * std::f64::consts::PI * 5.0 * 0.01,
             "area {area} against {disc}"
@@ -647,15 +624,8 @@ fn class3_edges_beyond_a_bspline_range_keep_their_order() {
         warnings.len() == 3 && warnings.iter().all(|w| w.contains("off its curve")),
         "{warnings:?}"
     );
-    let dir = temp("beyond_bspline_edges");
-    let out = dir.join("out.obj");
-    common::mesh_report(&fixture("beyond_bspline_edges.step"), &out, &["-t", "0.05"]);
-    let obj = common::read_obj(&out);
-    let p = &obj.positions;
-    let area: f64 = obj.objects[0]
-        .iter()
-        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
-        .sum();
+    let (dir, _, obj) = mesh_obj("beyond_bspline_edges.step", "0.05");
+    let area = common::area(&obj.positions, &obj.objects[0]);
     // The face between the edges, x_down(y) to x_back(y) for y in [1, 9], on the arch
     // z = 16 t (1 - t), y = 10 t (make_step_fixtures.py: beyond_bspline_edges).
     let n = 10_000;
@@ -691,16 +661,12 @@ fn class3_lines_off_their_vertices_run_through_them() {
                 .all(|w| w.contains("line misses its vertices by 5.000e-1 mm")),
         "{warnings:?}"
     );
-    let dir = temp("shifted_lines_cube");
-    let out = dir.join("out.obj");
-    common::mesh_report(&fixture("shifted_lines_cube.step"), &out, &["-t", "0.01"]);
-    let obj = common::read_obj(&out);
-    let p = &obj.positions;
-    assert_eq!(common::check_closed(p, &obj.objects[0]), (0, 0, 0));
-    let volume: f64 = obj.objects[0]
-        .iter()
-        .map(|t| p[t[0]].dot(p[t[1]].cross(p[t[2]])) / 6.0)
-        .sum();
+    let (dir, _, obj) = mesh_obj("shifted_lines_cube.step", "0.01");
+    assert_eq!(
+        common::check_closed(&obj.positions, &obj.objects[0]),
+        (0, 0, 0)
+    );
+    let volume = common::volume(&obj.positions, &obj.objects[0]);
     assert!((volume - 1000.0).abs() < 1e-9, "volume {volume}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

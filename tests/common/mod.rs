@@ -104,6 +104,28 @@ pub struct Obj {
     pub objects: Vec<Vec<[usize; 3]>>,
 }
 
+/// Area of the triangles `tris` over the positions `p` (mm^2).
+pub fn area(p: &[DVec3], tris: &[[usize; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).length())
+        .sum()
+}
+
+/// Signed area of the triangles projected along `axis`: a planar region's area when they all
+/// face that way, less where some face the other way.
+pub fn area_along(p: &[DVec3], tris: &[[usize; 3]], axis: DVec3) -> f64 {
+    tris.iter()
+        .map(|t| 0.5 * (p[t[1]] - p[t[0]]).cross(p[t[2]] - p[t[0]]).dot(axis))
+        .sum()
+}
+
+/// Volume the triangles enclose (mm^3), positive when they face outward.
+pub fn volume(p: &[DVec3], tris: &[[usize; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| p[t[0]].dot(p[t[1]].cross(p[t[2]])) / 6.0)
+        .sum()
+}
+
 pub fn read_obj(path: &Path) -> Obj {
     let text = std::fs::read_to_string(path).expect("OBJ written");
     let mut obj = Obj {
