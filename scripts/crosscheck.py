@@ -64,7 +64,7 @@ from OCP.IFSelect import IFSelect_RetDone
 from OCP.IntTools import IntTools_FClass2d
 from OCP.Interface import Interface_Static
 from OCP.STEPControl import STEPControl_Controller, STEPControl_Reader
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, TopAbs_SOLID
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, TopAbs_SOLID, TopAbs_VERTEX
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
@@ -368,10 +368,13 @@ class ExactFaces:
         boxes = []
         for f in self.faces:
             box = Bnd_Box()
-            # The optimal box, from the surface itself: BRepBndLib.Add's box of a thin torus
-            # strip (stress model 2:358) stopped 0.2 mm short of the face, so points on the
-            # face were measured against its neighbours and a correct mesh failed at 2.6 E.
+            # The union of both of OpenCASCADE's boxes, each of which can fall short of the
+            # face, so points on it were measured against its neighbours: BRepBndLib.Add's box
+            # of a thin torus strip stopped 0.2 mm short (stress model 2:358: a correct mesh
+            # failed at 2.6 E), AddOptimal's of a 295-degree revolution 1.9 mm short of its
+            # own triangulation (3:259: 69 E).
             BRepBndLib.AddOptimal_s(f, box, False, False)
+            BRepBndLib.Add_s(f, box, False)
             if box.IsVoid():
                 boxes.append((0, 0, 0, -1, -1, -1))
             else:
@@ -460,6 +463,11 @@ class ExactFaces:
             values = [d.Value() for d in exact if d.IsDone()]
             if values:
                 out[i] = min(out[i], min(values))
+            if out[i] > self.verify_above:
+                # A face whose box still misses it is found by the whole shape's distance.
+                whole = BRepExtrema_DistShapeShape(vertex, self.shape)
+                if whole.IsDone():
+                    out[i] = min(out[i], whole.Value())
             exact_max = max(exact_max, out[i])
         return out
 
@@ -659,12 +667,18 @@ def brep_facts(shape, arbitrate=False):
                 BRepGProp.LinearProperties_s(edge, lp)
                 length += lp.Mass()
                 edge_tolerance = max(edge_tolerance, BRep_Tool.Tolerance_s(edge))
+    vertex_tolerance = 0.0
+    exp = TopExp_Explorer(shape, TopAbs_VERTEX)
+    while exp.More():
+        vertex_tolerance = max(vertex_tolerance, BRep_Tool.Tolerance_s(TopoDS.Vertex(exp.Current())))
+        exp.Next()
     # edge_tolerance: OpenCASCADE's largest edge tolerance, the B-rep's own uncertainty (how far
     # an edge's 3D curve and its pcurves on its faces may disagree); far below E, or the
-    # reference is not exact enough to judge a mesh against E.
+    # reference is not exact enough to judge a mesh against E. vertex_tolerance: the same for
+    # vertices (how far the edges meeting at one may end from it).
     return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
             "face_areas": face_areas, "free_edges": free, "edge_length": length,
-            "edge_tolerance": edge_tolerance}
+            "edge_tolerance": edge_tolerance, "vertex_tolerance": vertex_tolerance}
 
 
 class Reference:

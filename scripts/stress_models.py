@@ -360,6 +360,8 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
             if file_differs(ref.facts, again.facts):
                 outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
                 figures = crosscheck.evaluate(again, *mesh)
+                if figures["failures"] and recipe["family"] == "assembly":
+                    figures = judge_bodies(crosscheck, reference, reread, mesh, e, samples, outcome)
         outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
         failures += excuse_file_gap(figures, rep, ref.facts, e, outcome)
     else:
@@ -367,19 +369,82 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
     return outcome, failures
 
 
+def solids_of(shape):
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    out, exp = [], TopExp_Explorer(shape, TopAbs_SOLID)
+    while exp.More():
+        out.append(exp.Current())
+        exp.Next()
+    return out
+
+
+def judge_bodies(crosscheck, built, read, mesh, e, samples, outcome):
+    """An assembly's figures body by body, each mesh body judged against its solid in the
+    model as built and, if it fails there, in OpenCASCADE's reading of the file. Writer and
+    reader can each be the one that is wrong, in one file: stress 3:207 has a part revolved
+    as its whole circle by the writer (the file says so, bubblemesh meshes it, the model
+    lacks it) and a 345-degree revolution that the reader takes as its 15-degree complement
+    (the loop's sense says 345, as built and meshed). A body passes if it matches either;
+    counted apart (`per_body`). The figures returned are the worst body's."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+    import numpy as np
+    p, t, body = mesh
+    groups = [solids_of(built), solids_of(read)]
+    worst, judged = None, []
+    for b in np.unique(body):
+        keep = body == b
+        index = np.cumsum(keep) - 1
+        tris = t[np.all(keep[t], axis=1)]
+        sub = (p[keep], index[tris])
+        probe = sub[0][:: max(1, len(sub[0]) // 16)]
+        figures = None
+        for which, solids in zip(("built", "file"), groups):
+            if not solids:
+                continue
+
+            def misfit(solid):
+                return sum(BRepExtrema_DistShapeShape(
+                    BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, x))).Vertex(), solid).Value()
+                    for x in probe)
+            solid = min(solids, key=misfit)
+            ref = crosscheck.Reference(solid, e, max(2000, samples // len(solids)), 1)
+            figures = crosscheck.evaluate(ref, *sub)
+            if not figures["failures"]:
+                judged.append(which)
+                break
+        else:
+            judged.append("neither")
+        if worst is None or figures["failures"] or (
+                not worst["failures"]
+                and figures["mesh_to_exact"]["max"] > worst["mesh_to_exact"]["max"]):
+            if worst is None or not worst["failures"]:
+                worst = figures
+    outcome["per_body"] = judged
+    return worst
+
+
 def excuse_file_gap(figures, rep, facts, e, outcome):
-    """The checks' failures, less a mesh -> exact distance that the file's own gap explains:
-    bubblemesh reports edges up to `max_boundary_gap` off their faces (OpenCASCADE's
-    approximate chamfer and fillet faces, stress 2:484: 0.11 mm at 0.037 mm), its mesh follows
-    the edges there, and OpenCASCADE's own edge tolerance must show that gap too. Counted apart
-    (`file_gap`)."""
+    """The checks' failures, less the distances that the file's own gap explains: bubblemesh
+    reports edges up to `max_boundary_gap` off their faces (OpenCASCADE's approximate chamfer
+    and fillet faces, stress 2:484: 0.11 mm at 0.037 mm) or vertices that far from where their
+    edges end (a fillet's corners, 3:234: 0.55 mm), its mesh follows the edges and vertices
+    there, and OpenCASCADE's own edge or vertex tolerance must show that gap too. Excused:
+    mesh -> exact up to 1.05 E plus the gap, exact -> mesh up to 2 E plus the gap (the faces
+    end short of the vertex they are meshed to). Counted apart (`file_gap`)."""
     gap = rep.get("max_boundary_gap", 0.0)
-    distance = figures["mesh_to_exact"]["max"]
-    backed = gap > 0.0 and facts["edge_tolerance"] >= 0.9 * gap
-    if not backed or distance > 1.05 * e + gap:
+    shown = max(facts["edge_tolerance"], facts.get("vertex_tolerance", 0.0))
+    backed = gap > 0.0 and shown >= 0.9 * gap
+    checks = {"mesh -> exact": (figures["mesh_to_exact"]["max"], 1.05 * e + gap),
+              "exact -> mesh": (figures["exact_to_mesh"]["max"], 2.0 * e + gap)}
+    excused = [k for k, (d, limit) in checks.items() if backed and d <= limit]
+    if not any(f.startswith(k) for f in figures["failures"] for k in excused):
         return figures["failures"]
-    outcome["file_gap"] = {"boundary_gap": gap, "edge_tolerance": facts["edge_tolerance"]}
-    return [f for f in figures["failures"] if not f.startswith("mesh -> exact")]
+    outcome["file_gap"] = {"boundary_gap": gap, "edge_tolerance": facts["edge_tolerance"],
+                           "vertex_tolerance": facts.get("vertex_tolerance", 0.0)}
+    return [f for f in figures["failures"] if not any(f.startswith(k) for k in excused)]
 
 
 def file_differs(built, read):
