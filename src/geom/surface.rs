@@ -687,6 +687,44 @@ impl Surface {
         uv
     }
 
+    /// Parameters of the foot point Newton reaches from `hint`: the nearest point of the
+    /// piece of surface around the hint, where [`Surface::project`] would take a nearer point
+    /// of another sheet. A triangle's chord error is its distance from the surface it spans:
+    /// stress 3:701's revolved arc passes 0.04 mm from its own generatrix circle's other arc,
+    /// and the chord error measured there read 0.95 E where the face was 1.07 E away. Falls
+    /// back to `project` where Newton ends off a foot point, and for the closed forms.
+    pub fn project_near(&self, p: DVec3, hint: DVec2) -> DVec2 {
+        if matches!(
+            self,
+            Surface::Plane { .. }
+                | Surface::Cylinder { .. }
+                | Surface::Cone { .. }
+                | Surface::Sphere { .. }
+                | Surface::Torus { .. }
+        ) {
+            return self.project(p, Some(hint));
+        }
+        let uv = self.newton(p, hint);
+        let d = self.derivs(uv.x, uv.y);
+        let r = d.p - p;
+        let dist = r.length();
+        let tol = (1e-6 * dist).max(1e-12 * (1.0 + p.length()));
+        let normal =
+            r.dot(d.su).abs() <= tol * d.su.length() && r.dot(d.sv).abs() <= tol * d.sv.length();
+        if !normal || self.degenerate_direction(uv.x, uv.y).is_some() {
+            return self.project(p, Some(hint));
+        }
+        let mut uv = uv;
+        let [pu, pv] = self.periods();
+        if let Some(per) = pu {
+            uv.x = unwrap_near(uv.x, hint.x, per);
+        }
+        if let Some(per) = pv {
+            uv.y = unwrap_near(uv.y, hint.y, per);
+        }
+        uv
+    }
+
     /// A start for Newton without a hint: the nearest non-pole sample of the cached grid
     /// (B-splines), or a guess from the profile curve (revolution, extrusion, offset).
     fn grid_guess(&self, p: DVec3) -> DVec2 {

@@ -36,9 +36,10 @@ pub fn point_triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
         .min(point_segment_distance(p, c, a))
 }
 
-/// Distance from a mesh point to the surface, projecting from `hint`.
+/// Distance from a mesh point to the piece of surface around `hint` (its foot point from
+/// there, [`Surface::project_near`]).
 pub(crate) fn deviation(surface: &Surface, p: DVec3, hint: DVec2) -> f64 {
-    let q = surface.project(p, Some(hint));
+    let q = surface.project_near(p, hint);
     p.distance(surface.point(q.x, q.y))
 }
 
@@ -50,21 +51,85 @@ const TRIANGLE_SAMPLES: [[f64; 3]; 4] = [
     [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
 ];
 
-/// Samples of an edge, as fractions from its first end.
+/// Where a quadratic that vanishes at a triangle's corners, e = a l0 l1 + b l1 l2 + c l2 l0
+/// in barycentrics, has an interior extremum, from its values s at the three points halfway
+/// from the centroid to each corner (`TRIANGLE_SAMPLES[1..]`): (|e| there, barycentrics),
+/// or None where it has none inside. (On a surface whose second fundamental form is H, a
+/// flat triangle's deviation is such a quadratic; its peak is at the triangle's circumcentre
+/// in H, which the fixed samples can miss by 6% or more when the triangle is not equilateral
+/// in H: stress 3:701. A peak on an edge is the edge's midpoint, which the edge samples
+/// measure: on a boundary segment no node may go, and the edges' own refinement answers.)
+fn quadratic_peak(s: [f64; 3]) -> Option<(f64, [f64; 3])> {
+    // s0 = (4a + b + 4c)/36, s1 = (4a + 4b + c)/36, s2 = (a + 4b + 4c)/36: solve for a, b, c.
+    let r = s.map(|v| 36.0 * v);
+    let t3 = (r[0] + r[1] + r[2]) / 3.0; // 3 (a + b + c)
+    let a = (r[0] + r[1] - 2.0 * r[2] + t3) / 9.0;
+    let b = (r[1] + r[2] - 2.0 * r[0] + t3) / 9.0;
+    let c = (r[2] + r[0] - 2.0 * r[1] + t3) / 9.0;
+    // Gradient zero in (l0, l1), l2 = 1 - l0 - l1:
+    //   -2c l0 + (a - b - c) l1 = -c,   (a - b - c) l0 - 2b l1 = -b.
+    // An extremum only where the Hessian [-2c, m; m, -2b] is definite (else a saddle, whose
+    // largest |e| is on an edge).
+    let m = a - b - c;
+    let det = 4.0 * b * c - m * m;
+    if det <= 1e-12 * (a.abs() + b.abs() + c.abs()).powi(2) {
+        return None;
+    }
+    let l0 = (2.0 * b * c + m * b) / det;
+    let l1 = (2.0 * b * c + m * c) / det;
+    let l = [l0, l1, 1.0 - l0 - l1];
+    if l.iter().any(|&x| x <= 0.0) {
+        return None;
+    }
+    Some((
+        (a * l[0] * l[1] + b * l[1] * l[2] + c * l[2] * l[0]).abs(),
+        l,
+    ))
+}
+
+/// Edge samples, as fractions from its first end.
 const EDGE_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 
-/// The worst sample of a triangle: (deviation, its (u, v)).
+/// The worst sample of a triangle: (deviation, its (u, v)). The fixed samples, then the
+/// peak of the quadratic they describe ([`quadratic_peak`]) where it promises more than they
+/// found.
 fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec2) {
-    TRIANGLE_SAMPLES
-        .iter()
-        .map(|w| {
-            let uv = q[0] * w[0] + q[1] * w[1] + q[2] * w[2];
-            (
-                deviation(surface, p[0] * w[0] + p[1] * w[1] + p[2] * w[2], uv),
-                uv,
-            )
-        })
-        .fold((0.0, q[0]), |a, b| if b.0 > a.0 { b } else { a })
+    let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+    let at = |w: [f64; 3]| {
+        (
+            p[0] * w[0] + p[1] * w[1] + p[2] * w[2],
+            q[0] * w[0] + q[1] * w[1] + q[2] * w[2],
+        )
+    };
+    let mut worst = (0.0, q[0]);
+    let mut signed = [0.0; 3];
+    for (k, w) in TRIANGLE_SAMPLES.iter().enumerate() {
+        let (x, uv) = at(*w);
+        let foot = surface.project_near(x, uv);
+        let off = x - surface.point(foot.x, foot.y);
+        let d = off.length();
+        if k > 0 {
+            signed[k - 1] = off.dot(normal);
+        }
+        if d > worst.0 {
+            worst = (d, uv);
+        }
+    }
+    if let Some((predicted, l)) = quadratic_peak(signed)
+        && predicted > 1.01 * worst.0
+    {
+        // Kept a twelfth of the way in from each side: never a node on a boundary segment
+        // or a sliver beside one.
+        let floor = 1.0 / 12.0;
+        let k = l.map(|x| x.max(floor));
+        let sum = k[0] + k[1] + k[2];
+        let (x, uv) = at(k.map(|x| x / sum));
+        let d = deviation(surface, x, uv);
+        if d > worst.0 {
+            worst = (d, uv);
+        }
+    }
+    worst
 }
 
 /// Where a triangle straddles a crease of its surface (a C0 knot line), the ridge runs
@@ -160,6 +225,39 @@ fn sorted3(mut t: [u32; 3]) -> [u32; 3] {
     t
 }
 
+/// An interior edge of triangle t spanning more than a third of a period of the surface
+/// (its index k), unless it ends at a pole. Every node of a periodic face then has
+/// neighbours on one side of the seam only: a node joined to both copies of a seam node
+/// (or an edge joining the two copies) makes triangles that share an edge four times in 3D
+/// (stress 3:962: a loft that narrows to 0.1 mm inside its face, where the chord test needs
+/// no node across the period and the Delaunay joined the seam's two sides). Asked whatever
+/// the triangle's size, so a pinch gets three nodes around.
+fn wide_edge(
+    mesh: &TriMesh,
+    t: usize,
+    periods: [Option<f64>; 2],
+    surface: &Surface,
+) -> Option<usize> {
+    if periods.iter().all(Option::is_none) {
+        return None;
+    }
+    (0..3).find(|&k| {
+        if mesh.fixed[t] & (1 << k) != 0 {
+            return false;
+        }
+        let (i, j) = mesh.edge(t, k);
+        let (p, q) = (mesh.uv[i as usize], mesh.uv[j as usize]);
+        let spans = (0..2).any(|d| periods[d].is_some_and(|per| (p[d] - q[d]).abs() > per / 3.0));
+        spans
+            && surface.degenerate_direction(p.x, p.y).is_none()
+            && surface.degenerate_direction(q.x, q.y).is_none()
+    })
+}
+
+fn sorted_pair((a, b): (u32, u32)) -> (u32, u32) {
+    (a.min(b), a.max(b))
+}
+
 /// The (u, v) where nodes should be inserted (module contract): the worst sample of each
 /// triangle and of each interior edge whose mesh point lies farther than
 /// [`SAMPLE_MARGIN`] x `tolerance` from the surface (the same samples as [`chord_error`], so refinement ends within it), and the
@@ -192,12 +290,24 @@ pub fn out_of_tolerance(
             out.push((q, excess));
         }
     };
+    let periods = surface.periods();
+    let mut wide: rustc_hash::FxHashSet<(u32, u32)> = Default::default();
     for t in 0..mesh.tri.len() {
         let key = sorted3(mesh.tri[t]);
         let skip_triangle = clean.triangles.contains(&key);
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
+        if !skip_triangle {
+            if let Some(mid) = wide_edge(mesh, t, periods, surface) {
+                let key = sorted_pair(mesh.edge(t, mid));
+                if wide.insert(key) {
+                    let (i, j) = (key.0 as usize, key.1 as usize);
+                    out.push(((mesh.uv[i] + mesh.uv[j]) * 0.5, OTHER_EXCESS));
+                }
+                continue;
+            }
+        }
         // A triangle small against the tolerance is within it whatever its (u, v) shape;
         // splitting it (a fold at a seam, a fan at a pole) would only pile up nodes.
         let longest = pa.distance(pb).max(pb.distance(pc)).max(pc.distance(pa));
@@ -320,6 +430,111 @@ mod tests {
         assert!(
             (point_segment_distance(DVec3::new(2.0, 1.0, 0.0), a, b) - 2f64.sqrt()).abs() < 1e-15
         );
+    }
+
+    /// The quadratic's interior peak from its three samples, against a fine barycentric grid:
+    /// bowls whose peak is inside (the isotropic error of a tall acute triangle, where the
+    /// fixed samples see 94%) are found; saddles and ridges, whose largest value is on an
+    /// edge (the edge samples' business), have none inside.
+    #[test]
+    fn quadratic_peak_finds_an_interior_peak() {
+        let grid_max = |e: &dyn Fn([f64; 3]) -> f64| {
+            let n = 200;
+            let mut best: (f64, [f64; 3]) = (0.0, [0.0; 3]);
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let l = [
+                        i as f64 / n as f64,
+                        j as f64 / n as f64,
+                        (n - i - j) as f64 / n as f64,
+                    ];
+                    if e(l).abs() > best.0 {
+                        best = (e(l).abs(), l);
+                    }
+                }
+            }
+            best
+        };
+        for (a, b, c, inside) in [
+            (1.0, 0.8, 0.9, true),
+            (2.0, 2.0, 1.5, true),
+            (1.0, -1.0, 0.5, false),
+            (0.0, 1.0, 0.0, false),
+            (-1.0, -0.9, -1.1, true),
+        ] {
+            let e = |l: [f64; 3]| a * l[0] * l[1] + b * l[1] * l[2] + c * l[2] * l[0];
+            let s = [
+                e(TRIANGLE_SAMPLES[1]),
+                e(TRIANGLE_SAMPLES[2]),
+                e(TRIANGLE_SAMPLES[3]),
+            ];
+            let (grid, at) = grid_max(&e);
+            match quadratic_peak(s) {
+                Some((found, l)) => {
+                    assert!(inside, "{a} {b} {c}: no interior peak expected, got {l:?}");
+                    assert!(
+                        (found - grid).abs() <= 1e-4 * grid,
+                        "{a} {b} {c}: {found} vs {grid}"
+                    );
+                    assert!((e(l).abs() - found).abs() < 1e-12);
+                }
+                None => assert!(
+                    !inside && at.contains(&0.0),
+                    "{a} {b} {c}: peak at {at:?}"
+                ),
+            }
+        }
+    }
+
+    /// On a sphere, a triangle whose circumcentre is far from its centroid and inside it: the
+    /// fixed samples (inner and edge) find under 0.97 of the deviation measured on a dense
+    /// grid, `triangle_worst` with the edge samples all of it.
+    #[test]
+    fn triangle_worst_finds_the_peak_off_the_samples() {
+        use crate::geom::Frame;
+        let sphere = Surface::Sphere {
+            frame: Frame::WORLD,
+            radius: 10.0,
+        };
+        // Near the equator, where (u, v) is nearly isometric: an acute triangle whose
+        // circumcentre the fixed samples miss by 6% on a paraboloid.
+        let q = [
+            DVec2::new(0.0106, 0.637),
+            DVec2::new(0.96, -0.483),
+            DVec2::new(-0.491, -0.0723),
+        ]
+        .map(|x| x * 0.2);
+        let p = q.map(|uv| sphere.point(uv.x, uv.y));
+        let n = 60;
+        let mut grid: f64 = 0.0;
+        for i in 0..=n {
+            for j in 0..=n - i {
+                let w = [
+                    i as f64 / n as f64,
+                    j as f64 / n as f64,
+                    (n - i - j) as f64 / n as f64,
+                ];
+                let x = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+                let uv = q[0] * w[0] + q[1] * w[1] + q[2] * w[2];
+                grid = grid.max(deviation(&sphere, x, uv));
+            }
+        }
+        let edges = (0..3)
+            .map(|k| edge_worst(&sphere, [p[k], p[(k + 1) % 3]], [q[k], q[(k + 1) % 3]]).0)
+            .fold(0.0, f64::max);
+        let fixed = TRIANGLE_SAMPLES
+            .iter()
+            .map(|w| {
+                deviation(
+                    &sphere,
+                    p[0] * w[0] + p[1] * w[1] + p[2] * w[2],
+                    q[0] * w[0] + q[1] * w[1] + q[2] * w[2],
+                )
+            })
+            .fold(edges, f64::max);
+        let found = triangle_worst(&sphere, p, q).0.max(edges);
+        assert!(fixed < 0.97 * grid, "fixed samples {fixed} of {grid}");
+        assert!(found >= 0.995 * grid, "{found} of {grid}");
     }
 
     /// The size test on spheres at a 0.01 target: a triangle of 0.004 on a sphere of radius 1

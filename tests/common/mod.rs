@@ -346,7 +346,7 @@ pub fn mesh_report(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Valu
 
 /// Per face: its status and the largest ratio of the distance from the mesh to the exact
 /// surface to the face's tolerance, on ten barycentric samples of every triangle, each
-/// projected onto the face's surface: denser than the centroid and edge midpoints the mesher
+/// projected onto the face's surface from its (u, v): denser than the centroid and edge midpoints the mesher
 /// checks.
 pub fn dense_face_ratios(
     model: &bubblemesh::model::Model,
@@ -376,7 +376,9 @@ pub fn dense_face_ratios(
                     let wc = 1.0 - wa - wb;
                     let p = fm.points[a] * wa + fm.points[b] * wb + fm.points[c] * wc;
                     let hint = fm.uv()[a] * wa + fm.uv()[b] * wb + fm.uv()[c] * wc;
-                    let q = s.project(p, Some(hint));
+                    // The foot on the triangle's own piece of surface (not another sheet
+                    // of it that passes nearer).
+                    let q = s.project_near(p, hint);
                     worst = worst.max(p.distance(s.point(q.x, q.y)) / tol);
                 }
             }
