@@ -294,11 +294,11 @@ impl MeshReport {
                 self.chord_ratio, self.tolerance
             ),
         };
-        // The file's own gap, where its edges stand off their faces by more than the
-        // tolerance: the mesh follows the edges there.
+        // The file's own gap, where its edges (or vertices) stand off their faces by more
+        // than the tolerance: the mesh follows the edges there.
         let chord = if self.max_boundary_gap > self.tolerance {
             format!(
-                "{chord}, edges up to {:.3e} mm off their faces (the file's)",
+                "{chord}, edges or vertices up to {:.3e} mm off their faces (the file's)",
                 self.max_boundary_gap
             )
         } else {

@@ -22,6 +22,9 @@ pub struct NodeTable {
     edge_base: Vec<u32>,
     /// Per edge, the interior nodes that are model vertices (touching loops): (k, vertex id).
     edge_pins: Vec<Vec<(usize, u32)>>,
+    /// Per vertex, the largest distance from it to where its edges' curves end: the file's
+    /// gap at the vertex (OpenCASCADE's tolerant vertices, up to 0.55 mm after a fillet).
+    pub vertex_gap: Vec<f64>,
 }
 
 impl NodeTable {
@@ -49,11 +52,22 @@ impl NodeTable {
                     .collect(),
             );
         }
+        let mut vertex_gap = vec![0.0f64; model.vertices.len()];
+        for e in &model.edges {
+            let curve = &model.curves[e.curve.index()];
+            for (v, t) in [(e.start, e.t_start), (e.end, e.t_end)] {
+                let d = curve.point(t).distance(model.vertices[v.index()].point);
+                if d.is_finite() {
+                    vertex_gap[v.index()] = vertex_gap[v.index()].max(d);
+                }
+            }
+        }
         NodeTable {
             points,
             edge_t,
             edge_base,
             edge_pins,
+            vertex_gap,
         }
     }
 

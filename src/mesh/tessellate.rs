@@ -357,7 +357,8 @@ struct FaceJob<'a> {
 /// is the face's own triangulation, so such a node is measured at its (u, v) on the surface,
 /// and the gap is reported apart (`boundary_gap`). Only where the (u, v) is the point's foot
 /// on the surface, inside its parameter range: a node whose (u, v) is elsewhere (a bug, not
-/// the file) keeps its point, and the chord error shows it.
+/// the file) keeps its point, and the chord error shows it; a vertex may also be as far
+/// from its (u, v)'s point as from where its edges end.
 fn fixed_on_surface(
     b: &FaceBoundary,
     nodes: &NodeTable,
@@ -385,7 +386,11 @@ fn fixed_on_surface(
                     p.distance(surface.point(f.x, f.y))
                 })
                 .fold(f64::INFINITY, f64::min);
-            if off <= foot + 0.1 * tolerance {
+            // A vertex is as far off as where its edges end allows (the file's gap there,
+            // `NodeTable::vertex_gap`: stress 3:234's fillet corners, 0.55 mm from their four
+            // edges and 0.2 mm off the plane those edges lie in).
+            let vertex_gap = nodes.vertex_gap.get(g as usize).copied().unwrap_or(0.0);
+            if off <= foot + 0.1 * tolerance || off <= vertex_gap + 0.1 * tolerance {
                 gap = gap.max(off);
                 on
             } else {
