@@ -1,5 +1,5 @@
 //! Lists the boundary and non-manifold edges of each body with the faces that use them:
-//! `open_edges FILE RELATIVE`.
+//! `open_edges FILE RELATIVE|tTOLERANCE [v [EDGE]]`.
 use bubblemesh::mesh::assemble::assemble;
 use bubblemesh::mesh::tessellate::{MeshOptions, tessellate};
 use std::collections::BTreeMap;
@@ -8,7 +8,11 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     let m = bubblemesh::io::read_model(std::path::Path::new(&a[1])).unwrap();
     let mut opts = MeshOptions::DEFAULT;
-    opts.relative = Some(a[2].parse().unwrap());
+    // RELATIVE, or tVALUE for an absolute tolerance (mm).
+    match a[2].strip_prefix('t') {
+        Some(t) => opts.metric.tolerance = t.parse().unwrap(),
+        None => opts.relative = Some(a[2].parse().unwrap()),
+    }
     let t = tessellate(&m, &opts, None);
     if let Some(e) = a.get(4) {
         let e: usize = e.parse().unwrap();
@@ -69,6 +73,19 @@ fn main() {
                 }
             }
         }
+        if fm.stats.collapsed > 0 && a.len() > 3 {
+            for t in &mesh.tri {
+                let g = t.map(|i| fm.global.get(i as usize).copied().unwrap_or(u32::MAX - i));
+                if g[0] == g[1] || g[1] == g[2] || g[2] == g[0] {
+                    println!(
+                        "  face {} collapsed uv triangle {:?} globals {g:?} uv {:.6?}",
+                        fm.face.index(),
+                        t,
+                        t.map(|i| mesh.uv[i as usize])
+                    );
+                }
+            }
+        }
         if open > 0 || fm.stats.collapsed > 0 {
             println!(
                 "face {} #{:?}: {} uv triangles, {} triangles, {} collapsed, {} unconstrained open edges",
@@ -79,6 +96,35 @@ fn main() {
                 fm.stats.collapsed,
                 open
             );
+        }
+    }
+    if a.len() > 3 {
+        // Distinct global nodes at one position.
+        let pts = &t.nodes.points;
+        let mut order: Vec<usize> = (0..pts.len()).collect();
+        order.sort_by(|&i, &j| pts[i].x.total_cmp(&pts[j].x));
+        for w in 0..order.len() {
+            for v in w + 1..order.len() {
+                let (i, j) = (order[w], order[v]);
+                if pts[j].x - pts[i].x > 1e-9 {
+                    break;
+                }
+                if pts[i].distance(pts[j]) < 1e-9 {
+                    let users = |g: usize| -> Vec<usize> {
+                        t.faces
+                            .iter()
+                            .filter(|f| f.global.contains(&(g as u32)))
+                            .map(|f| f.face.index())
+                            .collect()
+                    };
+                    println!(
+                        "nodes {i} and {j} coincide at {:.4}: faces {:?} / {:?}",
+                        pts[i],
+                        users(i),
+                        users(j)
+                    );
+                }
+            }
         }
     }
     for b in assemble(&m, &t) {
@@ -110,6 +156,34 @@ fn main() {
                     }
                 }
                 let e = &m.edges[be];
+                for end in [p, q] {
+                    let x = b.positions[end as usize];
+                    for &(fi, _) in u {
+                        let fm = &t.faces[fi];
+                        let near = fm
+                            .points
+                            .iter()
+                            .map(|y| y.distance(x))
+                            .fold(f64::INFINITY, f64::min);
+                        println!(
+                            "    vertex {end} {x:.4}: nearest point of face {fi} {near:.2e} away"
+                        );
+                        for (l, y) in fm.points.iter().enumerate() {
+                            if y.distance(x) < 1e-6 * (1.0 + x.length()) {
+                                println!(
+                                    "    vertex {end} {x:.5}: face {fi} local {l} global {} ({}) uv {:.5?}",
+                                    fm.global.get(l).copied().unwrap_or(u32::MAX),
+                                    if l < fm.fixed() {
+                                        "boundary"
+                                    } else {
+                                        "interior"
+                                    },
+                                    fm.uv_mesh.uv.get(l)
+                                );
+                            }
+                        }
+                    }
+                }
                 println!(
                     "  {u:?} at {mid:.4}: nearest edge {be} #{:?} ({:.2e} away), len {:.3}, nodes {}",
                     e.step_id,

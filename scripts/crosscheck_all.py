@@ -40,7 +40,8 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             "beyond_bspline_edges", "shifted_lines_cube",
             # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
             "sphere_pole_inside", "coinciding_chords", "pole_chords", "revolved_arc_poles",
-            "hyperbola_edges", "whole_revolution"]
+            "hyperbola_edges", "whole_revolution", "revolved_arc_sheets", "pinched_loft",
+            "seam_vertex_twins", "fillet_vertex_gaps"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
@@ -48,9 +49,13 @@ CORPUS = ["cone_fusion", "sphere_fusion", "torus_freecad", "cubefillet_occ", "ro
           "abc0035_onshape", "m6screw_build123d", "pump_proe2004", "featuretype_sw2013",
           "piattello_nx9", "screw_fusion", "fusee_rhino", "wing_fuselage_onshape"]
 # Files whose bubblemesh mesh misses a check, and why (reported in the table, not gating CI).
-# None now: screw_fusion was here at 1.41 E until the reference was read at E / 100
-# (crosscheck.read_reference); at the file's own 0.01 mm, its pcurves stood 1.75 E off its edges.
-KNOWN = {}
+# (screw_fusion was here at 1.41 E until the reference was read at E / 100
+# (crosscheck.read_reference); at the file's own 0.01 mm, its pcurves stood 1.75 E off its edges.)
+KNOWN = {
+    # bubblemesh is ok and reports the gap (max_boundary_gap 0.55 mm): its mesh meets the
+    # vertex, which the faces do not reach (OpenCASCADE's vertex tolerance there was 1.1 mm).
+    "fillet_vertex_gaps": "edges ending 0.55 mm from their vertices (the file's gap)",
+}
 # The second corpus (issue 17), every file OpenCASCADE finds valid, with `--corpus2`; those
 # bubblemesh still meshes degraded are known gaps there (docs/validation.md, "Unseen files").
 KNOWN_CORPUS2 = {

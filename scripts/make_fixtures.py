@@ -149,6 +149,74 @@ STRESS_HYPERBOLA_EDGES = {  # stress 2:603, shrunk
              "turn": [32.16517024646022, 180, 90]}],
     "turn": [0, 0, 0]}
 
+STRESS_REVOLVED_ARC_SHEETS = {  # stress 3:701, its second part
+    "family": "revolve",
+    "arc": [[0.0, -6.914917286869393], [7.712167660404083, 2.1777649993132546],
+            [3.9317742173677583, 7.578286219089014]],
+    "angle": 222.27625233121108, "turn": [90, 90, 0]}
+
+STRESS_PINCHED_LOFT = {  # stress 3:962, its third part
+    "family": "loft",
+    "sections": [{"kind": "circle", "a": 8.964996737107525, "b": 6.492586998804223, "spin": 91.23822521064001, "z": 0.0},
+                 {"kind": "circle", "a": 8.914247577154164, "b": 8.093091657719508, "spin": 106.24845871757017,
+                  "z": 6.136517343300396},
+                 {"kind": "circle", "a": 3.045003572056096, "b": 1.8274698306375048, "spin": 123.07396662327712,
+                  "z": 34.86243818819561},
+                 {"kind": "circle", "a": 3.1144885142942242, "b": 3.089422677453479, "spin": 98.579708399509,
+                  "z": 76.44691632703831}],
+    "ruled": False, "turn": [230.56481781120638, 90, 90]}
+
+STRESS_SEAM_VERTEX_TWINS = {  # stress 3:902
+    "family": "boolean",
+    "base": {"kind": "cylinder", "r": 13.120682602194654, "h": 24.479393535163343},
+    "ops": [{"op": "fuse", "tool": {"kind": "sphere", "r": 2.9206961513089067},
+             "at": [13.120682602194654, 0.8251039015197964, 12.239696767581671], "turn": [180, 180, 90]},
+            {"op": "cut", "tool": {"kind": "frustum", "r": 4.690344253913696, "r2": 1.9755458867478457,
+                                   "h": 7.506430513333747},
+             "at": [-1.592916867505331, 13.120682602194654, -10.527772999477744], "turn": [180, 241.7753231549468, 0]}],
+    "turn": [0, 225.84170673458138, 90]}
+
+STRESS_FILLET_VERTEX_GAPS = {  # stress 3:234
+    "family": "boolean",
+    "base": {"kind": "box", "a": 16.763837960153054, "b": 20.800458906454704, "c": 10.40287650200719},
+    "ops": [{"op": "fuse", "tool": {"kind": "sphere", "r": 7.467295397682709},
+             "at": [6.63054668865056, -1.5987800375727583, 0.0], "turn": [90, 180, 285.28722417105445]},
+            {"op": "fillet", "size": 1.5649473500595847, "pick": 588543847, "share": 0.21500751774890425}],
+    "turn": [180, 180, 180]}
+
+
+def revolved_arc_sheets():
+    """An arc from the axis to a point off it revolved by 222 degrees (stress 3:701): the face
+    passes 0.04 mm from its own generatrix circle's other arc, and the chord error, measured to
+    the nearest point of the surface, read 0.95 E where the face was 1.06 E away."""
+    import stress_models
+    return stress_models.build(bd, STRESS_REVOLVED_ARC_SHEETS)
+
+
+def pinched_loft():
+    """A loft through four circles whose B-spline narrows to about 0.1 mm between the last two
+    (stress 3:962, meshed at 0.139 mm): nodes along the pinch were joined to both sides of the
+    seam, and triangles shared an edge four times."""
+    import stress_models
+    return stress_models.build(bd, STRESS_PINCHED_LOFT)
+
+
+def seam_vertex_twins():
+    """A cylinder fused with a sphere centred on its wall, cut by a frustum (stress 3:902):
+    OpenCASCADE wrote the seam ending at one vertex and the intersection curves meeting it at
+    another, both at one point; the cylinder and sphere meshes did not meet there."""
+    import stress_models
+    return stress_models.build(bd, STRESS_SEAM_VERTEX_TWINS)
+
+
+def fillet_vertex_gaps():
+    """A box fused with a sphere, filleted (stress 3:234): at eight corners the four edges end
+    0.55 mm from their vertex, 0.2 mm off the plane they lie in (OpenCASCADE's vertex
+    tolerance there is 1.1 mm). Measured as it was, the vertex made its faces degraded after
+    12 rounds of refinement, with 19,000 triangles."""
+    import stress_models
+    return stress_models.build(bd, STRESS_FILLET_VERTEX_GAPS)
+
 
 def sphere_pole_inside():
     """A frustum fused with a sphere centred on its base rim (stress 1:49): the sphere's face is
@@ -222,6 +290,10 @@ FIXTURES = [
     ("revolved_arc_poles", revolved_arc_poles, bd.Unit.MM),
     ("hyperbola_edges", hyperbola_edges, bd.Unit.MM),
     ("whole_revolution", whole_revolution, bd.Unit.MM),
+    ("revolved_arc_sheets", revolved_arc_sheets, bd.Unit.MM),
+    ("pinched_loft", pinched_loft, bd.Unit.MM),
+    ("seam_vertex_twins", seam_vertex_twins, bd.Unit.MM),
+    ("fillet_vertex_gaps", fillet_vertex_gaps, bd.Unit.MM),
 ]
 
 
@@ -251,8 +323,12 @@ def describe(path):
         k = KINDS.get(BRepAdaptor_Surface(f.wrapped).GetType(), "other")
         kinds[k] = kinds.get(k, 0) + 1
     bb = shape.bounding_box()
+    text = pathlib.Path(path).read_text()
     return {
         "faces": len(faces),
+        # The file's own face entities: OpenCASCADE's reader can split one on reading
+        # (seam_vertex_twins: a sphere face with its seam, poles and a hole, read as two).
+        "step_faces": len(re.findall(r"= (?:ADVANCED_FACE|FACE_SURFACE)\(", text)),
         "faces_by_type": kinds,
         "solids": len(shape.solids()),
         "shells": len(shape.shells()),
@@ -278,11 +354,13 @@ def main():
             print("holed_plate_inch", manifest["holed_plate_inch"])
     # A TSV like the corpus manifest (a .json here would be taken for a patch file).
     kinds = ["plane", "cylinder", "cone", "sphere", "torus", "bspline", "revolution", "extrusion", "offset"]
-    cols = ["name", "faces", "solids", "shells"] + [f"f_{k}" for k in kinds] + ["area_mm2", "bbox_mm"]
+    cols = (["name", "faces", "step_faces", "solids", "shells"] + [f"f_{k}" for k in kinds]
+            + ["area_mm2", "bbox_mm"])
     lines = ["\t".join(cols)]
     for name in sorted(manifest):
         d = manifest[name]
-        row = [name, d["faces"], d["solids"], d["shells"]] + [d["faces_by_type"].get(k, 0) for k in kinds]
+        row = ([name, d["faces"], d["step_faces"], d["solids"], d["shells"]]
+               + [d["faces_by_type"].get(k, 0) for k in kinds])
         row += [d["area_mm2"], ",".join(str(x) for x in d["bbox_mm"])]
         lines.append("\t".join(str(x) for x in row))
     (OUT / "MANIFEST.tsv").write_text("\n".join(lines) + "\n")

@@ -377,6 +377,106 @@ fn stress_whole_revolution_meets_the_axis_at_one_point() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Found by scripts/stress_models.py (model 3:701), kept as fixtures/revolved_arc_sheets.step:
+/// an arc from the axis to a point off it, revolved by 222 degrees. The face passes 0.04 mm
+/// from its own generatrix circle's other arc; the chord error, measured to the nearest
+/// point of the whole surface, read 0.95 of the tolerance where the mesh was 1.06 of it from
+/// the face (OpenCASCADE's cross-check). Measured on the face's own sheet, refined until
+/// within, and dense samples (also on its own sheet) agree.
+#[test]
+fn stress_revolved_arc_chord_error_is_measured_on_its_own_sheet() {
+    let model = bubblemesh::io::read_model(&fixture("revolved_arc_sheets.step")).unwrap();
+    let mut opts = bubblemesh::mesh::tessellate::MeshOptions::DEFAULT;
+    opts.relative = Some(1e-3);
+    let ratio = common::dense_chord_ratio("revolved_arc_sheets", &model, &opts);
+    assert!(ratio <= 1.0, "dense chord ratio {ratio:.4}");
+}
+
+/// Found by scripts/stress_models.py (model 3:902), kept as fixtures/seam_vertex_twins.step: a
+/// cylinder fused with a sphere centred on its wall. OpenCASCADE wrote the cylinder's seam
+/// ending at one vertex (#227) and the intersection curves meeting it at another (#76), both
+/// at one point: meshed as two nodes, the cylinder's and the sphere's meshes did not meet
+/// (4 boundary edges in a closed body, 2 faces degraded). They are one vertex, said so.
+#[test]
+fn stress_coincident_vertices_at_a_loop_joint_are_one_node() {
+    let (dir, r, obj) = mesh_obj("seam_vertex_twins.step", "0.0478");
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert_eq!(r["boundary_edges"], 0);
+    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
+    assert_eq!((boundary, nonmanifold), (0, 0));
+    let (_, reports, _) = common::info_json(&[&fixture("seam_vertex_twins.step")]);
+    let warnings = reports[0]["warnings"].to_string();
+    assert!(
+        warnings.contains("#76 and #227 are one point where a loop's edges meet: merged"),
+        "{warnings}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Found by scripts/stress_models.py (model 3:962), kept as fixtures/pinched_loft.step: a loft
+/// whose B-spline narrows to about 0.1 mm between its last two sections. At 0.139 mm the chord
+/// test needs no node around the pinch, and the Delaunay joined nodes there to both sides of
+/// the seam: triangles shared an edge four times (non-manifold, degraded). An interior edge
+/// may span at most a third of the period, so the pinch gets nodes around it.
+#[test]
+fn stress_pinched_loft_stays_manifold_across_its_seam() {
+    let (dir, r, obj) = mesh_obj("pinched_loft.step", "0.13899147543642834");
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert_eq!(r["nonmanifold_edges"], 0);
+    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
+    assert_eq!((boundary, nonmanifold), (0, 0));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Found by scripts/stress_models.py (model 3:234), kept as fixtures/fillet_vertex_gaps.step: a
+/// box fused with a sphere and filleted. At eight corners the four edges end 0.55 mm from
+/// their vertex, which stands 0.2 mm off the plane the edges lie in (OpenCASCADE's vertex
+/// tolerance there: 1.1 mm). Measured as it was, the vertex kept 13 faces degraded after 12
+/// rounds of refinement with 20,686 triangles. The gap is the file's: reported as such, the
+/// faces measured on their own surfaces, ok.
+#[test]
+fn stress_vertices_off_their_edges_report_the_gap() {
+    let dir = temp("fillet_vertex_gaps.step");
+    let out = dir.join("out.obj");
+    let o = common::bubblemesh(&[
+        "mesh".as_ref(),
+        fixture("fillet_vertex_gaps.step").as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--relative".as_ref(),
+        "1e-3".as_ref(),
+        "--report".as_ref(),
+        dir.join("r.json").as_os_str(),
+    ] as &[&std::ffi::OsStr]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
+    let r = &r[0];
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    let gap = r["max_boundary_gap"].as_f64().unwrap();
+    assert!((0.5..0.6).contains(&gap), "gap {gap}");
+    // Refinement no longer chases the gap (20,686 triangles when it did).
+    assert!(
+        r["triangles"].as_u64().unwrap() < 3000,
+        "{}",
+        r["triangles"]
+    );
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        line.contains("edges or vertices up to 5.542e-1 mm off their faces"),
+        "{line}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Meshes a fixture at `tolerance` into an OBJ in a fresh folder (the exit code checked by
 /// `mesh_report`): the folder (for the test to remove), the file's report and the mesh.
 fn mesh_obj(name: &str, tolerance: &str) -> (PathBuf, serde_json::Value, common::Obj) {
@@ -701,7 +801,7 @@ fn class3_edges_off_their_face_report_the_gap() {
     );
     let line = String::from_utf8_lossy(&o.stdout);
     assert!(
-        line.contains("edges up to 5.000e-2 mm off their faces (the file's)"),
+        line.contains("edges or vertices up to 5.000e-2 mm off their faces (the file's)"),
         "{line}"
     );
     let r: serde_json::Value =
