@@ -155,8 +155,12 @@ fn interrupt_leaves_no_partial_file() {
 
 /// A panic in one face's packing (a bug, injected here) costs that face its packing only: it
 /// is meshed from its boundary, reported degraded with the panic's message, and the body
-/// stays watertight.
+/// stays watertight. (The injection hook exists in debug builds only.)
 #[test]
+#[cfg_attr(
+    not(debug_assertions),
+    ignore = "the panic-injection hook is compiled into debug builds only"
+)]
 fn panic_in_one_face_degrades_that_face() {
     let out = tmp("panic.obj");
     let report = tmp("panic.json");
