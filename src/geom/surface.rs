@@ -489,7 +489,12 @@ impl Surface {
     /// Unit normal S_u x S_v / |S_u x S_v|. At a pole (one tangent vanishes) the normal is
     /// taken as the limit from a nearby interior point, so it is never NaN.
     pub fn normal(&self, u: f64, v: f64) -> DVec3 {
-        let d = self.derivs(u, v);
+        self.normal_from(&self.derivs(u, v), u, v)
+    }
+
+    /// [`Self::normal`] from derivatives the caller already has at (u, v) (evaluated again
+    /// only at a pole).
+    pub fn normal_from(&self, d: &SurfaceDerivs, u: f64, v: f64) -> DVec3 {
         let n = d.su.cross(d.sv);
         let scale = (d.su.length() + d.sv.length()).max(1e-300);
         if n.length() > 1e-10 * scale * scale {
@@ -996,7 +1001,11 @@ impl Surface {
     /// True where S_u or S_v (nearly) vanishes: a pole of the parametrisation, where u (or v)
     /// does not determine the point.
     pub fn degenerate_direction(&self, u: f64, v: f64) -> Option<usize> {
-        let d = self.derivs(u, v);
+        Self::degenerate_from(&self.derivs(u, v))
+    }
+
+    /// [`Self::degenerate_direction`] from derivatives the caller already has.
+    pub fn degenerate_from(d: &SurfaceDerivs) -> Option<usize> {
         let (a, b) = (d.su.length(), d.sv.length());
         let scale = a.max(b).max(1e-300);
         if a < 1e-7 * scale {

@@ -7,7 +7,7 @@
 //! nil) the values are those of a point a little way into the domain (the limit).
 
 use super::tensor::eigen2;
-use crate::geom::Surface;
+use crate::geom::{Surface, SurfaceDerivs};
 use glam::{DMat2, DVec2, DVec3};
 
 /// Principal curvatures and directions at a surface point.
@@ -23,8 +23,15 @@ pub struct Curvature {
 
 /// Principal curvatures at (u, v).
 pub fn principal(s: &Surface, u: f64, v: f64) -> Curvature {
+    principal_from(s, u, v, &s.derivs(u, v))
+}
+
+/// [`principal`] from the derivatives at (u, v), which the caller already has (evaluated
+/// again only a little way off a pole).
+pub fn principal_from(s: &Surface, u: f64, v: f64, at: &SurfaceDerivs) -> Curvature {
     let mut uv = DVec2::new(u, v);
-    if s.degenerate_direction(u, v).is_some() {
+    let mut moved = false;
+    if Surface::degenerate_from(at).is_some() {
         // Step towards the middle of the natural range (or by a small fixed amount).
         let [ru, rv] = s.natural_range();
         let mid = |r: (f64, f64), x: f64| {
@@ -39,12 +46,13 @@ pub fn principal(s: &Surface, u: f64, v: f64) -> Curvature {
             let q = uv + (target - uv) * (1e-6 * 10f64.powi(k));
             if s.degenerate_direction(q.x, q.y).is_none() {
                 uv = q;
+                moved = true;
                 break;
             }
         }
     }
-    let d = s.derivs(uv.x, uv.y);
-    let n = s.normal(uv.x, uv.y);
+    let d = if moved { s.derivs(uv.x, uv.y) } else { *at };
+    let n = s.normal_from(&d, uv.x, uv.y);
     // Orthonormal tangent frame t1 along S_u (S_v when S_u vanishes), t2 = n x t1.
     let t1 = if d.su.length() > 1e-300 {
         d.su.normalize()

@@ -206,7 +206,7 @@ fn raw_tangent(
 ) -> Result<(f64, f64, DVec3), String> {
     let (d_min, d_max) = bounds;
     let Some(field) = user else {
-        let c = curvature::principal(s, uv.x, uv.y);
+        let c = curvature::principal_from(s, uv.x, uv.y, d);
         let size = |k: f64| {
             let rho = 1.0 / k.abs();
             let d = sizing::chord_size(rho, opts.tolerance, opts.rule, d_min, d_max);
@@ -331,7 +331,8 @@ impl FaceMetric {
         let (lo, hi) = (lo - pad, hi + pad);
         let sample = |q: DVec2| -> Result<[f64; 3], String> {
             // One surface evaluation serves the rule and the pull-back.
-            let (d, n) = (s.derivs(q.x, q.y), s.normal(q.x, q.y));
+            let d = s.derivs(q.x, q.y);
+            let n = s.normal_from(&d, q.x, q.y);
             let (d1, d2, e1) = raw_tangent(s, q, &d, n, opts, bounds, user)?;
             let m = uv_tensor(&d, n, d1, d2, e1);
             // At a pole M_uv is singular (moving along the collapsed direction costs nothing
@@ -359,16 +360,21 @@ impl FaceMetric {
         let node = |n: usize, i: usize, j: usize| {
             lo + (hi - lo) * DVec2::new(i as f64, j as f64) / n as f64
         };
-        let grid = |n: usize| -> Result<Vec<[f64; 3]>, String> {
+        // The grid at resolution n; `coarser`, the one at n / 2, gives every other node
+        // as it is (node(n, 2i, 2j) is node(n / 2, i, j) exactly: the factor 2 is exact).
+        let grid = |n: usize, coarser: Option<&[[f64; 3]]>| -> Result<Vec<[f64; 3]>, String> {
             let mut g = Vec::with_capacity((n + 1) * (n + 1));
             for i in 0..=n {
                 for j in 0..=n {
-                    g.push(sample(node(n, i, j))?);
+                    g.push(match coarser {
+                        Some(c) if i % 2 == 0 && j % 2 == 0 => c[(i / 2) * (n / 2 + 1) + j / 2],
+                        _ => sample(node(n, i, j))?,
+                    });
                 }
             }
             Ok(g)
         };
-        let mut logm = grid(n)?;
+        let mut logm = grid(n, None)?;
         loop {
             let mut worst: f64 = 0.0;
             let stride = (n / 8).max(1);
@@ -389,7 +395,7 @@ impl FaceMetric {
             }
             n *= 2;
             refinements += 1;
-            logm = grid(n)?;
+            logm = grid(n, Some(&logm))?;
         }
         let mut fm = FaceMetric {
             lo,
