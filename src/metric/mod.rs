@@ -438,6 +438,22 @@ impl FaceMetric {
                 ]
             })
             .collect();
+        // The 3D length of each node's four grid steps (+u, -u, +v, -v; 0 off the grid),
+        // measured once for all sweeps.
+        const STEPS: [(i64, i64, usize); 4] = [(1, 0, 0), (-1, 0, 0), (0, 1, 1), (0, -1, 1)];
+        let steps: Vec<[(usize, f64); 4]> = (0..h.len())
+            .map(|p| {
+                let (i, j) = (p / (n + 1), p % (n + 1));
+                STEPS.map(|(di, dj, _)| {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a < 0 || b < 0 || a > n as i64 || b > n as i64 {
+                        return (usize::MAX, 0.0);
+                    }
+                    let q = idx(a as usize, b as usize);
+                    (q, pos[p].distance(pos[q]))
+                })
+            })
+            .collect();
         let mut scale = vec![0.0f64; h.len()];
         for sweep in 0..64 {
             let mut changed = false;
@@ -448,14 +464,11 @@ impl FaceMetric {
                 } else {
                     (n + 1) * (n + 1) - 1 - k
                 };
-                let (i, j) = (k / (n + 1), k % (n + 1));
-                for (di, dj, dir) in [(1i64, 0i64, 0usize), (-1, 0, 0), (0, 1, 1), (0, -1, 1)] {
-                    let (a, b) = (i as i64 + di, j as i64 + dj);
-                    if a < 0 || b < 0 || a > n as i64 || b > n as i64 {
+                let p = k;
+                for (&(q, dist), &(_, _, dir)) in steps[p].iter().zip(&STEPS) {
+                    if q == usize::MAX {
                         continue;
                     }
-                    let (p, q) = (idx(i, j), idx(a as usize, b as usize));
-                    let dist = pos[p].distance(pos[q]);
                     // Sizes in mm: the grid step in 3D times the per-step size factor.
                     let (hp, hq) = (h[p][dir] * dist, h[q][dir] * dist);
                     let limit = hq + (beta - 1.0) * dist;
