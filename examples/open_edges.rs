@@ -86,6 +86,26 @@ fn main() {
                 }
             }
         }
+        if let (Some(g1), Some(g2)) = (
+            std::env::var("PAIR_A")
+                .ok()
+                .and_then(|x| x.parse::<u32>().ok()),
+            std::env::var("PAIR_B")
+                .ok()
+                .and_then(|x| x.parse::<u32>().ok()),
+        ) {
+            for t in &mesh.tri {
+                let g = t.map(|i| fm.global.get(i as usize).copied().unwrap_or(u32::MAX - i));
+                if g.contains(&g1) && g.contains(&g2) {
+                    println!(
+                        "  face {} triangle {:?} globals {g:?} uv {:.5?}",
+                        fm.face.index(),
+                        t,
+                        t.map(|i| mesh.uv[i as usize])
+                    );
+                }
+            }
+        }
         if open > 0 || fm.stats.collapsed > 0 {
             println!(
                 "face {} #{:?}: {} uv triangles, {} triangles, {} collapsed, {} unconstrained open edges",
@@ -127,7 +147,8 @@ fn main() {
             }
         }
     }
-    for b in assemble(&m, &t) {
+    for (bi, b) in assemble(&m, &t).into_iter().enumerate() {
+        let inverse = m.bodies[bi].placement.inverse();
         let mut uses: BTreeMap<(u32, u32), Vec<(usize, bool)>> = BTreeMap::new();
         for f in &b.faces {
             for tri in &b.triangles[f.triangles.clone()] {
@@ -157,7 +178,7 @@ fn main() {
                 }
                 let e = &m.edges[be];
                 for end in [p, q] {
-                    let x = b.positions[end as usize];
+                    let x = inverse.transform_point3(b.positions[end as usize]);
                     for &(fi, _) in u {
                         let fm = &t.faces[fi];
                         let near = fm

@@ -41,7 +41,7 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
             "sphere_pole_inside", "coinciding_chords", "pole_chords", "revolved_arc_poles",
             "hyperbola_edges", "whole_revolution", "revolved_arc_sheets", "pinched_loft",
-            "seam_vertex_twins", "fillet_vertex_gaps"]
+            "seam_vertex_twins", "fillet_vertex_gaps", "pole_seam_fin"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.

@@ -184,6 +184,26 @@ STRESS_FILLET_VERTEX_GAPS = {  # stress 3:234
             {"op": "fillet", "size": 1.5649473500595847, "pick": 588543847, "share": 0.21500751774890425}],
     "turn": [180, 180, 180]}
 
+STRESS_POLE_SEAM_FIN = {  # stress 4:218, its second part
+    "family": "boolean",
+    "base": {"kind": "apex_cone", "r": 13.248759913877194, "h": 10.4037996087449},
+    "ops": [{"op": "fuse", "tool": {"kind": "sphere", "r": 8.18241075644858},
+             "at": [13.248759913877194, 0.0, -5.326418525166475], "turn": [151.72248380133638, 0, 90]},
+            {"op": "cut", "tool": {"kind": "sphere", "r": 4.070371870883129},
+             "at": [1.353087599104088, 0.0, 5.725339535294143], "turn": [180, 180, 0]},
+            {"op": "fuse", "tool": {"kind": "sphere", "r": 2.4443184018997504},
+             "at": [0.0, 13.585635915827053, -5.20189980437245], "turn": [0, 90, 90]}],
+    "turn": [221.6398740040969, 180, 247.38431755494685]}
+
+
+def pole_seam_fin():
+    """A cone fused with two spheres and cut by a third (stress 4:218, meshed at 0.124 mm): on
+    the small sphere the seam's last two nodes lie 0.1 mm from the pole, and each side of the
+    seam made the triangle of those two and the pole, one facing each way: a fin whose edges
+    were used four times (non-manifold, degraded)."""
+    import stress_models
+    return stress_models.build(bd, STRESS_POLE_SEAM_FIN)
+
 
 def revolved_arc_sheets():
     """An arc from the axis to a point off it revolved by 222 degrees (stress 3:701): the face
@@ -294,6 +314,7 @@ FIXTURES = [
     ("pinched_loft", pinched_loft, bd.Unit.MM),
     ("seam_vertex_twins", seam_vertex_twins, bd.Unit.MM),
     ("fillet_vertex_gaps", fillet_vertex_gaps, bd.Unit.MM),
+    ("pole_seam_fin", pole_seam_fin, bd.Unit.MM),
 ]
 
 

@@ -430,6 +430,22 @@ fn stress_pinched_loft_stays_manifold_across_its_seam() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Found by scripts/stress_models.py (model 4:218), kept as fixtures/pole_seam_fin.step: a cone
+/// fused with two spheres and cut by a third, meshed at 0.124 mm. On the small sphere the
+/// seam's last two nodes lie 0.1 mm from the pole, and each side of the seam made the
+/// triangle of those two nodes and the pole, one facing each way: a fin of no thickness
+/// whose edges were used four times (non-manifold, degraded). Such a pair is dropped.
+#[test]
+fn stress_no_fin_where_a_seam_meets_a_pole() {
+    let (dir, r, obj) = mesh_obj("pole_seam_fin.step", "0.12434730035273638");
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert_eq!(r["nonmanifold_edges"], 0);
+    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
+    assert_eq!((boundary, nonmanifold), (0, 0));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Found by scripts/stress_models.py (model 3:234), kept as fixtures/fillet_vertex_gaps.step: a
 /// box fused with a sphere and filleted. At eight corners the four edges end 0.55 mm from
 /// their vertex, which stands 0.2 mm off the plane the edges lie in (OpenCASCADE's vertex

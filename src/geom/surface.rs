@@ -890,7 +890,7 @@ impl Surface {
             // Converged: the residual is normal to the surface (or nil) to rounding, in each
             // direction not held at the end of the range.
             let rl = r.length();
-            let noise = (1e-10 * rl).max(1e-12 * (1.0 + p.length()));
+            let noise = 1e-10 * rl;
             // A direction held at the end of the range, the descent pointing out of it: the
             // foot is on that side of the range (an edge a little past a B-spline face's end),
             // and only the other direction may move. Stepping in both, every iteration's line

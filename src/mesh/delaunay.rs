@@ -544,6 +544,44 @@ impl TriMesh {
             }
             out.push(if same_sense { [p, q, r] } else { [p, r, q] });
         }
+        // Two triangles on the same three nodes, facing opposite ways: a fin of no thickness
+        // (stress 4:218: beside a pole, the seam's last two nodes and the pole made one
+        // triangle on each side of the seam; their edges were used four times). Both go;
+        // the surface around them stays closed.
+        let key = |t: &[u32; 3]| {
+            let mut g = t.map(|i| gid(i).unwrap_or(u32::MAX - i));
+            g.sort_unstable();
+            g
+        };
+        let mut seen: std::collections::HashMap<[u32; 3], usize> = Default::default();
+        let mut fins = Vec::new();
+        for (k, t) in out.iter().enumerate() {
+            if let Some(&o) = seen.get(&key(t)) {
+                fins.push((o, k));
+            } else {
+                seen.insert(key(t), k);
+            }
+        }
+        if !fins.is_empty() {
+            let cyclic = |t: &[u32; 3]| t.map(|i| gid(i).unwrap_or(u32::MAX - i));
+            let mut drop = vec![false; out.len()];
+            for (a, b) in fins {
+                let (x, y) = (cyclic(&out[a]), cyclic(&out[b]));
+                // Opposite orientation: y is a rotation of x reversed.
+                let reversed = [x[0], x[2], x[1]];
+                let opposite = (0..3).any(|r| [y[r], y[(r + 1) % 3], y[(r + 2) % 3]] == reversed);
+                if opposite && !drop[a] && !drop[b] {
+                    drop[a] = true;
+                    drop[b] = true;
+                    collapsed += 2;
+                }
+            }
+            let mut k = 0;
+            out.retain(|_| {
+                k += 1;
+                !drop[k - 1]
+            });
+        }
         (out, collapsed)
     }
 

@@ -225,33 +225,65 @@ fn sorted3(mut t: [u32; 3]) -> [u32; 3] {
     t
 }
 
-/// An interior edge of triangle t spanning more than a third of a period of the surface
-/// (its index k), unless it ends at a pole. Every node of a periodic face then has
-/// neighbours on one side of the seam only: a node joined to both copies of a seam node
-/// (or an edge joining the two copies) makes triangles that share an edge four times in 3D
-/// (stress 3:962: a loft that narrows to 0.1 mm inside its face, where the chord test needs
-/// no node across the period and the Delaunay joined the seam's two sides). Asked whatever
-/// the triangle's size, so a pinch gets three nodes around.
+/// An interior edge of triangle t that spans more than a third of a period of the surface
+/// from a copy of a seam node (its index k), unless it ends at a pole. A node joined to both
+/// copies of a seam node (or an edge joining the two copies) makes triangles that share an
+/// edge four times in 3D (stress 3:962: a loft that narrows to 0.1 mm inside its face, where
+/// the chord test needs no node across the period and the Delaunay joined the seam's two
+/// sides); with no such edge, a seam node's neighbours keep to its side. Asked whatever the
+/// triangle's size, so a pinch gets nodes around. (Not for every wide edge: beside a pole
+/// line inside a face, wide fans are the surface's own, and splitting them piled 500 nodes
+/// there, stress 4:189.)
 fn wide_edge(
     mesh: &TriMesh,
     t: usize,
     periods: [Option<f64>; 2],
     surface: &Surface,
+    seam_twin: &[bool],
 ) -> Option<usize> {
-    if periods.iter().all(Option::is_none) {
-        return None;
-    }
     (0..3).find(|&k| {
         if mesh.fixed[t] & (1 << k) != 0 {
             return false;
         }
         let (i, j) = mesh.edge(t, k);
+        if !seam_twin[i as usize] && !seam_twin[j as usize] {
+            return false;
+        }
         let (p, q) = (mesh.uv[i as usize], mesh.uv[j as usize]);
         let spans = (0..2).any(|d| periods[d].is_some_and(|per| (p[d] - q[d]).abs() > per / 3.0));
         spans
             && surface.degenerate_direction(p.x, p.y).is_none()
             && surface.degenerate_direction(q.x, q.y).is_none()
     })
+}
+
+/// Which nodes are one copy of a seam node: another node lies at the same point (to
+/// rounding) over half a period away in (u, v).
+fn seam_twins(mesh: &TriMesh, points: &[DVec3], periods: [Option<f64>; 2]) -> Vec<bool> {
+    let n = mesh.uv.len().min(points.len());
+    let mut out = vec![false; mesh.uv.len()];
+    if periods.iter().all(Option::is_none) {
+        return out;
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| points[a].x.total_cmp(&points[b].x));
+    for w in 0..order.len() {
+        let a = order[w];
+        let near = 1e-9 * (1.0 + points[a].length());
+        for &b in &order[w + 1..] {
+            if points[b].x - points[a].x > near {
+                break;
+            }
+            let apart = (0..2).any(|d| {
+                periods[d].is_some_and(|per| (mesh.uv[a][d] - mesh.uv[b][d]).abs() > 0.5 * per)
+            });
+            if apart && points[a].distance(points[b]) <= near {
+                out[a] = true;
+                out[b] = true;
+            }
+        }
+    }
+    out
 }
 
 fn sorted_pair((a, b): (u32, u32)) -> (u32, u32) {
@@ -291,6 +323,7 @@ pub fn out_of_tolerance(
         }
     };
     let periods = surface.periods();
+    let seam_twin = seam_twins(mesh, points, periods);
     let mut wide: rustc_hash::FxHashSet<(u32, u32)> = Default::default();
     for t in 0..mesh.tri.len() {
         let key = sorted3(mesh.tri[t]);
@@ -299,7 +332,7 @@ pub fn out_of_tolerance(
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
         if !skip_triangle {
-            if let Some(mid) = wide_edge(mesh, t, periods, surface) {
+            if let Some(mid) = wide_edge(mesh, t, periods, surface, &seam_twin) {
                 let key = sorted_pair(mesh.edge(t, mid));
                 if wide.insert(key) {
                     let (i, j) = (key.0 as usize, key.1 as usize);
@@ -478,10 +511,7 @@ mod tests {
                     );
                     assert!((e(l).abs() - found).abs() < 1e-12);
                 }
-                None => assert!(
-                    !inside && at.contains(&0.0),
-                    "{a} {b} {c}: peak at {at:?}"
-                ),
+                None => assert!(!inside && at.contains(&0.0), "{a} {b} {c}: peak at {at:?}"),
             }
         }
     }
