@@ -22,7 +22,8 @@ is rebuilt from its two numbers (`--replay`), whatever the jobs or count. The fa
 - `assembly`: two to four such parts, some placed twice, under a named assembly (NAUO).
 
 A model passes when bubblemesh exits 0 (every face `ok`), writes as many faces as the model
-has (each part of an assembly counted once), meshes within `--slow` seconds when that is given
+has (each part of an assembly counted once; as the file, where the file OpenCASCADE wrote
+differs from the model and holds fewer), meshes within `--slow` seconds when that is given
 (the campaign's 10 s: a hard face must cost seconds, not minutes; off by default, as CI times
 nothing), and the cross-check passes (watertight
 where the B-rep is closed, mesh -> exact within 1.05 E, exact -> mesh within 2 E, area and volume
@@ -343,8 +344,6 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
                         + (f" ({'; '.join(r[:160] for r in reasons[:3])})" if reasons else ""))
     ref = crosscheck.Reference(reference, e, samples, 1)
     faces = distinct_faces(shape, recipe)
-    if rep["faces"] != faces:
-        failures.append(f"faces: {rep['faces']} against the model's {faces}")
     if slow and seconds > slow:
         failures.append(f"slow: {seconds:.1f} s")
     if out.exists():
@@ -359,10 +358,17 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
             again = crosscheck.Reference(reread, e, samples, 1)
             if file_differs(ref.facts, again.facts):
                 outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
+                # The file is then what is meshed: its faces, as OpenCASCADE reads them
+                # (stress 4:733: the writer wrote 10 of the model's 11), unless that reading
+                # splits a face the file holds whole.
+                if recipe["family"] != "assembly":
+                    faces = min(faces, again.facts["faces"])
                 figures = crosscheck.evaluate(again, *mesh)
                 if figures["failures"] and recipe["family"] == "assembly":
                     figures = judge_bodies(crosscheck, reference, reread, mesh, e, samples, outcome)
         outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
+        if rep["faces"] != faces:
+            failures.append(f"faces: {rep['faces']} against the model's {faces}")
         failures += excuse_file_gap(figures, rep, ref.facts, e, outcome)
     else:
         failures.append("no output written")
