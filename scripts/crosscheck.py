@@ -68,7 +68,7 @@ from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, To
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
-from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 
 
 # ---- input -------------------------------------------------------------------------------
@@ -606,10 +606,31 @@ def mesh_samples(p, t, rng):
 GPROP_EPS = 1e-7
 
 
+def rectangle_area(f, order=96):
+    """The area of the face's surface over the face's whole (u, v) bounding rectangle, by
+    Gauss-Legendre quadrature of |S_u x S_v|: the face's area where the face is its natural
+    bounds (a whole circle's revolution bounded by a vertex loop)."""
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
+    surface = BRep_Tool.Surface_s(f)
+    x, w = np.polynomial.legendre.leggauss(order)
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    total = 0.0
+    for xi, wi in zip(x, w):
+        u = u0 + (u1 - u0) * (xi + 1.0) / 2.0
+        for yj, wj in zip(x, w):
+            surface.D1(u, v0 + (v1 - v0) * (yj + 1.0) / 2.0, p, du, dv)
+            total += wi * wj * du.Crossed(dv).Magnitude()
+    return total * (u1 - u0) * (v1 - v0) / 4.0
+
+
 def face_area(f, arbitrate):
     """A face's area: OpenCASCADE's default integration, or where `arbitrate` (the face has a
     fine BRepMesh triangulation) and the adaptive one disagrees with it by over 1e-4, whichever
-    of the two is nearer the triangulation's area."""
+    of the two is nearer an independent estimate: the quadrature over the face's (u, v)
+    rectangle where that is within 1% of one of them (the face is its natural bounds; stress
+    4:882, a whole circle's revolution through the axis, whose BRepMesh triangulation is 7%
+    over and OpenCASCADE's default integration 0.55% over Pappus's area, the adaptive one
+    exact), else the triangulation's area."""
     fixed = GProp_GProps()
     BRepGProp.SurfaceProperties_s(f, fixed)
     if not arbitrate:
@@ -617,8 +638,13 @@ def face_area(f, arbitrate):
     adaptive = GProp_GProps()
     BRepGProp.SurfaceProperties_s(f, adaptive, GPROP_EPS)
     a, b = fixed.Mass(), adaptive.Mass()
+    if abs(a - b) <= 1e-4 * max(abs(a), abs(b)):
+        return a
+    whole = rectangle_area(f)
+    if min(abs(a - whole), abs(b - whole)) <= 1e-2 * max(abs(a), abs(b)):
+        return a if abs(a - whole) <= abs(b - whole) else b
     found = face_triangulation(f)
-    if abs(a - b) <= 1e-4 * max(abs(a), abs(b)) or found is None:
+    if found is None:
         return a
     p, t = found
     tri = p[t]
