@@ -358,6 +358,22 @@ def describe(path):
     }
 
 
+# OpenCASCADE writes revolved_arc_sheets' point on the axis as 0 in some runs and as -1.4e-17
+# in others (float noise in building it; seen in one run of four), so its fixture would not
+# regenerate byte for byte: there, point coordinates under 1e-15 mm are written as 0.
+CANONICAL_ZEROS = {"revolved_arc_sheets"}
+
+
+def canonical_zeros(path):
+    """Rewrites the CARTESIAN_POINT coordinates of a STEP file that are below 1e-15 as 0."""
+    tiny = re.compile(r"-?\d\.\d*E-(?:1[5-9]|[2-9]\d|\d{3})")
+
+    def fix(m):
+        return tiny.sub("0.", m.group(0))
+    text = path.read_text()
+    path.write_text(re.sub(r"CARTESIAN_POINT\('[^']*',\([^)]*\)", fix, text))
+
+
 def main():
     OUT.mkdir(exist_ok=True)
     manifest = {}
@@ -366,6 +382,8 @@ def main():
         shape = make()
         if not bd.export_step(shape, str(path), unit=unit, timestamp=STAMP):
             sys.exit(f"export of {name} failed")
+        if name in CANONICAL_ZEROS:
+            canonical_zeros(path)
         manifest[name] = describe(path)
         print(name, manifest[name])
         if name == "holed_plate":
