@@ -423,11 +423,11 @@ def judge_bodies(crosscheck, built, read, mesh, e, samples, outcome):
                 break
         else:
             judged.append("neither")
-        if worst is None or figures["failures"] or (
-                not worst["failures"]
-                and figures["mesh_to_exact"]["max"] > worst["mesh_to_exact"]["max"]):
-            if worst is None or not worst["failures"]:
-                worst = figures
+        # The first failing body, else the farthest.
+        rank = (bool(figures["failures"]), figures["mesh_to_exact"]["max"])
+        if worst is None or (not worst["failures"]
+                             and rank > (False, worst["mesh_to_exact"]["max"])):
+            worst = figures
     outcome["per_body"] = judged
     return worst
 

@@ -399,12 +399,8 @@ fn stress_revolved_arc_chord_error_is_measured_on_its_own_sheet() {
 /// (4 boundary edges in a closed body, 2 faces degraded). They are one vertex, said so.
 #[test]
 fn stress_coincident_vertices_at_a_loop_joint_are_one_node() {
-    let (dir, r, obj) = mesh_obj("seam_vertex_twins.step", "0.0478");
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let (dir, r) = mesh_ok_and_closed("seam_vertex_twins.step", "0.0478");
     assert_eq!(r["boundary_edges"], 0);
-    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
-    assert_eq!((boundary, nonmanifold), (0, 0));
     let (_, reports, _) = common::info_json(&[&fixture("seam_vertex_twins.step")]);
     let warnings = reports[0]["warnings"].to_string();
     assert!(
@@ -417,16 +413,13 @@ fn stress_coincident_vertices_at_a_loop_joint_are_one_node() {
 /// Found by scripts/stress_models.py (model 3:962), kept as fixtures/pinched_loft.step: a loft
 /// whose B-spline narrows to about 0.1 mm between its last two sections. At 0.139 mm the chord
 /// test needs no node around the pinch, and the Delaunay joined nodes there to both sides of
-/// the seam: triangles shared an edge four times (non-manifold, degraded). An interior edge
-/// may span at most a third of the period, so the pinch gets nodes around it.
+/// the seam: triangles shared an edge four times (non-manifold, degraded). No interior edge
+/// from a copy of a seam node may span over a third of the period, so the pinch gets nodes
+/// around it.
 #[test]
 fn stress_pinched_loft_stays_manifold_across_its_seam() {
-    let (dir, r, obj) = mesh_obj("pinched_loft.step", "0.13899147543642834");
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let (dir, r) = mesh_ok_and_closed("pinched_loft.step", "0.13899147543642834");
     assert_eq!(r["nonmanifold_edges"], 0);
-    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
-    assert_eq!((boundary, nonmanifold), (0, 0));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -437,12 +430,8 @@ fn stress_pinched_loft_stays_manifold_across_its_seam() {
 /// whose edges were used four times (non-manifold, degraded). Such a pair is dropped.
 #[test]
 fn stress_no_fin_where_a_seam_meets_a_pole() {
-    let (dir, r, obj) = mesh_obj("pole_seam_fin.step", "0.12434730035273638");
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let (dir, r) = mesh_ok_and_closed("pole_seam_fin.step", "0.12434730035273638");
     assert_eq!(r["nonmanifold_edges"], 0);
-    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
-    assert_eq!((boundary, nonmanifold), (0, 0));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -491,6 +480,17 @@ fn stress_vertices_off_their_edges_report_the_gap() {
         "{line}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// [`mesh_obj`] for a fixture of one closed body that must come out ok and watertight, by the
+/// report and by the OBJ's own edges (none boundary or non-manifold): the folder and report.
+fn mesh_ok_and_closed(name: &str, tolerance: &str) -> (PathBuf, serde_json::Value) {
+    let (dir, r, obj) = mesh_obj(name, tolerance);
+    assert_eq!(r["status"], "ok", "{name}");
+    assert_eq!(r["watertight"], true, "{name}");
+    let (boundary, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects[0]);
+    assert_eq!((boundary, nonmanifold), (0, 0), "{name}");
+    (dir, r)
 }
 
 /// Meshes a fixture at `tolerance` into an OBJ in a fresh folder (the exit code checked by

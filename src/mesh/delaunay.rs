@@ -68,7 +68,8 @@ fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     (b - a).perp_dot(c - a)
 }
 
-fn undirected(a: u32, b: u32) -> (u32, u32) {
+/// An edge's key whatever its direction: (lower node, higher node).
+pub(crate) fn undirected(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
 }
 
@@ -548,25 +549,24 @@ impl TriMesh {
         // (stress 4:218: beside a pole, the seam's last two nodes and the pole made one
         // triangle on each side of the seam; their edges were used four times). Both go;
         // the surface around them stays closed.
-        let key = |t: &[u32; 3]| {
-            let mut g = t.map(|i| gid(i).unwrap_or(u32::MAX - i));
-            g.sort_unstable();
-            g
-        };
-        let mut seen: std::collections::HashMap<[u32; 3], usize> = Default::default();
+        // Each corner as one node: its global id, or (interior nodes) a number no global takes.
+        let nodes = |t: &[u32; 3]| t.map(|i| gid(i).unwrap_or(u32::MAX - i));
+        let mut seen: rustc_hash::FxHashMap<[u32; 3], usize> = Default::default();
         let mut fins = Vec::new();
         for (k, t) in out.iter().enumerate() {
-            if let Some(&o) = seen.get(&key(t)) {
-                fins.push((o, k));
-            } else {
-                seen.insert(key(t), k);
+            let mut key = nodes(t);
+            key.sort_unstable();
+            match seen.entry(key) {
+                std::collections::hash_map::Entry::Occupied(o) => fins.push((*o.get(), k)),
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert(k);
+                }
             }
         }
         if !fins.is_empty() {
-            let cyclic = |t: &[u32; 3]| t.map(|i| gid(i).unwrap_or(u32::MAX - i));
             let mut drop = vec![false; out.len()];
             for (a, b) in fins {
-                let (x, y) = (cyclic(&out[a]), cyclic(&out[b]));
+                let (x, y) = (nodes(&out[a]), nodes(&out[b]));
                 // Opposite orientation: y is a rotation of x reversed.
                 let reversed = [x[0], x[2], x[1]];
                 let opposite = (0..3).any(|r| [y[r], y[(r + 1) % 3], y[(r + 2) % 3]] == reversed);

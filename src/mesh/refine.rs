@@ -12,7 +12,7 @@
 //! the mesh to the exact surface on samples of every triangle, by projecting each mesh point
 //! onto the surface (not only at the vertices).
 
-use super::delaunay::TriMesh;
+use super::delaunay::{TriMesh, undirected};
 use crate::geom::{Surface, point_segment_distance};
 use glam::{DVec2, DVec3};
 
@@ -286,10 +286,6 @@ fn seam_twins(mesh: &TriMesh, points: &[DVec3], periods: [Option<f64>; 2]) -> Ve
     out
 }
 
-fn sorted_pair((a, b): (u32, u32)) -> (u32, u32) {
-    (a.min(b), a.max(b))
-}
-
 /// The (u, v) where nodes should be inserted (module contract): the worst sample of each
 /// triangle and of each interior edge whose mesh point lies farther than
 /// [`SAMPLE_MARGIN`] x `tolerance` from the surface (the same samples as [`chord_error`], so refinement ends within it), and the
@@ -333,7 +329,8 @@ pub fn out_of_tolerance(
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
         if !skip_triangle {
             if let Some(mid) = wide_edge(mesh, t, periods, surface, &seam_twin) {
-                let key = sorted_pair(mesh.edge(t, mid));
+                let (i, j) = mesh.edge(t, mid);
+                let key = undirected(i, j);
                 if wide.insert(key) {
                     let (i, j) = (key.0 as usize, key.1 as usize);
                     out.push(((mesh.uv[i] + mesh.uv[j]) * 0.5, OTHER_EXCESS));
@@ -387,7 +384,7 @@ pub fn out_of_tolerance(
                 continue;
             }
             let (i, j) = mesh.edge(t, k);
-            let edge_key = (i.min(j), i.max(j));
+            let edge_key = undirected(i, j);
             if clean.edges.contains(&edge_key) {
                 continue;
             }
@@ -465,6 +462,13 @@ mod tests {
         );
     }
 
+    /// The barycentric points of a triangle at step 1/n, corners and sides included.
+    fn barycentric_grid(n: usize) -> impl Iterator<Item = [f64; 3]> {
+        (0..=n).flat_map(move |i| {
+            (0..=n - i).map(move |j| [i, j, n - i - j].map(|k| k as f64 / n as f64))
+        })
+    }
+
     /// The quadratic's interior peak from its three samples, against a fine barycentric grid:
     /// bowls whose peak is inside (the isotropic error of a tall acute triangle, where the
     /// fixed samples see 94%) are found; saddles and ridges, whose largest value is on an
@@ -472,21 +476,13 @@ mod tests {
     #[test]
     fn quadratic_peak_finds_an_interior_peak() {
         let grid_max = |e: &dyn Fn([f64; 3]) -> f64| {
-            let n = 200;
-            let mut best: (f64, [f64; 3]) = (0.0, [0.0; 3]);
-            for i in 0..=n {
-                for j in 0..=n - i {
-                    let l = [
-                        i as f64 / n as f64,
-                        j as f64 / n as f64,
-                        (n - i - j) as f64 / n as f64,
-                    ];
-                    if e(l).abs() > best.0 {
-                        best = (e(l).abs(), l);
-                    }
+            barycentric_grid(200).fold((0.0, [0.0; 3]), |best: (f64, [f64; 3]), l| {
+                if e(l).abs() > best.0 {
+                    (e(l).abs(), l)
+                } else {
+                    best
                 }
-            }
-            best
+            })
         };
         for (a, b, c, inside) in [
             (1.0, 0.8, 0.9, true),
@@ -535,20 +531,13 @@ mod tests {
         ]
         .map(|x| x * 0.2);
         let p = q.map(|uv| sphere.point(uv.x, uv.y));
-        let n = 60;
-        let mut grid: f64 = 0.0;
-        for i in 0..=n {
-            for j in 0..=n - i {
-                let w = [
-                    i as f64 / n as f64,
-                    j as f64 / n as f64,
-                    (n - i - j) as f64 / n as f64,
-                ];
+        let grid = barycentric_grid(60)
+            .map(|w| {
                 let x = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
                 let uv = q[0] * w[0] + q[1] * w[1] + q[2] * w[2];
-                grid = grid.max(deviation(&sphere, x, uv));
-            }
-        }
+                deviation(&sphere, x, uv)
+            })
+            .fold(0.0, f64::max);
         let edges = (0..3)
             .map(|k| edge_worst(&sphere, [p[k], p[(k + 1) % 3]], [q[k], q[(k + 1) % 3]]).0)
             .fold(0.0, f64::max);
