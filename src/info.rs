@@ -438,7 +438,13 @@ pub fn metric(
         .par_iter()
         .map(|p| match read_caught(p) {
             Ok(m) => {
-                let (d_min, d_max) = opts.bounds(m.extent());
+                // D_max is each face's own (`MetricOptions::bounds_for`): the range of them.
+                let size = m.extent();
+                let (d_min, d_max) = (0..m.faces.len())
+                    .map(|f| opts.bounds_for(&m, crate::model::FaceId(f as u32), size))
+                    .fold((opts.tolerance, opts.tolerance), |(a, b), (lo, hi)| {
+                        (lo.min(a), hi.max(b))
+                    });
                 let faces = crate::metric::summarize(&m, opts, user);
                 let errors: Vec<String> = faces
                     .iter()

@@ -41,6 +41,15 @@ pub enum SurfaceKind {
 }
 
 impl SurfaceKind {
+    /// Straight along its rulings, with zero Gaussian curvature: a plane, cylinder, cone or
+    /// linear extrusion.
+    pub fn is_developable(self) -> bool {
+        matches!(
+            self,
+            SurfaceKind::Plane | SurfaceKind::Cylinder | SurfaceKind::Cone | SurfaceKind::Extrusion
+        )
+    }
+
     /// Every kind, in report order.
     pub const ALL: [SurfaceKind; 10] = [
         SurfaceKind::Plane,

@@ -149,10 +149,32 @@ impl MetricOptions {
 
     /// (D_min, D_max) for a model of bounding-box diagonal `size`.
     pub fn bounds(&self, model_size: f64) -> (f64, f64) {
+        self.bounds_with(0.25 * model_size)
+    }
+
+    /// (D_min, D_max) for one face of `model` whose model (or part, for a relative tolerance)
+    /// has diagonal `size`. Without a `max_size`, D_max on a developable surface (a plane,
+    /// cylinder, cone or extrusion: straight along its rulings) is the face's own extent
+    /// ([`Model::face_diagonal`]): nothing but the face bounds a direction it does not curve
+    /// in, so a ruled face becomes strips and a plane is meshed from its boundary. On any
+    /// other surface it is a quarter of `size`: where a curved face's curvature only passes
+    /// through zero (a torus's top circle), a larger bound stretches bubbles across a line
+    /// the gradation, which grades each direction along itself, cannot follow
+    /// (fixtures/torus.step took 25% more triangles with its face's extent).
+    pub fn bounds_for(&self, model: &Model, face: FaceId, size: f64) -> (f64, f64) {
+        let f = &model.faces[face.index()];
+        if model.surface(f).kind().is_developable() {
+            self.bounds_with(model.face_diagonal(face))
+        } else {
+            self.bounds(size)
+        }
+    }
+
+    fn bounds_with(&self, default_max: f64) -> (f64, f64) {
         let d_max = if self.max_size.is_finite() {
             self.max_size
         } else {
-            (0.25 * model_size).max(self.tolerance)
+            default_max.max(self.tolerance)
         };
         let d_min = if self.min_size > 0.0 {
             self.min_size
@@ -291,6 +313,44 @@ fn exp2(x: [f64; 3]) -> DMat2 {
     DMat2::from_cols(DVec2::new(d + o * h, o * b), DVec2::new(o * b, d - o * h))
 }
 
+/// The face's typical parameter speeds |S_u| and |S_v| (mm per unit of u and of v): the
+/// median over a 5 x 5 grid of its (u, v) box, so the zeros at a pole do not count.
+fn parameter_speeds(s: &Surface, lo: DVec2, hi: DVec2) -> DVec2 {
+    let (mut su, mut sv) = (Vec::with_capacity(25), Vec::with_capacity(25));
+    for i in 0..5 {
+        for j in 0..5 {
+            let q = lo + (hi - lo) * DVec2::new(0.1 + 0.2 * i as f64, 0.1 + 0.2 * j as f64);
+            let d = s.derivs(q.x, q.y);
+            su.push(d.su.length());
+            sv.push(d.sv.length());
+        }
+    }
+    let median = |mut x: Vec<f64>| {
+        x.sort_by(f64::total_cmp);
+        let m = x[x.len() / 2];
+        if m.is_finite() && m > 1e-300 { m } else { 1.0 }
+    };
+    DVec2::new(median(su), median(sv))
+}
+
+/// At a pole M_uv is singular (moving along the collapsed direction costs nothing in 3D):
+/// its eigenvalues are floored so the log stays finite, at 1e-6 of the largest (a stretch of
+/// 1000, where the field is clamped near a pole). The floor is taken with u and v scaled to
+/// millimetres by the face's typical speeds: in raw (u, v) a cylinder's radian of u is R mm,
+/// and a floor there capped the length along the axis at 1000 d / R (as1_motor_occ's 26 m
+/// cylinders got 177 mm along their rulings).
+fn floor_collapsed(m: DMat2, speed: DVec2) -> DMat2 {
+    let (scale, unscale) = (
+        DMat2::from_diagonal(speed.recip()),
+        DMat2::from_diagonal(speed),
+    );
+    let (l, e) = eigen2(scale * m * scale);
+    let floor = (l[1] * 1e-6).max(1e-300);
+    let mm =
+        tensor::outer2(e[0], e[0]) * l[0].max(floor) + tensor::outer2(e[1], e[1]) * l[1].max(floor);
+    unscale * mm * unscale
+}
+
 /// A face's metric field, cached on a background grid of log M_uv over the face's (u, v) box.
 #[derive(Debug, Clone)]
 pub struct FaceMetric {
@@ -303,6 +363,13 @@ pub struct FaceMetric {
     pub refinements: usize,
     /// Nodes whose sizes the gradation reduced.
     pub graded_nodes: usize,
+    /// How much farther apart than this field's diameters the nodes of a boundary curve may
+    /// be: 1 / (sqrt(3)/2) where the curvature rule sized a developable surface (a plane,
+    /// cylinder, cone, extrusion) with the face rule. There a triangle lies in the convex
+    /// hull of its corners, inside the surface, and deviates at most the sagitta of its span
+    /// across the rulings, so eq. 11 as printed bounds a boundary chord and the triangles
+    /// on it; the face rule's sqrt(3)/2 is for the packed interior. 1 elsewhere.
+    pub boundary_stretch: f64,
 }
 
 /// Largest grid resolution per direction.
@@ -329,21 +396,14 @@ impl FaceMetric {
         };
         let pad = (hi - lo).max(DVec2::splat(1e-9)) * 1e-6;
         let (lo, hi) = (lo - pad, hi + pad);
+        let speed = parameter_speeds(s, lo, hi);
         let sample = |q: DVec2| -> Result<[f64; 3], String> {
             // One surface evaluation serves the rule and the pull-back.
             let d = s.derivs(q.x, q.y);
             let n = s.normal_from(&d, q.x, q.y);
             let (d1, d2, e1) = raw_tangent(s, q, &d, n, opts, bounds, user)?;
             let m = uv_tensor(&d, n, d1, d2, e1);
-            // At a pole M_uv is singular (moving along the collapsed direction costs nothing
-            // in 3D): floor its eigenvalues relative to the largest so the log stays finite.
-            // The floor (1e-6 of the largest eigenvalue: a stretch of 1000) is where the field
-            // is clamped near a pole.
-            let (l, e) = eigen2(m);
-            let floor = (l[1] * 1e-6).max(1e-300);
-            let m = tensor::outer2(e[0], e[0]) * l[0].max(floor)
-                + tensor::outer2(e[1], e[1]) * l[1].max(floor);
-            let r = log2(m);
+            let r = log2(floor_collapsed(m, speed));
             if r.iter().all(|x| x.is_finite()) {
                 Ok(r)
             } else {
@@ -397,6 +457,11 @@ impl FaceMetric {
             refinements += 1;
             logm = grid(n, Some(&logm))?;
         }
+        let stretch = user.is_none()
+            && opts.kind == MetricKind::Curvature
+            && opts.rule == ChordRule::Face
+            && !(opts.angle < std::f64::consts::PI)
+            && s.kind().is_developable();
         let mut fm = FaceMetric {
             lo,
             hi,
@@ -404,6 +469,11 @@ impl FaceMetric {
             logm,
             refinements,
             graded_nodes: 0,
+            boundary_stretch: if stretch {
+                1.0 / ChordRule::Face.factor()
+            } else {
+                1.0
+            },
         };
         fm.grade(s, opts.gradation);
         Ok(fm)
@@ -698,7 +768,6 @@ pub fn summarize(
     user: Option<&UserField>,
 ) -> Vec<FaceMetricSummary> {
     use rayon::prelude::*;
-    let bounds = opts.bounds(model.extent());
     (0..model.faces.len())
         .into_par_iter()
         .map(|fi| {
@@ -730,6 +799,7 @@ pub fn summarize(
                 (None, _) => None,
             };
             let field = face_user.as_ref().or(user);
+            let bounds = opts.bounds_for(model, FaceId(fi as u32), model.extent());
             match FaceMetric::new(model, FaceId(fi as u32), opts, bounds, field) {
                 Err(e) => sum.error = Some(e),
                 Ok(fm) => {
@@ -935,6 +1005,91 @@ mod tests {
                 pm.d
             );
         }
+    }
+
+    /// Issue 19: the size around a cylinder or cone follows eq. 11 with its radius of
+    /// curvature at any radius, and the size along its rulings is the face's own extent. The
+    /// pole floor, once taken in raw (u, v) where a radian of u is R mm, capped the length
+    /// along the axis at 1000 d / R (as1_motor_occ's 26 m cylinders: 177 mm).
+    #[test]
+    fn ruled_sizes_follow_eq11_at_every_radius() {
+        for r in [1.0, 10.0, 1e3, 1e4, 1e5] {
+            let e = 1e-3 * r;
+            let around = |rho: f64| sizing::chord_size(rho, e, ChordRule::Face, e, f64::INFINITY);
+            let semi = 0.3f64;
+            for (s, rho) in [
+                (
+                    Surface::Cylinder {
+                        frame: Frame::WORLD,
+                        radius: r,
+                    },
+                    r,
+                ),
+                (
+                    Surface::Cone {
+                        frame: Frame::WORLD,
+                        radius: r,
+                        semi_angle: semi,
+                    },
+                    // At v = 0 the normal section around the axis has radius r / cos(semi).
+                    r / semi.cos(),
+                ),
+            ] {
+                let name = s.kind().name();
+                let m = one_face_model(s, DVec2::new(0.0, -0.1 * r), DVec2::new(1.0, 0.1 * r));
+                let o = opts(e, f64::INFINITY);
+                let bounds = o.bounds_for(&m, FaceId(0), m.extent());
+                assert!((bounds.1 - m.face_diagonal(FaceId(0))).abs() < 1e-9 * r);
+                let fm = FaceMetric::new(&m, FaceId(0), &o, bounds, None).unwrap();
+                let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(0.5, 0.0));
+                let want = around(rho);
+                assert!(
+                    (pm.d[1] - want).abs() < 0.03 * want,
+                    "{name} R {r}: around {} vs {want}",
+                    pm.d[1]
+                );
+                assert!(
+                    (pm.d[0] - bounds.1).abs() < 0.03 * bounds.1,
+                    "{name} R {r}: along {} vs the face's extent {}",
+                    pm.d[0],
+                    bounds.1
+                );
+                // Its boundary curves may take eq. 11 as printed (the edge rule).
+                assert!((fm.boundary_stretch * ChordRule::Face.factor() - 1.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// A torus of 100 m major radius: both sizes from its two radii of curvature (face rule:
+    /// doubly curved), at the outer equator.
+    #[test]
+    fn large_torus_sizes_follow_both_radii() {
+        let (rr, r, e) = (1e5, 2e3, 1.0);
+        let m = one_face_model(
+            Surface::Torus {
+                frame: Frame::WORLD,
+                major: rr,
+                minor: r,
+            },
+            DVec2::new(0.0, -0.5),
+            DVec2::new(0.2, 0.5),
+        );
+        let o = opts(e, f64::INFINITY);
+        let fm =
+            FaceMetric::new(&m, FaceId(0), &o, o.bounds_for(&m, FaceId(0), 1e7), None).unwrap();
+        let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(0.1, 0.0));
+        let size = |rho: f64| sizing::chord_size(rho, e, ChordRule::Face, e, f64::INFINITY);
+        let (along, across) = (size(rr + r), size(r));
+        assert!(
+            (pm.d[0] - along).abs() < 0.03 * along,
+            "{:?} vs {along}",
+            pm.d
+        );
+        assert!(
+            (pm.d[1] - across).abs() < 0.03 * across,
+            "{:?} vs {across}",
+            pm.d
+        );
     }
 
     #[test]

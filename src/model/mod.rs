@@ -369,6 +369,20 @@ impl Model {
         })
     }
 
+    /// The diagonal of the bounding box of one face's boundary (every loop sample and the
+    /// face's vertices), mm: how far the face itself extends, the size bound of directions
+    /// along which it does not curve.
+    pub fn face_diagonal(&self, face: FaceId) -> f64 {
+        let f = &self.faces[face.index()];
+        let s = &self.surfaces[f.surface.index()];
+        crate::geom::bbox_diagonal(
+            f.loops
+                .iter()
+                .flat_map(|l| &l.coedges)
+                .flat_map(|c| c.uv.iter().map(|q| s.point(q.x, q.y))),
+        )
+    }
+
     /// Per face, the diagonal of the bounding box of its part's geometry (the part's faces'
     /// loops), mm: what a tolerance relative to each body's size is relative to (a placement
     /// is rigid, so every instance of a part has its size). Faces in no placed part:
