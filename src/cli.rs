@@ -90,6 +90,12 @@ pub struct MeshArgs {
     /// Relaxation iterations per face (default 60; the paper uses 30 to 100).
     #[arg(long)]
     pub iterations: Option<usize>,
+    /// Smallest angle in degrees (in the metric) that a face meshed from its boundary nodes
+    /// is refined to, where its fixed boundary allows: such a face (a plane, a cylinder whose
+    /// boundary nodes alone meet the tolerance) gets only the nodes shape needs. 0: none.
+    /// With --max-size every face is packed instead (bounded elements).
+    #[arg(long, value_name = "DEG", default_value_t = 20.0)]
+    pub min_angle: f64,
     /// The tensor of the anisotropic Delaunay test (eq. 19): `barycentre` (M_uv at the
     /// barycentre of the four nodes, the paper's Section 6) or `average` (the mean of the
     /// four nodes' M_uv, the paper's footnote c).
@@ -127,7 +133,9 @@ pub struct SizingArgs {
     /// Chord tolerance e in mm: the mesh stays within e of the surface.
     #[arg(short = 't', long, default_value_t = 0.1)]
     pub tolerance: f64,
-    /// Largest bubble diameter in mm (default: a quarter of the model's diagonal).
+    /// Largest bubble diameter in mm (default: each face's own extent, the diagonal of its
+    /// boundary's bounding box: where a face does not curve, nothing but the face bounds its
+    /// elements).
     #[arg(long)]
     pub max_size: Option<f64>,
     /// Smallest bubble diameter in mm (default: the tolerance).
@@ -209,8 +217,15 @@ impl MeshArgs {
         let mut mesh = MeshOptions {
             metric,
             relative: self.relative,
+            min_angle_deg: self.min_angle,
             ..MeshOptions::DEFAULT
         };
+        if !(0.0..60.0).contains(&self.min_angle) {
+            return Err(format!(
+                "--min-angle must be at least 0 and below 60 degrees, not {}",
+                self.min_angle
+            ));
+        }
         if let Some(n) = self.iterations {
             mesh.faces.max_iterations = n;
         }

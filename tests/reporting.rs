@@ -132,11 +132,17 @@ fn a_batch_exits_with_its_worst_outcome() {
 /// Class 6, holes with no face to blame: fixtures/split_edge_cube.step is closed in 3D, but two
 /// neighbouring faces each have their own EDGE_CURVE along their common edge, so their meshes
 /// share no node there. Both faces are degraded with the conformity reason and the counts,
-/// the body is not watertight, the file is degraded (exit 3).
+/// the body is not watertight, the file is degraded (exit 3). (With bounded elements: by
+/// default a straight edge between planes is one segment, its two vertices, which the two
+/// copies share, and the mesh closes.)
 #[test]
 fn class6_faces_that_do_not_meet_their_neighbours_are_degraded() {
     let dir = temp("conformity");
-    let (code, stdout, r) = mesh(&dir, &[fixture("split_edge_cube.step")], &[]);
+    let (code, stdout, r) = mesh(
+        &dir,
+        &[fixture("split_edge_cube.step")],
+        &["--max-size", "2"],
+    );
     assert_eq!(code, 3, "{stdout}");
     assert_eq!(r[0]["status"], "degraded");
     assert_eq!(r[0]["watertight"], false);

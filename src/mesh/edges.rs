@@ -190,8 +190,9 @@ impl EdgeField {
                         max_gap = max_gap.max(p.distance(u.surface.point(uv.x, uv.y)));
                         let pm = u.metric.at(u.surface, uv);
                         let n = pm.dir[0].cross(pm.dir[1]);
+                        let k = u.metric.boundary_stretch;
                         crate::metric::tensor::from_diameters3(
-                            [pm.d[0], pm.d[1], f64::INFINITY],
+                            [k * pm.d[0], k * pm.d[1], f64::INFINITY],
                             [pm.dir[0], pm.dir[1], n],
                         )
                     })
@@ -293,9 +294,19 @@ pub fn pack_edge(
     }
     let total = *s.last().unwrap();
     // Bounded whatever the metric says (a NaN or absurd size gives few nodes, which chord
-    // control then refines).
+    // control then refines). Rounded to the nearest count, so spacings may run up to 1.5
+    // diameters on a short edge, which the face rule's margin absorbs; where every face
+    // stretched its sizes to eq. 11's own (`FaceMetric::boundary_stretch`) that margin is
+    // gone, and rounding down would leave chords over the tolerance that chord control then
+    // halves (nist_ctc04_rd's 12.5 mm half circles: 4 segments, split to 8): rounded up.
+    let stretched = !uses.is_empty() && uses.iter().all(|u| u.metric.boundary_stretch > 1.0);
     let count = if total.is_finite() {
-        (total.round() as usize).clamp(1, 4095)
+        let n = if stretched {
+            total.ceil()
+        } else {
+            total.round()
+        };
+        (n as usize).clamp(1, 4095)
     } else {
         1
     };
@@ -588,9 +599,11 @@ mod tests {
             tolerance: tol,
             ..MetricOptions::DEFAULT
         };
-        let bounds = opts.bounds(m.extent());
         let metrics: Vec<FaceMetric> = (0..m.faces.len())
-            .map(|f| FaceMetric::new(&m, FaceId(f as u32), &opts, bounds, None).unwrap())
+            .map(|f| {
+                let bounds = opts.bounds_for(&m, FaceId(f as u32), m.extent());
+                FaceMetric::new(&m, FaceId(f as u32), &opts, bounds, None).unwrap()
+            })
             .collect();
         let mut out = vec![];
         for e in 0..m.edges.len() {
@@ -614,7 +627,8 @@ mod tests {
                 continue;
             };
             circles += 1;
-            let around = 0.75f64.sqrt() * 2.0 * (2.0 * tol * radius - tol * tol).sqrt();
+            // The cylinder is developable: eq. 11 as printed (the edge rule) sizes it.
+            let around = 2.0 * (2.0 * tol * radius - tol * tol).sqrt();
             let want = (std::f64::consts::TAU * radius / around).round() as usize;
             assert!(
                 (p.t.len() as i64 - 1 - want as i64).abs() <= 1,
@@ -643,9 +657,14 @@ mod tests {
             tolerance: 0.05,
             ..MetricOptions::DEFAULT
         };
+        // Sizes of exactly D_max (not stretched along the boundary: the test sets the spacing).
         let metrics: Vec<FaceMetric> = (0..m.faces.len())
             .map(|f| {
-                FaceMetric::new(&m, FaceId(f as u32), &opts, opts.bounds(m.extent()), None).unwrap()
+                let mut fm =
+                    FaceMetric::new(&m, FaceId(f as u32), &opts, opts.bounds(m.extent()), None)
+                        .unwrap();
+                fm.boundary_stretch = 1.0;
+                fm
             })
             .collect();
         // The longest straight edge (60 mm: longer than 1.5 D_max, so a lone gap must split).
@@ -750,11 +769,13 @@ mod tests {
         }
     }
 
-    /// Straight edges between planes get D_max spacing; every edge keeps its end vertices.
+    /// A straight edge between faces that do not curve across it is one segment: D_max is each
+    /// face's own extent, which no edge of the face exceeds. Every edge keeps its vertices.
     #[test]
-    fn line_edges_between_planes_use_max_size() {
+    fn line_edges_between_planes_are_one_segment() {
         let (m, packed) = pack_all("holed_plate.step", 0.05);
-        let d_max = MetricOptions::DEFAULT.bounds(m.extent()).1;
+        let uses = edge_uses(&m);
+        let mut lines = 0;
         for p in &packed {
             let e = &m.edges[p.edge.index()];
             if !matches!(&*m.curves[e.curve.index()], crate::geom::Curve::Line { .. }) {
@@ -762,8 +783,17 @@ mod tests {
             }
             let c = &m.curves[e.curve.index()];
             let len = c.point(e.t_start).distance(c.point(e.t_end));
-            let want = ((len / d_max).round() as usize).max(1);
-            assert_eq!(p.t.len() - 1, want, "line of {len} mm");
+            let d_max = uses[p.edge.index()]
+                .iter()
+                .map(|(f, _)| m.face_diagonal(*f))
+                .fold(f64::INFINITY, f64::min);
+            assert!(len <= d_max);
+            assert_eq!(p.t.len() - 1, 1, "line of {len} mm");
+            lines += 1;
         }
+        assert!(
+            lines >= 12,
+            "the plate's box has 12 straight edges, not {lines}"
+        );
     }
 }

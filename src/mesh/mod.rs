@@ -1,6 +1,6 @@
 //! Meshing by bubble packing (paper Sections 5-6), in dimension order: vertices (fixed nodes,
 //! `boundary`), edges (`edges`), faces (`faces`), then triangulation (`delaunay`), chord
-//! control (`refine`), chords two faces share split (`pinches`), quality (`quality`) and
+//! control (`refine`), shape of faces meshed from their boundary (`shape`), chords two faces share split (`pinches`), quality (`quality`) and
 //! watertight assembly (`assemble`);
 //! `tessellate` runs them. `bubble` is the kernel the packing stages share.
 
@@ -17,6 +17,7 @@ pub mod pinches;
 pub mod pins;
 pub mod quality;
 pub mod refine;
+pub mod shape;
 pub mod tessellate;
 
 pub use assemble::{BodyMesh, assemble};

@@ -40,6 +40,12 @@ pub struct MeshOptions {
     /// of its part's bounding-box diagonal instead of `metric.tolerance`, so a bolt in a large
     /// assembly is meshed as finely, for its size, as the frame. Default: None.
     pub relative: Option<f64>,
+    /// A face whose boundary nodes alone meet the chord tolerance (a plane; a cylinder or
+    /// cone whose rulings the metric lets run the face's length) is not packed: it gets only
+    /// the nodes shape needs, until its triangles' smallest angles in the metric reach this
+    /// many degrees where the fixed boundary allows (`mesh::shape`). 0: no shape nodes. With
+    /// a finite `metric.max_size` every face is packed (bounded elements). Default: 20.
+    pub min_angle_deg: f64,
 }
 
 impl MeshOptions {
@@ -50,6 +56,7 @@ impl MeshOptions {
         faces: FacePacking::DEFAULT,
         refine_rounds: 12,
         relative: None,
+        min_angle_deg: 20.0,
     };
 
     /// The defaults with chord tolerance `tolerance` (mm).
@@ -111,6 +118,10 @@ pub struct FaceStats {
     pub collapsed: usize,
     /// Times the face was packed again with its metric shrunk where the tolerance was missed.
     pub repacks: usize,
+    /// Meshed from its boundary nodes (they met the tolerance), not packed.
+    pub from_boundary: bool,
+    /// Nodes that shape refinement added to a face meshed from its boundary.
+    pub shape_nodes: usize,
 }
 
 /// One face's mesh: its nodes in (u, v) (the first `fixed` are boundary nodes with global
@@ -209,6 +220,25 @@ const MAX_REPACKS: usize = 1;
 /// A repacked face's size where it missed the tolerance, relative to what the excess alone
 /// asks: 0.95 (packings are irregular; a miss's neighbours were near the target too).
 const REPACK_AIM: f64 = 0.95;
+
+/// The distance in (u, v) from `q` to the segment from `a` to `b`.
+fn uv_segment_distance(q: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let t = if ab.length_squared() > 0.0 {
+        ((q - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    q.distance(a + ab * t)
+}
+
+/// Shape nodes a face meshed from its boundary may get: one per this many boundary nodes,
+/// the worst triangles mended first. Each costs two triangles, where the boundary alone makes
+/// about one per node, as BRepMesh's planes do: a full refinement to 20 degrees (no budget)
+/// made fixtures/holed_plate.step's plates 7.5 times their boundary's triangles, and its
+/// worst triangles (beside segments of the fixed boundary) stayed as they were; one per 16
+/// raised the plates' smallest angle from 0.57 to 0.69 degrees for 9% more triangles there.
+const SHAPE_BUDGET: usize = 16;
 
 /// A plane map for spade: the face's mean metric at the centre of its (u, v) box.
 fn plane_map(metric: &FaceMetric, uv: &[DVec2]) -> PlaneMap {
@@ -315,7 +345,13 @@ fn mesh_face(
         fixed_on_surface: on_surface.0.clone(),
     };
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
-    let Some(mut packing) = job.pack(metric, pack, &mut out) else {
+    // Packing would only add nodes where the boundary's alone may do: where the metric asks
+    // for no more bubbles than the boundary has, try those first.
+    let few = metric.bubbles_estimate(model, face) <= b.uv.len() as f64;
+    let from_boundary = (pack && few && !opts.metric.max_size.is_finite())
+        .then(|| job.mesh_from_boundary(metric, &mut out))
+        .flatten();
+    let Some(mut packing) = from_boundary.or_else(|| job.pack(metric, pack, &mut out)) else {
         return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
     };
     job.refine(&mut packing, &mut out);
@@ -469,6 +505,73 @@ impl FaceJob<'_> {
         }
     }
 
+    /// The face meshed from its boundary nodes with the nodes shape needs (`mesh::shape`), when
+    /// the boundary nodes alone meet the chord tolerance; None when they do not (or the face
+    /// has creases, whose chains a packing places), and the face is packed.
+    fn mesh_from_boundary(&self, metric: &FaceMetric, out: &mut FaceMesh) -> Option<Packing> {
+        let (b, opts) = (self.b, self.opts);
+        if self.creases.iter().any(|c| !c.is_empty()) || self.budget.exhausted() {
+            return None;
+        }
+        let tensor = opts.faces.flip_tensor;
+        let (mesh, _) = triangulate_flipped(&b.uv, b, self.map, metric, tensor).ok()?;
+        let points: Vec<DVec3> = (0..b.uv.len()).map(|i| self.point(i, b.uv[i])).collect();
+        let mut clean = super::refine::Clean::default();
+        let measure = |mesh: &TriMesh, points: &[DVec3], clean: &mut super::refine::Clean| {
+            out_of_tolerance(
+                mesh,
+                &self.measured(points),
+                self.surface,
+                opts.metric.tolerance,
+                opts.metric.angle,
+                clean,
+            )
+        };
+        if !measure(&mesh, &points, &mut clean).is_empty() {
+            return None;
+        }
+        let floor = opts.min_angle_deg.to_radians();
+        let added = if floor > 0.0 {
+            super::shape::shape_nodes(
+                &mesh,
+                |q| metric.m_uv(q),
+                floor,
+                b.uv.len() / SHAPE_BUDGET,
+                |extra| {
+                    let uv: Vec<DVec2> = b.uv.iter().chain(extra).copied().collect();
+                    triangulate_flipped(&uv, b, self.map, metric, tensor)
+                        .ok()
+                        .map(|m| m.0)
+                },
+            )
+        } else {
+            vec![]
+        };
+        let uv: Vec<DVec2> = b.uv.iter().chain(&added).copied().collect();
+        let (mesh, flips) = triangulate_flipped(&uv, b, self.map, metric, tensor).ok()?;
+        let points: Vec<DVec3> = uv
+            .iter()
+            .enumerate()
+            .map(|(i, q)| self.point(i, *q))
+            .collect();
+        let mut clean = super::refine::Clean::default();
+        let missed = measure(&mesh, &points, &mut clean);
+        out.stats.flips = flips;
+        out.stats.from_boundary = true;
+        out.stats.shape_nodes = added.len();
+        Some(Packing {
+            uv,
+            points,
+            mesh,
+            flips,
+            missed,
+            clean,
+            bc: b.clone(),
+            metric: metric.clone(),
+            no_bubbles: added.is_empty(),
+        })
+    }
+
     /// One packing in `local`, its bubbles filtered, the crease chains added, triangulated,
     /// flipped and measured. None when the budget ran out.
     fn attempt(&self, local: FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
@@ -502,7 +605,11 @@ impl FaceJob<'_> {
         // near-degenerate triangle and nothing else; where the parametrisation collapses (a
         // pole) the metric cannot see it, so the test is in 3D. So does one pressed against a
         // boundary segment (within a tenth of its length): the sliver it makes with the
-        // segment stands across the surface, and refinement would only split it closer.
+        // segment stands across the surface, and refinement would only split it closer. The
+        // test is in (u, v) too: a bubble on the boundary's curve between two of its nodes
+        // is a sagitta off their chord in 3D, up to a fifth of it on a coarsely split arc,
+        // and on the segment in (u, v) (tough2nd_sw2016's #343: a seeded bubble there, and
+        // refinement piled nodes on the line until the face folded).
         let too_close = 0.1 * opts.metric.tolerance;
         let fixed_point = |i: u32| self.nodes.points[b.global[i as usize] as usize];
         let clear = |q: DVec2| {
@@ -512,9 +619,11 @@ impl FaceJob<'_> {
                 let near_segment = (0..3).any(|k| {
                     let (i, j) = (t[k], t[(k + 1) % 3]);
                     let (pi, pj) = (fixed_point(i), fixed_point(j));
+                    let (qi, qj) = (b.uv[i as usize], b.uv[j as usize]);
                     self.segments.contains(&(i.min(j), i.max(j)))
-                        && crate::geom::point_segment_distance(p, pi, pj)
+                        && (crate::geom::point_segment_distance(p, pi, pj)
                             < too_close.max(0.1 * pi.distance(pj))
+                            || uv_segment_distance(q, qi, qj) < 0.05 * qi.distance(qj))
                 });
                 !near_corner && !near_segment
             })
@@ -997,7 +1106,7 @@ pub fn metric_stage(
                 tolerance: super::refine::SAMPLE_MARGIN * SIZE_AIM * SIZE_AIM * face_opts.tolerance,
                 ..*face_opts
             };
-            let bounds = face_opts.bounds(settings.sizes[f]);
+            let bounds = face_opts.bounds_for(model, FaceId(f as u32), settings.sizes[f]);
             let face_user = face.metric.as_ref().map(UserField::compile).transpose();
             face_user
                 .and_then(|own| {
