@@ -157,6 +157,11 @@ class Bubblemesh(Mesher):
         r["mesh_s"] = s["metric"] + s["edges"] + s["faces"]
         r["read_s"] = s["read"]
         r["triangles"] = f["triangles"]
+        # On a plane (orthonormal parameters, an isotropic metric) the metric angle is the
+        # angle in 3D.
+        planar = [face["min_angle_metric_deg"] for face in f["face_reports"]
+                  if face["surface"] == "plane" and face["triangles"]]
+        r["planar_min_angle"] = min(planar) if planar else None
         return r
 
 
@@ -431,6 +436,21 @@ def markdown(results, peers):
         cells += [cell(r, p) for p in others]
         cells += [fmt_ratio(b and b["triangles"], (best_of(r, p) or {}).get("triangles")) for p in others]
         lines.append("| " + " | ".join(cells) + " |")
+    angled = [r for r in results if any((best_of(r, p) or {}).get("planar_min_angle") is not None
+                                        for p in peers)]
+    if angled:
+        lines.append("")
+        lines.append("Smallest angle (degrees) of the triangles on planar faces, at the compared "
+                     "setting (gmsh and truck: not measured):")
+        lines.append("")
+        lines.append("| file | " + " | ".join(f"{p} planar min angle" for p in peers) + " |")
+        lines.append("|" + "---|" * (1 + len(peers)))
+        for r in angled:
+            cells = [r["file"]]
+            for p in peers:
+                a = (best_of(r, p) or {}).get("planar_min_angle")
+                cells.append(f"{a:.2f}" if a is not None else "-")
+            lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("| file | " + " | ".join(f"{p} mesh s" for p in peers) + " | "
                  + " | ".join(f"time / {p}" for p in others) + " | "

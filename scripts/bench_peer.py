@@ -35,7 +35,34 @@ def run_occ(step, deflection, mode, out):
     mesh_s = time.perf_counter() - start
     p, t, _ = crosscheck.occ_triangles(shape)
     write_obj(out, p.tolist(), t.tolist())
-    return {"read_s": read_s, "mesh_s": mesh_s, "triangles": len(t)}
+    return {"read_s": read_s, "mesh_s": mesh_s, "triangles": len(t),
+            "planar_min_angle": planar_min_angle(shape)}
+
+
+def smallest_angles(p, t):
+    """Each triangle's smallest angle, degrees."""
+    import numpy as np
+    a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
+
+    def angle(x, y, z):
+        u, v = y - x, z - x
+        return np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), (u * v).sum(1)))
+    return np.minimum(np.minimum(angle(a, b, c), angle(b, c, a)), angle(c, a, b))
+
+
+def planar_min_angle(shape):
+    """The smallest angle of the triangles BRepMesh left on the planar faces (None if none)."""
+    import crosscheck
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_Plane
+    worst = None
+    for f in crosscheck.faces_of(shape):
+        found = crosscheck.face_triangulation(f)
+        if found is None or BRepAdaptor_Surface(f).GetType() != GeomAbs_Plane or len(found[1]) == 0:
+            continue
+        a = float(smallest_angles(*found).min())
+        worst = a if worst is None else min(worst, a)
+    return worst
 
 
 def run_gmsh(step, per_2pi, max_size, threads, out):
