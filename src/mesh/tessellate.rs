@@ -278,7 +278,7 @@ fn mesh_face(
     model: &Model,
     conformed: &Conformed,
     face: FaceId,
-    input: Result<(&FaceMetric, &(FaceBoundary, PlaneMap)), &str>,
+    input: Result<(&FaceMetric, f64, &(FaceBoundary, PlaneMap)), &str>,
     opts: &MeshOptions,
     pack: bool,
     budget: &Budget,
@@ -289,7 +289,7 @@ fn mesh_face(
     }
     let nodes = &conformed.nodes;
     let f = &model.faces[face.index()];
-    let (metric, (b, map)) = match input {
+    let (metric, bubbles, (b, map)) = match input {
         Ok(x) => x,
         Err(why) => return FaceMesh::empty(face, FaceStatus::Failed(why.to_string())),
     };
@@ -347,7 +347,7 @@ fn mesh_face(
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
     // Packing would only add nodes where the boundary's alone may do: where the metric asks
     // for no more bubbles than the boundary has, try those first.
-    let few = metric.bubbles_estimate(model, face) <= b.uv.len() as f64;
+    let few = bubbles <= b.uv.len() as f64;
     let from_boundary = (pack && few && !opts.metric.max_size.is_finite())
         .then(|| job.mesh_from_boundary(metric, &mut out))
         .flatten();
@@ -1015,9 +1015,13 @@ pub fn tessellate_within(
 ) -> Result<Tessellation, Stop> {
     let mut seconds = StageSeconds::default();
     let settings = FaceSettings::of(model, opts);
-    let metrics = timed(&mut seconds.metric, || metric_stage(model, &settings, user));
+    let (metrics, bubbles) = timed(&mut seconds.metric, || {
+        let metrics = metric_stage(model, &settings, user);
+        let bubbles = bubble_estimates(model, &metrics);
+        (metrics, bubbles)
+    });
     if let Some(limit) = budget.max_triangles() {
-        check_estimate(model, &metrics, limit)?;
+        check_estimate(&bubbles, limit)?;
     }
     let edges = timed(&mut seconds.edges, || {
         edge_stage(model, &settings, &metrics, opts, budget)
@@ -1029,7 +1033,13 @@ pub fn tessellate_within(
         conforming_stage(model, &metrics, &settings, edges)
     });
     let faces = timed(&mut seconds.faces, || {
-        let mut faces = face_stage(model, &conformed, &metrics, &settings, budget, face_done);
+        let inputs = FaceInputs {
+            conformed: &conformed,
+            metrics: &metrics,
+            bubbles: &bubbles,
+            settings: &settings,
+        };
+        let mut faces = face_stage(model, &inputs, budget, face_done);
         split_shared_chords(model, &conformed, &metrics, &mut faces);
         faces
     });
@@ -1117,20 +1127,24 @@ pub fn metric_stage(
         .collect()
 }
 
+/// Per face, the bubbles its metric asks for (`FaceMetric::bubbles_estimate`; 0 without a
+/// metric), measured once: the triangle limit and the face stage both use it.
+fn bubble_estimates(model: &Model, metrics: &[Result<FaceMetric, String>]) -> Vec<f64> {
+    (0..model.faces.len())
+        .into_par_iter()
+        .map(|f| {
+            metrics[f]
+                .as_ref()
+                .map_or(0.0, |m| m.bubbles_estimate(model, FaceId(f as u32)))
+        })
+        .collect()
+}
+
 /// Fails when the metric's estimate of the mesh is over `limit` triangles: two triangles per
 /// node; the estimate ignores refinement, so a model it rejects would certainly exceed it.
-fn check_estimate(
-    model: &Model,
-    metrics: &[Result<FaceMetric, String>],
-    limit: usize,
-) -> Result<(), Stop> {
-    let estimate: f64 = (0..model.faces.len())
-        .into_par_iter()
-        .filter_map(|f| {
-            let m = metrics[f].as_ref().ok()?;
-            Some(2.0 * m.bubbles_estimate(model, FaceId(f as u32)))
-        })
-        .sum();
+fn check_estimate(bubbles: &[f64], limit: usize) -> Result<(), Stop> {
+    // Summed in face order: the same figure whatever the thread count.
+    let estimate: f64 = bubbles.iter().map(|b| 2.0 * b).sum();
     if estimate > limit as f64 {
         return Err(Stop::TooManyTriangles {
             triangles: estimate.min(usize::MAX as f64) as usize,
@@ -1225,17 +1239,31 @@ fn split_shared_chords(
     }
 }
 
+/// What the face stage works from: the earlier stages' results.
+#[derive(Clone, Copy)]
+struct FaceInputs<'a> {
+    conformed: &'a Conformed,
+    metrics: &'a [Result<FaceMetric, String>],
+    /// Per face, the bubbles its metric asks for.
+    bubbles: &'a [f64],
+    settings: &'a FaceSettings,
+}
+
 /// Stage 4: every face meshed (in parallel, gathered in face order). A panic here is a bug;
 /// it costs the face its packing only: the face is meshed again from its boundary nodes and
 /// reported degraded (failed if that panics too).
 fn face_stage(
     model: &Model,
-    conformed: &Conformed,
-    metrics: &[Result<FaceMetric, String>],
-    settings: &FaceSettings,
+    inputs: &FaceInputs,
     budget: &Budget,
     face_done: &(dyn Fn() + Sync),
 ) -> Vec<FaceMesh> {
+    let FaceInputs {
+        conformed,
+        metrics,
+        bubbles,
+        settings,
+    } = *inputs;
     (0..model.faces.len())
         .into_par_iter()
         .map(|f| {
@@ -1244,7 +1272,7 @@ fn face_stage(
                 return FaceMesh::empty(face, FaceStatus::Failed("stopped".into()));
             }
             let input = match (&metrics[f], &conformed.boundaries[f]) {
-                (Ok(m), Some(b)) => Ok((m, b)),
+                (Ok(m), Some(b)) => Ok((m, bubbles[f], b)),
                 (Err(e), _) => Err(e.as_str()),
                 (Ok(_), None) => Err("no boundary"),
             };
