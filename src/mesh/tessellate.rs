@@ -1016,8 +1016,9 @@ pub fn tessellate_within(
     let mut seconds = StageSeconds::default();
     let settings = FaceSettings::of(model, opts);
     let (metrics, bubbles) = timed(&mut seconds.metric, || {
-        let metrics = metric_stage(model, &settings, user);
+        let mut metrics = metric_stage(model, &settings, user);
         let bubbles = bubble_estimates(model, &metrics);
+        unpadded_boundaries(model, &mut metrics, &bubbles);
         (metrics, bubbles)
     });
     if let Some(limit) = budget.max_triangles() {
@@ -1138,6 +1139,47 @@ fn bubble_estimates(model: &Model, metrics: &[Result<FaceMetric, String>]) -> Ve
                 .map_or(0.0, |m| m.bubbles_estimate(model, FaceId(f as u32)))
         })
         .collect()
+}
+
+/// The boundary of a developable face that will likely be meshed from its boundary nodes (its
+/// metric asks for no more bubbles than its loops are long in it) drops SIZE_AIM from its
+/// stretch: that margin is for the irregularity of a 2D packing, and such a face is not
+/// packed, while its edges are spaced evenly in 1D.
+fn unpadded_boundaries(model: &Model, metrics: &mut [Result<FaceMetric, String>], bubbles: &[f64]) {
+    metrics.par_iter_mut().enumerate().for_each(|(f, m)| {
+        let Ok(m) = m else { return };
+        if m.boundary_stretch <= 1.0 {
+            return;
+        }
+        let perimeter: f64 = model.faces[f]
+            .loops
+            .iter()
+            .map(|l| {
+                let p = l.polygon();
+                (0..p.len())
+                    .map(|i| {
+                        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+                        crate::metric::metric_length(m.m_uv((a + b) * 0.5), b - a)
+                    })
+                    .sum::<f64>()
+            })
+            .sum();
+        // Along a ruling or across all of them (a cylinder's lines and circles): a curve
+        // that crosses the rulings aslant (a thread's helix) meets triangles whose span
+        // across them is wider than its chord's, and the face is packed.
+        let aligned = model.faces[f]
+            .loops
+            .iter()
+            .flat_map(|l| &l.coedges)
+            .all(|c| {
+                let (lo, hi) = crate::geom::uv_bounds(&c.uv).unwrap_or_default();
+                let span = hi - lo;
+                span.x <= 1e-9 * (1.0 + lo.x.abs()) || span.y <= 1e-9 * (1.0 + lo.y.abs())
+            });
+        if aligned && bubbles[f] <= perimeter {
+            m.boundary_stretch /= SIZE_AIM;
+        }
+    });
 }
 
 /// Fails when the metric's estimate of the mesh is over `limit` triangles: two triangles per
