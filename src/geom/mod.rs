@@ -122,6 +122,12 @@ pub fn point_segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     p.distance(a + d * t)
 }
 
+/// Distance from p to the segment a-b, in the plane (in (u, v)): the 3D one at z = 0 (the
+/// zero terms change no bit).
+pub fn point_segment_distance2(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    point_segment_distance(p.extend(0.0), a.extend(0.0), b.extend(0.0))
+}
+
 /// Wraps `x` into `[lo, lo + period)`.
 pub fn wrap(x: f64, lo: f64, period: f64) -> f64 {
     let r = (x - lo).rem_euclid(period);

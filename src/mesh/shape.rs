@@ -84,10 +84,8 @@ fn encroaches(mesh: &TriMesh, t: usize, q: DVec2, l: DMat2, floor: f64) -> bool 
                 l * mesh.uv[mesh.tri[s][(k + 2) % 3] as usize],
             );
             let (m, x) = ((a + b) * 0.5, l * q);
-            let ab = b - a;
-            let along = ((x - a).dot(ab) / ab.length_squared().max(1e-300)).clamp(0.0, 1.0);
             if x.distance_squared(m) < 0.25 * a.distance_squared(b) * (1.0 - 1e-9)
-                || x.distance(a + ab * along) < 0.5 * ab.length() * floor.tan()
+                || crate::geom::point_segment_distance2(x, a, b) < 0.5 * a.distance(b) * floor.tan()
             {
                 return true;
             }

@@ -221,17 +221,6 @@ const MAX_REPACKS: usize = 1;
 /// asks: 0.95 (packings are irregular; a miss's neighbours were near the target too).
 const REPACK_AIM: f64 = 0.95;
 
-/// The distance in (u, v) from `q` to the segment from `a` to `b`.
-fn uv_segment_distance(q: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let ab = b - a;
-    let t = if ab.length_squared() > 0.0 {
-        ((q - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    q.distance(a + ab * t)
-}
-
 /// Shape nodes a face meshed from its boundary may get: one per this many boundary nodes,
 /// the worst triangles mended first. Each costs two triangles, where the boundary alone makes
 /// about one per node, as BRepMesh's planes do: a full refinement to 20 degrees (no budget)
@@ -462,6 +451,33 @@ impl FaceJob<'_> {
         super::refine::measured_points(points, &self.fixed_on_surface)
     }
 
+    /// The samples of `mesh` (over `points`) off the chord tolerance, with their excess
+    /// (`refine::out_of_tolerance`, the boundary nodes as the chord error measures them).
+    fn misses(
+        &self,
+        mesh: &TriMesh,
+        points: &[DVec3],
+        clean: &mut super::refine::Clean,
+    ) -> Vec<(DVec2, f64)> {
+        let m = &self.opts.metric;
+        out_of_tolerance(
+            mesh,
+            &self.measured(points),
+            self.surface,
+            m.tolerance,
+            m.angle,
+            clean,
+        )
+    }
+
+    /// The positions of nodes `uv` in order ([`FaceJob::point`]).
+    fn points(&self, uv: &[DVec2]) -> Vec<DVec3> {
+        uv.iter()
+            .enumerate()
+            .map(|(i, q)| self.point(i, *q))
+            .collect()
+    }
+
     /// The position of node i: boundary nodes from the node table, the others on the surface.
     fn point(&self, i: usize, q: DVec2) -> DVec3 {
         if i < self.b.global.len() {
@@ -514,20 +530,12 @@ impl FaceJob<'_> {
             return None;
         }
         let tensor = opts.faces.flip_tensor;
-        let (mesh, _) = triangulate_flipped(&b.uv, b, self.map, metric, tensor).ok()?;
-        let points: Vec<DVec3> = (0..b.uv.len()).map(|i| self.point(i, b.uv[i])).collect();
+        // The domain is the triangulation of the boundary nodes: flipped, it is the face.
+        let mut mesh = self.domain.mesh.clone();
+        let mut flips = anisotropic_flips(&mut mesh, |q| metric.m_uv(q), tensor);
+        let mut points = self.points(&b.uv);
         let mut clean = super::refine::Clean::default();
-        let measure = |mesh: &TriMesh, points: &[DVec3], clean: &mut super::refine::Clean| {
-            out_of_tolerance(
-                mesh,
-                &self.measured(points),
-                self.surface,
-                opts.metric.tolerance,
-                opts.metric.angle,
-                clean,
-            )
-        };
-        if !measure(&mesh, &points, &mut clean).is_empty() {
+        if !self.misses(&mesh, &points, &mut clean).is_empty() {
             return None;
         }
         let floor = opts.min_angle_deg.to_radians();
@@ -548,14 +556,13 @@ impl FaceJob<'_> {
             vec![]
         };
         let uv: Vec<DVec2> = b.uv.iter().chain(&added).copied().collect();
-        let (mesh, flips) = triangulate_flipped(&uv, b, self.map, metric, tensor).ok()?;
-        let points: Vec<DVec3> = uv
-            .iter()
-            .enumerate()
-            .map(|(i, q)| self.point(i, *q))
-            .collect();
-        let mut clean = super::refine::Clean::default();
-        let missed = measure(&mesh, &points, &mut clean);
+        let mut missed = vec![];
+        if !added.is_empty() {
+            (mesh, flips) = triangulate_flipped(&uv, b, self.map, metric, tensor).ok()?;
+            points = self.points(&uv);
+            clean = super::refine::Clean::default();
+            missed = self.misses(&mesh, &points, &mut clean);
+        }
         out.stats.flips = flips;
         out.stats.from_boundary = true;
         out.stats.shape_nodes = added.len();
@@ -623,7 +630,8 @@ impl FaceJob<'_> {
                     self.segments.contains(&(i.min(j), i.max(j)))
                         && (crate::geom::point_segment_distance(p, pi, pj)
                             < too_close.max(0.1 * pi.distance(pj))
-                            || uv_segment_distance(q, qi, qj) < 0.05 * qi.distance(qj))
+                            || crate::geom::point_segment_distance2(q, qi, qj)
+                                < 0.05 * qi.distance(qj))
                 });
                 !near_corner && !near_segment
             })
@@ -683,20 +691,9 @@ impl FaceJob<'_> {
                 (m, fl)
             }
         };
-        let points: Vec<DVec3> = uv
-            .iter()
-            .enumerate()
-            .map(|(i, q)| self.point(i, *q))
-            .collect();
+        let points = self.points(&uv);
         let mut clean = super::refine::Clean::default();
-        let missed = out_of_tolerance(
-            &mesh,
-            &self.measured(&points),
-            surface,
-            opts.metric.tolerance,
-            opts.metric.angle,
-            &mut clean,
-        );
+        let missed = self.misses(&mesh, &points, &mut clean);
         Some(Packing {
             uv,
             points,
@@ -719,16 +716,9 @@ impl FaceJob<'_> {
             if self.budget.exhausted() {
                 break;
             }
-            let extra = measured.take().unwrap_or_else(|| {
-                out_of_tolerance(
-                    &p.mesh,
-                    &self.measured(&p.points),
-                    self.surface,
-                    opts.metric.tolerance,
-                    opts.metric.angle,
-                    &mut p.clean,
-                )
-            });
+            let extra = measured
+                .take()
+                .unwrap_or_else(|| self.misses(&p.mesh, &p.points, &mut p.clean));
             if extra.is_empty() {
                 break;
             }

@@ -768,6 +768,8 @@ pub fn summarize(
     user: Option<&UserField>,
 ) -> Vec<FaceMetricSummary> {
     use rayon::prelude::*;
+    // Measured once: it walks every face's loops.
+    let size = model.extent();
     (0..model.faces.len())
         .into_par_iter()
         .map(|fi| {
@@ -799,7 +801,7 @@ pub fn summarize(
                 (None, _) => None,
             };
             let field = face_user.as_ref().or(user);
-            let bounds = opts.bounds_for(model, FaceId(fi as u32), model.extent());
+            let bounds = opts.bounds_for(model, FaceId(fi as u32), size);
             match FaceMetric::new(model, FaceId(fi as u32), opts, bounds, field) {
                 Err(e) => sum.error = Some(e),
                 Ok(fm) => {
