@@ -26,7 +26,7 @@ pub enum Command {
     Metric(MetricArgs),
     /// Mesh each input and write the mesh (GLB, glTF or OBJ) with the nodes shared along
     /// edges, so each body is watertight; print a line per file (and JSON with --report).
-    Mesh(MeshArgs),
+    Mesh(Box<MeshArgs>),
 }
 
 /// What every command takes: the inputs and the thread count.
@@ -35,9 +35,44 @@ pub struct Inputs {
     /// Number of worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Also read input paths from this file, one per line (`-`: standard input); blank
+    /// lines and lines starting with # are skipped.
+    #[arg(long, value_name = "FILE")]
+    pub files_from: Option<PathBuf>,
+    /// Take only shard K of N (1 <= K <= N) of the inputs: a file belongs to the shard its
+    /// key hashes to (its path below the directory it was found under, or its path as
+    /// given), so N machines given the same list split it without talking to each other.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<bubblemesh::batch::Shard>,
     /// STEP (.step, .stp) or patch (.json) files, or directories to search for them.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "files_from")]
     pub inputs: Vec<PathBuf>,
+}
+
+impl Inputs {
+    /// The input files: the arguments and the listed paths, directories walked, then the
+    /// shard's part; an error when there is no input file at all (an empty shard is not one).
+    /// Also whether the inputs are a batch (a directory, a list, a shard or several files),
+    /// whose `-o` is a directory however few files are left in it.
+    pub fn files(&self) -> Result<(Vec<bubblemesh::batch::InputFile>, bool), String> {
+        let mut given = self.inputs.clone();
+        if let Some(list) = &self.files_from {
+            given.extend(bubblemesh::batch::inputs::files_from(list)?);
+        }
+        let files = bubblemesh::batch::inputs::expand(&given);
+        if files.is_empty() {
+            return Err("no .step, .stp or .json file among the inputs".into());
+        }
+        let batch = files.len() > 1
+            || self.files_from.is_some()
+            || self.shard.is_some()
+            || self.inputs.iter().any(|p| p.is_dir());
+        let files = match self.shard {
+            Some(shard) => files.into_iter().filter(|f| shard.contains(f)).collect(),
+            None => files,
+        };
+        Ok((files, batch))
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -123,6 +158,30 @@ pub struct MeshArgs {
     /// makes the exit code 3).
     #[arg(long)]
     pub allow_degraded: bool,
+    /// Files meshed at once (each on a worker of its own; the threads are shared). Default 1:
+    /// one file at a time, its faces in parallel, one model in memory.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub jobs: usize,
+    /// Mesh each file in a child process, watched from outside: a hang (past --timeout), a
+    /// crash or memory past --max-memory fails that file and the batch goes on.
+    #[arg(long)]
+    pub isolate: bool,
+    /// With --isolate: kill a file's process when its resident memory passes this size
+    /// (bytes, or with K, M, G, T), failing the file as out of memory.
+    #[arg(long, value_name = "SIZE", requires = "isolate")]
+    pub max_memory: Option<String>,
+    /// Append one JSON line per finished file to this file (JSONL): input, size, SHA-256,
+    /// options hash, status, error class, seconds, peak memory, triangles, outputs with their
+    /// SHA-256 (docs/batch.md). Each line is flushed as its file finishes.
+    #[arg(long, value_name = "FILE.jsonl")]
+    pub manifest: Option<PathBuf>,
+    /// With --manifest: skip each input the manifest records as done (ok or degraded) with
+    /// the same input hash, the same options and outputs still as written; mesh the rest.
+    #[arg(long, requires = "manifest")]
+    pub resume: bool,
+    /// Internal (--isolate): mesh the one input, write its report to FILE, exit 0.
+    #[arg(long, value_name = "FILE", hide = true)]
+    pub isolated_child: Option<PathBuf>,
     #[command(flatten)]
     pub inputs: Inputs,
 }
@@ -180,7 +239,11 @@ impl SizingArgs {
 
 impl MeshArgs {
     /// The batch these arguments ask for over `files`, or the usage error.
-    pub fn batch_options(&self, files: &[PathBuf]) -> Result<BatchOptions, String> {
+    /// `batch`: the inputs are a batch ([`Inputs::files`]), so `-o` names a directory.
+    pub fn batch_options(&self, files: &[PathBuf], batch: bool) -> Result<BatchOptions, String> {
+        let output_is_dir = self.output.as_deref().is_some_and(|o| {
+            batch || files.len() > 1 || o.is_dir() || o.as_os_str().to_string_lossy().ends_with('/')
+        });
         if let Some(path) = self
             .report
             .as_deref()
@@ -208,7 +271,7 @@ impl MeshArgs {
         let (metric, user) = self.sizing.resolve()?;
         let format = Format::choose(
             self.format,
-            self.output.as_deref().filter(|_| files.len() == 1),
+            self.output.as_deref().filter(|_| !output_is_dir),
         );
         let normals = match self.normals {
             Some(n) => n == Normals::Surface,
@@ -230,15 +293,219 @@ impl MeshArgs {
             mesh.faces.max_iterations = n;
         }
         mesh.faces.flip_tensor = self.flip_tensor;
+        if self.jobs == 0 {
+            return Err("--jobs must be at least 1".into());
+        }
+        if let Some(path) = self
+            .manifest
+            .as_deref()
+            .filter(|m| bubblemesh::batch::is_input(m, files))
+        {
+            return Err(format!(
+                "the manifest {} would overwrite an input",
+                path.display()
+            ));
+        }
+        let user_bytes = match &self.sizing.field {
+            FieldChoice::File(path) => {
+                Some(std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?)
+            }
+            _ => None,
+        };
+        let options_hash =
+            bubblemesh::batch::options_hash(&mesh, format, normals, user_bytes.as_deref());
+        let isolate = if self.isolate {
+            let max_memory = self
+                .max_memory
+                .as_deref()
+                .map(bubblemesh::batch::memory::parse_size)
+                .transpose()
+                .map_err(|e| format!("--max-memory: {e}"))?;
+            let program = std::env::current_exe()
+                .map_err(|e| format!("--isolate: cannot find this program: {e}"))?;
+            Some(bubblemesh::batch::isolate::Isolation {
+                program,
+                args: self.child_args(),
+                max_memory,
+            })
+        } else {
+            None
+        };
         Ok(BatchOptions {
             mesh,
             user,
             format,
             normals,
             output: self.output.clone(),
+            output_is_dir,
             svg: self.svg.clone(),
             timeout,
             max_triangles: (self.max_triangles > 0).then_some(self.max_triangles),
+            jobs: self.jobs,
+            isolate,
+            manifest: self.manifest.clone(),
+            resume: self.resume,
+            options_hash,
         })
+    }
+
+    /// The `mesh` options an isolated child needs to mesh one file as this process would:
+    /// everything that shapes the output or limits the file (not the inputs, the output, the
+    /// threads, or what only the batch does). `child_args_mesh_as_the_parent` holds it to that.
+    pub fn child_args(&self) -> Vec<std::ffi::OsString> {
+        let mut a: Vec<std::ffi::OsString> = Vec::new();
+        let mut put = |flag: &str, value: String| {
+            a.push(flag.into());
+            a.push(value.into());
+        };
+        if let Some(f) = self.format {
+            put("--format", f.extension().into());
+        }
+        if let Some(n) = self.normals {
+            put(
+                "--normals",
+                n.to_possible_value().expect("a value").get_name().into(),
+            );
+        }
+        let z = &self.sizing;
+        put("--tolerance", z.tolerance.to_string());
+        if let Some(v) = z.max_size {
+            put("--max-size", v.to_string());
+        }
+        if let Some(v) = z.min_size {
+            put("--min-size", v.to_string());
+        }
+        put(
+            "--metric",
+            match &z.field {
+                FieldChoice::Curvature => "curvature".into(),
+                FieldChoice::Isotropic => "isotropic".into(),
+                FieldChoice::File(p) => p.display().to_string(),
+            },
+        );
+        put("--gradation", z.gradation.to_string());
+        if let Some(v) = z.angle {
+            put("--angle", v.to_string());
+        }
+        put(
+            "--chord-rule",
+            z.chord_rule
+                .to_possible_value()
+                .expect("a value")
+                .get_name()
+                .into(),
+        );
+        if let Some(v) = self.relative {
+            put("--relative", v.to_string());
+        }
+        if let Some(v) = self.iterations {
+            put("--iterations", v.to_string());
+        }
+        put("--min-angle", self.min_angle.to_string());
+        put(
+            "--flip-tensor",
+            self.flip_tensor
+                .to_possible_value()
+                .expect("a value")
+                .get_name()
+                .into(),
+        );
+        if let Some(v) = self.timeout {
+            put("--timeout", v.to_string());
+        }
+        put("--max-triangles", self.max_triangles.to_string());
+        if let Some(dir) = &self.svg {
+            put("--svg", dir.display().to_string());
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mesh_args(line: &[&str]) -> MeshArgs {
+        let argv = ["bubblemesh", "mesh"].iter().chain(line);
+        match Cli::try_parse_from(argv).expect("the line parses").command {
+            Command::Mesh(m) => *m,
+            _ => unreachable!(),
+        }
+    }
+
+    /// A child given `child_args` meshes with the very options of its parent: every option
+    /// set away from its default, on both sides of the process boundary.
+    #[test]
+    fn child_args_mesh_as_the_parent() {
+        let parent = mesh_args(&[
+            "-f",
+            "obj",
+            "--normals",
+            "surface",
+            "-t",
+            "0.02",
+            "--max-size",
+            "7.5",
+            "--min-size",
+            "0.125",
+            "--metric",
+            "isotropic",
+            "--gradation",
+            "1.3",
+            "--angle",
+            "0.4",
+            "--chord-rule",
+            "edge",
+            "--relative",
+            "0.002",
+            "--iterations",
+            "45",
+            "--min-angle",
+            "12.5",
+            "--flip-tensor",
+            "average",
+            "--timeout",
+            "30",
+            "--max-triangles",
+            "1000",
+            "--svg",
+            "pics",
+            "--isolate",
+            "x.step",
+        ]);
+        let mut line: Vec<String> = parent
+            .child_args()
+            .iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect();
+        line.push("x.step".into());
+        let refs: Vec<&str> = line.iter().map(String::as_str).collect();
+        let child = mesh_args(&refs);
+        let files = [PathBuf::from("x.step")];
+        let (p, c) = (
+            parent.batch_options(&files, false).unwrap(),
+            child.batch_options(&files, false).unwrap(),
+        );
+        let shape = |o: &BatchOptions| {
+            format!(
+                "{:?} {:?} {:?} {:?} {:?} {:?} {}",
+                o.mesh, o.format, o.normals, o.svg, o.timeout, o.max_triangles, o.options_hash
+            )
+        };
+        assert_eq!(shape(&p), shape(&c));
+        // And the defaults: a bare child is the bare parent.
+        let bare = mesh_args(&["x.step"]);
+        let mut line: Vec<String> = bare
+            .child_args()
+            .iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect();
+        line.push("x.step".into());
+        let refs: Vec<&str> = line.iter().map(String::as_str).collect();
+        let (p, c) = (
+            bare.batch_options(&files, false).unwrap(),
+            mesh_args(&refs).batch_options(&files, false).unwrap(),
+        );
+        assert_eq!(shape(&p), shape(&c));
     }
 }

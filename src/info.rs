@@ -301,32 +301,10 @@ impl FileInfo {
 
 /// Expands directories (recursively, sorted) into their .step/.stp/.json files.
 pub fn expand_inputs(inputs: &[PathBuf]) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut found = Vec::new();
-            collect(p, &mut found);
-            found.sort();
-            out.extend(found);
-        } else {
-            out.push(p.clone());
-        }
-    }
-    out
-}
-
-fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in rd.flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            collect(&p, out);
-        } else if crate::io::InputFormat::of(&p).is_some() {
-            out.push(p);
-        }
-    }
+    crate::batch::inputs::expand(inputs)
+        .into_iter()
+        .map(|f| f.path)
+        .collect()
 }
 
 /// Reads one file; a panic while reading (a bug) fails that file with its message.

@@ -20,7 +20,7 @@ fn run(cli: cli::Cli) -> ExitCode {
     match cli.command {
         cli::Command::Info(args) => info(args),
         cli::Command::Metric(args) => metric(args),
-        cli::Command::Mesh(args) => mesh(args),
+        cli::Command::Mesh(args) => mesh(*args),
     }
     .unwrap_or_else(|usage| {
         eprintln!("error: {usage}");
@@ -31,7 +31,7 @@ fn run(cli: cli::Cli) -> ExitCode {
 /// `bubblemesh info`: a file that could not be read, or with faces that could not be built,
 /// fails.
 fn info(args: cli::InfoArgs) -> Result<ExitCode, String> {
-    let files = prepare(&args.inputs)?;
+    let files = paths(&prepare(&args.inputs)?.0);
     let reports = bubblemesh::info::info(&files);
     Ok(finish(
         &reports,
@@ -43,7 +43,7 @@ fn info(args: cli::InfoArgs) -> Result<ExitCode, String> {
 
 /// `bubblemesh metric`: a file with a face whose metric fails, fails.
 fn metric(args: cli::MetricArgs) -> Result<ExitCode, String> {
-    let files = prepare(&args.inputs)?;
+    let files = paths(&prepare(&args.inputs)?.0);
     let (opts, user) = args.sizing.resolve()?;
     let reports = bubblemesh::info::metric(&files, &opts, user.as_ref());
     Ok(finish(
@@ -59,23 +59,26 @@ const DEGRADED: u8 = 3;
 
 /// `bubblemesh mesh`: exit 1 when some file failed, else 3 when some file is degraded.
 fn mesh(args: cli::MeshArgs) -> Result<ExitCode, String> {
-    let files = prepare(&args.inputs)?;
-    let opts = args.batch_options(&files)?;
+    let (files, batch) = prepare(&args.inputs)?;
+    let opts = args.batch_options(&paths(&files), batch)?;
     interrupt_removes_temporaries();
-    if files.len() > 1 {
+    if let Some(report) = &args.isolated_child {
+        return isolated_child(&files, &opts, report);
+    }
+    if opts.output_is_dir {
         if let Some(dir) = &opts.output {
             std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         }
     }
     // Bars on a terminal only (not with --quiet, not when piped): over the files of a batch,
-    // and over the faces of a large file.
+    // and over the faces of a large file (one file at a time only).
     use std::io::IsTerminal as _;
     let terminal = !args.quiet && std::io::stderr().is_terminal();
-    let progress = Bars::new(terminal, files.len(), args.quiet);
-    let reports = bubblemesh::batch::mesh_files(&files, &opts, &progress);
+    let progress = Bars::new(terminal, files.len(), args.quiet, opts.jobs == 1);
+    let reports = bubblemesh::batch::mesh_files(&files, &opts, &progress)?;
     progress.finish();
     if let Some(path) = &args.report {
-        let text = serde_json::to_string_pretty(&reports).expect("reports serialise");
+        let text = bubblemesh::batch::reports_json(&reports);
         if let Err(e) = bubblemesh::export::write_atomic(path, |w| w.write_all(text.as_bytes())) {
             eprintln!("error: {e}");
             return Ok(ExitCode::from(1));
@@ -91,19 +94,35 @@ fn mesh(args: cli::MeshArgs) -> Result<ExitCode, String> {
     })
 }
 
-/// Thread count, then the input files (directories expanded); an error when no input file
-/// is left.
-fn prepare(inputs: &cli::Inputs) -> Result<Vec<PathBuf>, String> {
+/// The child of `--isolate`: mesh the one input, write the report where the parent reads it,
+/// exit 0 whatever became of the file (the report says).
+fn isolated_child(
+    files: &[bubblemesh::batch::InputFile],
+    opts: &bubblemesh::batch::BatchOptions,
+    report: &std::path::Path,
+) -> Result<ExitCode, String> {
+    if files.len() != 1 {
+        return Err("--isolated-child takes exactly one input".into());
+    }
+    let quiet = |_: &bubblemesh::batch::MeshReport| {};
+    let reports = bubblemesh::batch::mesh_files(files, opts, &quiet)?;
+    let text = bubblemesh::batch::reports_json(&reports);
+    bubblemesh::export::write_atomic(report, |w| w.write_all(text.as_bytes()))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Thread count, then the input files (listed, directories walked, the shard taken).
+fn prepare(inputs: &cli::Inputs) -> Result<(Vec<bubblemesh::batch::InputFile>, bool), String> {
     if let Some(n) = inputs.threads {
         let _ = rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build_global();
     }
-    let files = bubblemesh::info::expand_inputs(&inputs.inputs);
-    if files.is_empty() {
-        return Err("no .step, .stp or .json file among the inputs".into());
-    }
-    Ok(files)
+    inputs.files()
+}
+
+fn paths(files: &[bubblemesh::batch::InputFile]) -> Vec<PathBuf> {
+    files.iter().map(|f| f.path.clone()).collect()
 }
 
 /// Prints the reports as JSON or text; exit 1 when any of them failed.
@@ -114,13 +133,11 @@ fn finish<R: serde::Serialize>(
     failed: impl Fn(&R) -> Option<String>,
 ) -> ExitCode {
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(reports).expect("reports serialise")
-        );
+        let json = serde_json::to_string_pretty(reports).expect("reports serialise");
+        print_out(&format!("{json}\n"));
     } else {
         for r in reports {
-            print!("{}", text(r));
+            print_out(&text(r));
         }
     }
     let mut any = false;
@@ -139,10 +156,18 @@ fn finish<R: serde::Serialize>(
     }
 }
 
+/// Writes to standard output; a reader that went away (`| head`) is no error: the meshes are
+/// the work and go on being written, and the lines are merely not read.
+fn print_out(text: &str) {
+    use std::io::Write as _;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
 /// On SIGINT, SIGTERM or SIGHUP: remove the output files being written (finished outputs
 /// are complete; nothing partial is left) and exit with 130.
 fn interrupt_removes_temporaries() {
     let installed = ctrlc::set_handler(|| {
+        bubblemesh::batch::isolate::kill_children();
         let n = bubblemesh::export::remove_temporaries();
         eprintln!("\ninterrupted: {n} unfinished output file(s) removed");
         std::process::exit(130);
@@ -161,13 +186,15 @@ struct Bars {
     faces: std::sync::Mutex<Option<indicatif::ProgressBar>>,
     terminal: bool,
     quiet: bool,
+    /// A bar per large file: only when files run one at a time.
+    face_bars: bool,
 }
 
 impl Bars {
     /// Files with at least this many faces get a bar of their own.
     const LARGE_FILE_FACES: usize = 100;
 
-    fn new(terminal: bool, files: usize, quiet: bool) -> Bars {
+    fn new(terminal: bool, files: usize, quiet: bool, face_bars: bool) -> Bars {
         let multi = indicatif::MultiProgress::new();
         let files = (terminal && files > 1)
             .then(|| multi.add(Self::bar(files, "{bar:40} {pos}/{len} files {elapsed}")));
@@ -177,6 +204,7 @@ impl Bars {
             faces: std::sync::Mutex::new(None),
             terminal,
             quiet,
+            face_bars,
         }
     }
 
@@ -195,7 +223,7 @@ impl Bars {
 
 impl bubblemesh::batch::Progress for Bars {
     fn faces_started(&self, input: &std::path::Path, faces: usize) {
-        if self.terminal && faces >= Self::LARGE_FILE_FACES {
+        if self.terminal && self.face_bars && faces >= Self::LARGE_FILE_FACES {
             let name = input.file_name().unwrap_or_default().to_string_lossy();
             let template = format!("{{bar:40}} {{pos}}/{{len}} faces of {name} {{elapsed}}");
             let bar = self.multi.add(Self::bar(faces, &template));
@@ -220,7 +248,7 @@ impl bubblemesh::batch::Progress for Bars {
         // Above the files bar while it shows, so the lines do not tear it.
         self.multi.suspend(|| {
             if !self.quiet {
-                print!("{}", r.to_text());
+                print_out(&r.to_text());
             }
             if r.status == FileStatus::Failed {
                 if let Some(e) = &r.error {

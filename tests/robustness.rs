@@ -200,7 +200,8 @@ fn panic_in_one_face_degrades_that_face() {
 }
 
 /// Outputs never overwrite inputs: `-o` naming the input, a report naming an input (usage
-/// error, before any work), and two inputs of one stem in a batch (the second refused).
+/// error, before any work), and two named inputs of one stem in a batch (the second
+/// refused; found under a directory, they keep their places below it instead).
 #[test]
 fn outputs_never_overwrite_inputs_or_each_other() {
     let dir = tmp("overwrite-in");
@@ -225,12 +226,18 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     assert!(stderr_of(&o).contains("report"), "{}", stderr_of(&o));
     assert!(!dir.join("a/part.glb").exists(), "refused before any work");
 
+    // Named files go to DIR/NAME: two of one stem collide, and the second is refused.
     let out = tmp("overwrite-out");
-    let o = bubblemesh!("mesh", dir, "-o", out, "-q");
+    let o = bubblemesh!("mesh", a, b, "-o", out, "-q");
     assert_eq!(o.status.code(), Some(1));
     let err = stderr_of(&o);
     assert!(err.contains("is already the output of"), "{err}");
     assert_eq!(names_in(&out), vec!["part.glb".to_string()]);
+    // Found by walking a directory, each keeps its place below it: no collision.
+    let mirrored = tmp("overwrite-mirrored");
+    let o = bubblemesh!("mesh", dir, "-o", mirrored, "-q");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr_of(&o));
+    assert!(mirrored.join("a/part.glb").exists() && mirrored.join("b/part.glb").exists());
     assert_eq!(std::fs::read(&a).unwrap(), original);
     assert_eq!(std::fs::read(&b).unwrap(), original);
 }

@@ -16,15 +16,7 @@ pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), String> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let tmp = temporary_path(path, std::process::id());
     let result = (|| {
         let file = create_registered(&tmp)?;
         let mut w = std::io::BufWriter::new(file);
@@ -38,6 +30,54 @@ pub fn write_atomic(
         let _ = std::fs::remove_file(&tmp);
         format!("{}: {e}", path.display())
     })
+}
+
+/// The temporary name process `pid` writes `path` under before renaming it: a hidden file
+/// beside it (so the rename stays on one file system).
+pub fn temporary_path(path: &Path, pid: u32) -> PathBuf {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    dir.join(format!(".{name}.{pid}.tmp"))
+}
+
+/// Removes the temporaries of `path` left by processes that no longer run (killed with no
+/// chance to clean up: SIGKILL, a power cut), before this process writes `path` again.
+/// Linux only (a process is alive while /proc/PID exists); elsewhere nothing is removed.
+pub fn remove_stale_temporaries(path: &Path) {
+    if !cfg!(target_os = "linux") {
+        return;
+    }
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
+        return;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let prefix = format!(".{}.", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file
+            .strip_prefix(&prefix)
+            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Temporary files being written now.
@@ -76,6 +116,26 @@ pub fn remove_temporaries() -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A dead process's temporary is removed; a live one's (this process's, a running
+    /// parent's) and other files are kept.
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn stale_temporaries_of_dead_processes_are_removed() {
+        let dir = std::env::temp_dir().join(format!("bubblemesh-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("m.glb");
+        // A pid above the kernel's largest (4194304) never runs.
+        let dead = temporary_path(&out, 4_194_305);
+        let mine = temporary_path(&out, std::process::id());
+        let other = dir.join(".n.glb.4194305.tmp");
+        for f in [&dead, &mine, &other] {
+            std::fs::write(f, b"x").unwrap();
+        }
+        remove_stale_temporaries(&out);
+        assert!(!dead.exists() && mine.exists() && other.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     /// A failed write leaves neither the output nor its temporary file; a good one leaves
     /// only the output; a write interrupted midway has its temporary file removed.

@@ -193,7 +193,7 @@ pub struct Tessellation {
 }
 
 /// Wall time of each stage of [`tessellate_within`], seconds.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
+#[derive(Debug, Clone, Copy, Default, Serialize, serde::Deserialize)]
 pub struct StageSeconds {
     /// [`metric_stage`].
     pub metric: f64,

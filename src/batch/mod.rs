@@ -1,5 +1,13 @@
-//! `bubblemesh mesh`: a parallel batch of files, each read, meshed and written on its own,
-//! with an ordered outcome per file (oxipng's habit); one bad file never stops the others.
+//! `bubblemesh mesh`: a batch of files, each read, meshed and written on its own, with an
+//! ordered outcome per file (oxipng's habit); one bad file never stops the others. Files run
+//! one at a time (their faces in parallel) or `jobs` at a time, in this process or each in a
+//! child process ([`isolate`]); a manifest line per finished file ([`manifest`]) lets a killed
+//! run resume, and [`inputs`] splits a list into shards for many machines.
+
+pub mod inputs;
+pub mod isolate;
+pub mod manifest;
+pub mod memory;
 
 use crate::export::write_atomic;
 use crate::io::read_model;
@@ -11,11 +19,12 @@ use crate::mesh::tessellate::{
 };
 use crate::metric::UserField;
 use crate::model::Model;
-use serde::Serialize;
+pub use inputs::{InputFile, Shard};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Output formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     /// Binary glTF 2.0, one file.
@@ -70,16 +79,73 @@ pub struct BatchOptions {
     pub normals: bool,
     /// Output file (one input) or directory (several); None: beside each input.
     pub output: Option<PathBuf>,
+    /// `output` is a directory (a batch: several files, a directory, a list or a shard).
+    pub output_is_dir: bool,
     /// Directory for per-face SVG pictures in (u, v).
     pub svg: Option<PathBuf>,
     /// Wall time allowed per file (`--timeout`); None: no limit.
     pub timeout: Option<std::time::Duration>,
     /// Triangles allowed per file (`--max-triangles`); None: no limit.
     pub max_triangles: Option<usize>,
+    /// Files meshed at once (`--jobs`): 1 meshes one file at a time, its faces in parallel.
+    pub jobs: usize,
+    /// Run each file in a child process (`--isolate`).
+    pub isolate: Option<isolate::Isolation>,
+    /// Append a line per finished file to this JSONL file (`--manifest`).
+    pub manifest: Option<PathBuf>,
+    /// Skip the files the manifest says are done (`--resume`).
+    pub resume: bool,
+    /// The hash of the options that shape the output ([`options_hash`]).
+    pub options_hash: String,
+}
+
+/// The SHA-256 of what shapes the output: bubblemesh's version, the mesher's options, the
+/// format, the normals and the bytes of a user metric file (`user_field`).
+pub fn options_hash(
+    mesh: &MeshOptions,
+    format: Format,
+    normals: bool,
+    user_field: Option<&[u8]>,
+) -> String {
+    let user = user_field.map(|b| {
+        use sha2::Digest as _;
+        sha2::Sha256::digest(b)
+            .iter()
+            .map(|x| format!("{x:02x}"))
+            .collect::<String>()
+    });
+    manifest::hash_text(&format!(
+        "bubblemesh {}\n{mesh:?}\n{format:?}\nnormals {normals}\nuser field {user:?}\n",
+        env!("CARGO_PKG_VERSION")
+    ))
+}
+
+/// What kind of failure (or degradation) a file met: the manifest's `error_class`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorClass {
+    /// The file could not be read into a model (not STEP, truncated, unsupported entities).
+    Read,
+    /// No face could be meshed.
+    NoFaceMeshed,
+    /// `--timeout` passed (stopped by the file's own budget, or killed with `--isolate`).
+    Timeout,
+    /// `--max-triangles` would be passed.
+    TooManyTriangles,
+    /// `--max-memory` passed (killed, `--isolate`).
+    OutOfMemory,
+    /// The isolated process died (a signal, an abort, an exit without a report).
+    Crash,
+    /// A bug, caught (a panic): the message says where.
+    Bug,
+    /// The output could not be written, or would overwrite an input or another output.
+    Output,
+    /// Written, with degraded or failed faces.
+    Degraded,
 }
 
 /// Seconds per stage of one file.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Seconds {
     /// Reading the file into a model.
     pub read: f64,
@@ -101,7 +167,7 @@ impl Seconds {
 }
 
 /// What became of a file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FileStatus {
     /// Every face ok.
@@ -110,6 +176,17 @@ pub enum FileStatus {
     Degraded,
     /// Nothing written.
     Failed,
+}
+
+impl FileStatus {
+    /// The status as the report spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FileStatus::Ok => "ok",
+            FileStatus::Degraded => "degraded",
+            FileStatus::Failed => "failed",
+        }
+    }
 }
 
 /// Per-face lines of the report.
@@ -166,8 +243,9 @@ pub struct BodyReport {
     pub quality: Quality,
 }
 
-/// The outcome of one input file.
-#[derive(Debug, Clone, Serialize)]
+/// The outcome of one input file. It reads back (an isolated child's report) with its
+/// summary fields only: the per-body and per-face lines stay in [`MeshReport::raw_json`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MeshReport {
     /// The input as given.
     pub input: String,
@@ -177,7 +255,10 @@ pub struct MeshReport {
     pub status: FileStatus,
     /// Why it failed, or the degraded and failed faces with their reasons.
     pub error: Option<String>,
+    /// The kind of failure or degradation, where there is one.
+    pub error_class: Option<ErrorClass>,
     /// The chord tolerance, mm (with `--relative`, the largest of the bodies').
+    #[serde(deserialize_with = "nan_if_null")]
     pub tolerance: f64,
     /// The `--relative` fraction, if given: each body's tolerance is this fraction of its
     /// bounding-box diagonal.
@@ -209,34 +290,89 @@ pub struct MeshReport {
     pub degenerate_triangles: usize,
     /// The largest sampled distance from the mesh to the surface, mm (the file's own gaps
     /// between edges and faces not counted: they are `max_boundary_gap`).
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_chord_error: f64,
     /// The largest distance from a face's boundary nodes (points of its edges) to its
     /// surface, where the file's edges stand off their faces, mm.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_boundary_gap: f64,
     /// The largest ratio of a face's sampled chord error to its tolerance: at most 1 when
     /// every face is within its tolerance.
+    #[serde(deserialize_with = "nan_if_null")]
     pub chord_ratio: f64,
     /// Topological irregularity (eq. 20).
+    #[serde(deserialize_with = "nan_if_null")]
     pub eps_t: f64,
     /// Geometric irregularity (eq. 21).
+    #[serde(deserialize_with = "nan_if_null")]
     pub eps_g: f64,
     /// The smallest triangle angle in the metric, degrees.
+    #[serde(deserialize_with = "nan_if_null")]
     pub min_angle_metric_deg: f64,
     /// Wall time per stage.
     pub seconds: Seconds,
+    /// The peak resident memory while it was meshed, bytes, where measured.
+    pub peak_memory_bytes: Option<u64>,
+    /// `file` (this file's own peak: an isolated child, or one file at a time in this
+    /// process) or `process` (the batch's peak so far: files ran side by side).
+    pub peak_memory_scope: Option<String>,
+    /// Meshed in a child process (`--isolate`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub isolated: bool,
+    /// Not meshed: the manifest says it was done with these options (`--resume`); the
+    /// figures are the manifest's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub resumed: bool,
     /// Per placed body.
+    #[serde(skip_deserializing)]
     pub body_reports: Vec<BodyReport>,
     /// Per face.
+    #[serde(skip_deserializing)]
     pub face_reports: Vec<FaceReport>,
+    /// This report's JSON as an isolated child wrote it (with its body and face lines),
+    /// written back as it is into `--report`.
+    #[serde(skip)]
+    pub raw_json: Option<String>,
+}
+
+/// JSON's null (serde_json writes NaN and infinities so) read back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The reports as `--report` writes them: a pretty-printed JSON array, each isolated child's
+/// report as the child wrote it.
+pub fn reports_json(reports: &[MeshReport]) -> String {
+    if reports.is_empty() {
+        return "[]".into();
+    }
+    let items: Vec<String> = reports
+        .iter()
+        .map(|r| match &r.raw_json {
+            Some(raw) => raw.clone(),
+            None => one_report_json(
+                &serde_json::to_string_pretty(std::slice::from_ref(r)).expect("reports serialise"),
+            )
+            .expect("a one-element array"),
+        })
+        .collect();
+    format!("[\n{}\n]", items.join(",\n"))
+}
+
+/// The one object of a pretty-printed one-element array, with its indentation in the array.
+fn one_report_json(array: &str) -> Option<String> {
+    let inner = array.trim_end().strip_prefix("[\n")?.strip_suffix("\n]")?;
+    Some(inner.to_string())
 }
 
 impl MeshReport {
-    fn failed(input: &Path, tolerance: f64, error: String) -> Self {
+    fn failed(input: &Path, tolerance: f64, class: ErrorClass, error: String) -> Self {
         MeshReport {
             input: input.display().to_string(),
             output: None,
             status: FileStatus::Failed,
             error: Some(error),
+            error_class: Some(class),
             tolerance,
             relative: None,
             bodies: 0,
@@ -258,13 +394,43 @@ impl MeshReport {
             eps_g: 0.0,
             min_angle_metric_deg: 0.0,
             seconds: Seconds::default(),
+            peak_memory_bytes: None,
+            peak_memory_scope: None,
+            isolated: false,
+            resumed: false,
             body_reports: vec![],
             face_reports: vec![],
+            raw_json: None,
         }
+    }
+
+    /// The report of a file the manifest says is done (`--resume`): its recorded figures.
+    fn resumed(entry: &manifest::ManifestEntry, tolerance: f64) -> Self {
+        let input = Path::new(&entry.input);
+        let mut r = MeshReport::failed(input, tolerance, ErrorClass::Read, String::new());
+        r.output = entry.outputs.first().map(|o| o.path.clone());
+        r.status = entry.status;
+        r.error_class = entry.error_class;
+        r.error = entry.error.clone();
+        r.triangles = entry.triangles;
+        r.watertight = entry.watertight;
+        r.chord_ratio = entry.chord_ratio;
+        r.isolated = entry.isolated;
+        r.resumed = true;
+        r
     }
 
     /// The one-line summary printed per file; a degraded file says so first, with its counts.
     pub fn to_text(&self) -> String {
+        if self.resumed {
+            return format!(
+                "{} -> {}: skipped, done before with these options (manifest: {}, {} triangles)\n",
+                self.input,
+                self.output.as_deref().unwrap_or("-"),
+                self.status.name(),
+                self.triangles
+            );
+        }
         if let (FileStatus::Failed, Some(e)) = (self.status, &self.error) {
             return format!("{}: FAILED: {e}\n", self.input);
         }
@@ -321,14 +487,18 @@ impl MeshReport {
     }
 }
 
-/// The output path of one input.
-pub fn output_path(input: &Path, opts: &BatchOptions, batch: bool) -> PathBuf {
-    let name =
-        Path::new(input.file_name().unwrap_or_default()).with_extension(opts.format.extension());
-    match &opts.output {
-        Some(o) if !batch => o.clone(),
-        Some(dir) => dir.join(name),
-        None => input.with_extension(opts.format.extension()),
+/// The output path of one input: `-o FILE` for a lone input; under `-o DIR`, a file found
+/// below a walked directory keeps its path below it, a file named directly its name; without
+/// `-o`, beside the input.
+pub fn output_path(input: &InputFile, opts: &BatchOptions, batch: bool) -> PathBuf {
+    let ext = opts.format.extension();
+    match (&opts.output, &input.below) {
+        (Some(o), _) if !batch => o.clone(),
+        (Some(dir), Some(below)) => dir.join(below).with_extension(ext),
+        (Some(dir), None) => {
+            dir.join(Path::new(input.path.file_name().unwrap_or_default()).with_extension(ext))
+        }
+        (None, _) => input.path.with_extension(ext),
     }
 }
 
@@ -357,17 +527,19 @@ pub fn mesh_file(
     opts: &BatchOptions,
     progress: &dyn Progress,
 ) -> MeshReport {
-    let fail = |tol: f64, why: String| MeshReport::failed(input, tol, why);
+    let fail = |tol: f64, class, why: String| MeshReport::failed(input, tol, class, why);
     let tol = opts.mesh.metric.tolerance;
     if is_input(output, &[input]) {
         let why = format!("{}: the output would overwrite the input", input.display());
-        return fail(tol, why);
+        return fail(tol, ErrorClass::Output, why);
     }
+    #[cfg(debug_assertions)]
+    debug_hook(input);
     let mut seconds = Seconds::default();
     let t0 = std::time::Instant::now();
     let model = match read_model(input) {
         Ok(m) => m,
-        Err(e) => return fail(tol, e.to_string()),
+        Err(e) => return fail(tol, ErrorClass::Read, e.to_string()),
     };
     seconds.read = t0.elapsed().as_secs_f64();
     progress.faces_started(input, model.faces.len());
@@ -376,7 +548,14 @@ pub fn mesh_file(
     let mut tess =
         match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &face_done) {
             Ok(t) => t,
-            Err(why) => return fail(tol, format!("{}: {}", input.display(), stop_message(&why))),
+            Err(why) => {
+                let class = match why {
+                    Stop::Timeout { .. } => ErrorClass::Timeout,
+                    Stop::TooManyTriangles { .. } => ErrorClass::TooManyTriangles,
+                };
+                let why = format!("{}: {}", input.display(), stop_message(&why));
+                return fail(tol, class, why);
+            }
         };
     seconds.stages = tess.seconds;
     let tol = tess.tolerances.iter().copied().fold(0.0, f64::max);
@@ -398,7 +577,7 @@ pub fn mesh_file(
             tess.faces.len(),
             first.unwrap_or("no triangles")
         );
-        return fail(tol, why);
+        return fail(tol, ErrorClass::NoFaceMeshed, why);
     }
     let t1 = std::time::Instant::now();
     let bodies = assemble(&model, &tess);
@@ -406,7 +585,7 @@ pub fn mesh_file(
     seconds.assembly = t1.elapsed().as_secs_f64();
     let t2 = std::time::Instant::now();
     if let Err(e) = export(&model, &tess, &bodies, input, output, opts) {
-        return fail(tol, e);
+        return fail(tol, ErrorClass::Output, e);
     }
     seconds.export = t2.elapsed().as_secs_f64();
     MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds)
@@ -452,6 +631,11 @@ fn export(
     if let Some(dir) = &opts.svg {
         crate::export::svg::write_faces(model, tess, input, dir)?;
     }
+    // Under `-o DIR`, a file below a walked directory goes to the same place below DIR.
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    crate::export::remove_stale_temporaries(output);
     write_atomic(output, |w| match opts.format {
         Format::Obj => crate::export::obj::write_obj(model, bodies, opts.normals, w),
         Format::Glb | Format::Gltf => {
@@ -506,6 +690,7 @@ impl MeshReport {
                 FileStatus::Ok
             },
             error: (!reasons.is_empty()).then(|| reasons.join("; ")),
+            error_class: (!reasons.is_empty()).then_some(ErrorClass::Degraded),
             tolerance,
             relative: opts.mesh.relative,
             bodies: bodies.len(),
@@ -539,6 +724,11 @@ impl MeshReport {
             eps_g: q.eps_g,
             min_angle_metric_deg: q.min_angle_metric_deg,
             seconds,
+            peak_memory_bytes: None,
+            peak_memory_scope: None,
+            isolated: false,
+            resumed: false,
+            raw_json: None,
             body_reports: bodies.iter().map(|b| BodyReport::of(b, tess)).collect(),
             face_reports: tess
                 .faces
@@ -622,35 +812,169 @@ fn output_conflict(files: &[PathBuf], outputs: &[PathBuf], i: usize) -> Option<S
     ))
 }
 
-/// Meshes every file; the reports come back in input order. Files are taken one at a time
-/// (each file's faces run in parallel), so memory holds one model at a time per worker.
+/// Meshes every file; the reports come back in input order, and `progress` hears of each
+/// file in input order too. With `jobs` 1 files run one at a time (each file's faces in
+/// parallel), so memory holds one model at a time; with more, that many files at once, each
+/// on a worker of its own (in this process, or each in a child process with `isolate`). With
+/// a manifest, a line is appended as each file finishes (in the order they finish); with
+/// `resume`, the files it records as done are skipped. The error is the manifest's.
 pub fn mesh_files(
-    files: &[PathBuf],
+    files: &[InputFile],
     opts: &BatchOptions,
     progress: &dyn Progress,
-) -> Vec<MeshReport> {
-    let batch = files.len() > 1;
+) -> Result<Vec<MeshReport>, String> {
+    let batch = opts.output_is_dir;
     let outputs: Vec<PathBuf> = files.iter().map(|f| output_path(f, opts, batch)).collect();
-    files
-        .iter()
-        .zip(&outputs)
-        .enumerate()
-        .map(|(i, (f, out))| {
-            if let Some(why) = output_conflict(files, &outputs, i) {
-                let r = MeshReport::failed(f, opts.mesh.metric.tolerance, why);
-                progress.file_done(&r);
-                return r;
+    let paths: Vec<PathBuf> = files.iter().map(|f| f.path.clone()).collect();
+    let done = match (&opts.manifest, opts.resume) {
+        (Some(m), true) => manifest::load(m)?,
+        _ => Default::default(),
+    };
+    let manifest = opts
+        .manifest
+        .as_deref()
+        .map(manifest::Manifest::open)
+        .transpose()?;
+    let jobs = opts.jobs.clamp(1, files.len().max(1));
+    // Each child gets every thread: with several children the system shares the cores, and
+    // the last large file of a batch is not left on one thread (both corpora, 2 jobs: 25.8 s
+    // with threads / jobs each, 21.1 s with all).
+    let child_threads = rayon::current_num_threads();
+    // Each file's peak memory is its own when it runs alone in this process.
+    let own_peak = jobs == 1 && opts.isolate.is_none() && memory::peak().is_some();
+    let tol = opts.mesh.metric.tolerance;
+    let run_one = |i: usize| -> MeshReport {
+        let (f, out) = (&paths[i], &outputs[i]);
+        if let Some(why) = output_conflict(&paths, &outputs, i) {
+            return MeshReport::failed(f, tol, ErrorClass::Output, why);
+        }
+        let input_hash = match manifest.as_ref().map(|_| manifest::hash_file(f)) {
+            Some(Err(e)) => {
+                let why = format!("{}: {e}", f.display());
+                return MeshReport::failed(f, tol, ErrorClass::Read, why);
             }
-            let r = crate::error::catch_bug(|| mesh_file(f, out, opts, progress)).unwrap_or_else(
-                |bug| {
-                    let why = format!("{}: {bug}", f.display());
-                    MeshReport::failed(f, opts.mesh.metric.tolerance, why)
-                },
-            );
-            progress.file_done(&r);
-            r
-        })
-        .collect()
+            Some(Ok(h)) => Some(h),
+            None => None,
+        };
+        let key = f.display().to_string();
+        if let (Some(entry), Some(h)) = (done.get(&key), &input_hash) {
+            if entry.is_done(h, &opts.options_hash) {
+                return MeshReport::resumed(entry, tol);
+            }
+        }
+        let mut r = match &opts.isolate {
+            Some(iso) => isolate::mesh_isolated(iso, f, out, child_threads, opts.timeout, tol),
+            None => {
+                let measured = own_peak && memory::reset_peak();
+                let mut r = crate::error::catch_bug(|| mesh_file(f, out, opts, progress))
+                    .unwrap_or_else(|bug| {
+                        let why = format!("{}: {bug}", f.display());
+                        MeshReport::failed(f, tol, ErrorClass::Bug, why)
+                    });
+                r.peak_memory_bytes = memory::peak();
+                r.peak_memory_scope = r
+                    .peak_memory_bytes
+                    .map(|_| if measured { "file" } else { "process" }.to_string());
+                r
+            }
+        };
+        if let (Some(m), Some(h)) = (&manifest, &input_hash) {
+            let entry = manifest::ManifestEntry::of(&r, files[i].key(), h, &opts.options_hash);
+            if let Err(e) = m.append(&entry) {
+                // The file itself is fine; the record of it is not: say so, and fail it so
+                // the exit code tells (a resume would mesh it again).
+                r.status = FileStatus::Failed;
+                r.error_class = Some(ErrorClass::Output);
+                r.error = Some(format!("{}: the manifest line: {e}", f.display()));
+            }
+        }
+        r
+    };
+    let ordered = InOrder::new(files.len(), progress);
+    if jobs == 1 {
+        (0..files.len()).for_each(|i| ordered.done(i, run_one(i)));
+    } else {
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| {
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if i >= files.len() {
+                            break;
+                        }
+                        ordered.done(i, run_one(i));
+                    }
+                });
+            }
+        });
+    }
+    Ok(ordered.into_reports())
+}
+
+/// Finished reports, handed to the progress in input order however they finish.
+struct InOrder<'a> {
+    state: std::sync::Mutex<(usize, Vec<Option<MeshReport>>)>,
+    progress: &'a dyn Progress,
+}
+
+impl<'a> InOrder<'a> {
+    fn new(n: usize, progress: &'a dyn Progress) -> Self {
+        InOrder {
+            state: std::sync::Mutex::new((0, vec![None; n])),
+            progress,
+        }
+    }
+
+    fn done(&self, i: usize, report: MeshReport) {
+        let mut guard = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        let (next, slots) = &mut *guard;
+        slots[i] = Some(report);
+        while let Some(Some(r)) = slots.get(*next) {
+            self.progress.file_done(r);
+            *next += 1;
+        }
+    }
+
+    fn into_reports(self) -> Vec<MeshReport> {
+        let (_, slots) = self.state.into_inner().unwrap_or_else(|p| p.into_inner());
+        slots.into_iter().flatten().collect()
+    }
+}
+
+/// Debug builds only: `BUBBLEMESH_DEBUG_HOOK=KIND:TEXT[,KIND:TEXT...]` makes the meshing of
+/// an input whose path contains TEXT hang, abort, panic or allocate without end (KIND `hang`,
+/// `abort`, `panic`, `oom`), so the tests can provoke what `--isolate` must survive.
+#[cfg(debug_assertions)]
+fn debug_hook(input: &Path) {
+    let Ok(spec) = std::env::var("BUBBLEMESH_DEBUG_HOOK") else {
+        return;
+    };
+    let path = input.display().to_string();
+    for (kind, text) in spec.split(',').filter_map(|h| h.split_once(':')) {
+        if text.is_empty() || !path.contains(text) {
+            continue;
+        }
+        match kind {
+            "hang" => loop {
+                std::thread::sleep(std::time::Duration::from_secs(3600));
+            },
+            "abort" => std::process::abort(),
+            "panic" => panic!("debug hook: panic while meshing {path}"),
+            "oom" => {
+                // Resident, not merely reserved: every page written. Bounded (8 GiB), in case
+                // no cap stops it.
+                let mut blocks: Vec<Vec<u8>> = Vec::new();
+                for _ in 0..128 {
+                    blocks.push(vec![1u8; 64 << 20]);
+                    std::hint::black_box(&blocks);
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
+                std::process::abort();
+            }
+            _ => {}
+        }
+    }
 }
 
 /// True when `path` is one of `files` (the report must not overwrite an input either).
