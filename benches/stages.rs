@@ -38,6 +38,7 @@ fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
         GltfOptions {
             binary: true,
             normals: true,
+            axes: Default::default(),
         },
         &mut glb,
     )

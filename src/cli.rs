@@ -95,6 +95,13 @@ pub struct MetricArgs {
     pub inputs: Inputs,
 }
 
+/// What `--split` splits a model's output by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Split {
+    /// One file per placed body.
+    Bodies,
+}
+
 /// Vertex normals in the output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Normals {
@@ -111,9 +118,22 @@ pub struct MeshArgs {
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
     /// Output format (default: from the output's extension, else glb). glTF and GLB are
-    /// in metres with +Y up; OBJ in millimetres with the CAD axes.
+    /// in metres with +Y up (see --up, --units); OBJ, STL, PLY and 3MF in millimetres with
+    /// the CAD axes (3MF's own convention: +Z up).
     #[arg(short = 'f', long, value_enum, ignore_case = true)]
     pub format: Option<Format>,
+    /// glTF/GLB: the up axis of the file (y: glTF's convention; z: the CAD axes).
+    #[arg(long, value_enum, default_value = "y")]
+    pub up: bubblemesh::export::gltf::Up,
+    /// glTF/GLB: the unit of the file's positions (m: glTF's convention; mm: the CAD unit).
+    #[arg(long, value_enum, default_value = "m")]
+    pub units: bubblemesh::export::gltf::Units,
+    /// STL: write ASCII instead of binary.
+    #[arg(long)]
+    pub stl_ascii: bool,
+    /// STL: one file per body, OUT.PRODUCT.stl (for printing parts one by one).
+    #[arg(long, value_enum, value_name = "bodies")]
+    pub split: Option<Split>,
     /// Vertex normals. Default: surface for glTF/GLB, none for OBJ.
     #[arg(long, value_enum)]
     pub normals: Option<Normals>,
@@ -277,6 +297,22 @@ impl MeshArgs {
             Some(n) => n == Normals::Surface,
             None => format != Format::Obj,
         };
+        if self.split.is_some() && format != Format::Stl {
+            return Err(format!(
+                "--split bodies is for STL (one printable file per body), not {}",
+                format.extension()
+            ));
+        }
+        if self.stl_ascii && format != Format::Stl {
+            return Err(format!(
+                "--stl-ascii is for STL, not {}",
+                format.extension()
+            ));
+        }
+        let axes = bubblemesh::export::gltf::Axes {
+            up: self.up,
+            units: self.units,
+        };
         let mut mesh = MeshOptions {
             metric,
             relative: self.relative,
@@ -312,8 +348,14 @@ impl MeshArgs {
             }
             _ => None,
         };
-        let options_hash =
-            bubblemesh::batch::options_hash(&mesh, format, normals, user_bytes.as_deref());
+        let form = bubblemesh::batch::OutputForm {
+            format,
+            normals,
+            axes,
+            stl_ascii: self.stl_ascii,
+            split_bodies: self.split.is_some(),
+        };
+        let options_hash = bubblemesh::batch::options_hash(&mesh, &form, user_bytes.as_deref());
         let isolate = if self.isolate {
             let max_memory = self
                 .max_memory
@@ -336,6 +378,9 @@ impl MeshArgs {
             user,
             format,
             normals,
+            axes,
+            stl_ascii: self.stl_ascii,
+            split_bodies: self.split.is_some(),
             output: self.output.clone(),
             output_is_dir,
             svg: self.svg.clone(),
@@ -417,6 +462,9 @@ impl MeshArgs {
         if let Some(dir) = &self.svg {
             put("--svg", dir.display().to_string());
         }
+        if self.stl_ascii {
+            a.push("--stl-ascii".into());
+        }
         a
     }
 }
@@ -488,8 +536,17 @@ mod tests {
         );
         let shape = |o: &BatchOptions| {
             format!(
-                "{:?} {:?} {:?} {:?} {:?} {:?} {}",
-                o.mesh, o.format, o.normals, o.svg, o.timeout, o.max_triangles, o.options_hash
+                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {}",
+                o.mesh,
+                o.format,
+                o.normals,
+                o.svg,
+                o.timeout,
+                o.max_triangles,
+                o.axes,
+                o.stl_ascii,
+                o.split_bodies,
+                o.options_hash
             )
         };
         assert_eq!(shape(&p), shape(&c));

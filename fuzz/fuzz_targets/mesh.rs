@@ -26,6 +26,7 @@ fuzz_target!(|data: &[u8]| {
     let gltf = GltfOptions {
         binary: true,
         normals: true,
+        axes: Default::default(),
     };
     write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });

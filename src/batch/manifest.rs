@@ -118,7 +118,7 @@ impl ManifestEntry {
     ) -> ManifestEntry {
         let s = &report.seconds;
         let outputs = report
-            .output
+            .outputs
             .iter()
             .filter(|_| report.status != FileStatus::Failed)
             .map(|p| OutputFile {

@@ -33,6 +33,14 @@ pub enum Format {
     Gltf,
     /// Wavefront OBJ, millimetres, CAD axes.
     Obj,
+    /// STL (binary; ASCII with `--stl-ascii`), millimetres, CAD axes.
+    Stl,
+    /// PLY (binary) with each triangle's B-rep face and body, millimetres, CAD axes.
+    Ply,
+    /// 3MF, one object per body with its colours, millimetres, +Z up.
+    #[value(name = "3mf")]
+    #[serde(rename = "3mf")]
+    ThreeMf,
 }
 
 impl Format {
@@ -42,17 +50,24 @@ impl Format {
             Format::Glb => "glb",
             Format::Gltf => "gltf",
             Format::Obj => "obj",
+            Format::Stl => "stl",
+            Format::Ply => "ply",
+            Format::ThreeMf => "3mf",
         }
     }
 
-    /// The format a name asks for: `glb`, `gltf` or `obj`.
+    /// The format a name (an extension) asks for.
     pub fn from_name(name: &str) -> Option<Format> {
-        match name.to_ascii_lowercase().as_str() {
-            "glb" => Some(Format::Glb),
-            "gltf" => Some(Format::Gltf),
-            "obj" => Some(Format::Obj),
-            _ => None,
-        }
+        [
+            Format::Glb,
+            Format::Gltf,
+            Format::Obj,
+            Format::Stl,
+            Format::Ply,
+            Format::ThreeMf,
+        ]
+        .into_iter()
+        .find(|f| f.extension().eq_ignore_ascii_case(name))
     }
 
     /// `-f` when given, else the output file's extension, else GLB.
@@ -77,6 +92,12 @@ pub struct BatchOptions {
     pub format: Format,
     /// Write vertex normals (glTF NORMAL, OBJ vn).
     pub normals: bool,
+    /// glTF's up axis and unit (`--up`, `--units`).
+    pub axes: crate::export::gltf::Axes,
+    /// STL as ASCII (`--stl-ascii`).
+    pub stl_ascii: bool,
+    /// STL: one file per body, named after its product (`--split bodies`).
+    pub split_bodies: bool,
     /// Output file (one input) or directory (several); None: beside each input.
     pub output: Option<PathBuf>,
     /// `output` is a directory (a batch: several files, a directory, a list or a shard).
@@ -99,14 +120,25 @@ pub struct BatchOptions {
     pub options_hash: String,
 }
 
+/// What of the output's form the options hash covers besides the mesh: the format and how
+/// it is written.
+#[derive(Debug)]
+pub struct OutputForm {
+    /// The format.
+    pub format: Format,
+    /// Vertex normals written.
+    pub normals: bool,
+    /// glTF's frame.
+    pub axes: crate::export::gltf::Axes,
+    /// ASCII STL.
+    pub stl_ascii: bool,
+    /// A file per body.
+    pub split_bodies: bool,
+}
+
 /// The SHA-256 of what shapes the output: bubblemesh's version, the mesher's options, the
-/// format, the normals and the bytes of a user metric file (`user_field`).
-pub fn options_hash(
-    mesh: &MeshOptions,
-    format: Format,
-    normals: bool,
-    user_field: Option<&[u8]>,
-) -> String {
+/// output's form and the bytes of a user metric file (`user_field`).
+pub fn options_hash(mesh: &MeshOptions, form: &OutputForm, user_field: Option<&[u8]>) -> String {
     let user = user_field.map(|b| {
         use sha2::Digest as _;
         sha2::Sha256::digest(b)
@@ -115,7 +147,7 @@ pub fn options_hash(
             .collect::<String>()
     });
     manifest::hash_text(&format!(
-        "bubblemesh {}\n{mesh:?}\n{format:?}\nnormals {normals}\nuser field {user:?}\n",
+        "bubblemesh {}\n{mesh:?}\n{form:?}\nuser field {user:?}\n",
         env!("CARGO_PKG_VERSION")
     ))
 }
@@ -249,8 +281,11 @@ pub struct BodyReport {
 pub struct MeshReport {
     /// The input as given.
     pub input: String,
-    /// The file written (None when it failed).
+    /// The file written (None when it failed; with `--split bodies`, the first).
     pub output: Option<String>,
+    /// Every file written (one, or one per body with `--split bodies`).
+    #[serde(default)]
+    pub outputs: Vec<String>,
     /// ok, degraded (some face degraded or failed) or failed (nothing written).
     pub status: FileStatus,
     /// Why it failed, or the degraded and failed faces with their reasons.
@@ -370,6 +405,7 @@ impl MeshReport {
         MeshReport {
             input: input.display().to_string(),
             output: None,
+            outputs: vec![],
             status: FileStatus::Failed,
             error: Some(error),
             error_class: Some(class),
@@ -409,6 +445,7 @@ impl MeshReport {
         let input = Path::new(&entry.input);
         let mut r = MeshReport::failed(input, tolerance, ErrorClass::Read, String::new());
         r.output = entry.outputs.first().map(|o| o.path.clone());
+        r.outputs = entry.outputs.iter().map(|o| o.path.clone()).collect();
         r.status = entry.status;
         r.error_class = entry.error_class;
         r.error = entry.error.clone();
@@ -470,8 +507,12 @@ impl MeshReport {
         } else {
             chord
         };
+        let more = match self.outputs.len() {
+            0 | 1 => String::new(),
+            n => format!(" (and {} more)", n - 1),
+        };
         format!(
-            "{} -> {}: {degraded}{} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {watertight}, {chord}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
+            "{} -> {}{more}: {degraded}{} bodies, {} faces ({} degraded, {} failed), {} vertices, {} triangles, {watertight}, {chord}, eps_t {:.3}, eps_g {:.4}, {:.2} s\n",
             self.input,
             self.output.as_deref().unwrap_or("-"),
             self.bodies,
@@ -584,11 +625,15 @@ pub fn mesh_file(
     degrade_faces_at_open_edges(&mut tess, &bodies);
     seconds.assembly = t1.elapsed().as_secs_f64();
     let t2 = std::time::Instant::now();
-    if let Err(e) = export(&model, &tess, &bodies, input, output, opts) {
-        return fail(tol, ErrorClass::Output, e);
-    }
+    let written = match export(&model, &tess, &bodies, input, output, opts) {
+        Ok(w) => w,
+        Err(e) => return fail(tol, ErrorClass::Output, e),
+    };
     seconds.export = t2.elapsed().as_secs_f64();
-    MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds)
+    let mut r = MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds);
+    r.output = written.first().map(|p| p.display().to_string());
+    r.outputs = written.iter().map(|p| p.display().to_string()).collect();
+    r
 }
 
 /// A body that should be closed and is not, though its faces are `ok`: the conformity between
@@ -619,7 +664,8 @@ fn stop_message(stop: &Stop) -> String {
     }
 }
 
-/// Writes the SVG pictures (if asked) and the output file, atomically.
+/// Writes the SVG pictures (if asked) and the output file, atomically; with `--split
+/// bodies`, a file per body, all or none. Returns the files written.
 fn export(
     model: &Model,
     tess: &Tessellation,
@@ -627,13 +673,38 @@ fn export(
     input: &Path,
     output: &Path,
     opts: &BatchOptions,
-) -> Result<(), String> {
+) -> Result<Vec<PathBuf>, String> {
     if let Some(dir) = &opts.svg {
         crate::export::svg::write_faces(model, tess, input, dir)?;
     }
     // Under `-o DIR`, a file below a walked directory goes to the same place below DIR.
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let name = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stl = |bodies: &[&BodyMesh], w: &mut dyn std::io::Write| {
+        if opts.stl_ascii {
+            crate::export::stl::write_ascii(&name, bodies, w)
+        } else {
+            crate::export::stl::write_binary(&name, bodies, w)
+        }
+    };
+    if opts.split_bodies {
+        let mut written: Vec<PathBuf> = Vec::new();
+        for (path, body) in split_paths(output, bodies).into_iter().zip(bodies) {
+            crate::export::remove_stale_temporaries(&path);
+            if let Err(e) = write_atomic(&path, |w| stl(&[body], w)) {
+                for p in &written {
+                    let _ = std::fs::remove_file(p);
+                }
+                return Err(e);
+            }
+            written.push(path);
+        }
+        return Ok(written);
     }
     crate::export::remove_stale_temporaries(output);
     write_atomic(output, |w| match opts.format {
@@ -642,10 +713,58 @@ fn export(
             let gltf = crate::export::gltf::GltfOptions {
                 binary: opts.format == Format::Glb,
                 normals: opts.normals,
+                axes: opts.axes,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }
-    })
+        Format::Stl => stl(&bodies.iter().collect::<Vec<_>>(), w),
+        Format::Ply => crate::export::ply::write_ply(bodies, w),
+        Format::ThreeMf => crate::export::threemf::write_3mf(model, bodies, w),
+    })?;
+    Ok(vec![output.to_path_buf()])
+}
+
+/// `--split bodies`: OUT.EXT becomes OUT.PRODUCT.EXT per body (characters a file name should
+/// not hold replaced by `_`), a repeated product numbered from its second body on.
+pub fn split_paths(output: &Path, bodies: &[BodyMesh]) -> Vec<PathBuf> {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = output
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut seen: std::collections::HashMap<String, usize> = Default::default();
+    bodies
+        .iter()
+        .map(|b| {
+            let clean: String = b
+                .name
+                .chars()
+                .map(|c| {
+                    if c.is_alphanumeric() || "-_+".contains(c) {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let clean = if clean.is_empty() {
+                "body".into()
+            } else {
+                clean
+            };
+            let n = seen.entry(clean.clone()).or_insert(0);
+            *n += 1;
+            let product = if *n == 1 {
+                clean
+            } else {
+                format!("{clean}_{n}")
+            };
+            output.with_file_name(format!("{stem}.{product}.{ext}"))
+        })
+        .collect()
 }
 
 impl MeshReport {
@@ -684,6 +803,7 @@ impl MeshReport {
         MeshReport {
             input: input.display().to_string(),
             output: Some(output.display().to_string()),
+            outputs: vec![output.display().to_string()],
             status: if degraded + failed > 0 {
                 FileStatus::Degraded
             } else {

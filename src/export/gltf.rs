@@ -6,7 +6,9 @@
 //! - one node per placed body, named after its STEP product (and instance), in one scene;
 //! - one mesh per body, one primitive per B-rep face; glTF primitives have no name, so each
 //!   carries `extras: {"face": index, "step_id": id}` for picking faces;
-//! - positions in metres with +Y up: CAD (x, y, z) in mm becomes (x, z, -y) / 1000;
+//! - positions in metres with +Y up, glTF's own frame: CAD (x, y, z) in mm becomes
+//!   (x, z, -y) / 1000; `--up z` keeps the CAD axes and `--units mm` the millimetres, for
+//!   pipelines that want those (the file then says so in `asset.extras`);
 //! - POSITION accessors with exact min/max; unit NORMALs (the exact surface normals, so split
 //!   along every face boundary and smooth within a face) unless `normals` is off; with normals
 //!   off all primitives of a body index one shared POSITION accessor, so the file itself is
@@ -30,20 +32,75 @@ pub struct GltfOptions {
     pub binary: bool,
     /// Write NORMAL attributes (one vertex set per face) or not (one shared vertex set per body).
     pub normals: bool,
+    /// The up axis and the length unit.
+    pub axes: Axes,
+}
+
+/// Which axis points up in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Up {
+    /// +Y, glTF's convention (CAD (x, y, z) becomes (x, z, -y)).
+    #[default]
+    Y,
+    /// +Z, the CAD axes as they are.
+    Z,
+}
+
+/// The length unit of the file's positions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    /// Metres, glTF's convention.
+    #[default]
+    M,
+    /// Millimetres, the CAD unit.
+    Mm,
+}
+
+/// The frame positions and normals are written in. Default: glTF's (+Y up, metres).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Axes {
+    /// The up axis (default +Y).
+    pub up: Up,
+    /// The unit (default metres).
+    pub units: Units,
+}
+
+impl Axes {
+    /// True for glTF's own frame.
+    pub fn is_standard(self) -> bool {
+        self == Axes::default()
+    }
+
+    /// A direction, CAD axes in, the file's axes out (right-handed either way).
+    fn turn(self, v: DVec3) -> DVec3 {
+        match self.up {
+            Up::Y => DVec3::new(v.x, v.z, -v.y),
+            Up::Z => v,
+        }
+    }
+
+    /// CAD millimetres, +Z up -> the file's frame.
+    fn point(self, p: DVec3) -> [f32; 3] {
+        let scale = match self.units {
+            Units::M => 1e-3,
+            Units::Mm => 1.0,
+        };
+        let q = self.turn(p) * scale;
+        [q.x as f32, q.y as f32, q.z as f32]
+    }
+
+    fn normal(self, n: DVec3) -> [f32; 3] {
+        let n = self.turn(n).normalize_or(self.turn(DVec3::Z));
+        [n.x as f32, n.y as f32, n.z as f32]
+    }
 }
 
 /// CAD millimetres, +Z up -> glTF metres, +Y up.
+#[cfg(test)]
 fn to_gltf(p: DVec3) -> [f32; 3] {
-    [
-        (p.x * 1e-3) as f32,
-        (p.z * 1e-3) as f32,
-        (-p.y * 1e-3) as f32,
-    ]
-}
-
-fn normal_to_gltf(n: DVec3) -> [f32; 3] {
-    let n = DVec3::new(n.x, n.z, -n.y).normalize_or(DVec3::Y);
-    [n.x as f32, n.y as f32, n.z as f32]
+    Axes::default().point(p)
 }
 
 fn srgb_to_linear(c: f32) -> f32 {
@@ -137,6 +194,15 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             asset: json::Asset {
                 generator: Some(format!("bubblemesh {}", env!("CARGO_PKG_VERSION"))),
                 version: "2.0".into(),
+                // A frame other than glTF's is named, so a reader can undo it.
+                extras: (!opts.axes.is_standard()).then(|| {
+                    let text = serde_json::json!({
+                        "up": opts.axes.up,
+                        "units": opts.axes.units,
+                    })
+                    .to_string();
+                    serde_json::value::RawValue::from_string(text).expect("valid JSON extras")
+                }),
                 ..Default::default()
             },
             ..Default::default()
@@ -154,7 +220,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             _ => body.name.clone(),
         };
         let shared = (!opts.normals && !body.triangles.is_empty()).then(|| {
-            let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| to_gltf(p)).collect();
+            let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| opts.axes.point(p)).collect();
             doc.vec3s(&p, true)
         });
         let mut primitives = Vec::new();
@@ -175,9 +241,9 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                     let p: Vec<[f32; 3]> = f
                         .vertices
                         .iter()
-                        .map(|&v| to_gltf(body.positions[v as usize]))
+                        .map(|&v| opts.axes.point(body.positions[v as usize]))
                         .collect();
-                    let n: Vec<[f32; 3]> = f.normals.iter().map(|&n| normal_to_gltf(n)).collect();
+                    let n: Vec<[f32; 3]> = f.normals.iter().map(|&n| opts.axes.normal(n)).collect();
                     let pa = doc.vec3s(&p, true);
                     let na = doc.vec3s(&n, false);
                     attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
@@ -374,6 +440,29 @@ mod tests {
             DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
         });
         assert!((x.cross(y) - z).length() < 1e-12);
+    }
+
+    /// `--up z --units mm` writes the CAD coordinates as they are; `--up z` alone scales only.
+    #[test]
+    fn other_axes_and_units() {
+        let p = DVec3::new(1.0, 2.0, 3.0);
+        let mm_z = Axes {
+            up: Up::Z,
+            units: Units::Mm,
+        };
+        assert_eq!(mm_z.point(p), [1.0, 2.0, 3.0]);
+        let m_z = Axes {
+            up: Up::Z,
+            units: Units::M,
+        };
+        assert_eq!(m_z.point(p), [0.001, 0.002, 0.003]);
+        let mm_y = Axes {
+            up: Up::Y,
+            units: Units::Mm,
+        };
+        assert_eq!(mm_y.point(p), [1.0, 3.0, -2.0]);
+        assert_eq!(mm_z.normal(DVec3::Z), [0.0, 0.0, 1.0]);
+        assert!(!mm_z.is_standard() && Axes::default().is_standard());
     }
 
     #[test]

@@ -1,11 +1,14 @@
-//! Writing meshes: glTF/GLB and OBJ, always through a temporary file renamed into place, so a
+//! Writing meshes: glTF/GLB, OBJ, STL, PLY and 3MF, always through a temporary file renamed into place, so a
 //! failure never leaves a partial output. The temporary files being written are registered,
 //! so an interrupted run removes them too ([`remove_temporaries`], called on SIGINT).
 
 mod base64;
 pub mod gltf;
 pub mod obj;
+pub mod ply;
+pub mod stl;
 pub mod svg;
+pub mod threemf;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
