@@ -39,6 +39,7 @@ fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
             binary: true,
             normals: true,
             axes: Default::default(),
+            primitives: Default::default(),
         },
         &mut glb,
     )

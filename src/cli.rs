@@ -128,6 +128,10 @@ pub struct MeshArgs {
     /// glTF/GLB: the unit of the file's positions (m: glTF's convention; mm: the CAD unit).
     #[arg(long, value_enum, default_value = "m")]
     pub units: bubblemesh::export::gltf::Units,
+    /// glTF/GLB: one primitive per body and material, each vertex with its B-rep face as a
+    /// feature id (EXT_mesh_features), or one primitive per B-rep face.
+    #[arg(long, value_enum, default_value = "material")]
+    pub primitives: bubblemesh::export::gltf::Primitives,
     /// STL: write ASCII instead of binary.
     #[arg(long)]
     pub stl_ascii: bool,
@@ -352,6 +356,7 @@ impl MeshArgs {
             format,
             normals,
             axes,
+            primitives: self.primitives,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
         };
@@ -379,6 +384,7 @@ impl MeshArgs {
             format,
             normals,
             axes,
+            primitives: self.primitives,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
             output: self.output.clone(),
@@ -536,7 +542,7 @@ mod tests {
         );
         let shape = |o: &BatchOptions| {
             format!(
-                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {}",
+                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {}",
                 o.mesh,
                 o.format,
                 o.normals,
@@ -544,6 +550,7 @@ mod tests {
                 o.timeout,
                 o.max_triangles,
                 o.axes,
+                o.primitives,
                 o.stl_ascii,
                 o.split_bodies,
                 o.options_hash

@@ -13,6 +13,25 @@ fn to_gltf(p: DVec3) -> DVec3 {
     DVec3::new(p.x, p.z, -p.y) * 1e-3
 }
 
+/// The B-rep faces of a primitive: its `extras.face` (`--primitives face`), or the faces of
+/// its triangle ranges through the mesh's feature table (the default, one per material).
+fn primitive_faces(mesh: &serde_json::Value, p: &serde_json::Value) -> Vec<u64> {
+    if let Some(f) = p["extras"]["face"].as_u64() {
+        return vec![f];
+    }
+    p["extras"]["faces"]
+        .as_array()
+        .expect("a primitive names its faces")
+        .iter()
+        .map(|r| {
+            let feature = r[0].as_u64().unwrap() as usize;
+            mesh["extras"]["features"][feature]["face"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect()
+}
+
 /// Per node of a GLB: (name, positions, triangles, face ids of its primitives), with each
 /// primitive's own vertices appended to the node's positions.
 type GlbBody = (String, Vec<DVec3>, Vec<[usize; 3]>, Vec<u64>);
@@ -82,7 +101,7 @@ fn glb_bodies(doc: &serde_json::Value, bin: &[u8], normals: bool) -> Vec<GlbBody
                 idx.chunks(3)
                     .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
             );
-            faces.push(p["extras"]["face"].as_u64().unwrap());
+            faces.extend(primitive_faces(mesh, p));
         }
         out.push((name, positions, tris, faces));
     }
@@ -170,6 +189,93 @@ fn glb_gltf_and_obj_agree() {
         assert_eq!(base64_decode(data), bin, "{name}: .gltf buffer");
         text["buffers"][0].as_object_mut().unwrap().remove("uri");
         assert_eq!(text, doc, "{name}: .gltf and .glb documents");
+    }
+}
+
+/// The default layout: one primitive per body and material; every vertex's `_FEATURE_ID_0`
+/// names its B-rep face through the mesh's feature table, constant over each face's triangle
+/// range, with the report's triangles per face; `--primitives face` has a primitive per face
+/// and the same triangles. The validator takes both (EXT_mesh_features is named in
+/// `extensionsUsed`, and only an info says it cannot check the extension itself).
+#[test]
+fn material_primitives_carry_face_ids() {
+    for name in ["fillet_box.step", "assembly.step"] {
+        let input = fixture(name);
+        let glb = tmp(&format!("features-{name}.glb"));
+        let per_face = tmp(&format!("features-{name}.face.glb"));
+        let r = mesh_report(&input, &glb, &[]);
+        mesh_report(&input, &per_face, &["--primitives", "face"]);
+        let (doc, bin) = read_glb(&glb);
+        assert_eq!(doc["extensionsUsed"][0], "EXT_mesh_features");
+        let materials = doc["materials"].as_array().unwrap().len();
+        let mut per_face_triangles = std::collections::BTreeMap::<u64, usize>::new();
+        for mesh in doc["meshes"].as_array().unwrap() {
+            let prims = mesh["primitives"].as_array().unwrap();
+            assert!(
+                prims.len() <= materials,
+                "{name}: a primitive per material at most"
+            );
+            for p in prims {
+                let ids = accessor_f32(
+                    &doc,
+                    &bin,
+                    p["attributes"]["_FEATURE_ID_0"].as_u64().unwrap() as usize,
+                );
+                let idx = accessor_u32(&doc, &bin, p["indices"].as_u64().unwrap() as usize);
+                let fid = &p["extensions"]["EXT_mesh_features"]["featureIds"][0];
+                assert_eq!(fid["attribute"], 0);
+                let count = fid["featureCount"].as_u64().unwrap();
+                assert_eq!(
+                    count as usize,
+                    mesh["extras"]["features"].as_array().unwrap().len()
+                );
+                for range in p["extras"]["faces"].as_array().unwrap() {
+                    let (feature, first, n) = (
+                        range[0].as_u64().unwrap(),
+                        range[1].as_u64().unwrap() as usize,
+                        range[2].as_u64().unwrap() as usize,
+                    );
+                    assert!(feature < count);
+                    for t in idx[3 * first..3 * (first + n)].chunks(3) {
+                        for &v in t {
+                            assert_eq!(ids[v], feature as f32, "{name}: a vertex off its face");
+                        }
+                    }
+                    let face = mesh["extras"]["features"][feature as usize]["face"]
+                        .as_u64()
+                        .unwrap();
+                    *per_face_triangles.entry(face).or_default() += n;
+                }
+            }
+        }
+        // The same triangles per face as the per-face layout's primitives.
+        let (face_doc, _) = read_glb(&per_face);
+        let mut want = std::collections::BTreeMap::<u64, usize>::new();
+        let mut face_prims = 0;
+        for mesh in face_doc["meshes"].as_array().unwrap() {
+            for p in mesh["primitives"].as_array().unwrap() {
+                face_prims += 1;
+                let n = face_doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
+                    .as_u64()
+                    .unwrap() as usize
+                    / 3;
+                *want
+                    .entry(p["extras"]["face"].as_u64().unwrap())
+                    .or_default() += n;
+            }
+        }
+        assert_eq!(per_face_triangles, want, "{name}");
+        assert!(face_prims > r["body_reports"].as_array().unwrap().len());
+        assert!(r["triangles"].as_u64().unwrap() as usize == want.values().sum::<usize>());
+        if let Some(mut validator) = gltf_validator() {
+            let o = validator.arg(&glb).arg(&per_face).output().unwrap();
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            assert_eq!(
+                stdout.matches(": 0 errors, 0 warnings").count(),
+                2,
+                "{stdout}"
+            );
+        }
     }
 }
 

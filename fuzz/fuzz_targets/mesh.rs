@@ -27,6 +27,7 @@ fuzz_target!(|data: &[u8]| {
         binary: true,
         normals: true,
         axes: Default::default(),
+            primitives: Default::default(),
     };
     write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });

@@ -94,6 +94,8 @@ pub struct BatchOptions {
     pub normals: bool,
     /// glTF's up axis and unit (`--up`, `--units`).
     pub axes: crate::export::gltf::Axes,
+    /// glTF's primitives: per material with face ids, or per face (`--primitives`).
+    pub primitives: crate::export::gltf::Primitives,
     /// STL as ASCII (`--stl-ascii`).
     pub stl_ascii: bool,
     /// STL: one file per body, named after its product (`--split bodies`).
@@ -130,6 +132,8 @@ pub struct OutputForm {
     pub normals: bool,
     /// glTF's frame.
     pub axes: crate::export::gltf::Axes,
+    /// glTF's primitive layout.
+    pub primitives: crate::export::gltf::Primitives,
     /// ASCII STL.
     pub stl_ascii: bool,
     /// A file per body.
@@ -714,6 +718,7 @@ fn export(
                 binary: opts.format == Format::Glb,
                 normals: opts.normals,
                 axes: opts.axes,
+                primitives: opts.primitives,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }

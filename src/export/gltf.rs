@@ -4,8 +4,12 @@
 //! Contract (what the glTF spec and its viewers expect of CAD exports, as OpenCASCADE's
 //! RWGltf writer and build123d do it):
 //! - one node per placed body, named after its STEP product (and instance), in one scene;
-//! - one mesh per body, one primitive per B-rep face; glTF primitives have no name, so each
-//!   carries `extras: {"face": index, "step_id": id}` for picking faces;
+//! - one mesh per body; by default one primitive per material (draw calls are materials, not
+//!   faces), each vertex carrying its B-rep face as a feature id (EXT_mesh_features,
+//!   `_FEATURE_ID_0`, an index into the mesh's `extras.features` of `{face, step_id}`) and each
+//!   primitive its faces' triangle ranges (`extras.faces`: `[feature, first, count]`, which
+//!   also serve `--normals none`, whose shared vertices lie on several faces); with
+//!   `Primitives::Face` one primitive per B-rep face, `extras: {"face", "step_id"}`;
 //! - positions in metres with +Y up, glTF's own frame: CAD (x, y, z) in mm becomes
 //!   (x, z, -y) / 1000; `--up z` keeps the CAD axes and `--units mm` the millimetres, for
 //!   pipelines that want those (the file then says so in `asset.extras`);
@@ -34,6 +38,20 @@ pub struct GltfOptions {
     pub normals: bool,
     /// The up axis and the length unit.
     pub axes: Axes,
+    /// One primitive per body and material (with B-rep face ids), or one per face.
+    pub primitives: Primitives,
+}
+
+/// How a body's triangles are split into primitives (draw calls).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Primitives {
+    /// One primitive per body and material: each vertex carries its B-rep face as a feature
+    /// id (EXT_mesh_features, `_FEATURE_ID_0`), each primitive its faces' triangle ranges.
+    #[default]
+    Material,
+    /// One primitive per B-rep face (`extras: {"face", "step_id"}`).
+    Face,
 }
 
 /// Which axis points up in the file.
@@ -116,6 +134,8 @@ fn srgb_to_linear(c: f32) -> f32 {
 #[derive(Default)]
 struct Buffers {
     vertex: Vec<u8>,
+    /// Scalar f32 vertex attributes (feature ids), in a view of their own (stride 4).
+    scalar: Vec<u8>,
     index: Vec<u8>,
 }
 
@@ -124,10 +144,38 @@ struct Document {
     buffers: Buffers,
     /// Accessors, to be given their view once the two views' places are known.
     vertex_accessors: Vec<json::Index<json::Accessor>>,
+    scalar_accessors: Vec<json::Index<json::Accessor>>,
     index_accessors: Vec<json::Index<json::Accessor>>,
 }
 
 impl Document {
+    /// A SCALAR f32 vertex attribute (exact for integers below 2^24: glTF has no 32-bit
+    /// integer vertex attributes).
+    fn scalars(&mut self, values: &[f32]) -> json::Index<json::Accessor> {
+        let offset = self.buffers.scalar.len();
+        for v in values {
+            self.buffers.scalar.extend_from_slice(&v.to_le_bytes());
+        }
+        let a = self.root.push(json::Accessor {
+            buffer_view: None,
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(values.len()),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
+            extensions: None,
+            extras: None,
+            type_: Valid(json::accessor::Type::Scalar),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        self.scalar_accessors.push(a);
+        a
+    }
+
     fn vec3s(&mut self, values: &[[f32; 3]], with_bounds: bool) -> json::Index<json::Accessor> {
         let offset = self.buffers.vertex.len();
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
@@ -187,6 +235,52 @@ impl Document {
     }
 }
 
+/// The material of a face colour on a body, made on first use: sRGB turned linear, opaque
+/// unless its alpha says otherwise, double-sided on open bodies.
+fn material(
+    doc: &mut Document,
+    materials: &mut BTreeMap<([u32; 4], bool), json::Index<json::Material>>,
+    color: Option<[f32; 4]>,
+    body: &BodyMesh,
+) -> json::Index<json::Material> {
+    let rgba = color.unwrap_or([0.8, 0.8, 0.8, 1.0]);
+    let key = (rgba.map(f32::to_bits), !body.closed);
+    if let Some(&m) = materials.get(&key) {
+        return m;
+    }
+    let opaque = rgba[3] >= 1.0;
+    let m = doc.root.push(json::Material {
+        name: Some(format!(
+            "{}{}",
+            match color {
+                Some(c) => format!("rgba({:.3}, {:.3}, {:.3}, {:.3})", c[0], c[1], c[2], c[3]),
+                None => "default".into(),
+            },
+            if body.closed { "" } else { " double-sided" }
+        )),
+        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+            base_color_factor: json::material::PbrBaseColorFactor([
+                srgb_to_linear(rgba[0]),
+                srgb_to_linear(rgba[1]),
+                srgb_to_linear(rgba[2]),
+                rgba[3].clamp(0.0, 1.0),
+            ]),
+            metallic_factor: json::material::StrengthFactor(0.0),
+            roughness_factor: json::material::StrengthFactor(0.5),
+            ..Default::default()
+        },
+        alpha_mode: Valid(if opaque {
+            json::material::AlphaMode::Opaque
+        } else {
+            json::material::AlphaMode::Blend
+        }),
+        double_sided: !body.closed,
+        ..Default::default()
+    });
+    materials.insert(key, m);
+    m
+}
+
 /// Builds the glTF document and its binary buffer (module contract).
 fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, Vec<u8>) {
     let mut doc = Document {
@@ -209,10 +303,12 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
         },
         buffers: Buffers::default(),
         vertex_accessors: vec![],
+        scalar_accessors: vec![],
         index_accessors: vec![],
     };
     // Materials in order of first use, keyed by colour bits and sidedness.
     let mut materials: BTreeMap<([u32; 4], bool), json::Index<json::Material>> = BTreeMap::new();
+    let mut any_features = false;
     let mut nodes = Vec::with_capacity(bodies.len());
     for body in bodies {
         let name = match &body.instance {
@@ -223,82 +319,109 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| opts.axes.point(p)).collect();
             doc.vec3s(&p, true)
         });
-        let mut primitives = Vec::new();
-        for f in &body.faces {
-            let tris = &body.triangles[f.triangles.clone()];
-            if tris.is_empty() {
+        // The faces of each primitive, in order of first appearance: one face each, or every
+        // face of one material.
+        let mut groups: Vec<(json::Index<json::Material>, Vec<usize>)> = Vec::new();
+        for (k, f) in body.faces.iter().enumerate() {
+            if f.triangles.is_empty() {
                 continue;
             }
-            let face = &model.faces[f.face.index()];
+            let m = material(
+                &mut doc,
+                &mut materials,
+                model.faces[f.face.index()].color,
+                body,
+            );
+            match groups.iter_mut().find(|g| g.0 == m) {
+                Some(g) if opts.primitives == Primitives::Material => g.1.push(k),
+                _ => groups.push((m, vec![k])),
+            }
+        }
+        let mut primitives = Vec::new();
+        for (material, faces) in groups {
             let mut attributes = BTreeMap::new();
+            let mut ranges: Vec<[usize; 3]> = Vec::new();
+            let mut first = 0usize;
+            for &k in &faces {
+                let n = body.faces[k].triangles.len();
+                ranges.push([k, first, n]);
+                first += n;
+            }
+            let features = opts.primitives == Primitives::Material && shared.is_none();
             let indices = match shared {
                 Some(p) => {
                     attributes.insert(Valid(json::mesh::Semantic::Positions), p);
-                    doc.indices(tris)
+                    let tris: Vec<[u32; 3]> = faces
+                        .iter()
+                        .flat_map(|&k| {
+                            body.triangles[body.faces[k].triangles.clone()]
+                                .iter()
+                                .copied()
+                        })
+                        .collect();
+                    doc.indices(&tris)
                 }
                 None => {
-                    // The face's own vertex set, numbered in first-use order.
-                    let p: Vec<[f32; 3]> = f
-                        .vertices
-                        .iter()
-                        .map(|&v| opts.axes.point(body.positions[v as usize]))
-                        .collect();
-                    let n: Vec<[f32; 3]> = f.normals.iter().map(|&n| opts.axes.normal(n)).collect();
+                    // Each face's own vertex set, numbered in first-use order, one after another.
+                    let (mut p, mut n, mut ids, mut tris) = (vec![], vec![], vec![], vec![]);
+                    for &k in &faces {
+                        let f = &body.faces[k];
+                        let base = p.len() as u32;
+                        p.extend(
+                            f.vertices
+                                .iter()
+                                .map(|&v| opts.axes.point(body.positions[v as usize])),
+                        );
+                        n.extend(f.normals.iter().map(|&n| opts.axes.normal(n)));
+                        ids.extend(std::iter::repeat_n(k as f32, f.vertices.len()));
+                        tris.extend(
+                            f.local_triangles(&body.triangles)
+                                .iter()
+                                .map(|t| t.map(|i| i + base)),
+                        );
+                    }
                     let pa = doc.vec3s(&p, true);
                     let na = doc.vec3s(&n, false);
                     attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
                     attributes.insert(Valid(json::mesh::Semantic::Normals), na);
-                    doc.indices(&f.local_triangles(&body.triangles))
+                    if features {
+                        let fa = doc.scalars(&ids);
+                        attributes.insert(
+                            Valid(json::mesh::Semantic::Extras("FEATURE_ID_0".into())),
+                            fa,
+                        );
+                    }
+                    doc.indices(&tris)
                 }
             };
-            let rgba = face.color.unwrap_or([0.8, 0.8, 0.8, 1.0]);
-            let key = (rgba.map(f32::to_bits), !body.closed);
-            let material = match materials.get(&key) {
-                Some(&m) => m,
-                None => {
-                    let opaque = rgba[3] >= 1.0;
-                    let m = doc.root.push(json::Material {
-                        name: Some(format!(
-                            "{}{}",
-                            match face.color {
-                                Some(c) => format!(
-                                    "rgba({:.3}, {:.3}, {:.3}, {:.3})",
-                                    c[0], c[1], c[2], c[3]
-                                ),
-                                None => "default".into(),
-                            },
-                            if body.closed { "" } else { " double-sided" }
-                        )),
-                        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                            base_color_factor: json::material::PbrBaseColorFactor([
-                                srgb_to_linear(rgba[0]),
-                                srgb_to_linear(rgba[1]),
-                                srgb_to_linear(rgba[2]),
-                                rgba[3].clamp(0.0, 1.0),
-                            ]),
-                            metallic_factor: json::material::StrengthFactor(0.0),
-                            roughness_factor: json::material::StrengthFactor(0.5),
-                            ..Default::default()
-                        },
-                        alpha_mode: Valid(if opaque {
-                            json::material::AlphaMode::Opaque
-                        } else {
-                            json::material::AlphaMode::Blend
-                        }),
-                        double_sided: !body.closed,
-                        ..Default::default()
-                    });
-                    materials.insert(key, m);
-                    m
+            let extras = match opts.primitives {
+                Primitives::Face => {
+                    let f = &body.faces[faces[0]];
+                    match model.faces[f.face.index()].step_id {
+                        Some(id) => format!("{{\"face\":{},\"step_id\":{id}}}", f.face.index()),
+                        None => format!("{{\"face\":{}}}", f.face.index()),
+                    }
                 }
+                // Feature (the face's index in the mesh's feature table), first triangle and
+                // triangle count of each face, in index order.
+                Primitives::Material => format!("{{\"faces\":{}}}", serde_json::json!(ranges)),
             };
-            let extras = match face.step_id {
-                Some(id) => format!("{{\"face\":{},\"step_id\":{id}}}", f.face.index()),
-                None => format!("{{\"face\":{}}}", f.face.index()),
-            };
+            let extensions = features.then(|| {
+                any_features = true;
+                let mut others = serde_json::Map::new();
+                others.insert(
+                    "EXT_mesh_features".into(),
+                    serde_json::json!({"featureIds": [{
+                        "featureCount": body.faces.len(),
+                        "attribute": 0,
+                        "label": "brep_face",
+                    }]}),
+                );
+                json::extensions::mesh::Primitive { others }
+            });
             primitives.push(json::mesh::Primitive {
                 attributes,
-                extensions: None,
+                extensions,
                 extras: Some(
                     serde_json::value::RawValue::from_string(extras).expect("valid JSON extras"),
                 ),
@@ -308,10 +431,23 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 targets: None,
             });
         }
+        // The feature table: feature k is the body's k-th face.
+        let table = (opts.primitives == Primitives::Material).then(|| {
+            let features: Vec<serde_json::Value> = body
+                .faces
+                .iter()
+                .map(|f| match model.faces[f.face.index()].step_id {
+                    Some(id) => serde_json::json!({"face": f.face.index(), "step_id": id}),
+                    None => serde_json::json!({"face": f.face.index()}),
+                })
+                .collect();
+            let text = serde_json::json!({ "features": features }).to_string();
+            serde_json::value::RawValue::from_string(text).expect("valid JSON extras")
+        });
         let mesh = (!primitives.is_empty()).then(|| {
             doc.root.push(json::Mesh {
                 extensions: None,
-                extras: None,
+                extras: table,
                 name: Some(name.clone()),
                 primitives,
                 weights: None,
@@ -323,6 +459,9 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             ..Default::default()
         }));
     }
+    if any_features {
+        doc.root.extensions_used.push("EXT_mesh_features".into());
+    }
     let scene = doc.root.push(json::Scene {
         extensions: None,
         extras: None,
@@ -331,9 +470,15 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
     });
     doc.root.scene = Some(scene);
     // One buffer: vertex data, then indices (both multiples of 4 bytes long).
-    let Buffers { vertex, index } = doc.buffers;
+    let Buffers {
+        vertex,
+        scalar,
+        index,
+    } = doc.buffers;
     let mut bin = vertex;
     let vertex_len = bin.len();
+    bin.extend_from_slice(&scalar);
+    let scalar_len = scalar.len();
     bin.extend_from_slice(&index);
     if !bin.is_empty() {
         let buffer = doc.root.push(json::Buffer {
@@ -368,14 +513,25 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 json::buffer::Target::ArrayBuffer,
             )
         });
+        let scalar_view = (scalar_len > 0).then(|| {
+            view(
+                vertex_len,
+                scalar_len,
+                Some(json::buffer::Stride(4)),
+                json::buffer::Target::ArrayBuffer,
+            )
+        });
         let index_view = view(
-            vertex_len,
+            vertex_len + scalar_len,
             index.len(),
             None,
             json::buffer::Target::ElementArrayBuffer,
         );
         for a in doc.vertex_accessors {
             doc.root.accessors[a.value()].buffer_view = vertex_view;
+        }
+        for a in doc.scalar_accessors {
+            doc.root.accessors[a.value()].buffer_view = scalar_view;
         }
         for a in doc.index_accessors {
             doc.root.accessors[a.value()].buffer_view = Some(index_view);

@@ -236,6 +236,21 @@ pub fn accessor_vec3(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<D
 }
 
 /// An unsigned-int SCALAR accessor's values.
+/// A SCALAR f32 accessor's values.
+pub fn accessor_f32(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<f32> {
+    let a = &doc["accessors"][index];
+    let view = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let start = view["byteOffset"].as_u64().unwrap_or(0) as usize
+        + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let stride = view["byteStride"].as_u64().unwrap_or(4) as usize;
+    (0..a["count"].as_u64().unwrap() as usize)
+        .map(|i| {
+            let at = start + i * stride;
+            f32::from_le_bytes(bin[at..at + 4].try_into().unwrap())
+        })
+        .collect()
+}
+
 pub fn accessor_u32(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<usize> {
     assert_eq!(doc["accessors"][index]["componentType"], 5125);
     accessor_bytes(doc, bin, index, 4)
