@@ -40,6 +40,7 @@ fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
             normals: true,
             axes: Default::default(),
             primitives: Default::default(),
+            edges: true,
         },
         &mut glb,
     )

@@ -132,6 +132,11 @@ pub struct MeshArgs {
     /// feature id (EXT_mesh_features), or one primitive per B-rep face.
     #[arg(long, value_enum, default_value = "material")]
     pub primitives: bubblemesh::export::gltf::Primitives,
+    /// glTF/GLB: add a LINES primitive per body with its B-rep edges, on the very nodes the
+    /// faces share, each vertex with its edge as a feature id (edge index and STEP id in the
+    /// mesh's extras).
+    #[arg(long)]
+    pub edges: bool,
     /// STL: write ASCII instead of binary.
     #[arg(long)]
     pub stl_ascii: bool,
@@ -307,6 +312,12 @@ impl MeshArgs {
                 format.extension()
             ));
         }
+        if self.edges && !matches!(format, Format::Glb | Format::Gltf) {
+            return Err(format!(
+                "--edges is for glTF and GLB, not {}",
+                format.extension()
+            ));
+        }
         if self.stl_ascii && format != Format::Stl {
             return Err(format!(
                 "--stl-ascii is for STL, not {}",
@@ -357,6 +368,7 @@ impl MeshArgs {
             normals,
             axes,
             primitives: self.primitives,
+            edges: self.edges,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
         };
@@ -385,6 +397,7 @@ impl MeshArgs {
             normals,
             axes,
             primitives: self.primitives,
+            edges: self.edges,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
             output: self.output.clone(),
@@ -471,6 +484,9 @@ impl MeshArgs {
         if self.stl_ascii {
             a.push("--stl-ascii".into());
         }
+        if self.edges {
+            a.push("--edges".into());
+        }
         a
     }
 }
@@ -542,7 +558,7 @@ mod tests {
         );
         let shape = |o: &BatchOptions| {
             format!(
-                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {}",
+                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {} {}",
                 o.mesh,
                 o.format,
                 o.normals,
@@ -551,6 +567,7 @@ mod tests {
                 o.max_triangles,
                 o.axes,
                 o.primitives,
+                o.edges,
                 o.stl_ascii,
                 o.split_bodies,
                 o.options_hash

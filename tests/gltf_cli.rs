@@ -279,6 +279,110 @@ fn material_primitives_carry_face_ids() {
     }
 }
 
+/// `--edges`: a LINES primitive per body whose segments are edges of the body's very
+/// triangulation (with `--normals none` they index the faces' shared vertices), covering every
+/// mesh edge where two B-rep faces meet; with normals, each line vertex carries its model
+/// edge as a feature id into the mesh's `extras.edge_features`. The validator takes both.
+#[test]
+fn edges_are_the_faces_shared_nodes() {
+    for name in ["holed_plate.step", "assembly.step", "fillet_box.step"] {
+        let input = fixture(name);
+        let flat = tmp(&format!("edges-{name}.flat.glb"));
+        let smooth = tmp(&format!("edges-{name}.glb"));
+        mesh_report(&input, &flat, &["--edges", "--normals", "none"]);
+        mesh_report(&input, &smooth, &["--edges"]);
+        let (doc, bin) = read_glb(&flat);
+        for mesh in doc["meshes"].as_array().unwrap() {
+            let mut face_of_edge = std::collections::HashMap::<(usize, usize), Vec<u64>>::new();
+            let mut lines = BTreeSet::new();
+            let features = mesh["extras"]["features"].as_array().unwrap();
+            for p in mesh["primitives"].as_array().unwrap() {
+                let idx = accessor_u32(&doc, &bin, p["indices"].as_u64().unwrap() as usize);
+                if p["mode"] == 1 {
+                    for s in idx.chunks(2) {
+                        lines.insert((s[0].min(s[1]), s[0].max(s[1])));
+                    }
+                    continue;
+                }
+                for r in p["extras"]["faces"].as_array().unwrap() {
+                    let face = features[r[0].as_u64().unwrap() as usize]["face"]
+                        .as_u64()
+                        .unwrap();
+                    let (first, n) = (
+                        r[1].as_u64().unwrap() as usize,
+                        r[2].as_u64().unwrap() as usize,
+                    );
+                    for t in idx[3 * first..3 * (first + n)].chunks(3) {
+                        for k in 0..3 {
+                            let (a, b) = (t[k], t[(k + 1) % 3]);
+                            face_of_edge
+                                .entry((a.min(b), a.max(b)))
+                                .or_default()
+                                .push(face);
+                        }
+                    }
+                }
+            }
+            assert!(!lines.is_empty(), "{name}: no edges");
+            for seg in &lines {
+                assert!(
+                    face_of_edge.contains_key(seg),
+                    "{name}: segment {seg:?} is no mesh edge"
+                );
+            }
+            for (e, faces) in &face_of_edge {
+                if faces.len() == 2 && faces[0] != faces[1] {
+                    assert!(
+                        lines.contains(e),
+                        "{name}: faces {faces:?} meet at {e:?}, no line"
+                    );
+                }
+            }
+        }
+        let (doc, bin) = read_glb(&smooth);
+        for mesh in doc["meshes"].as_array().unwrap() {
+            let table = mesh["extras"]["edge_features"].as_array().unwrap();
+            let p = mesh["primitives"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|p| p["mode"] == 1)
+                .unwrap();
+            let ids = accessor_f32(
+                &doc,
+                &bin,
+                p["attributes"]["_FEATURE_ID_0"].as_u64().unwrap() as usize,
+            );
+            let idx = accessor_u32(&doc, &bin, p["indices"].as_u64().unwrap() as usize);
+            for r in p["extras"]["edges"].as_array().unwrap() {
+                let (k, first, n) = (
+                    r[0].as_u64().unwrap(),
+                    r[1].as_u64().unwrap() as usize,
+                    r[2].as_u64().unwrap() as usize,
+                );
+                assert!((k as usize) < table.len());
+                for &v in &idx[2 * first..2 * (first + n)] {
+                    assert_eq!(ids[v], k as f32);
+                }
+            }
+            assert_eq!(
+                p["extensions"]["EXT_mesh_features"]["featureIds"][0]["label"],
+                "brep_edge"
+            );
+            assert!(table.iter().all(|e| e["edge"].is_u64()));
+        }
+        if let Some(mut validator) = gltf_validator() {
+            let o = validator.arg(&flat).arg(&smooth).output().unwrap();
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            assert_eq!(
+                stdout.matches(": 0 errors, 0 warnings").count(),
+                2,
+                "{stdout}"
+            );
+        }
+    }
+}
+
 fn base64_decode(s: &str) -> Vec<u8> {
     let value = |c: u8| match c {
         b'A'..=b'Z' => c - b'A',

@@ -28,6 +28,7 @@ fuzz_target!(|data: &[u8]| {
         normals: true,
         axes: Default::default(),
             primitives: Default::default(),
+            edges: true,
     };
     write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });

@@ -96,6 +96,8 @@ pub struct BatchOptions {
     pub axes: crate::export::gltf::Axes,
     /// glTF's primitives: per material with face ids, or per face (`--primitives`).
     pub primitives: crate::export::gltf::Primitives,
+    /// glTF: a LINES primitive per body with its model edges (`--edges`).
+    pub edges: bool,
     /// STL as ASCII (`--stl-ascii`).
     pub stl_ascii: bool,
     /// STL: one file per body, named after its product (`--split bodies`).
@@ -134,6 +136,8 @@ pub struct OutputForm {
     pub axes: crate::export::gltf::Axes,
     /// glTF's primitive layout.
     pub primitives: crate::export::gltf::Primitives,
+    /// glTF's edge lines.
+    pub edges: bool,
     /// ASCII STL.
     pub stl_ascii: bool,
     /// A file per body.
@@ -719,6 +723,7 @@ fn export(
                 normals: opts.normals,
                 axes: opts.axes,
                 primitives: opts.primitives,
+                edges: opts.edges,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }

@@ -40,6 +40,8 @@ pub struct GltfOptions {
     pub axes: Axes,
     /// One primitive per body and material (with B-rep face ids), or one per face.
     pub primitives: Primitives,
+    /// A LINES primitive per body with its model edges (`--edges`).
+    pub edges: bool,
 }
 
 /// How a body's triangles are split into primitives (draw calls).
@@ -208,16 +210,19 @@ impl Document {
     }
 
     fn indices(&mut self, triangles: &[[u32; 3]]) -> json::Index<json::Accessor> {
+        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        self.index_list(&flat)
+    }
+
+    fn index_list(&mut self, list: &[u32]) -> json::Index<json::Accessor> {
         let offset = self.buffers.index.len();
-        for t in triangles {
-            for i in t {
-                self.buffers.index.extend_from_slice(&i.to_le_bytes());
-            }
+        for i in list {
+            self.buffers.index.extend_from_slice(&i.to_le_bytes());
         }
         let a = self.root.push(json::Accessor {
             buffer_view: None,
             byte_offset: Some(USize64::from(offset)),
-            count: USize64::from(triangles.len() * 3),
+            count: USize64::from(list.len()),
             component_type: Valid(json::accessor::GenericComponentType(
                 json::accessor::ComponentType::U32,
             )),
@@ -233,6 +238,77 @@ impl Document {
         self.index_accessors.push(a);
         a
     }
+}
+
+/// A body's model edges as one LINES primitive: over the body's shared positions (`shared`,
+/// `--normals none`: the faces' very vertices) with segment ranges per edge in its extras, or
+/// with positions of its own and each vertex's edge as a feature id (EXT_mesh_features,
+/// label `brep_edge`). Returns it and whether it carries feature ids.
+fn edge_lines(
+    doc: &mut Document,
+    body: &BodyMesh,
+    shared: Option<json::Index<json::Accessor>>,
+    axes: Axes,
+    material: json::Index<json::Material>,
+) -> (json::mesh::Primitive, bool) {
+    let mut attributes = BTreeMap::new();
+    let mut pairs: Vec<[u32; 2]> = Vec::new();
+    let mut ranges: Vec<[usize; 3]> = Vec::new();
+    let (mut p, mut ids) = (Vec::new(), Vec::new());
+    for (k, e) in body.brep_edges.iter().enumerate() {
+        let first = pairs.len();
+        for run in &e.runs {
+            match shared {
+                Some(_) => pairs.extend(run.windows(2).map(|w| [w[0], w[1]])),
+                None => {
+                    let base = p.len() as u32;
+                    p.extend(run.iter().map(|&v| axes.point(body.positions[v as usize])));
+                    ids.extend(std::iter::repeat_n(k as f32, run.len()));
+                    pairs.extend((0..run.len() as u32 - 1).map(|i| [base + i, base + i + 1]));
+                }
+            }
+        }
+        ranges.push([k, first, pairs.len() - first]);
+    }
+    let position = match shared {
+        Some(a) => a,
+        None => doc.vec3s(&p, true),
+    };
+    attributes.insert(Valid(json::mesh::Semantic::Positions), position);
+    let features = shared.is_none();
+    if features {
+        let fa = doc.scalars(&ids);
+        attributes.insert(
+            Valid(json::mesh::Semantic::Extras("FEATURE_ID_0".into())),
+            fa,
+        );
+    }
+    let flat: Vec<u32> = pairs.iter().flatten().copied().collect();
+    let indices = doc.index_list(&flat);
+    let extensions = features.then(|| {
+        let mut others = serde_json::Map::new();
+        others.insert(
+            "EXT_mesh_features".into(),
+            serde_json::json!({"featureIds": [{
+                "featureCount": body.brep_edges.len(),
+                "attribute": 0,
+                "label": "brep_edge",
+            }]}),
+        );
+        json::extensions::mesh::Primitive { others }
+    });
+    // Edge feature, first segment and segment count of each edge.
+    let extras = format!("{{\"edges\":{}}}", serde_json::json!(ranges));
+    let primitive = json::mesh::Primitive {
+        attributes,
+        extensions,
+        extras: Some(serde_json::value::RawValue::from_string(extras).expect("valid JSON")),
+        indices: Some(indices),
+        material: Some(material),
+        mode: Valid(json::mesh::Mode::Lines),
+        targets: None,
+    };
+    (primitive, features)
 }
 
 /// The material of a face colour on a body, made on first use: sRGB turned linear, opaque
@@ -309,6 +385,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
     // Materials in order of first use, keyed by colour bits and sidedness.
     let mut materials: BTreeMap<([u32; 4], bool), json::Index<json::Material>> = BTreeMap::new();
     let mut any_features = false;
+    let mut edge_material = None;
     let mut nodes = Vec::with_capacity(bodies.len());
     for body in bodies {
         let name = match &body.instance {
@@ -431,8 +508,27 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 targets: None,
             });
         }
-        // The feature table: feature k is the body's k-th face.
-        let table = (opts.primitives == Primitives::Material).then(|| {
+        if opts.edges && !body.brep_edges.is_empty() {
+            let m = *edge_material.get_or_insert_with(|| {
+                doc.root.push(json::Material {
+                    name: Some("edges".into()),
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_factor: json::material::PbrBaseColorFactor([0.0, 0.0, 0.0, 1.0]),
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        roughness_factor: json::material::StrengthFactor(1.0),
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                })
+            });
+            let (p, any) = edge_lines(&mut doc, body, shared, opts.axes, m);
+            any_features |= any;
+            primitives.push(p);
+        }
+        // The feature tables: feature k is the body's k-th face, edge feature k its k-th
+        // model edge.
+        let mut tables = serde_json::Map::new();
+        if opts.primitives == Primitives::Material {
             let features: Vec<serde_json::Value> = body
                 .faces
                 .iter()
@@ -441,7 +537,21 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                     None => serde_json::json!({"face": f.face.index()}),
                 })
                 .collect();
-            let text = serde_json::json!({ "features": features }).to_string();
+            tables.insert("features".into(), features.into());
+        }
+        if opts.edges {
+            let edges: Vec<serde_json::Value> = body
+                .brep_edges
+                .iter()
+                .map(|e| match model.edges[e.edge.index()].step_id {
+                    Some(id) => serde_json::json!({"edge": e.edge.index(), "step_id": id}),
+                    None => serde_json::json!({"edge": e.edge.index()}),
+                })
+                .collect();
+            tables.insert("edge_features".into(), edges.into());
+        }
+        let table = (!tables.is_empty()).then(|| {
+            let text = serde_json::Value::Object(tables).to_string();
             serde_json::value::RawValue::from_string(text).expect("valid JSON extras")
         });
         let mesh = (!primitives.is_empty()).then(|| {

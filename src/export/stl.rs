@@ -97,6 +97,7 @@ mod tests {
             edges: EdgeCheck::default(),
             closed: true,
             flipped: vec![],
+            brep_edges: vec![],
         }
     }
 

@@ -65,6 +65,19 @@ pub struct BodyMesh {
     pub closed: bool,
     /// Faces turned over to agree with their neighbours (`mesh::orient`).
     pub flipped: Vec<FaceId>,
+    /// The model edges of its faces as polylines over `positions`: the very nodes the faces
+    /// share along them, in the order the faces' loops first use each edge.
+    pub brep_edges: Vec<BodyEdge>,
+}
+
+/// One model edge of a body, as the mesh has it.
+#[derive(Debug, Clone)]
+pub struct BodyEdge {
+    /// Which edge.
+    pub edge: crate::model::EdgeId,
+    /// Its nodes from start to end, as body vertices; runs broken where a node has no
+    /// triangle in this body (a failed face on both sides).
+    pub runs: Vec<Vec<u32>>,
 }
 
 impl BodyMesh {
@@ -298,7 +311,42 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
             }
         }
         let edges = edge_check(&positions, &triangles);
+        // The model edges of the part's faces, each once, with the body's vertex of each node.
+        let mut brep_edges: Vec<BodyEdge> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for s in &part.shells {
+            for &fid in &model.shells[s.index()].faces {
+                let face = &model.faces[fid.index()];
+                let coedges = face
+                    .loops
+                    .iter()
+                    .flat_map(|l| &l.coedges)
+                    .chain(&face.inside_curves);
+                for c in coedges {
+                    let crate::model::CoedgeKind::Edge { edge, .. } = c.kind else {
+                        continue;
+                    };
+                    if !seen.insert(edge) || edge.index() >= tess.nodes.edge_t.len() {
+                        continue;
+                    }
+                    let mut runs: Vec<Vec<u32>> = vec![vec![]];
+                    for k in 0..tess.nodes.edge_t[edge.index()].len() {
+                        let g = tess.nodes.edge_node(model, edge, k) as usize;
+                        if stamp[g] == bi as u32 {
+                            runs.last_mut().expect("a run").push(local[g]);
+                        } else if !runs.last().expect("a run").is_empty() {
+                            runs.push(vec![]);
+                        }
+                    }
+                    runs.retain(|r| r.len() >= 2);
+                    if !runs.is_empty() {
+                        brep_edges.push(BodyEdge { edge, runs });
+                    }
+                }
+            }
+        }
         out.push(BodyMesh {
+            brep_edges,
             closed,
             name: body.name.clone(),
             instance: body.instance.clone(),
