@@ -36,14 +36,52 @@ fn primitive_faces(mesh: &serde_json::Value, p: &serde_json::Value) -> Vec<u64> 
 /// primitive's own vertices appended to the node's positions.
 type GlbBody = (String, Vec<DVec3>, Vec<[usize; 3]>, Vec<u64>);
 
+/// The nodes that carry a mesh, in the scene's depth-first order (the bodies' order): name,
+/// mesh and the node's world transform (column-major, as glTF writes it).
+fn scene_meshes(doc: &serde_json::Value) -> Vec<(String, usize, glam::DMat4)> {
+    fn visit(
+        doc: &serde_json::Value,
+        n: usize,
+        parent: glam::DMat4,
+        out: &mut Vec<(String, usize, glam::DMat4)>,
+    ) {
+        let node = &doc["nodes"][n];
+        let local = match node["matrix"].as_array() {
+            Some(m) => {
+                let v: Vec<f64> = m.iter().map(|x| x.as_f64().unwrap()).collect();
+                glam::DMat4::from_cols_slice(&v)
+            }
+            None => glam::DMat4::IDENTITY,
+        };
+        let world = parent * local;
+        if let Some(mesh) = node["mesh"].as_u64() {
+            let name = node["name"].as_str().unwrap().to_string();
+            out.push((name, mesh as usize, world));
+        }
+        for c in node["children"].as_array().into_iter().flatten() {
+            visit(doc, c.as_u64().unwrap() as usize, world, out);
+        }
+    }
+    let mut out = vec![];
+    let scene = &doc["scenes"][doc["scene"].as_u64().unwrap_or(0) as usize];
+    for n in scene["nodes"].as_array().unwrap() {
+        visit(
+            doc,
+            n.as_u64().unwrap() as usize,
+            glam::DMat4::IDENTITY,
+            &mut out,
+        );
+    }
+    out
+}
+
 fn glb_bodies(doc: &serde_json::Value, bin: &[u8], normals: bool) -> Vec<GlbBody> {
     let mut out = vec![];
-    for node in doc["nodes"].as_array().unwrap() {
-        let name = node["name"].as_str().unwrap().to_string();
+    for (name, mesh_index, world) in scene_meshes(doc) {
         let mut positions: Vec<DVec3> = vec![];
         let mut tris = vec![];
         let mut faces = vec![];
-        let mesh = &doc["meshes"][node["mesh"].as_u64().unwrap() as usize];
+        let mesh = &doc["meshes"][mesh_index];
         let mut shared = None;
         for p in mesh["primitives"].as_array().unwrap() {
             let pa = p["attributes"]["POSITION"].as_u64().unwrap() as usize;
@@ -103,6 +141,11 @@ fn glb_bodies(doc: &serde_json::Value, bin: &[u8], normals: bool) -> Vec<GlbBody
             );
             faces.extend(primitive_faces(mesh, p));
         }
+        // The node's placement (instances of one product share one mesh).
+        let positions = positions
+            .into_iter()
+            .map(|p| world.transform_point3(p))
+            .collect();
         out.push((name, positions, tris, faces));
     }
     out
@@ -266,7 +309,25 @@ fn material_primitives_carry_face_ids() {
         }
         assert_eq!(per_face_triangles, want, "{name}");
         assert!(face_prims > r["body_reports"].as_array().unwrap().len());
-        assert!(r["triangles"].as_u64().unwrap() as usize == want.values().sum::<usize>());
+        // Every placed body draws its product's mesh: the report's triangles over the nodes.
+        let drawn: usize = scene_meshes(&doc)
+            .iter()
+            .map(|(_, m, _)| {
+                doc["meshes"][*m]["primitives"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|p| p["mode"].as_u64().unwrap_or(4) == 4)
+                    .map(|p| {
+                        doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
+                            .as_u64()
+                            .unwrap() as usize
+                            / 3
+                    })
+                    .sum::<usize>()
+            })
+            .sum();
+        assert_eq!(r["triangles"].as_u64().unwrap() as usize, drawn, "{name}");
         if let Some(mut validator) = gltf_validator() {
             let o = validator.arg(&glb).arg(&per_face).output().unwrap();
             let stdout = String::from_utf8_lossy(&o.stdout);
@@ -381,6 +442,70 @@ fn edges_are_the_faces_shared_nodes() {
             );
         }
     }
+}
+
+/// The node tree is the STEP assembly tree and each product's mesh is written once: the
+/// fixture assembly (a base and one pin product used twice, nested under the assembly
+/// product) has one root, a mesh per product, a mesh node per placed body, the pin's mesh
+/// referenced twice with two placements; a corpus assembly with many occurrences of few
+/// products writes its triangles once per product.
+#[test]
+fn assembly_tree_with_one_mesh_per_product() {
+    let out = tmp("tree-assembly.glb");
+    let r = mesh_report(&fixture("assembly.step"), &out, &[]);
+    let (doc, _) = read_glb(&out);
+    let roots = doc["scenes"][0]["nodes"].as_array().unwrap();
+    assert_eq!(roots.len(), 1, "one root product");
+    let root = &doc["nodes"][roots[0].as_u64().unwrap() as usize];
+    assert_eq!(root["children"].as_array().unwrap().len(), 3, "{root}");
+    let placed = scene_meshes(&doc);
+    assert_eq!(placed.len(), r["bodies"].as_u64().unwrap() as usize);
+    let meshes: BTreeSet<usize> = placed.iter().map(|p| p.1).collect();
+    assert_eq!(meshes.len(), 2, "base and pin: one mesh each");
+    assert_eq!(doc["meshes"].as_array().unwrap().len(), 2);
+    let pins: Vec<_> = placed.iter().filter(|p| p.0.starts_with("pin")).collect();
+    assert_eq!(pins.len(), 2);
+    assert_eq!(pins[0].1, pins[1].1, "the pin's mesh is shared");
+    assert_ne!(pins[0].2, pins[1].2, "at two placements");
+    let Some(dir) = common::corpus2() else {
+        eprintln!("skipped: corpus-2 not present");
+        return;
+    };
+    // as1_asm_ug_theorem: 18 placed bodies of 5 products.
+    let out = tmp("tree-as1.glb");
+    let r = mesh_report(
+        &dir.join("as1_asm_ug_theorem.step"),
+        &out,
+        &["--relative", "1e-3"],
+    );
+    let (doc, _) = read_glb(&out);
+    let triangles = |m: usize| -> u64 {
+        doc["meshes"][m]["primitives"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
+                    .as_u64()
+                    .unwrap()
+                    / 3
+            })
+            .sum()
+    };
+    let placed = scene_meshes(&doc);
+    let drawn: u64 = placed.iter().map(|p| triangles(p.1)).sum();
+    let stored: u64 = (0..doc["meshes"].as_array().unwrap().len())
+        .map(triangles)
+        .sum();
+    assert_eq!(drawn, r["triangles"].as_u64().unwrap());
+    assert_eq!(placed.len() as u64, r["bodies"].as_u64().unwrap());
+    let products = doc["meshes"].as_array().unwrap().len();
+    assert!(
+        products < placed.len(),
+        "{products} products, {} bodies",
+        placed.len()
+    );
+    assert!(3 * stored < drawn, "stored {stored} of {drawn} drawn");
 }
 
 fn base64_decode(s: &str) -> Vec<u8> {

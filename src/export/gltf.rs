@@ -3,8 +3,11 @@
 //!
 //! Contract (what the glTF spec and its viewers expect of CAD exports, as OpenCASCADE's
 //! RWGltf writer and build123d do it):
-//! - one node per placed body, named after its STEP product (and instance), in one scene;
-//! - one mesh per body; by default one primitive per material (draw calls are materials, not
+//! - the STEP assembly tree as the scene's nodes, a node per product occurrence with its
+//!   transform as the node's matrix (an occurrence placing one body carries its mesh and is
+//!   named after it, product and instance); bodies outside the tree are root nodes;
+//! - each product's mesh written once in its own coordinates, shared by its occurrences;
+//! - by default one primitive per material (draw calls are materials, not
 //!   faces), each vertex carrying its B-rep face as a feature id (EXT_mesh_features,
 //!   `_FEATURE_ID_0`, an index into the mesh's `extras.features` of `{face, step_id}`) and each
 //!   primitive its faces' triangle ranges (`extras.faces`: `[feature, first, count]`, which
@@ -240,6 +243,150 @@ impl Document {
     }
 }
 
+/// `world` (a placed body's mesh) in its part's coordinates: positions and normals through
+/// the inverse of `placement`, and a mirroring placement's winding turned back.
+fn in_part_coordinates(world: &BodyMesh, placement: glam::DAffine3) -> BodyMesh {
+    let mut b = world.clone();
+    if placement == glam::DAffine3::IDENTITY {
+        return b;
+    }
+    let inverse = placement.inverse();
+    for p in &mut b.positions {
+        *p = inverse.transform_point3(*p);
+    }
+    // Normals went through the inverse transpose; back through the transpose.
+    let back = placement.matrix3.transpose();
+    for f in &mut b.faces {
+        for n in &mut f.normals {
+            *n = (back * *n).normalize_or_zero();
+        }
+    }
+    if placement.matrix3.determinant() < 0.0 {
+        for t in &mut b.triangles {
+            t.swap(1, 2);
+        }
+    }
+    b
+}
+
+/// A placement as a glTF node matrix, in the file's frame (axes and unit): the frame change
+/// applied around it. None for the identity.
+fn node_matrix(placement: glam::DAffine3, axes: Axes) -> Option<[f32; 16]> {
+    if placement == glam::DAffine3::IDENTITY {
+        return None;
+    }
+    let frame = |v: DVec3| {
+        let q = axes.point(v);
+        DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64)
+    };
+    // Columns: the images of the file's unit axes, then of its origin. The frame map F is
+    // linear (a rotation and a scale), so F M F^-1 takes file axis e to F(M(F^-1 e)).
+    let unscale = frame(DVec3::X).length();
+    let inverse = |e: DVec3| -> DVec3 {
+        // F^-1 of a file direction: turn back, unscale.
+        let turned = match axes.up {
+            Up::Y => DVec3::new(e.x, -e.z, e.y),
+            Up::Z => e,
+        };
+        turned / unscale
+    };
+    let column = |e: DVec3| frame(placement.matrix3 * inverse(e));
+    let (x, y, z) = (column(DVec3::X), column(DVec3::Y), column(DVec3::Z));
+    let t = frame(placement.translation);
+    Some([
+        x.x as f32, x.y as f32, x.z as f32, 0.0, y.x as f32, y.y as f32, y.z as f32, 0.0,
+        z.x as f32, z.y as f32, z.z as f32, 0.0, t.x as f32, t.y as f32, t.z as f32, 1.0,
+    ])
+}
+
+/// The scene's nodes: the assembly tree, a node per product occurrence named after it, with
+/// its transform as the node's matrix; an occurrence placing one body carries that body's
+/// mesh itself, one placing several has a child node per body. Bodies outside the tree are
+/// root nodes with their placement. Returns the root nodes.
+fn node_tree(
+    doc: &mut Document,
+    model: &Model,
+    bodies: &[BodyMesh],
+    meshes: &[Option<json::Index<json::Mesh>>],
+    axes: Axes,
+) -> Vec<json::Index<json::Node>> {
+    let label = |name: &str, instance: &Option<String>| match instance {
+        Some(i) if i != name => format!("{name}:{i}"),
+        _ => name.to_string(),
+    };
+    let linked = model.bodies.len() == bodies.len();
+    let mut of_occurrence: Vec<Vec<usize>> = vec![vec![]; model.occurrences.len()];
+    let mut loose = Vec::new();
+    for bi in 0..bodies.len() {
+        match model
+            .bodies
+            .get(bi)
+            .filter(|_| linked)
+            .and_then(|b| b.occurrence)
+        {
+            Some(o) if o < of_occurrence.len() => of_occurrence[o].push(bi),
+            _ => loose.push(bi),
+        }
+    }
+    let mut index = Vec::with_capacity(model.occurrences.len());
+    for (o, occ) in model.occurrences.iter().enumerate() {
+        let own = match of_occurrence[o].as_slice() {
+            [only] => meshes[*only],
+            _ => None,
+        };
+        let mut children = Vec::new();
+        if of_occurrence[o].len() > 1 {
+            for &bi in &of_occurrence[o] {
+                let b = &bodies[bi];
+                children.push(doc.root.push(json::Node {
+                    mesh: meshes[bi],
+                    name: Some(label(&b.name, &b.instance)),
+                    ..Default::default()
+                }));
+            }
+        }
+        let name = match of_occurrence[o].as_slice() {
+            [only] => label(&bodies[*only].name, &bodies[*only].instance),
+            _ => label(&occ.name, &occ.instance),
+        };
+        index.push(doc.root.push(json::Node {
+            mesh: own,
+            name: Some(name),
+            matrix: node_matrix(occ.transform, axes),
+            children: (!children.is_empty()).then_some(children),
+            ..Default::default()
+        }));
+    }
+    for (o, occ) in model.occurrences.iter().enumerate() {
+        if let Some(p) = occ.parent.filter(|&p| p < o) {
+            let node = &mut doc.root.nodes[index[p].value()];
+            node.children.get_or_insert_with(Vec::new).push(index[o]);
+        }
+    }
+    let mut roots: Vec<json::Index<json::Node>> = model
+        .occurrences
+        .iter()
+        .enumerate()
+        .filter(|(o, occ)| occ.parent.is_none_or(|p| p >= *o))
+        .map(|(o, _)| index[o])
+        .collect();
+    for bi in loose {
+        let b = &bodies[bi];
+        let placement = model
+            .bodies
+            .get(bi)
+            .filter(|_| linked)
+            .map_or(glam::DAffine3::IDENTITY, |x| x.placement);
+        roots.push(doc.root.push(json::Node {
+            mesh: meshes[bi],
+            name: Some(label(&b.name, &b.instance)),
+            matrix: node_matrix(placement, axes),
+            ..Default::default()
+        }));
+    }
+    roots
+}
+
 /// A body's model edges as one LINES primitive: over the body's shared positions (`shared`,
 /// `--normals none`: the faces' very vertices) with segment ranges per edge in its extras, or
 /// with positions of its own and each vertex's edge as a feature id (EXT_mesh_features,
@@ -386,8 +533,24 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
     let mut materials: BTreeMap<([u32; 4], bool), json::Index<json::Material>> = BTreeMap::new();
     let mut any_features = false;
     let mut edge_material = None;
-    let mut nodes = Vec::with_capacity(bodies.len());
-    for body in bodies {
+    // One mesh per part, in the part's own coordinates, referenced by every body placing it.
+    let mut part_meshes: BTreeMap<usize, Option<json::Index<json::Mesh>>> = BTreeMap::new();
+    let mut body_meshes: Vec<Option<json::Index<json::Mesh>>> = Vec::with_capacity(bodies.len());
+    for (bi, world) in bodies.iter().enumerate() {
+        let placed = model
+            .bodies
+            .get(bi)
+            .filter(|_| model.bodies.len() == bodies.len());
+        let part = placed.map_or(usize::MAX - bi, |b| b.part.index());
+        if let Some(&m) = part_meshes.get(&part) {
+            body_meshes.push(m);
+            continue;
+        }
+        let local = in_part_coordinates(
+            world,
+            placed.map_or(glam::DAffine3::IDENTITY, |b| b.placement),
+        );
+        let body = &local;
         let name = match &body.instance {
             Some(i) if *i != body.name => format!("{}:{}", body.name, i),
             _ => body.name.clone(),
@@ -558,17 +721,16 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             doc.root.push(json::Mesh {
                 extensions: None,
                 extras: table,
-                name: Some(name.clone()),
+                name: Some(body.name.clone()),
                 primitives,
                 weights: None,
             })
         });
-        nodes.push(doc.root.push(json::Node {
-            mesh,
-            name: Some(name),
-            ..Default::default()
-        }));
+        let _ = name;
+        part_meshes.insert(part, mesh);
+        body_meshes.push(mesh);
     }
+    let nodes = node_tree(&mut doc, model, bodies, &body_meshes, opts.axes);
     if any_features {
         doc.root.extensions_used.push("EXT_mesh_features".into());
     }

@@ -302,6 +302,7 @@ pub fn read(bytes: &[u8]) -> Result<Model, String> {
         instance: None,
         part: PartId(0),
         placement: DAffine3::IDENTITY,
+        occurrence: None,
     });
     Ok(m)
 }

@@ -173,6 +173,24 @@ pub struct Body {
     pub part: PartId,
     /// Part coordinates (mm) to model coordinates (mm).
     pub placement: DAffine3,
+    /// The product occurrence of the assembly tree it belongs to (None: placed on its own,
+    /// as patch files' bodies and geometry no product reaches).
+    pub occurrence: Option<usize>,
+}
+
+/// A node of the assembly tree: a root product, or a product's use in its parent
+/// (NEXT_ASSEMBLY_USAGE_OCCURRENCE). Its world placement is its ancestors' transforms and its
+/// own composed, which is the `placement` of its bodies.
+#[derive(Debug, Clone)]
+pub struct Occurrence {
+    /// The product's name.
+    pub name: String,
+    /// The usage's own name, when it has one.
+    pub instance: Option<String>,
+    /// The occurrence it is used in (None: a root product).
+    pub parent: Option<usize>,
+    /// Its coordinates (mm) to its parent's (mm).
+    pub transform: DAffine3,
 }
 
 /// A problem found while reading, tied to where it is.
@@ -235,6 +253,8 @@ pub struct Model {
     pub parts: Vec<Part>,
     /// Bodies (placed parts).
     pub bodies: Vec<Body>,
+    /// The assembly tree, parents before children, in the order the file nests them.
+    pub occurrences: Vec<Occurrence>,
     /// What reading found worth saying.
     pub warnings: Vec<Diagnostic>,
     /// Faces that could not be built, with the reason; they are counted, never silently lost.

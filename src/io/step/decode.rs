@@ -1868,12 +1868,14 @@ impl Decoder<'_> {
             .filter(|p| !s.is_child.contains(p))
             .collect();
         roots.sort();
-        let mut stack: Vec<(u64, DAffine3, u32, Option<String>)> = roots
+        // (product, world placement, depth, usage name, parent occurrence, local transform)
+        type Visit = (u64, DAffine3, u32, Option<String>, Option<usize>, DAffine3);
+        let mut stack: Vec<Visit> = roots
             .iter()
             .rev()
-            .map(|r| (*r, DAffine3::IDENTITY, 0, None))
+            .map(|r| (*r, DAffine3::IDENTITY, 0, None, None, DAffine3::IDENTITY))
             .collect();
-        while let Some((pd, xf, depth, instance)) = stack.pop() {
+        while let Some((pd, xf, depth, instance, parent, local)) = stack.pop() {
             if depth > 32 {
                 self.m.warnings.push(Diagnostic {
                     entity: Some(pd),
@@ -1887,6 +1889,13 @@ impl Decoder<'_> {
                 .get(&pd)
                 .map(|p| p.name.clone())
                 .unwrap_or_default();
+            let occurrence = self.m.occurrences.len();
+            self.m.occurrences.push(crate::model::Occurrence {
+                name: name.clone(),
+                instance: instance.clone(),
+                parent,
+                transform: local,
+            });
             let mut reps_ordered: Vec<u64> = Vec::new();
             for r in s.product_reps(pd) {
                 if !reps_ordered.contains(&r) {
@@ -1921,13 +1930,14 @@ impl Decoder<'_> {
                         instance: instance.clone(),
                         part: p,
                         placement: xf,
+                        occurrence: Some(occurrence),
                     });
                 }
             }
             let mut kids = s.children.get(&pd).cloned().unwrap_or_default();
             kids.reverse();
             for (c, t, inst) in kids {
-                stack.push((c, xf * t, depth + 1, inst));
+                stack.push((c, xf * t, depth + 1, inst, Some(occurrence), t));
             }
         }
     }
@@ -1961,6 +1971,7 @@ impl Decoder<'_> {
                     instance: None,
                     part: p,
                     placement: DAffine3::IDENTITY,
+                    occurrence: None,
                 });
             }
             if self.m.bodies.len() > before {
