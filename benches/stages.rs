@@ -41,6 +41,7 @@ fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
             axes: Default::default(),
             primitives: Default::default(),
             edges: true,
+            instancing: Default::default(),
         },
         &mut glb,
     )

@@ -137,6 +137,10 @@ pub struct MeshArgs {
     /// mesh's extras).
     #[arg(long)]
     pub edges: bool,
+    /// glTF/GLB: each product's mesh is written once; its occurrences are nodes (`nodes`), or
+    /// sibling occurrences of one product one node with EXT_mesh_gpu_instancing (`gpu`).
+    #[arg(long, value_enum, default_value = "nodes")]
+    pub instancing: bubblemesh::export::gltf::Instancing,
     /// STL: write ASCII instead of binary.
     #[arg(long)]
     pub stl_ascii: bool,
@@ -369,6 +373,7 @@ impl MeshArgs {
             axes,
             primitives: self.primitives,
             edges: self.edges,
+            instancing: self.instancing,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
         };
@@ -398,6 +403,7 @@ impl MeshArgs {
             axes,
             primitives: self.primitives,
             edges: self.edges,
+            instancing: self.instancing,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
             output: self.output.clone(),
@@ -558,7 +564,7 @@ mod tests {
         );
         let shape = |o: &BatchOptions| {
             format!(
-                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {} {}",
+                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {:?} {} {} {}",
                 o.mesh,
                 o.format,
                 o.normals,
@@ -568,6 +574,7 @@ mod tests {
                 o.axes,
                 o.primitives,
                 o.edges,
+                o.instancing,
                 o.stl_ascii,
                 o.split_bodies,
                 o.options_hash

@@ -508,6 +508,118 @@ fn assembly_tree_with_one_mesh_per_product() {
     assert!(3 * stored < drawn, "stored {stored} of {drawn} drawn");
 }
 
+/// `--instancing gpu`: sibling occurrences of one product become one node with
+/// EXT_mesh_gpu_instancing whose TRANSLATION, ROTATION and SCALE give, under the parent's
+/// transform, the very placements the node layout has (same meshes, same world matrices); the
+/// validator finds no error or warning.
+#[test]
+fn gpu_instancing_keeps_every_placement() {
+    let mut cases = vec![(fixture("assembly.step"), "0.05")];
+    if let Some(dir) = common::corpus2() {
+        cases.push((dir.join("as1_asm_ug_theorem.step"), "2"));
+    }
+    for (input, tol) in cases {
+        let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
+        let nodes = tmp(&format!("inst-{stem}.nodes.glb"));
+        let gpu = tmp(&format!("inst-{stem}.gpu.glb"));
+        mesh_report(&input, &nodes, &["-t", tol]);
+        mesh_report(&input, &gpu, &["-t", tol, "--instancing", "gpu"]);
+        let (doc, _) = read_glb(&nodes);
+        let mut want: Vec<(usize, glam::DMat4)> = scene_meshes(&doc)
+            .into_iter()
+            .map(|(_, m, w)| (m, w))
+            .collect();
+        let (doc, bin) = read_glb(&gpu);
+        assert!(
+            doc["extensionsUsed"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|e| e == "EXT_mesh_gpu_instancing")
+        );
+        let mut got = vec![];
+        let mut instanced = 0;
+        fn walk(
+            doc: &serde_json::Value,
+            bin: &[u8],
+            n: usize,
+            parent: glam::DMat4,
+            got: &mut Vec<(usize, glam::DMat4)>,
+            instanced: &mut usize,
+        ) {
+            let node = &doc["nodes"][n];
+            let local = node["matrix"]
+                .as_array()
+                .map_or(glam::DMat4::IDENTITY, |m| {
+                    let v: Vec<f64> = m.iter().map(|x| x.as_f64().unwrap()).collect();
+                    glam::DMat4::from_cols_slice(&v)
+                });
+            let world = parent * local;
+            if let Some(mesh) = node["mesh"].as_u64() {
+                let ext = &node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
+                if ext.is_object() {
+                    let a = |k: &str, w| {
+                        accessor_floats(doc, bin, ext[k].as_u64().unwrap() as usize, w)
+                    };
+                    let (t, r, s) = (a("TRANSLATION", 3), a("ROTATION", 4), a("SCALE", 3));
+                    for i in 0..t.len() {
+                        let m = glam::DMat4::from_scale_rotation_translation(
+                            glam::DVec3::from_slice(&s[i]),
+                            glam::DQuat::from_slice(&r[i]),
+                            glam::DVec3::from_slice(&t[i]),
+                        );
+                        got.push((mesh as usize, world * m));
+                        *instanced += 1;
+                    }
+                } else {
+                    got.push((mesh as usize, world));
+                }
+            }
+            for c in node["children"].as_array().into_iter().flatten() {
+                walk(
+                    doc,
+                    bin,
+                    c.as_u64().unwrap() as usize,
+                    world,
+                    got,
+                    instanced,
+                );
+            }
+        }
+        for n in doc["scenes"][0]["nodes"].as_array().unwrap() {
+            walk(
+                &doc,
+                &bin,
+                n.as_u64().unwrap() as usize,
+                glam::DMat4::IDENTITY,
+                &mut got,
+                &mut instanced,
+            );
+        }
+        assert!(instanced >= 2, "{stem}: no instances");
+        assert_eq!(got.len(), want.len(), "{stem}: every placement once");
+        // Match each placement with one of the node layout's (same mesh, same matrix).
+        for (mesh, m) in &got {
+            let scale = m.col(3).truncate().length().max(1.0);
+            let at = want
+                .iter()
+                .position(|(w, x)| {
+                    w == mesh
+                        && (0..4).all(|c| (x.col(c) - m.col(c)).abs().max_element() < 1e-5 * scale)
+                })
+                .unwrap_or_else(|| {
+                    panic!("{stem}: a placement of mesh {mesh} not in the node layout")
+                });
+            want.remove(at);
+        }
+        if let Some(mut validator) = gltf_validator() {
+            let o = validator.arg(&gpu).output().unwrap();
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            assert!(stdout.contains(": 0 errors, 0 warnings"), "{stdout}");
+        }
+    }
+}
+
 fn base64_decode(s: &str) -> Vec<u8> {
     let value = |c: u8| match c {
         b'A'..=b'Z' => c - b'A',

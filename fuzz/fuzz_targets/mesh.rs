@@ -29,6 +29,7 @@ fuzz_target!(|data: &[u8]| {
         axes: Default::default(),
             primitives: Default::default(),
             edges: true,
+            instancing: Default::default(),
     };
     write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });

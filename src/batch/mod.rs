@@ -98,6 +98,8 @@ pub struct BatchOptions {
     pub primitives: crate::export::gltf::Primitives,
     /// glTF: a LINES primitive per body with its model edges (`--edges`).
     pub edges: bool,
+    /// glTF: repeated products as nodes or GPU instances (`--instancing`).
+    pub instancing: crate::export::gltf::Instancing,
     /// STL as ASCII (`--stl-ascii`).
     pub stl_ascii: bool,
     /// STL: one file per body, named after its product (`--split bodies`).
@@ -138,6 +140,8 @@ pub struct OutputForm {
     pub primitives: crate::export::gltf::Primitives,
     /// glTF's edge lines.
     pub edges: bool,
+    /// glTF's instancing.
+    pub instancing: crate::export::gltf::Instancing,
     /// ASCII STL.
     pub stl_ascii: bool,
     /// A file per body.
@@ -724,6 +728,7 @@ fn export(
                 axes: opts.axes,
                 primitives: opts.primitives,
                 edges: opts.edges,
+                instancing: opts.instancing,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }

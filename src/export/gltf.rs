@@ -45,6 +45,21 @@ pub struct GltfOptions {
     pub primitives: Primitives,
     /// A LINES primitive per body with its model edges (`--edges`).
     pub edges: bool,
+    /// How repeated products are drawn.
+    pub instancing: Instancing,
+}
+
+/// How occurrences of one product are written (each product's mesh is written once either
+/// way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Instancing {
+    /// A node per occurrence referencing the product's mesh.
+    #[default]
+    Nodes,
+    /// Sibling occurrences of one product as one node with EXT_mesh_gpu_instancing (one draw
+    /// call for all of them in viewers that support it).
+    Gpu,
 }
 
 /// How a body's triangles are split into primitives (draw calls).
@@ -138,6 +153,8 @@ fn srgb_to_linear(c: f32) -> f32 {
 /// a VEC3 of f32), one for indices.
 #[derive(Default)]
 struct Buffers {
+    /// Per-instance transforms (EXT_mesh_gpu_instancing), a view of their own.
+    instance: Vec<u8>,
     vertex: Vec<u8>,
     /// Scalar f32 vertex attributes (feature ids), in a view of their own (stride 4).
     scalar: Vec<u8>,
@@ -150,10 +167,42 @@ struct Document {
     /// Accessors, to be given their view once the two views' places are known.
     vertex_accessors: Vec<json::Index<json::Accessor>>,
     scalar_accessors: Vec<json::Index<json::Accessor>>,
+    instance_accessors: Vec<json::Index<json::Accessor>>,
     index_accessors: Vec<json::Index<json::Accessor>>,
 }
 
 impl Document {
+    /// Per-instance f32 data of `count` elements of `type_`.
+    fn instance_data(
+        &mut self,
+        values: &[f32],
+        type_: json::accessor::Type,
+        count: usize,
+    ) -> json::Index<json::Accessor> {
+        let offset = self.buffers.instance.len();
+        for v in values {
+            self.buffers.instance.extend_from_slice(&v.to_le_bytes());
+        }
+        let a = self.root.push(json::Accessor {
+            buffer_view: None,
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(count),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
+            extensions: None,
+            extras: None,
+            type_: Valid(type_),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        self.instance_accessors.push(a);
+        a
+    }
+
     /// A SCALAR f32 vertex attribute (exact for integers below 2^24: glTF has no 32-bit
     /// integer vertex attributes).
     fn scalars(&mut self, values: &[f32]) -> json::Index<json::Accessor> {
@@ -302,20 +351,25 @@ fn node_matrix(placement: glam::DAffine3, axes: Axes) -> Option<[f32; 16]> {
 /// The scene's nodes: the assembly tree, a node per product occurrence named after it, with
 /// its transform as the node's matrix; an occurrence placing one body carries that body's
 /// mesh itself, one placing several has a child node per body. Bodies outside the tree are
-/// root nodes with their placement. Returns the root nodes.
+/// root nodes with their placement. With `gpu`, sibling occurrences that each place one body
+/// of one product and nothing else become one node of that mesh with EXT_mesh_gpu_instancing
+/// (their transforms as TRANSLATION, ROTATION, SCALE). Returns the root nodes and whether
+/// instancing was used.
 fn node_tree(
     doc: &mut Document,
     model: &Model,
     bodies: &[BodyMesh],
     meshes: &[Option<json::Index<json::Mesh>>],
     axes: Axes,
-) -> Vec<json::Index<json::Node>> {
+    gpu: bool,
+) -> (Vec<json::Index<json::Node>>, bool) {
     let label = |name: &str, instance: &Option<String>| match instance {
         Some(i) if i != name => format!("{name}:{i}"),
         _ => name.to_string(),
     };
     let linked = model.bodies.len() == bodies.len();
-    let mut of_occurrence: Vec<Vec<usize>> = vec![vec![]; model.occurrences.len()];
+    let n = model.occurrences.len();
+    let mut of_occurrence: Vec<Vec<usize>> = vec![vec![]; n];
     let mut loose = Vec::new();
     for bi in 0..bodies.len() {
         match model
@@ -324,16 +378,47 @@ fn node_tree(
             .filter(|_| linked)
             .and_then(|b| b.occurrence)
         {
-            Some(o) if o < of_occurrence.len() => of_occurrence[o].push(bi),
+            Some(o) if o < n => of_occurrence[o].push(bi),
             _ => loose.push(bi),
         }
     }
-    let mut index = Vec::with_capacity(model.occurrences.len());
+    let mut kids: Vec<Vec<usize>> = vec![vec![]; n];
+    let mut roots_o = Vec::new();
     for (o, occ) in model.occurrences.iter().enumerate() {
-        let own = match of_occurrence[o].as_slice() {
-            [only] => meshes[*only],
-            _ => None,
-        };
+        match occ.parent.filter(|&p| p < o) {
+            Some(p) => kids[p].push(o),
+            None => roots_o.push(o),
+        }
+    }
+    let own_mesh = |o: usize| match of_occurrence[o].as_slice() {
+        [only] => meshes[*only],
+        _ => None,
+    };
+    // Instance groups: per parent, its leaf children by mesh, two or more.
+    let mut group_of: Vec<Option<usize>> = vec![None; n];
+    let mut groups: Vec<(json::Index<json::Mesh>, Vec<usize>)> = Vec::new();
+    if gpu {
+        for p in 0..n {
+            let mut by_mesh: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+            for &k in &kids[p] {
+                if let (true, Some(m)) = (kids[k].is_empty(), own_mesh(k)) {
+                    by_mesh.entry(m.value()).or_default().push(k);
+                }
+            }
+            for members in by_mesh.into_values().filter(|m| m.len() >= 2) {
+                let mesh = own_mesh(members[0]).expect("a mesh");
+                for &k in &members {
+                    group_of[k] = Some(groups.len());
+                }
+                groups.push((mesh, members));
+            }
+        }
+    }
+    let mut index: Vec<Option<json::Index<json::Node>>> = vec![None; n];
+    for (o, occ) in model.occurrences.iter().enumerate() {
+        if group_of[o].is_some() {
+            continue;
+        }
         let mut children = Vec::new();
         if of_occurrence[o].len() > 1 {
             for &bi in &of_occurrence[o] {
@@ -349,27 +434,68 @@ fn node_tree(
             [only] => label(&bodies[*only].name, &bodies[*only].instance),
             _ => label(&occ.name, &occ.instance),
         };
-        index.push(doc.root.push(json::Node {
-            mesh: own,
+        index[o] = Some(doc.root.push(json::Node {
+            mesh: own_mesh(o),
             name: Some(name),
             matrix: node_matrix(occ.transform, axes),
             children: (!children.is_empty()).then_some(children),
             ..Default::default()
         }));
     }
-    for (o, occ) in model.occurrences.iter().enumerate() {
-        if let Some(p) = occ.parent.filter(|&p| p < o) {
-            let node = &mut doc.root.nodes[index[p].value()];
-            node.children.get_or_insert_with(Vec::new).push(index[o]);
+    let group_nodes: Vec<json::Index<json::Node>> = groups
+        .iter()
+        .map(|(mesh, members)| {
+            let (mut t, mut r, mut sc) = (vec![], vec![], vec![]);
+            for &k in members {
+                let m = node_matrix(model.occurrences[k].transform, axes)
+                    .map_or(glam::Mat4::IDENTITY, |c| glam::Mat4::from_cols_array(&c));
+                let (scale, rotation, translation) = m.to_scale_rotation_translation();
+                t.push(translation.to_array());
+                r.push(rotation.normalize().to_array());
+                sc.push(scale.to_array());
+            }
+            let ta = doc.instance_data(&t.concat(), json::accessor::Type::Vec3, t.len());
+            let ra = doc.instance_data(&r.concat(), json::accessor::Type::Vec4, r.len());
+            let sa = doc.instance_data(&sc.concat(), json::accessor::Type::Vec3, sc.len());
+            let mut others = serde_json::Map::new();
+            others.insert(
+                "EXT_mesh_gpu_instancing".into(),
+                serde_json::json!({"attributes": {
+                    "TRANSLATION": ta.value(),
+                    "ROTATION": ra.value(),
+                    "SCALE": sa.value(),
+                }}),
+            );
+            let first = &model.occurrences[members[0]];
+            doc.root.push(json::Node {
+                mesh: Some(*mesh),
+                name: Some(format!("{} x{}", first.name, members.len())),
+                extensions: Some(json::extensions::scene::Node { others }),
+                ..Default::default()
+            })
+        })
+        .collect();
+    for p in 0..n {
+        let Some(node) = index[p] else { continue };
+        let mut added = vec![false; groups.len()];
+        for &k in &kids[p] {
+            let child = match group_of[k] {
+                Some(g) if added[g] => continue,
+                Some(g) => {
+                    added[g] = true;
+                    group_nodes[g]
+                }
+                None => match index[k] {
+                    Some(c) => c,
+                    None => continue,
+                },
+            };
+            let parent = &mut doc.root.nodes[node.value()];
+            parent.children.get_or_insert_with(Vec::new).push(child);
         }
     }
-    let mut roots: Vec<json::Index<json::Node>> = model
-        .occurrences
-        .iter()
-        .enumerate()
-        .filter(|(o, occ)| occ.parent.is_none_or(|p| p >= *o))
-        .map(|(o, _)| index[o])
-        .collect();
+    let mut roots: Vec<json::Index<json::Node>> =
+        roots_o.iter().filter_map(|&o| index[o]).collect();
     for bi in loose {
         let b = &bodies[bi];
         let placement = model
@@ -384,7 +510,7 @@ fn node_tree(
             ..Default::default()
         }));
     }
-    roots
+    (roots, !groups.is_empty())
 }
 
 /// A body's model edges as one LINES primitive: over the body's shared positions (`shared`,
@@ -527,6 +653,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
         buffers: Buffers::default(),
         vertex_accessors: vec![],
         scalar_accessors: vec![],
+        instance_accessors: vec![],
         index_accessors: vec![],
     };
     // Materials in order of first use, keyed by colour bits and sidedness.
@@ -730,9 +857,15 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
         part_meshes.insert(part, mesh);
         body_meshes.push(mesh);
     }
-    let nodes = node_tree(&mut doc, model, bodies, &body_meshes, opts.axes);
+    let gpu = opts.instancing == Instancing::Gpu;
+    let (nodes, instanced) = node_tree(&mut doc, model, bodies, &body_meshes, opts.axes, gpu);
     if any_features {
         doc.root.extensions_used.push("EXT_mesh_features".into());
+    }
+    if instanced {
+        doc.root
+            .extensions_used
+            .push("EXT_mesh_gpu_instancing".into());
     }
     let scene = doc.root.push(json::Scene {
         extensions: None,
@@ -743,6 +876,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
     doc.root.scene = Some(scene);
     // One buffer: vertex data, then indices (both multiples of 4 bytes long).
     let Buffers {
+        instance,
         vertex,
         scalar,
         index,
@@ -752,6 +886,8 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
     bin.extend_from_slice(&scalar);
     let scalar_len = scalar.len();
     bin.extend_from_slice(&index);
+    let instance_at = bin.len();
+    bin.extend_from_slice(&instance);
     if !bin.is_empty() {
         let buffer = doc.root.push(json::Buffer {
             byte_length: USize64::from(bin.len()),
@@ -804,6 +940,23 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
         }
         for a in doc.scalar_accessors {
             doc.root.accessors[a.value()].buffer_view = scalar_view;
+        }
+        if !instance.is_empty() {
+            // Instance attributes are read by the application, not bound as vertex data:
+            // no target, no stride.
+            let v = doc.root.push(json::buffer::View {
+                buffer,
+                byte_length: USize64::from(instance.len()),
+                byte_offset: Some(USize64::from(instance_at)),
+                byte_stride: None,
+                name: None,
+                target: None,
+                extensions: None,
+                extras: None,
+            });
+            for a in doc.instance_accessors {
+                doc.root.accessors[a.value()].buffer_view = Some(v);
+            }
         }
         for a in doc.index_accessors {
             doc.root.accessors[a.value()].buffer_view = Some(index_view);

@@ -235,7 +235,24 @@ pub fn accessor_vec3(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<D
         .collect()
 }
 
-/// An unsigned-int SCALAR accessor's values.
+/// An f32 accessor of `width` components per element (VEC3: 3, VEC4: 4).
+pub fn accessor_floats(
+    doc: &serde_json::Value,
+    bin: &[u8],
+    index: usize,
+    width: usize,
+) -> Vec<Vec<f64>> {
+    assert_eq!(doc["accessors"][index]["componentType"], 5126);
+    accessor_bytes(doc, bin, index, 4 * width)
+        .into_iter()
+        .map(|b| {
+            (0..width)
+                .map(|k| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap()) as f64)
+                .collect()
+        })
+        .collect()
+}
+
 /// A SCALAR f32 accessor's values.
 pub fn accessor_f32(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<f32> {
     let a = &doc["accessors"][index];
