@@ -620,6 +620,68 @@ fn gpu_instancing_keeps_every_placement() {
     }
 }
 
+/// A real web viewer: three.js's GLTFLoader in headless Chromium loads every glTF variant
+/// (default, `--normals none`, `--primitives face`, `--edges`, `--instancing gpu`, `.gltf`),
+/// draws the report's triangles (instances counted) and covers a good part of the picture.
+/// `BUBBLEMESH_BLESS=1` rewrites the README's picture (docs/pictures/as1_asm.threejs.png,
+/// from corpus-2's as1_asm_ug_theorem); renderers differ in their last bits, so it is not
+/// compared byte for byte.
+#[test]
+fn threejs_loads_every_variant() {
+    let Some(_) = threejs_renderer() else {
+        return;
+    };
+    let mut cases: Vec<(std::path::PathBuf, &str, Vec<&str>)> = vec![];
+    for (suffix, extra) in [
+        ("glb", vec![]),
+        ("flat.glb", vec!["--normals", "none"]),
+        ("face.glb", vec!["--primitives", "face"]),
+        ("edges.glb", vec!["--edges"]),
+        ("gpu.glb", vec!["--instancing", "gpu"]),
+        ("gltf", vec![]),
+    ] {
+        cases.push((fixture("assembly.step"), suffix, extra));
+    }
+    let picture = common::corpus2().map(|d| d.join("as1_asm_ug_theorem.step"));
+    if let Some(p) = &picture {
+        cases.push((p.clone(), "glb", vec!["--relative", "1e-3"]));
+    }
+    for (input, suffix, extra) in cases {
+        let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = tmp(&format!("three-{stem}.{suffix}"));
+        let r = mesh_report(&input, &out, &extra);
+        let png = out.with_extension("png");
+        let o = threejs_renderer()
+            .unwrap()
+            .arg(&out)
+            .arg(&png)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{stem}.{suffix}: {stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+        assert_eq!(
+            v["triangles"], r["triangles"],
+            "{stem}.{suffix}: three.js drew {v}"
+        );
+        let coverage = v["coverage"].as_f64().unwrap();
+        assert!(
+            coverage > 0.05,
+            "{stem}.{suffix}: the model covers {coverage} of the picture"
+        );
+        if suffix == "glb"
+            && Some(&input) == picture.as_ref()
+            && std::env::var_os("BUBBLEMESH_BLESS").is_some()
+        {
+            std::fs::copy(&png, root().join("docs/pictures/as1_asm.threejs.png")).unwrap();
+        }
+    }
+}
+
 fn base64_decode(s: &str) -> Vec<u8> {
     let value = |c: u8| match c {
         b'A'..=b'Z' => c - b'A',

@@ -290,6 +290,25 @@ pub fn gltf_validator() -> Option<Command> {
     None
 }
 
+/// `node scripts/gltf/render.mjs` (three.js's GLTFLoader in headless Chromium) when three.js
+/// and Chromium are installed; None as for [`gltf_validator`].
+pub fn threejs_renderer() -> Option<Command> {
+    let dir = root().join("scripts/gltf");
+    let chromium = std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
+    if dir.join("node_modules/three").exists()
+        && dir.join("node_modules/playwright-core").exists()
+        && chromium.exists()
+    {
+        let mut c = Command::new("node");
+        c.arg(dir.join("render.mjs"));
+        return Some(c);
+    }
+    require_tools("three.js and Chromium (npm ci --prefix scripts/gltf; apt-get install chromium)");
+    None
+}
+
 /// The project's Python (scripts/setup-python.sh) when it has `module`; None as for
 /// [`gltf_validator`].
 pub fn venv_python(module: &str) -> Option<Command> {
