@@ -30,6 +30,37 @@ FORMATS = [
 ]
 
 
+def glb_instancing(binary, step, tmp):
+    """(placed bodies, products, triangles drawn, triangles stored) of the default GLB: each
+    product's mesh is stored once and drawn by every occurrence."""
+    import json
+    import struct
+    out = tmp / f"{step.stem}.inst.glb"
+    done = subprocess.run([binary, "mesh", str(step), "-o", str(out), "-q", "--relative", "1e-3"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if done.returncode not in (0, 3) or not out.exists():
+        return None
+    data = out.read_bytes()
+    out.unlink()
+    length = struct.unpack("<I", data[12:16])[0]
+    doc = json.loads(data[20:20 + length])
+
+    def triangles(m):
+        return sum(doc["accessors"][p["indices"]]["count"] // 3
+                   for p in doc["meshes"][m]["primitives"] if p.get("mode", 4) == 4)
+
+    drawn, placed = 0, 0
+    stack = list(doc["scenes"][doc.get("scene", 0)]["nodes"])
+    while stack:
+        node = doc["nodes"][stack.pop()]
+        if "mesh" in node:
+            placed += 1
+            drawn += triangles(node["mesh"])
+        stack.extend(node.get("children", []))
+    stored = sum(triangles(m) for m in range(len(doc.get("meshes", []))))
+    return placed, len(doc.get("meshes", [])), drawn, stored
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=str(ROOT / "target/release/bubblemesh"))
@@ -39,8 +70,12 @@ def main():
     if not files:
         sys.exit("no STEP files")
     rows = []
+    assemblies = []
     with tempfile.TemporaryDirectory(prefix="bubblemesh-sizes-") as tmp:
         for f in files:
+            instancing = glb_instancing(args.bin, f, Path(tmp))
+            if instancing and instancing[0] > instancing[1]:
+                assemblies.append((f.stem, *instancing))
             sizes = []
             for label, ext, extra in FORMATS:
                 out = Path(tmp) / f"{f.stem}.{ext}"
@@ -69,6 +104,14 @@ def main():
             "triangle, no sharing. PLY: shared vertices per body, a face and body id per "
             "triangle. 3MF: XML text, deflated. OBJ: text, shared vertices per body.\n\n"
             + "\n".join(table) + "\n")
+    if assemblies:
+        body += ("\n## Instancing\n\nFiles whose bodies repeat a product: the default GLB stores each "
+                 "product's mesh once and every occurrence's node draws it.\n\n"
+                 "| file | placed bodies | products | triangles drawn | triangles stored | "
+                 "drawn / stored |\n|---|---|---|---|---|---|\n")
+        for name, placed, products, drawn, stored in assemblies:
+            body += (f"| {name} | {placed} | {products} | {drawn:,} | {stored:,} | "
+                     f"{drawn / stored:.2f} |\n")
     benchdoc.write(ROOT / "docs/benchmarks/formats.md", "Output sizes per format",
                    "scripts/format_sizes.py", body)
     print("wrote docs/benchmarks/formats.md")
