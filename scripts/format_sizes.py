@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Output sizes per format on real files: every file of ../shared/step-corpus-2 (or the
-directories given) meshed at --relative 1e-3 into GLB (with and without normals), binary
+"""Output sizes per format on real files: every file of ../shared/step-corpus and
+step-corpus-2 (or the directories given) meshed at --relative 1e-3 into GLB (with and without normals), binary
 STL, PLY, 3MF and OBJ; the bytes of each, per file and in all, with the ratio to the GLB.
 
     python3 scripts/format_sizes.py [--bin target/release/bubblemesh] [DIR...]
@@ -64,7 +64,8 @@ def glb_instancing(binary, step, tmp):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=str(ROOT / "target/release/bubblemesh"))
-    ap.add_argument("dirs", nargs="*", default=[str(ROOT.parent / "shared/step-corpus-2")])
+    ap.add_argument("dirs", nargs="*", default=[str(ROOT.parent / "shared" / d)
+                                                for d in ("step-corpus", "step-corpus-2")])
     args = ap.parse_args()
     files = sorted(p for d in args.dirs for p in Path(d).glob("*.st*p"))
     if not files:
@@ -98,7 +99,8 @@ def main():
     totals = [sum(s[k] for _, s in rows) for k in range(len(FORMATS))]
     table.append("| **all** | " + " | ".join(f"**{kib(t)}**" for t in totals) + " |")
     table.append("| ratio to GLB | " + " | ".join(f"{t / totals[0]:.2f}" for t in totals) + " |")
-    body = (f"KiB per file, {len(rows)} files of {', '.join(args.dirs)} at `--relative 1e-3`. "
+    shown = [os.path.relpath(d, ROOT) for d in args.dirs]
+    body = (f"KiB per file, {len(rows)} files of {', '.join(shown)} at `--relative 1e-3`. "
             "GLB: float positions and exact normals split along face boundaries (a vertex set "
             "per face); without normals one shared vertex set per body. STL: 50 bytes a "
             "triangle, no sharing. PLY: shared vertices per body, a face and body id per "
