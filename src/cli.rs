@@ -277,15 +277,16 @@ impl MeshArgs {
         let output_is_dir = self.output.as_deref().is_some_and(|o| {
             batch || files.len() > 1 || o.is_dir() || o.as_os_str().to_string_lossy().ends_with('/')
         });
-        if let Some(path) = self
-            .report
-            .as_deref()
-            .filter(|r| bubblemesh::batch::is_input(r, files))
-        {
-            return Err(format!(
-                "the report {} would overwrite an input",
-                path.display()
-            ));
+        for (what, path) in [("report", &self.report), ("manifest", &self.manifest)] {
+            if let Some(path) = path
+                .as_deref()
+                .filter(|p| bubblemesh::batch::is_input(p, files))
+            {
+                return Err(format!(
+                    "the {what} {} would overwrite an input",
+                    path.display()
+                ));
+            }
         }
         let timeout = match self.timeout {
             None => None,
@@ -351,16 +352,6 @@ impl MeshArgs {
         if self.jobs == 0 {
             return Err("--jobs must be at least 1".into());
         }
-        if let Some(path) = self
-            .manifest
-            .as_deref()
-            .filter(|m| bubblemesh::batch::is_input(m, files))
-        {
-            return Err(format!(
-                "the manifest {} would overwrite an input",
-                path.display()
-            ));
-        }
         let user_bytes = match &self.sizing.field {
             FieldChoice::File(path) => {
                 Some(std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?)
@@ -398,14 +389,7 @@ impl MeshArgs {
         Ok(BatchOptions {
             mesh,
             user,
-            format,
-            normals,
-            axes,
-            primitives: self.primitives,
-            edges: self.edges,
-            instancing: self.instancing,
-            stl_ascii: self.stl_ascii,
-            split_bodies: self.split.is_some(),
+            form,
             output: self.output.clone(),
             output_is_dir,
             svg: self.svg.clone(),
@@ -564,20 +548,8 @@ mod tests {
         );
         let shape = |o: &BatchOptions| {
             format!(
-                "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {:?} {} {} {}",
-                o.mesh,
-                o.format,
-                o.normals,
-                o.svg,
-                o.timeout,
-                o.max_triangles,
-                o.axes,
-                o.primitives,
-                o.edges,
-                o.instancing,
-                o.stl_ascii,
-                o.split_bodies,
-                o.options_hash
+                "{:?} {:?} {:?} {:?} {:?} {}",
+                o.mesh, o.form, o.svg, o.timeout, o.max_triangles, o.options_hash
             )
         };
         assert_eq!(shape(&p), shape(&c));

@@ -32,10 +32,14 @@ impl InputFile {
         let p = self.below.as_deref().unwrap_or(&self.path);
         let parts: Vec<String> = p
             .components()
-            .filter(|c| !matches!(c, std::path::Component::CurDir))
-            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .filter_map(|c| match c {
+                std::path::Component::CurDir => None,
+                // An absolute path's root: joined, the key starts with one `/`.
+                std::path::Component::RootDir => Some(String::new()),
+                c => Some(c.as_os_str().to_string_lossy().into_owned()),
+            })
             .collect();
-        parts.join("/").replace("//", "/")
+        parts.join("/")
     }
 }
 
@@ -146,6 +150,7 @@ mod tests {
         };
         assert_eq!(f.key(), "sub/x.step");
         assert_eq!(InputFile::named("./parts/y.stp").key(), "parts/y.stp");
+        assert_eq!(InputFile::named("/mnt/a/x.step").key(), "/mnt/a/x.step");
     }
 
     /// Every key lands in exactly one shard, and the split is roughly even (a hash that put

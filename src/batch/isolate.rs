@@ -130,7 +130,7 @@ fn run_child(
     let _running = Running::register(pid);
     let start = Instant::now();
     let mut killed = None;
-    let (status, rusage) = loop {
+    let (status, peak) = loop {
         if let Some(done) = reap(pid, false) {
             break done;
         }
@@ -147,7 +147,6 @@ fn run_child(
         }
         std::thread::sleep(POLL);
     };
-    let peak = rusage;
     if let Some(k) = killed {
         // The child's temporary output, cut short: it never renames it, and no signal
         // handler of its own ran to remove it.

@@ -88,22 +88,8 @@ pub struct BatchOptions {
     pub mesh: MeshOptions,
     /// A user metric field for every face without its own (`--metric FILE`).
     pub user: Option<UserField>,
-    /// The output format.
-    pub format: Format,
-    /// Write vertex normals (glTF NORMAL, OBJ vn).
-    pub normals: bool,
-    /// glTF's up axis and unit (`--up`, `--units`).
-    pub axes: crate::export::gltf::Axes,
-    /// glTF's primitives: per material with face ids, or per face (`--primitives`).
-    pub primitives: crate::export::gltf::Primitives,
-    /// glTF: a LINES primitive per body with its model edges (`--edges`).
-    pub edges: bool,
-    /// glTF: repeated products as nodes or GPU instances (`--instancing`).
-    pub instancing: crate::export::gltf::Instancing,
-    /// STL as ASCII (`--stl-ascii`).
-    pub stl_ascii: bool,
-    /// STL: one file per body, named after its product (`--split bodies`).
-    pub split_bodies: bool,
+    /// The output format and how it is written.
+    pub form: OutputForm,
     /// Output file (one input) or directory (several); None: beside each input.
     pub output: Option<PathBuf>,
     /// `output` is a directory (a batch: several files, a directory, a list or a shard).
@@ -126,38 +112,31 @@ pub struct BatchOptions {
     pub options_hash: String,
 }
 
-/// What of the output's form the options hash covers besides the mesh: the format and how
-/// it is written.
+/// The output's form: the format and how it is written (all of it in the options hash).
 #[derive(Debug)]
 pub struct OutputForm {
-    /// The format.
+    /// The output format.
     pub format: Format,
-    /// Vertex normals written.
+    /// Write vertex normals (glTF NORMAL, OBJ vn).
     pub normals: bool,
-    /// glTF's frame.
+    /// glTF's up axis and unit (`--up`, `--units`).
     pub axes: crate::export::gltf::Axes,
-    /// glTF's primitive layout.
+    /// glTF's primitives: per material with face ids, or per face (`--primitives`).
     pub primitives: crate::export::gltf::Primitives,
-    /// glTF's edge lines.
+    /// glTF: a LINES primitive per body with its model edges (`--edges`).
     pub edges: bool,
-    /// glTF's instancing.
+    /// glTF: repeated products as nodes or GPU instances (`--instancing`).
     pub instancing: crate::export::gltf::Instancing,
-    /// ASCII STL.
+    /// STL as ASCII (`--stl-ascii`).
     pub stl_ascii: bool,
-    /// A file per body.
+    /// STL: one file per body, named after its product (`--split bodies`).
     pub split_bodies: bool,
 }
 
 /// The SHA-256 of what shapes the output: bubblemesh's version, the mesher's options, the
 /// output's form and the bytes of a user metric file (`user_field`).
 pub fn options_hash(mesh: &MeshOptions, form: &OutputForm, user_field: Option<&[u8]>) -> String {
-    let user = user_field.map(|b| {
-        use sha2::Digest as _;
-        sha2::Sha256::digest(b)
-            .iter()
-            .map(|x| format!("{x:02x}"))
-            .collect::<String>()
-    });
+    let user = user_field.map(manifest::hash_bytes);
     manifest::hash_text(&format!(
         "bubblemesh {}\n{mesh:?}\n{form:?}\nuser field {user:?}\n",
         env!("CARGO_PKG_VERSION")
@@ -544,7 +523,7 @@ impl MeshReport {
 /// below a walked directory keeps its path below it, a file named directly its name; without
 /// `-o`, beside the input.
 pub fn output_path(input: &InputFile, opts: &BatchOptions, batch: bool) -> PathBuf {
-    let ext = opts.format.extension();
+    let ext = opts.form.format.extension();
     match (&opts.output, &input.below) {
         (Some(o), _) if !batch => o.clone(),
         (Some(dir), Some(below)) => dir.join(below).with_extension(ext),
@@ -697,14 +676,15 @@ fn export(
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let form = &opts.form;
     let stl = |bodies: &[&BodyMesh], w: &mut dyn std::io::Write| {
-        if opts.stl_ascii {
+        if form.stl_ascii {
             crate::export::stl::write_ascii(&name, bodies, w)
         } else {
             crate::export::stl::write_binary(&name, bodies, w)
         }
     };
-    if opts.split_bodies {
+    if form.split_bodies {
         let mut written: Vec<PathBuf> = Vec::new();
         for (path, body) in split_paths(output, bodies).into_iter().zip(bodies) {
             crate::export::remove_stale_temporaries(&path);
@@ -719,16 +699,16 @@ fn export(
         return Ok(written);
     }
     crate::export::remove_stale_temporaries(output);
-    write_atomic(output, |w| match opts.format {
-        Format::Obj => crate::export::obj::write_obj(model, bodies, opts.normals, w),
+    write_atomic(output, |w| match form.format {
+        Format::Obj => crate::export::obj::write_obj(model, bodies, form.normals, w),
         Format::Glb | Format::Gltf => {
             let gltf = crate::export::gltf::GltfOptions {
-                binary: opts.format == Format::Glb,
-                normals: opts.normals,
-                axes: opts.axes,
-                primitives: opts.primitives,
-                edges: opts.edges,
-                instancing: opts.instancing,
+                binary: form.format == Format::Glb,
+                normals: form.normals,
+                axes: form.axes,
+                primitives: form.primitives,
+                edges: form.edges,
+                instancing: form.instancing,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }

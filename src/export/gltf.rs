@@ -171,6 +171,40 @@ struct Document {
     index_accessors: Vec<json::Index<json::Accessor>>,
 }
 
+/// An accessor of `count` elements of `type_` at `offset` in a buffer view that is given
+/// once the views' places are known; `bounds` are a POSITION accessor's min and max.
+fn accessor(
+    offset: usize,
+    count: usize,
+    component: json::accessor::ComponentType,
+    type_: json::accessor::Type,
+    bounds: Option<([f32; 3], [f32; 3])>,
+) -> json::Accessor {
+    let bound = |b: [f32; 3]| serde_json::json!([b[0] as f64, b[1] as f64, b[2] as f64]);
+    json::Accessor {
+        buffer_view: None,
+        byte_offset: Some(USize64::from(offset)),
+        count: USize64::from(count),
+        component_type: Valid(json::accessor::GenericComponentType(component)),
+        extensions: None,
+        extras: None,
+        type_: Valid(type_),
+        min: bounds.map(|b| bound(b.0)),
+        max: bounds.map(|b| bound(b.1)),
+        name: None,
+        normalized: false,
+        sparse: None,
+    }
+}
+
+fn push_f32s(buffer: &mut Vec<u8>, values: &[f32]) -> usize {
+    let offset = buffer.len();
+    for v in values {
+        buffer.extend_from_slice(&v.to_le_bytes());
+    }
+    offset
+}
+
 impl Document {
     /// Per-instance f32 data of `count` elements of `type_`.
     fn instance_data(
@@ -179,26 +213,9 @@ impl Document {
         type_: json::accessor::Type,
         count: usize,
     ) -> json::Index<json::Accessor> {
-        let offset = self.buffers.instance.len();
-        for v in values {
-            self.buffers.instance.extend_from_slice(&v.to_le_bytes());
-        }
-        let a = self.root.push(json::Accessor {
-            buffer_view: None,
-            byte_offset: Some(USize64::from(offset)),
-            count: USize64::from(count),
-            component_type: Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::F32,
-            )),
-            extensions: None,
-            extras: None,
-            type_: Valid(type_),
-            min: None,
-            max: None,
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
+        let offset = push_f32s(&mut self.buffers.instance, values);
+        let f32s = json::accessor::ComponentType::F32;
+        let a = self.root.push(accessor(offset, count, f32s, type_, None));
         self.instance_accessors.push(a);
         a
     }
@@ -206,64 +223,70 @@ impl Document {
     /// A SCALAR f32 vertex attribute (exact for integers below 2^24: glTF has no 32-bit
     /// integer vertex attributes).
     fn scalars(&mut self, values: &[f32]) -> json::Index<json::Accessor> {
-        let offset = self.buffers.scalar.len();
-        for v in values {
-            self.buffers.scalar.extend_from_slice(&v.to_le_bytes());
-        }
-        let a = self.root.push(json::Accessor {
-            buffer_view: None,
-            byte_offset: Some(USize64::from(offset)),
-            count: USize64::from(values.len()),
-            component_type: Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::F32,
-            )),
-            extensions: None,
-            extras: None,
-            type_: Valid(json::accessor::Type::Scalar),
-            min: None,
-            max: None,
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
+        let offset = push_f32s(&mut self.buffers.scalar, values);
+        let (f32s, scalar) = (
+            json::accessor::ComponentType::F32,
+            json::accessor::Type::Scalar,
+        );
+        let a = self
+            .root
+            .push(accessor(offset, values.len(), f32s, scalar, None));
         self.scalar_accessors.push(a);
         a
     }
 
     fn vec3s(&mut self, values: &[[f32; 3]], with_bounds: bool) -> json::Index<json::Accessor> {
-        let offset = self.buffers.vertex.len();
+        let offset = push_f32s(&mut self.buffers.vertex, values.as_flattened());
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for v in values {
             for k in 0..3 {
-                self.buffers.vertex.extend_from_slice(&v[k].to_le_bytes());
                 lo[k] = lo[k].min(v[k]);
                 hi[k] = hi[k].max(v[k]);
             }
         }
-        let bound = |b: [f32; 3]| serde_json::json!([b[0] as f64, b[1] as f64, b[2] as f64]);
-        let a = self.root.push(json::Accessor {
-            buffer_view: None,
-            byte_offset: Some(USize64::from(offset)),
-            count: USize64::from(values.len()),
-            component_type: Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::F32,
-            )),
-            extensions: None,
-            extras: None,
-            type_: Valid(json::accessor::Type::Vec3),
-            min: with_bounds.then(|| bound(lo)),
-            max: with_bounds.then(|| bound(hi)),
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
+        let (f32s, vec3) = (
+            json::accessor::ComponentType::F32,
+            json::accessor::Type::Vec3,
+        );
+        let bounds = with_bounds.then_some((lo, hi));
+        let a = self
+            .root
+            .push(accessor(offset, values.len(), f32s, vec3, bounds));
         self.vertex_accessors.push(a);
         a
     }
 
+    /// Per-vertex feature ids (`_FEATURE_ID_0`) added to `attributes`, and the primitive's
+    /// EXT_mesh_features naming them: `count` features, `label`.
+    fn feature_ids(
+        &mut self,
+        attributes: &mut BTreeMap<
+            json::validation::Checked<json::mesh::Semantic>,
+            json::Index<json::Accessor>,
+        >,
+        ids: &[f32],
+        count: usize,
+        label: &str,
+    ) -> json::extensions::mesh::Primitive {
+        let a = self.scalars(ids);
+        attributes.insert(
+            Valid(json::mesh::Semantic::Extras("FEATURE_ID_0".into())),
+            a,
+        );
+        let mut others = serde_json::Map::new();
+        others.insert(
+            "EXT_mesh_features".into(),
+            serde_json::json!({"featureIds": [{
+                "featureCount": count,
+                "attribute": 0,
+                "label": label,
+            }]}),
+        );
+        json::extensions::mesh::Primitive { others }
+    }
+
     fn indices(&mut self, triangles: &[[u32; 3]]) -> json::Index<json::Accessor> {
-        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
-        self.index_list(&flat)
+        self.index_list(triangles.as_flattened())
     }
 
     fn index_list(&mut self, list: &[u32]) -> json::Index<json::Accessor> {
@@ -271,22 +294,13 @@ impl Document {
         for i in list {
             self.buffers.index.extend_from_slice(&i.to_le_bytes());
         }
-        let a = self.root.push(json::Accessor {
-            buffer_view: None,
-            byte_offset: Some(USize64::from(offset)),
-            count: USize64::from(list.len()),
-            component_type: Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::U32,
-            )),
-            extensions: None,
-            extras: None,
-            type_: Valid(json::accessor::Type::Scalar),
-            min: None,
-            max: None,
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
+        let (u32s, scalar) = (
+            json::accessor::ComponentType::U32,
+            json::accessor::Type::Scalar,
+        );
+        let a = self
+            .root
+            .push(accessor(offset, list.len(), u32s, scalar, None));
         self.index_accessors.push(a);
         a
     }
@@ -363,10 +377,6 @@ fn node_tree(
     axes: Axes,
     gpu: bool,
 ) -> (Vec<json::Index<json::Node>>, bool) {
-    let label = |name: &str, instance: &Option<String>| match instance {
-        Some(i) if i != name => format!("{name}:{i}"),
-        _ => name.to_string(),
-    };
     let linked = model.bodies.len() == bodies.len();
     let n = model.occurrences.len();
     let mut of_occurrence: Vec<Vec<usize>> = vec![vec![]; n];
@@ -425,14 +435,14 @@ fn node_tree(
                 let b = &bodies[bi];
                 children.push(doc.root.push(json::Node {
                     mesh: meshes[bi],
-                    name: Some(label(&b.name, &b.instance)),
+                    name: Some(b.label()),
                     ..Default::default()
                 }));
             }
         }
         let name = match of_occurrence[o].as_slice() {
-            [only] => label(&bodies[*only].name, &bodies[*only].instance),
-            _ => label(&occ.name, &occ.instance),
+            [only] => bodies[*only].label(),
+            _ => crate::model::instance_label(&occ.name, occ.instance.as_deref()),
         };
         index[o] = Some(doc.root.push(json::Node {
             mesh: own_mesh(o),
@@ -505,7 +515,7 @@ fn node_tree(
             .map_or(glam::DAffine3::IDENTITY, |x| x.placement);
         roots.push(doc.root.push(json::Node {
             mesh: meshes[bi],
-            name: Some(label(&b.name, &b.instance)),
+            name: Some(b.label()),
             matrix: node_matrix(placement, axes),
             ..Default::default()
         }));
@@ -549,27 +559,9 @@ fn edge_lines(
     };
     attributes.insert(Valid(json::mesh::Semantic::Positions), position);
     let features = shared.is_none();
-    if features {
-        let fa = doc.scalars(&ids);
-        attributes.insert(
-            Valid(json::mesh::Semantic::Extras("FEATURE_ID_0".into())),
-            fa,
-        );
-    }
-    let flat: Vec<u32> = pairs.iter().flatten().copied().collect();
-    let indices = doc.index_list(&flat);
-    let extensions = features.then(|| {
-        let mut others = serde_json::Map::new();
-        others.insert(
-            "EXT_mesh_features".into(),
-            serde_json::json!({"featureIds": [{
-                "featureCount": body.brep_edges.len(),
-                "attribute": 0,
-                "label": "brep_edge",
-            }]}),
-        );
-        json::extensions::mesh::Primitive { others }
-    });
+    let extensions = features
+        .then(|| doc.feature_ids(&mut attributes, &ids, body.brep_edges.len(), "brep_edge"));
+    let indices = doc.index_list(pairs.as_flattened());
     // Edge feature, first segment and segment count of each edge.
     let extras = format!("{{\"edges\":{}}}", serde_json::json!(ranges));
     let primitive = json::mesh::Primitive {
@@ -678,10 +670,6 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             placed.map_or(glam::DAffine3::IDENTITY, |b| b.placement),
         );
         let body = &local;
-        let name = match &body.instance {
-            Some(i) if *i != body.name => format!("{}:{}", body.name, i),
-            _ => body.name.clone(),
-        };
         let shared = (!opts.normals && !body.triangles.is_empty()).then(|| {
             let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| opts.axes.point(p)).collect();
             doc.vec3s(&p, true)
@@ -715,6 +703,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 first += n;
             }
             let features = opts.primitives == Primitives::Material && shared.is_none();
+            let mut extensions = None;
             let indices = match shared {
                 Some(p) => {
                     attributes.insert(Valid(json::mesh::Semantic::Positions), p);
@@ -752,11 +741,9 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                     attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
                     attributes.insert(Valid(json::mesh::Semantic::Normals), na);
                     if features {
-                        let fa = doc.scalars(&ids);
-                        attributes.insert(
-                            Valid(json::mesh::Semantic::Extras("FEATURE_ID_0".into())),
-                            fa,
-                        );
+                        let count = body.faces.len();
+                        extensions =
+                            Some(doc.feature_ids(&mut attributes, &ids, count, "brep_face"));
                     }
                     doc.indices(&tris)
                 }
@@ -773,19 +760,7 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 // triangle count of each face, in index order.
                 Primitives::Material => format!("{{\"faces\":{}}}", serde_json::json!(ranges)),
             };
-            let extensions = features.then(|| {
-                any_features = true;
-                let mut others = serde_json::Map::new();
-                others.insert(
-                    "EXT_mesh_features".into(),
-                    serde_json::json!({"featureIds": [{
-                        "featureCount": body.faces.len(),
-                        "attribute": 0,
-                        "label": "brep_face",
-                    }]}),
-                );
-                json::extensions::mesh::Primitive { others }
-            });
+            any_features |= extensions.is_some();
             primitives.push(json::mesh::Primitive {
                 attributes,
                 extensions,
@@ -853,7 +828,6 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 weights: None,
             })
         });
-        let _ = name;
         part_meshes.insert(part, mesh);
         body_meshes.push(mesh);
     }

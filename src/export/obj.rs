@@ -34,11 +34,7 @@ pub fn write_obj(
     let mut offset = 1usize;
     let mut normal_offset = 1usize;
     for (bi, b) in bodies.iter().enumerate() {
-        let name = match &b.instance {
-            Some(i) if *i != b.name => format!("{}:{}", b.name, i),
-            _ => b.name.clone(),
-        };
-        writeln!(w, "o {}", clean(&format!("{bi}_{name}")))?;
+        writeln!(w, "o {}", clean(&format!("{bi}_{}", b.label())))?;
         for p in &b.positions {
             writeln!(w, "v {:.9} {:.9} {:.9}", p.x, p.y, p.z)?;
         }

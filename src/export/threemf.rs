@@ -83,15 +83,11 @@ pub fn model_xml(model: &Model, bodies: &[BodyMesh]) -> String {
     }
     x.push_str("  </basematerials>\n");
     for (bi, (b, mats)) in bodies.iter().zip(&per_body).enumerate() {
-        let name = match &b.instance {
-            Some(i) if *i != b.name => format!("{}:{}", b.name, i),
-            _ => b.name.clone(),
-        };
         let _ = writeln!(
             x,
             "  <object id=\"{}\" type=\"model\" name=\"{}\" pid=\"1\" pindex=\"{}\">",
             bi + 2,
-            escape(&name),
+            escape(&b.label()),
             mats.first().copied().unwrap_or(0)
         );
         x.push_str("   <mesh>\n    <vertices>\n");

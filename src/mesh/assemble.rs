@@ -81,6 +81,11 @@ pub struct BodyEdge {
 }
 
 impl BodyMesh {
+    /// Its name in outputs ([`crate::model::instance_label`]).
+    pub fn label(&self) -> String {
+        crate::model::instance_label(&self.name, self.instance.as_deref())
+    }
+
     /// Closed bodies: closed, oriented, 2-manifold, no degenerate triangle. Open bodies (loose
     /// faces, open shells) have free edges by design; they must still be manifold.
     ///

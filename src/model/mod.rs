@@ -178,6 +178,15 @@ pub struct Body {
     pub occurrence: Option<usize>,
 }
 
+/// How a placed thing is named in outputs: its product, and `product:instance` where the
+/// usage has a name of its own.
+pub fn instance_label(name: &str, instance: Option<&str>) -> String {
+    match instance {
+        Some(i) if i != name => format!("{name}:{i}"),
+        _ => name.to_string(),
+    }
+}
+
 /// A node of the assembly tree: a root product, or a product's use in its parent
 /// (NEXT_ASSEMBLY_USAGE_OCCURRENCE). Its world placement is its ancestors' transforms and its
 /// own composed, which is the `placement` of its bodies.
