@@ -341,11 +341,7 @@ fn gltf_up_and_units_keep_the_cad_frame() {
             "axis {k}"
         );
     }
-    if let Some(mut validator) = common::gltf_validator() {
-        let v = validator.arg(&glb).output().unwrap();
-        let stdout = String::from_utf8_lossy(&v.stdout);
-        assert!(stdout.contains(": 0 errors, 0 warnings"), "{stdout}");
-    }
+    common::assert_gltf_valid(&[&glb]);
 }
 
 /// Each format is the same bytes with 1 and 2 threads.

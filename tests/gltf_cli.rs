@@ -36,11 +36,13 @@ fn primitive_faces(mesh: &serde_json::Value, p: &serde_json::Value) -> Vec<u64> 
 /// primitive's own vertices appended to the node's positions.
 type GlbBody = (String, Vec<DVec3>, Vec<[usize; 3]>, Vec<u64>);
 
-/// The nodes that carry a mesh, in the scene's depth-first order (the bodies' order): name,
-/// mesh and the node's world transform (column-major, as glTF writes it).
-fn scene_meshes(doc: &serde_json::Value) -> Vec<(String, usize, glam::DMat4)> {
+/// Every placement of a mesh, in the scene's depth-first order (the bodies' order): the
+/// node's name, the mesh and the world transform (column-major, as glTF writes it); a node
+/// with EXT_mesh_gpu_instancing gives one placement per instance (its TRS under the node).
+fn scene_meshes(doc: &serde_json::Value, bin: &[u8]) -> Vec<(String, usize, glam::DMat4)> {
     fn visit(
         doc: &serde_json::Value,
+        bin: &[u8],
         n: usize,
         parent: glam::DMat4,
         out: &mut Vec<(String, usize, glam::DMat4)>,
@@ -56,28 +58,58 @@ fn scene_meshes(doc: &serde_json::Value) -> Vec<(String, usize, glam::DMat4)> {
         let world = parent * local;
         if let Some(mesh) = node["mesh"].as_u64() {
             let name = node["name"].as_str().unwrap().to_string();
-            out.push((name, mesh as usize, world));
+            let ext = &node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
+            if ext.is_object() {
+                let a =
+                    |k: &str, w| accessor_floats(doc, bin, ext[k].as_u64().unwrap() as usize, w);
+                let (t, r, s) = (a("TRANSLATION", 3), a("ROTATION", 4), a("SCALE", 3));
+                for i in 0..t.len() {
+                    let m = glam::DMat4::from_scale_rotation_translation(
+                        glam::DVec3::from_slice(&s[i]),
+                        glam::DQuat::from_slice(&r[i]),
+                        glam::DVec3::from_slice(&t[i]),
+                    );
+                    out.push((name.clone(), mesh as usize, world * m));
+                }
+            } else {
+                out.push((name, mesh as usize, world));
+            }
         }
         for c in node["children"].as_array().into_iter().flatten() {
-            visit(doc, c.as_u64().unwrap() as usize, world, out);
+            visit(doc, bin, c.as_u64().unwrap() as usize, world, out);
         }
     }
     let mut out = vec![];
     let scene = &doc["scenes"][doc["scene"].as_u64().unwrap_or(0) as usize];
     for n in scene["nodes"].as_array().unwrap() {
-        visit(
-            doc,
-            n.as_u64().unwrap() as usize,
-            glam::DMat4::IDENTITY,
-            &mut out,
-        );
+        let root = n.as_u64().unwrap() as usize;
+        visit(doc, bin, root, glam::DMat4::IDENTITY, &mut out);
     }
     out
 }
 
+/// Triangles of one primitive (its index count over three).
+fn primitive_triangles(doc: &serde_json::Value, p: &serde_json::Value) -> usize {
+    doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
+        .as_u64()
+        .unwrap() as usize
+        / 3
+}
+
+/// Triangles a mesh stores (its TRIANGLES primitives; `--edges` lines are not counted).
+fn mesh_triangles(doc: &serde_json::Value, m: usize) -> usize {
+    doc["meshes"][m]["primitives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["mode"].as_u64().unwrap_or(4) == 4)
+        .map(|p| primitive_triangles(doc, p))
+        .sum()
+}
+
 fn glb_bodies(doc: &serde_json::Value, bin: &[u8], normals: bool) -> Vec<GlbBody> {
     let mut out = vec![];
-    for (name, mesh_index, world) in scene_meshes(doc) {
+    for (name, mesh_index, world) in scene_meshes(doc, bin) {
         let mut positions: Vec<DVec3> = vec![];
         let mut tris = vec![];
         let mut faces = vec![];
@@ -298,10 +330,7 @@ fn material_primitives_carry_face_ids() {
         for mesh in face_doc["meshes"].as_array().unwrap() {
             for p in mesh["primitives"].as_array().unwrap() {
                 face_prims += 1;
-                let n = face_doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
-                    .as_u64()
-                    .unwrap() as usize
-                    / 3;
+                let n = primitive_triangles(&face_doc, p);
                 *want
                     .entry(p["extras"]["face"].as_u64().unwrap())
                     .or_default() += n;
@@ -310,33 +339,12 @@ fn material_primitives_carry_face_ids() {
         assert_eq!(per_face_triangles, want, "{name}");
         assert!(face_prims > r["body_reports"].as_array().unwrap().len());
         // Every placed body draws its product's mesh: the report's triangles over the nodes.
-        let drawn: usize = scene_meshes(&doc)
+        let drawn: usize = scene_meshes(&doc, &bin)
             .iter()
-            .map(|(_, m, _)| {
-                doc["meshes"][*m]["primitives"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .filter(|p| p["mode"].as_u64().unwrap_or(4) == 4)
-                    .map(|p| {
-                        doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
-                            .as_u64()
-                            .unwrap() as usize
-                            / 3
-                    })
-                    .sum::<usize>()
-            })
+            .map(|(_, m, _)| mesh_triangles(&doc, *m))
             .sum();
         assert_eq!(r["triangles"].as_u64().unwrap() as usize, drawn, "{name}");
-        if let Some(mut validator) = gltf_validator() {
-            let o = validator.arg(&glb).arg(&per_face).output().unwrap();
-            let stdout = String::from_utf8_lossy(&o.stdout);
-            assert_eq!(
-                stdout.matches(": 0 errors, 0 warnings").count(),
-                2,
-                "{stdout}"
-            );
-        }
+        assert_gltf_valid(&[&glb, &per_face]);
     }
 }
 
@@ -432,15 +440,7 @@ fn edges_are_the_faces_shared_nodes() {
             );
             assert!(table.iter().all(|e| e["edge"].is_u64()));
         }
-        if let Some(mut validator) = gltf_validator() {
-            let o = validator.arg(&flat).arg(&smooth).output().unwrap();
-            let stdout = String::from_utf8_lossy(&o.stdout);
-            assert_eq!(
-                stdout.matches(": 0 errors, 0 warnings").count(),
-                2,
-                "{stdout}"
-            );
-        }
+        assert_gltf_valid(&[&flat, &smooth]);
     }
 }
 
@@ -453,12 +453,12 @@ fn edges_are_the_faces_shared_nodes() {
 fn assembly_tree_with_one_mesh_per_product() {
     let out = tmp("tree-assembly.glb");
     let r = mesh_report(&fixture("assembly.step"), &out, &[]);
-    let (doc, _) = read_glb(&out);
+    let (doc, bin) = read_glb(&out);
     let roots = doc["scenes"][0]["nodes"].as_array().unwrap();
     assert_eq!(roots.len(), 1, "one root product");
     let root = &doc["nodes"][roots[0].as_u64().unwrap() as usize];
     assert_eq!(root["children"].as_array().unwrap().len(), 3, "{root}");
-    let placed = scene_meshes(&doc);
+    let placed = scene_meshes(&doc, &bin);
     assert_eq!(placed.len(), r["bodies"].as_u64().unwrap() as usize);
     let meshes: BTreeSet<usize> = placed.iter().map(|p| p.1).collect();
     assert_eq!(meshes.len(), 2, "base and pin: one mesh each");
@@ -478,26 +478,13 @@ fn assembly_tree_with_one_mesh_per_product() {
         &out,
         &["--relative", "1e-3"],
     );
-    let (doc, _) = read_glb(&out);
-    let triangles = |m: usize| -> u64 {
-        doc["meshes"][m]["primitives"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| {
-                doc["accessors"][p["indices"].as_u64().unwrap() as usize]["count"]
-                    .as_u64()
-                    .unwrap()
-                    / 3
-            })
-            .sum()
-    };
-    let placed = scene_meshes(&doc);
-    let drawn: u64 = placed.iter().map(|p| triangles(p.1)).sum();
-    let stored: u64 = (0..doc["meshes"].as_array().unwrap().len())
-        .map(triangles)
+    let (doc, bin) = read_glb(&out);
+    let placed = scene_meshes(&doc, &bin);
+    let drawn: usize = placed.iter().map(|p| mesh_triangles(&doc, p.1)).sum();
+    let stored: usize = (0..doc["meshes"].as_array().unwrap().len())
+        .map(|m| mesh_triangles(&doc, m))
         .sum();
-    assert_eq!(drawn, r["triangles"].as_u64().unwrap());
+    assert_eq!(drawn as u64, r["triangles"].as_u64().unwrap());
     assert_eq!(placed.len() as u64, r["bodies"].as_u64().unwrap());
     let products = doc["meshes"].as_array().unwrap().len();
     assert!(
@@ -524,8 +511,8 @@ fn gpu_instancing_keeps_every_placement() {
         let gpu = tmp(&format!("inst-{stem}.gpu.glb"));
         mesh_report(&input, &nodes, &["-t", tol]);
         mesh_report(&input, &gpu, &["-t", tol, "--instancing", "gpu"]);
-        let (doc, _) = read_glb(&nodes);
-        let mut want: Vec<(usize, glam::DMat4)> = scene_meshes(&doc)
+        let (doc, bin) = read_glb(&nodes);
+        let mut want: Vec<(usize, glam::DMat4)> = scene_meshes(&doc, &bin)
             .into_iter()
             .map(|(_, m, w)| (m, w))
             .collect();
@@ -537,65 +524,21 @@ fn gpu_instancing_keeps_every_placement() {
                 .iter()
                 .any(|e| e == "EXT_mesh_gpu_instancing")
         );
-        let mut got = vec![];
-        let mut instanced = 0;
-        fn walk(
-            doc: &serde_json::Value,
-            bin: &[u8],
-            n: usize,
-            parent: glam::DMat4,
-            got: &mut Vec<(usize, glam::DMat4)>,
-            instanced: &mut usize,
-        ) {
-            let node = &doc["nodes"][n];
-            let local = node["matrix"]
-                .as_array()
-                .map_or(glam::DMat4::IDENTITY, |m| {
-                    let v: Vec<f64> = m.iter().map(|x| x.as_f64().unwrap()).collect();
-                    glam::DMat4::from_cols_slice(&v)
-                });
-            let world = parent * local;
-            if let Some(mesh) = node["mesh"].as_u64() {
-                let ext = &node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
-                if ext.is_object() {
-                    let a = |k: &str, w| {
-                        accessor_floats(doc, bin, ext[k].as_u64().unwrap() as usize, w)
-                    };
-                    let (t, r, s) = (a("TRANSLATION", 3), a("ROTATION", 4), a("SCALE", 3));
-                    for i in 0..t.len() {
-                        let m = glam::DMat4::from_scale_rotation_translation(
-                            glam::DVec3::from_slice(&s[i]),
-                            glam::DQuat::from_slice(&r[i]),
-                            glam::DVec3::from_slice(&t[i]),
-                        );
-                        got.push((mesh as usize, world * m));
-                        *instanced += 1;
-                    }
-                } else {
-                    got.push((mesh as usize, world));
-                }
-            }
-            for c in node["children"].as_array().into_iter().flatten() {
-                walk(
-                    doc,
-                    bin,
-                    c.as_u64().unwrap() as usize,
-                    world,
-                    got,
-                    instanced,
-                );
-            }
-        }
-        for n in doc["scenes"][0]["nodes"].as_array().unwrap() {
-            walk(
-                &doc,
-                &bin,
-                n.as_u64().unwrap() as usize,
-                glam::DMat4::IDENTITY,
-                &mut got,
-                &mut instanced,
-            );
-        }
+        let got: Vec<(usize, glam::DMat4)> = scene_meshes(&doc, &bin)
+            .into_iter()
+            .map(|(_, m, w)| (m, w))
+            .collect();
+        // Instances: the TRANSLATION counts of the instancing nodes.
+        let instanced: u64 = doc["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|n| {
+                let t = &n["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"];
+                t.as_u64()
+                    .map(|a| doc["accessors"][a as usize]["count"].as_u64().unwrap())
+            })
+            .sum();
         assert!(instanced >= 2, "{stem}: no instances");
         assert_eq!(got.len(), want.len(), "{stem}: every placement once");
         // Match each placement with one of the node layout's (same mesh, same matrix).
@@ -612,11 +555,7 @@ fn gpu_instancing_keeps_every_placement() {
                 });
             want.remove(at);
         }
-        if let Some(mut validator) = gltf_validator() {
-            let o = validator.arg(&gpu).output().unwrap();
-            let stdout = String::from_utf8_lossy(&o.stdout);
-            assert!(stdout.contains(": 0 errors, 0 warnings"), "{stdout}");
-        }
+        assert_gltf_valid(&[&gpu]);
     }
 }
 

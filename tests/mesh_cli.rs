@@ -347,12 +347,7 @@ fn corpus_closed_solids_mesh_watertight() {
         .filter_map(|r| r["output"].as_str().map(PathBuf::from))
         .collect();
     assert_eq!(glbs.len(), reports.len(), "a file without output");
-    if let Some(mut validator) = gltf_validator() {
-        let o = validator.args(&glbs).output().expect("node runs");
-        let stdout = String::from_utf8_lossy(&o.stdout);
-        assert!(o.status.success(), "{stdout}");
-        assert_eq!(stdout.matches(": 0 errors, 0 warnings").count(), glbs.len());
-    }
+    assert_gltf_valid(&glbs);
     if let Some(counts) = trimesh_triangle_counts(&glbs) {
         let differ: Vec<String> = reports
             .iter()

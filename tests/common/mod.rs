@@ -290,6 +290,26 @@ pub fn gltf_validator() -> Option<Command> {
     None
 }
 
+/// The Khronos glTF-Validator passes every one of `files` with no error and no warning
+/// (infos and hints allowed); nothing is checked where it is not installed (as for
+/// [`gltf_validator`]).
+pub fn assert_gltf_valid<P: AsRef<Path>>(files: &[P]) {
+    let Some(mut validator) = gltf_validator() else {
+        return;
+    };
+    let o = validator
+        .args(files.iter().map(|f| f.as_ref()))
+        .output()
+        .expect("node runs");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert_eq!(
+        stdout.matches(": 0 errors, 0 warnings").count(),
+        files.len(),
+        "{stdout}"
+    );
+}
+
 /// `node scripts/gltf/render.mjs` (three.js's GLTFLoader in headless Chromium) when three.js
 /// and Chromium are installed; None as for [`gltf_validator`].
 pub fn threejs_renderer() -> Option<Command> {
