@@ -340,6 +340,29 @@ fn files_from_a_list_or_standard_input() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(stdout.lines().count(), 2, "{stdout}");
     assert!(dir.join("out/plate.glb").exists() && dir.join("out/sphere.glb").exists());
+    // A batch whose list, shard or directory leaves one file still writes into `-o DIR` (a
+    // one-file shard once wrote DIR itself as the file).
+    let one = dir.join("one.txt");
+    std::fs::write(&one, format!("{}\n", m.join("plate.step").display())).unwrap();
+    let single = m.join("round");
+    std::fs::remove_file(single.join("torus.step")).unwrap();
+    for (args, out) in [
+        (
+            vec!["--files-from".to_string(), one.display().to_string()],
+            "one-list",
+        ),
+        (vec![single.display().to_string()], "one-dir"),
+    ] {
+        let o = bin()
+            .args(["mesh", "-t", "0.2", "-q", "-o"])
+            .arg(dir.join(out))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{args:?}: {o:?}");
+        assert!(dir.join(out).is_dir(), "{args:?}: -o is a directory");
+        assert_eq!(walk(&dir.join(out)).len(), 1, "{args:?}");
+    }
     use std::io::Write;
     let mut c = bin()
         .args(["info", "--files-from", "-"])
