@@ -42,6 +42,7 @@ fn export(model: &Model, t: &Tessellation) -> (f64, f64, usize) {
             primitives: Default::default(),
             edges: true,
             instancing: Default::default(),
+            compress: Default::default(),
         },
         &mut glb,
     )

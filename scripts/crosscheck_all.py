@@ -6,7 +6,12 @@ every mesh against the exact B-rep and against OpenCASCADE's BRepMesh at the sam
 fails a check. Run by .ci/run; `--markdown docs/benchmarks/crosscheck.md` writes its table there.
 
     .venv/bin/python scripts/crosscheck_all.py [--bubblemesh BIN] [--corpus DIR]
-        [--corpus2 [DIR]] [--json OUT.json] [--files NAME ...]
+        [--corpus2 [DIR]] [--compressed] [--json OUT.json] [--files NAME ...]
+
+With --compressed, each file is also meshed with `--compress meshopt`, decoded by gltf-transform
+and meshoptimizer's decoder (scripts/gltf/decode.mjs: an independent reader, which needs
+`npm ci --prefix scripts/gltf`), and the decoded mesh must pass the same checks: quantization
+keeps the tolerance, the watertightness and the faces.
 
 Tolerances: 0.05 mm on the fixtures; on a corpus file 1e-3 of its bounding-box diagonal (as
 OpenCASCADE measures it), given to both meshers as the same absolute tolerance. The exact
@@ -81,12 +86,22 @@ def corpus2_files(folder):
     return sorted(names)
 
 
-def run_bubblemesh(binary, step, out, tolerance):
+def run_bubblemesh(binary, step, out, tolerance, extra=()):
     start = time.perf_counter()
     # --allow-degraded: a degraded mesh is written and the cross-check judges it.
     subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(tolerance), "-q",
-                    "--allow-degraded"], check=True)
+                    "--allow-degraded", *extra], check=True)
     return time.perf_counter() - start
+
+
+def decoded_meshopt(binary, step, tolerance, workdir):
+    """The file meshed with --compress meshopt and decoded by scripts/gltf/decode.mjs; returns
+    the decoded GLB and the compressed file's size."""
+    packed, decoded = workdir / (step.stem + ".meshopt.glb"), workdir / (step.stem + ".decoded.glb")
+    run_bubblemesh(binary, step, packed, tolerance, ["--compress", "meshopt"])
+    subprocess.run(["node", str(HERE / "gltf" / "decode.mjs"), str(packed), str(decoded)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return decoded, packed.stat().st_size
 
 
 def freecad(step, mesh, tolerance, workdir):
@@ -100,7 +115,7 @@ def freecad(step, mesh, tolerance, workdir):
     return json.loads(out.read_text()) if out.exists() else {"pass": False, "error": "no result"}
 
 
-def check_file(binary, step, tolerance, workdir, samples, loose=None):
+def check_file(binary, step, tolerance, workdir, samples, loose=None, compressed=False):
     glb, obj = workdir / (step.stem + ".glb"), workdir / (step.stem + ".obj")
     seconds = run_bubblemesh(binary, step, glb, tolerance)
     run_bubblemesh(binary, step, obj, tolerance)
@@ -108,12 +123,17 @@ def check_file(binary, step, tolerance, workdir, samples, loose=None):
     ref = crosscheck.Reference(shape, tolerance, samples, seed=1)
     ours = crosscheck.evaluate(ref, *crosscheck.read_mesh(glb))
     ours["seconds"] = seconds
+    packed = None
+    if compressed:
+        decoded, size = decoded_meshopt(binary, step, tolerance, workdir)
+        packed = crosscheck.evaluate(ref, *crosscheck.read_mesh(decoded))
+        packed["bytes"], packed["plain_bytes"] = size, glb.stat().st_size
     op, ot, occ_seconds, obody = crosscheck.occ_mesh(shape, tolerance)
     occ = crosscheck.evaluate(ref, op, ot, obody)
     occ["seconds"] = occ_seconds
     facts = ref.facts
     return {"file": step.stem, "tolerance": tolerance, "exact": facts, "bubblemesh": ours,
-            "occ": occ, "freecad": freecad(step, obj, tolerance, workdir)}
+            "occ": occ, "freecad": freecad(step, obj, tolerance, workdir), "meshopt": packed}
 
 
 def row(r):
@@ -134,9 +154,13 @@ def row(r):
         (", self-int." if fc["bubblemesh"]["self_intersections"] else "") + \
         (" / FreeCAD's: self-int." if fc["freecad"]["self_intersections"] else "") + \
         ("" if fc["pass"] else " **fail**")
+    m = r.get("meshopt")
+    mo_cell = [] if m is None else [
+        f"{m['mesh_to_exact']['max'] / e:.2f}" + ("" if m["pass"] else " **fail**")
+        + f", {m['bytes'] / m['plain_bytes']:.2f} of the size"]
     return ([r["file"], str(r["exact"]["faces"]), f"{e:.4g}", f"{r['exact']['edge_tolerance'] / e:.3f}"]
             + cells(b) + cells(o)
-            + [f"{b['triangles'] / max(o['triangles'], 1):.2f}", fc_cell])
+            + [f"{b['triangles'] / max(o['triangles'], 1):.2f}", fc_cell] + mo_cell)
 
 
 HEADER = ["file", "faces", "E (mm)", "B-rep edge tol / E", "bubblemesh triangles", "max dev / E", "watertight", "area err",
@@ -150,6 +174,8 @@ def main():
     ap.add_argument("--corpus", default=str(ROOT.parent / "shared/step-corpus"))
     ap.add_argument("--corpus2", nargs="?", const=str(ROOT.parent / "shared/step-corpus-2"),
                     help="also every valid file of the second corpus (default ../shared/step-corpus-2)")
+    ap.add_argument("--compressed", action="store_true",
+                    help="also check the --compress meshopt output, decoded by scripts/gltf/decode.mjs")
     ap.add_argument("--json")
     ap.add_argument("--markdown", help="also write the table to this benchmark document")
     ap.add_argument("--files", nargs="*", help="only these (fixture or corpus names)")
@@ -181,20 +207,25 @@ def main():
             work = pathlib.Path(tmp) / step.stem
             work.mkdir()
             started = time.perf_counter()
-            r = check_file(args.bubblemesh, step, tol, work, args.samples, loose)
+            r = check_file(args.bubblemesh, step, tol, work, args.samples, loose, args.compressed)
             r["check_seconds"] = time.perf_counter() - started
             results.append(r)
             b = r["bubblemesh"]
-            status = "PASS" if b["pass"] and (r["freecad"] is None or r["freecad"]["pass"]) else "FAIL"
+            m = r["meshopt"]
+            status = "PASS" if b["pass"] and (r["freecad"] is None or r["freecad"]["pass"]) \
+                and (m is None or m["pass"]) else "FAIL"
             if status == "FAIL" and step.stem in known:
                 status = "KNOWN GAP (" + known[step.stem] + ")"
             print(f"{step.stem}: E {tol}, {b['triangles']} triangles, mesh->exact "
                   f"{b['mesh_to_exact']['max'] / tol:.3f} E, exact->mesh {b['exact_to_mesh']['max'] / tol:.3f} E,"
-                  f" OCC {r['occ']['triangles']} triangles ({r['occ']['mesh_to_exact']['max'] / tol:.3f} E) "
+                  f" OCC {r['occ']['triangles']} triangles ({r['occ']['mesh_to_exact']['max'] / tol:.3f} E)"
+                  + ("" if m is None else f", meshopt decoded {m['mesh_to_exact']['max'] / tol:.3f} E"
+                     f" {'pass' if m['pass'] else 'FAIL: ' + '; '.join(m['failures'])}") + " "
                   f"{status} {'; '.join(b['failures'])} [{r['check_seconds']:.0f} s]", file=sys.stderr, flush=True)
             if status == "FAIL":
                 failed.append(step.stem)
-    table = "\n".join(["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    header = HEADER + (["meshopt decoded: max dev / E"] if args.compressed else [])
+    table = "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
                       + ["| " + " | ".join(row(r)) + " |" for r in results])
     print(table)
     if args.markdown:

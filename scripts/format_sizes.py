@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Output sizes per format on real files: every file of ../shared/step-corpus and
-step-corpus-2 (or the directories given) meshed at --relative 1e-3 into GLB (with and without normals), binary
-STL, PLY, 3MF and OBJ; the bytes of each, per file and in all, with the ratio to the GLB.
+step-corpus-2 (or the directories given) meshed at --relative 1e-3 into GLB (with and without
+normals, plain and `--compress meshopt`, and the compressed one gzipped as a web server would
+send it), binary STL, PLY, 3MF and OBJ; the bytes of each, per file and in all, with the ratio
+to the GLB.
 
     python3 scripts/format_sizes.py [--bin target/release/bubblemesh] [DIR...]
 
@@ -10,6 +12,7 @@ files writes the same table).
 """
 
 import argparse
+import gzip
 import os
 import subprocess
 import sys
@@ -23,6 +26,10 @@ ROOT = Path(__file__).resolve().parent.parent
 FORMATS = [
     ("GLB", "glb", []),
     ("GLB, no normals", "glb", ["--normals", "none"]),
+    ("GLB meshopt", "glb", ["--compress", "meshopt"]),
+    ("GLB meshopt, no normals", "glb", ["--compress", "meshopt", "--normals", "none"]),
+    # The meshopt GLB again, gzipped at level 9 (its bitstream is made to compress further).
+    ("GLB meshopt + gzip", "glb", ["--compress", "meshopt", "gzip"]),
     ("STL", "stl", []),
     ("PLY", "ply", []),
     ("3MF", "3mf", []),
@@ -80,13 +87,17 @@ def main():
             sizes = []
             for label, ext, extra in FORMATS:
                 out = Path(tmp) / f"{f.stem}.{ext}"
+                options = [e for e in extra if e != "gzip"]
                 done = subprocess.run([args.bin, "mesh", str(f), "-o", str(out), "-q",
-                                       "--relative", "1e-3", *extra],
+                                       "--relative", "1e-3", *options],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                 if done.returncode not in (0, 3) or not out.exists():
                     sizes = None
                     break
-                sizes.append(out.stat().st_size)
+                if "gzip" in extra:
+                    sizes.append(len(gzip.compress(out.read_bytes(), 9, mtime=0)))
+                else:
+                    sizes.append(out.stat().st_size)
                 out.unlink()
             if sizes:
                 rows.append((f.stem, sizes))
@@ -102,7 +113,10 @@ def main():
     shown = [os.path.relpath(d, ROOT) for d in args.dirs]
     body = (f"KiB per file, {len(rows)} files of {', '.join(shown)} at `--relative 1e-3`. "
             "GLB: float positions and exact normals split along face boundaries (a vertex set "
-            "per face); without normals one shared vertex set per body. STL: 50 bytes a "
+            "per face); without normals one shared vertex set per body. GLB meshopt: "
+            "`--compress meshopt`, positions on a 16-bit grid per mesh (where its step keeps "
+            "every face within its tolerance), normals in 8 bits, every view compressed "
+            "(EXT_meshopt_compression). STL: 50 bytes a "
             "triangle, no sharing. PLY: shared vertices per body, a face and body id per "
             "triangle. 3MF: XML text, deflated. OBJ: text, shared vertices per body.\n\n"
             + "\n".join(table) + "\n")

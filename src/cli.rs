@@ -141,6 +141,12 @@ pub struct MeshArgs {
     /// sibling occurrences of one product one node with EXT_mesh_gpu_instancing (`gpu`).
     #[arg(long, value_enum, default_value = "nodes")]
     pub instancing: bubblemesh::export::gltf::Instancing,
+    /// glTF/GLB: `meshopt` quantizes (KHR_mesh_quantization: positions on a 16-bit grid whose
+    /// step keeps every face within its tolerance, else f32; normals in 8 bits) and
+    /// compresses every buffer view (EXT_meshopt_compression); readers need both extensions
+    /// (three.js with its MeshoptDecoder, Babylon.js, gltf-transform, gltfpack).
+    #[arg(long, value_enum, default_value = "none")]
+    pub compress: bubblemesh::export::gltf::Compress,
     /// STL: write ASCII instead of binary.
     #[arg(long)]
     pub stl_ascii: bool,
@@ -323,6 +329,14 @@ impl MeshArgs {
                 format.extension()
             ));
         }
+        if self.compress != bubblemesh::export::gltf::Compress::None
+            && !matches!(format, Format::Glb | Format::Gltf)
+        {
+            return Err(format!(
+                "--compress is for glTF and GLB, not {}",
+                format.extension()
+            ));
+        }
         if self.stl_ascii && format != Format::Stl {
             return Err(format!(
                 "--stl-ascii is for STL, not {}",
@@ -365,6 +379,7 @@ impl MeshArgs {
             primitives: self.primitives,
             edges: self.edges,
             instancing: self.instancing,
+            compress: self.compress,
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
         };
@@ -471,6 +486,16 @@ impl MeshArgs {
         if let Some(dir) = &self.svg {
             put("--svg", dir.display().to_string());
         }
+        let name =
+            |v: Option<clap::builder::PossibleValue>| v.expect("a value").get_name().to_string();
+        put("--up", name(self.up.to_possible_value()));
+        put("--units", name(self.units.to_possible_value()));
+        put("--primitives", name(self.primitives.to_possible_value()));
+        put("--instancing", name(self.instancing.to_possible_value()));
+        put("--compress", name(self.compress.to_possible_value()));
+        if let Some(s) = self.split {
+            put("--split", name(s.to_possible_value()));
+        }
         if self.stl_ascii {
             a.push("--stl-ascii".into());
         }
@@ -533,26 +558,46 @@ mod tests {
             "--isolate",
             "x.step",
         ]);
-        let mut line: Vec<String> = parent
-            .child_args()
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect();
-        line.push("x.step".into());
-        let refs: Vec<&str> = line.iter().map(String::as_str).collect();
-        let child = mesh_args(&refs);
         let files = [PathBuf::from("x.step")];
-        let (p, c) = (
-            parent.batch_options(&files, false).unwrap(),
-            child.batch_options(&files, false).unwrap(),
-        );
         let shape = |o: &BatchOptions| {
             format!(
                 "{:?} {:?} {:?} {:?} {:?} {}",
                 o.mesh, o.form, o.svg, o.timeout, o.max_triangles, o.options_hash
             )
         };
-        assert_eq!(shape(&p), shape(&c));
+        // The output form's options, each away from its default, in the formats they are for.
+        let gltf = mesh_args(&[
+            "-f",
+            "gltf",
+            "--up",
+            "z",
+            "--units",
+            "mm",
+            "--primitives",
+            "face",
+            "--edges",
+            "--instancing",
+            "gpu",
+            "--compress",
+            "meshopt",
+            "x.step",
+        ]);
+        let stl = mesh_args(&["-f", "stl", "--stl-ascii", "--split", "bodies", "x.step"]);
+        for parent in [parent, gltf, stl] {
+            let mut line: Vec<String> = parent
+                .child_args()
+                .iter()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect();
+            line.push("x.step".into());
+            let refs: Vec<&str> = line.iter().map(String::as_str).collect();
+            let child = mesh_args(&refs);
+            let (p, c) = (
+                parent.batch_options(&files, false).unwrap(),
+                child.batch_options(&files, false).unwrap(),
+            );
+            assert_eq!(shape(&p), shape(&c));
+        }
         // And the defaults: a bare child is the bare parent.
         let bare = mesh_args(&["x.step"]);
         let mut line: Vec<String> = bare

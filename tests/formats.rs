@@ -344,14 +344,21 @@ fn gltf_up_and_units_keep_the_cad_frame() {
     common::assert_gltf_valid(&[&glb]);
 }
 
-/// Each format is the same bytes with 1 and 2 threads.
+/// Each format is the same bytes with 1 and 2 threads (and meshopt-compressed glTF too).
 #[test]
 fn new_formats_are_deterministic() {
-    for ext in ["stl", "ply", "3mf"] {
+    let meshopt = ["--edges", "--instancing", "gpu", "--compress", "meshopt"];
+    for (ext, extra) in [
+        ("stl", &[][..]),
+        ("ply", &[]),
+        ("3mf", &[]),
+        ("glb", &meshopt[..]),
+    ] {
         let a = tmp(&format!("det1.{ext}"));
         let b = tmp(&format!("det2.{ext}"));
-        mesh_report(&fixture("assembly.step"), &a, &["--threads", "1"]);
-        mesh_report(&fixture("assembly.step"), &b, &["--threads", "2"]);
+        let with = |threads| [&["--threads", threads][..], extra].concat();
+        mesh_report(&fixture("assembly.step"), &a, &with("1"));
+        mesh_report(&fixture("assembly.step"), &b, &with("2"));
         assert!(
             std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
             "{ext}"

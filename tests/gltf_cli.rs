@@ -560,7 +560,8 @@ fn gpu_instancing_keeps_every_placement() {
 }
 
 /// A real web viewer: three.js's GLTFLoader in headless Chromium loads every glTF variant
-/// (default, `--normals none`, `--primitives face`, `--edges`, `--instancing gpu`, `.gltf`),
+/// (default, `--normals none`, `--primitives face`, `--edges`, `--instancing gpu`, `.gltf`,
+/// `--compress meshopt` alone and with the others),
 /// draws the report's triangles (instances counted) and covers a good part of the picture.
 /// `BUBBLEMESH_BLESS=1` rewrites the README's picture (docs/pictures/as1_asm.threejs.png,
 /// from corpus-2's as1_asm_ug_theorem); renderers differ in their last bits, so it is not
@@ -577,13 +578,25 @@ fn threejs_loads_every_variant() {
         ("face.glb", vec!["--primitives", "face"]),
         ("edges.glb", vec!["--edges"]),
         ("gpu.glb", vec!["--instancing", "gpu"]),
+        ("gpu-edges.glb", vec!["--instancing", "gpu", "--edges"]),
         ("gltf", vec![]),
+        ("meshopt.glb", vec!["--compress", "meshopt"]),
+        (
+            "meshopt-gpu-edges.glb",
+            vec!["--compress", "meshopt", "--instancing", "gpu", "--edges"],
+        ),
+        (
+            "meshopt.gltf",
+            vec!["--compress", "meshopt", "--normals", "none"],
+        ),
     ] {
         cases.push((fixture("assembly.step"), suffix, extra));
     }
     let picture = common::corpus2().map(|d| d.join("as1_asm_ug_theorem.step"));
     if let Some(p) = &picture {
         cases.push((p.clone(), "glb", vec!["--relative", "1e-3"]));
+        let compressed = vec!["--relative", "1e-3", "--compress", "meshopt"];
+        cases.push((p.clone(), "meshopt.glb", compressed));
     }
     for (input, suffix, extra) in cases {
         let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
@@ -781,4 +794,361 @@ fn format_flag_overrides_the_extension() {
         let bytes = std::fs::read(&out).unwrap();
         assert!(bytes.starts_with(starts), "-f {format}");
     }
+}
+
+/// A meshopt-compressed GLB decoded with meshoptimizer's own decoder into the plain layout:
+/// every view of EXT_meshopt_compression decoded from buffer 0 (the BIN chunk), every view
+/// then in one new buffer; accessors keep their (quantized) types.
+fn decode_meshopt(doc: &serde_json::Value, bin: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let mut doc = doc.clone();
+    let mut out = Vec::new();
+    for v in doc["bufferViews"].as_array_mut().unwrap() {
+        let len = v["byteLength"].as_u64().unwrap() as usize;
+        let decoded = match v
+            .get("extensions")
+            .map(|e| e["EXT_meshopt_compression"].clone())
+        {
+            Some(e) => {
+                assert_eq!(e["buffer"], 0, "compressed data in the BIN chunk");
+                let at = e["byteOffset"].as_u64().unwrap_or(0) as usize;
+                let data = &bin[at..at + e["byteLength"].as_u64().unwrap() as usize];
+                let (count, stride) = (
+                    e["count"].as_u64().unwrap() as usize,
+                    e["byteStride"].as_u64().unwrap() as usize,
+                );
+                assert_eq!(count * stride, len, "count x stride is the view's length");
+                let mut d = vec![0u8; len];
+                let rc = unsafe {
+                    match e["mode"].as_str().unwrap() {
+                        "ATTRIBUTES" => {
+                            assert_eq!(data[0], 0xa0, "vertex codec version 0");
+                            meshopt::ffi::meshopt_decodeVertexBuffer(
+                                d.as_mut_ptr().cast(),
+                                count,
+                                stride,
+                                data.as_ptr(),
+                                data.len(),
+                            )
+                        }
+                        "TRIANGLES" => meshopt::ffi::meshopt_decodeIndexBuffer(
+                            d.as_mut_ptr().cast(),
+                            count,
+                            stride,
+                            data.as_ptr(),
+                            data.len(),
+                        ),
+                        "INDICES" => meshopt::ffi::meshopt_decodeIndexSequence(
+                            d.as_mut_ptr().cast(),
+                            count,
+                            stride,
+                            data.as_ptr(),
+                            data.len(),
+                        ),
+                        m => panic!("mode {m}"),
+                    }
+                };
+                assert_eq!(rc, 0, "the view decodes");
+                d
+            }
+            None => {
+                let at = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+                assert_eq!(v["buffer"], 0);
+                bin[at..at + len].to_vec()
+            }
+        };
+        v["buffer"] = 0.into();
+        v["byteOffset"] = out.len().into();
+        v.as_object_mut().unwrap().remove("extensions");
+        out.extend_from_slice(&decoded);
+    }
+    doc["buffers"] = serde_json::json!([{"byteLength": out.len()}]);
+    (doc, out)
+}
+
+/// A VEC3 accessor's values as the glTF spec reads them: f32, unsigned short (not
+/// normalized: grid coordinates) or signed byte (normalized: value / 127, at least -1).
+fn accessor_points(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<DVec3> {
+    let a = &doc["accessors"][index];
+    assert_eq!(a["type"], "VEC3");
+    let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let start = v["byteOffset"].as_u64().unwrap_or(0) as usize
+        + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let normalized = a["normalized"].as_bool().unwrap_or(false);
+    type Read<'a> = &'a dyn Fn(&[u8]) -> f64;
+    let (size, read): (usize, Read) = match a["componentType"].as_u64() {
+        Some(5126) => (4, &|b| f32::from_le_bytes(b.try_into().unwrap()) as f64),
+        Some(5123) => {
+            assert!(!normalized, "grid coordinates");
+            (2, &|b| u16::from_le_bytes(b.try_into().unwrap()) as f64)
+        }
+        Some(5120) => {
+            assert!(normalized, "normalized bytes");
+            (1, &|b| (b[0] as i8 as f64 / 127.0).max(-1.0))
+        }
+        t => panic!("component type {t:?}"),
+    };
+    let stride = v["byteStride"].as_u64().unwrap_or(3 * size as u64) as usize;
+    (0..a["count"].as_u64().unwrap() as usize)
+        .map(|k| {
+            let at = start + k * stride;
+            let c = |i: usize| read(&bin[at + i * size..at + (i + 1) * size]);
+            DVec3::new(c(0), c(1), c(2))
+        })
+        .collect()
+}
+
+/// `--compress meshopt` keeps the mesh: decoded (meshoptimizer's decoder), each placed
+/// mesh's faces have the plain file's triangles (the same corners, the same way round, each
+/// corner moved by at most half a grid step per axis, normals within 8 bits, feature ids
+/// unchanged), the quantized accessors' min and max are exact, the grid step is at most a
+/// quarter of the tolerance, and vertices shared by faces stay shared (exactly equal). The
+/// compressed file is smaller and the validator takes it. Checked on fixtures and a corpus
+/// assembly, with and without normals, edges and GPU instancing.
+#[test]
+fn meshopt_decodes_to_the_plain_mesh() {
+    let mut cases: Vec<(std::path::PathBuf, Vec<&str>)> = vec![];
+    for name in [
+        "assembly.step",
+        "fillet_box.step",
+        "holed_plate.step",
+        "torus.step",
+    ] {
+        cases.push((fixture(name), vec![]));
+    }
+    cases.push((
+        fixture("assembly.step"),
+        vec!["--normals", "none", "--edges"],
+    ));
+    cases.push((
+        fixture("assembly.step"),
+        vec!["--instancing", "gpu", "--edges"],
+    ));
+    cases.push((fixture("sphere.step"), vec!["--units", "mm", "--up", "z"]));
+    // 50 mm across at 0.001 mm: 16 bits give steps of 0.76 um, over a quarter of it, so
+    // positions stay f32.
+    cases.push((fixture("holed_plate.step"), vec!["-t", "0.001"]));
+    // Nodes a hundredth of the tolerance apart, closer than the grid's step: on the grid two
+    // would fall on one point, so positions stay f32 (found by crosscheck_all --compressed:
+    // 128 non-manifold edges where the grid was used).
+    if let Some(d) = corpus() {
+        cases.push((d.join("piattello_nx9.step"), vec!["-t", "0.204"]));
+    }
+    if let Some(d) = corpus2() {
+        cases.push((
+            d.join("as1_asm_ug_theorem.step"),
+            vec!["--relative", "1e-3"],
+        ));
+    }
+    for (k, (input, extra)) in cases.iter().enumerate() {
+        let refused = extra.contains(&"0.001") || extra.contains(&"0.204");
+        let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
+        let plain = tmp(&format!("meshopt-{k}-{stem}.glb"));
+        let packed = tmp(&format!("meshopt-{k}-{stem}.packed.glb"));
+        let r = mesh_report(input, &plain, extra);
+        let mut with = extra.clone();
+        with.extend(["--compress", "meshopt"]);
+        let rc = mesh_report(input, &packed, &with);
+        assert_eq!(r["triangles"], rc["triangles"]);
+        let what = format!("{stem} {extra:?}");
+        let (pdoc, pbin) = read_glb(&plain);
+        let (cdoc, cbin) = read_glb(&packed);
+        // The binary chunk (small files are mostly JSON).
+        let (size, packed_size) = (pbin.len(), cbin.len());
+        let most = if refused { 7 } else { 5 };
+        assert!(
+            packed_size * 10 < size * most,
+            "{what}: {packed_size} of {size} bytes"
+        );
+        assert_eq!(
+            cdoc["extensionsRequired"],
+            serde_json::json!(["KHR_mesh_quantization", "EXT_meshopt_compression"]),
+            "{what}"
+        );
+        let (cdoc, cbin) = decode_meshopt(&cdoc, &cbin);
+        let unit = if extra.contains(&"mm") { 1.0 } else { 1e-3 };
+        // Each product's tolerance (bodies of one product are meshed once), by body label.
+        let reports = r["body_reports"].as_array().unwrap();
+        let tolerance_of = |label: &str| -> f64 {
+            reports
+                .iter()
+                .filter(|b| label.starts_with(b["name"].as_str().unwrap()))
+                .map(|b| b["tolerance"].as_f64().unwrap())
+                .fold(f64::INFINITY, f64::min)
+        };
+        let placed = (scene_meshes(&pdoc, &pbin), scene_meshes(&cdoc, &cbin));
+        assert_eq!(placed.0.len(), placed.1.len(), "{what}: placements");
+        for (p, c) in placed.0.iter().zip(&placed.1) {
+            assert_eq!(p.0, c.0, "{what}: the same bodies in the same order");
+            let (pm, cm) = (&pdoc["meshes"][p.1], &cdoc["meshes"][c.1]);
+            let first = cm["primitives"][0]["attributes"]["POSITION"]
+                .as_u64()
+                .unwrap();
+            let quantized = cdoc["accessors"][first as usize]["componentType"] == 5123;
+            assert_eq!(quantized, !refused, "{what}: positions on a grid");
+            // The dequantization is a uniform scale: the grid step (placements are rigid).
+            let step = c.2.x_axis.truncate().length() / p.2.x_axis.truncate().length();
+            let tolerance = tolerance_of(&p.0);
+            let reach = if quantized {
+                assert!(step <= tolerance * unit / 4.0, "{what}: step {step}");
+                step * 3f64.sqrt() / 2.0 + 1e-6 * unit
+            } else {
+                // f32 as they were: compressed without loss.
+                0.0
+            };
+            assert_eq!(pm["extras"], cm["extras"], "{what}: feature tables");
+            let prims = (
+                pm["primitives"].as_array().unwrap(),
+                cm["primitives"].as_array().unwrap(),
+            );
+            assert_eq!(prims.0.len(), prims.1.len());
+            let mut shared = (BTreeSet::new(), BTreeSet::new());
+            for (pp, cp) in prims.0.iter().zip(prims.1) {
+                assert_eq!(pp["extras"], cp["extras"], "{what}: triangle ranges");
+                assert_eq!(pp["mode"], cp["mode"]);
+                let pos = |doc: &serde_json::Value, bin: &[u8], prim: &serde_json::Value, m| {
+                    let a = prim["attributes"]["POSITION"].as_u64().unwrap() as usize;
+                    let q = accessor_points(doc, bin, a);
+                    // Exact min and max (the validator cannot see into compressed views).
+                    for (key, pick) in [("min", f64::min as fn(f64, f64) -> f64), ("max", f64::max)]
+                    {
+                        // As f32 (JSON text of an f32 bound reads back within an f64 ulp).
+                        let want: Vec<f32> = (0..3)
+                            .map(|k| q.iter().map(|v| v[k]).reduce(pick).unwrap() as f32)
+                            .collect();
+                        let got: Vec<f32> = doc["accessors"][a][key]
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|x| x.as_f64().unwrap() as f32)
+                            .collect();
+                        assert_eq!(got, want, "{key}");
+                    }
+                    q.iter()
+                        .map(|&v| (m as &glam::DMat4).transform_point3(v))
+                        .collect::<Vec<_>>()
+                };
+                let (ppos, cpos) = (pos(&pdoc, &pbin, pp, &p.2), pos(&cdoc, &cbin, cp, &c.2));
+                let key = |v: DVec3| [v.x, v.y, v.z].map(f64::to_bits);
+                shared.0.extend(ppos.iter().map(|&v| key(v)));
+                shared.1.extend(cpos.iter().map(|&v| key(v)));
+                let index = |doc: &serde_json::Value, bin: &[u8], prim: &serde_json::Value| {
+                    accessor_u32(doc, bin, prim["indices"].as_u64().unwrap() as usize)
+                };
+                let (pidx, cidx) = (index(&pdoc, &pbin, pp), index(&cdoc, &cbin, cp));
+                assert_eq!(pidx.len(), cidx.len());
+                let width = if cp["mode"] == 1 { 2 } else { 3 };
+                // Triangle ranges per face, segment ranges per model edge.
+                let ranges_key = if width == 3 { "faces" } else { "edges" };
+                let ranges: Vec<(usize, usize)> = match cp["extras"][ranges_key].as_array() {
+                    Some(r) => r
+                        .iter()
+                        .map(|r| {
+                            (
+                                r[1].as_u64().unwrap() as usize,
+                                r[2].as_u64().unwrap() as usize,
+                            )
+                        })
+                        .collect(),
+                    None => vec![(0, pidx.len() / width)],
+                };
+                // A triangle (or segment) as its plain corners' positions, from its lowest
+                // (corners at one position are the same corner: a closed edge's ends).
+                let canonical = |t: &[usize]| {
+                    let mut t: Vec<[u64; 3]> = t.iter().map(|&i| key(ppos[i])).collect();
+                    if width == 3 {
+                        let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+                        t.rotate_left(k);
+                    } else {
+                        t.sort();
+                    }
+                    t
+                };
+                // Within each range, each compressed vertex is the plain vertex of that range
+                // nearest to it (a bucket grid), within the reach; the range's triangles, as
+                // plain vertices, are the plain file's.
+                let cell = |v: DVec3| {
+                    (v / (4.0 * reach).max(1e-6 * unit))
+                        .floor()
+                        .as_ivec3()
+                        .to_array()
+                };
+                let mut to_plain = vec![usize::MAX; cpos.len()];
+                for (first, count) in ranges {
+                    let span = first * width..(first + count) * width;
+                    let mut buckets = std::collections::HashMap::<[i32; 3], Vec<usize>>::new();
+                    for &i in &pidx[span.clone()] {
+                        buckets.entry(cell(ppos[i])).or_default().push(i);
+                    }
+                    for &i in &cidx[span.clone()] {
+                        let (v, c) = (cpos[i], cell(cpos[i]));
+                        let mut best = (f64::INFINITY, usize::MAX);
+                        for dx in -1..=1 {
+                            for dy in -1..=1 {
+                                for dz in -1..=1 {
+                                    let at = [c[0] + dx, c[1] + dy, c[2] + dz];
+                                    for &j in buckets.get(&at).into_iter().flatten() {
+                                        let d = ppos[j].distance(v);
+                                        if d < best.0 {
+                                            best = (d, j);
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        assert!(
+                            best.0 <= reach,
+                            "{what}: a vertex moved {} > {reach}",
+                            best.0
+                        );
+                        to_plain[i] = best.1;
+                    }
+                    let mut a: Vec<Vec<[u64; 3]>> =
+                        pidx[span.clone()].chunks(width).map(canonical).collect();
+                    let mut b: Vec<Vec<[u64; 3]>> = cidx[span]
+                        .chunks(width)
+                        .map(|t| canonical(&t.iter().map(|&i| to_plain[i]).collect::<Vec<_>>()))
+                        .collect();
+                    a.sort();
+                    b.sort();
+                    assert_eq!(a, b, "{what}: a face's triangles");
+                }
+                if let Some(na) = cp["attributes"]["NORMAL"].as_u64() {
+                    let pn = accessor_points(
+                        &pdoc,
+                        &pbin,
+                        pp["attributes"]["NORMAL"].as_u64().unwrap() as usize,
+                    );
+                    let cn = accessor_points(&cdoc, &cbin, na as usize);
+                    for (i, n) in cn.iter().enumerate() {
+                        let m = pn[to_plain[i]];
+                        assert!(n.normalize().dot(m) > 0.9999, "{what}: normal {n} for {m}");
+                    }
+                }
+                if let Some(fa) = cp["attributes"]["_FEATURE_ID_0"].as_u64() {
+                    let pf = accessor_f32(
+                        &pdoc,
+                        &pbin,
+                        pp["attributes"]["_FEATURE_ID_0"].as_u64().unwrap() as usize,
+                    );
+                    let cf = accessor_f32(&cdoc, &cbin, fa as usize);
+                    for (i, f) in cf.iter().enumerate() {
+                        assert_eq!(*f, pf[to_plain[i]], "{what}: feature id");
+                    }
+                }
+            }
+            assert_eq!(shared.0.len(), shared.1.len(), "{what}: distinct positions");
+        }
+    }
+    let packed: Vec<_> = (0..cases.len())
+        .map(|k| {
+            let stem = cases[k]
+                .0
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
+            tmp(&format!("meshopt-{k}-{stem}.packed.glb"))
+        })
+        .collect();
+    assert_gltf_valid(&packed);
 }

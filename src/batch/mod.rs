@@ -127,6 +127,8 @@ pub struct OutputForm {
     pub edges: bool,
     /// glTF: repeated products as nodes or GPU instances (`--instancing`).
     pub instancing: crate::export::gltf::Instancing,
+    /// glTF: quantized and meshopt-compressed buffers (`--compress`).
+    pub compress: crate::export::gltf::Compress,
     /// STL as ASCII (`--stl-ascii`).
     pub stl_ascii: bool,
     /// STL: one file per body, named after its product (`--split bodies`).
@@ -709,6 +711,7 @@ fn export(
                 primitives: form.primitives,
                 edges: form.edges,
                 instancing: form.instancing,
+                compress: form.compress,
             };
             crate::export::gltf::write_gltf(model, bodies, gltf, w)
         }

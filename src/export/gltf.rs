@@ -47,6 +47,21 @@ pub struct GltfOptions {
     pub edges: bool,
     /// How repeated products are drawn.
     pub instancing: Instancing,
+    /// Whether the buffer is compressed (`--compress meshopt`).
+    pub compress: Compress,
+}
+
+/// Buffer compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Compress {
+    /// f32 positions and normals, u32 indices, as they are.
+    #[default]
+    None,
+    /// KHR_mesh_quantization (positions on a 16-bit grid whose step keeps every face within
+    /// its tolerance, normals in 8 bits) and EXT_meshopt_compression (every view but the
+    /// instance transforms), both required to read the file.
+    Meshopt,
 }
 
 /// How occurrences of one product are written (each product's mesh is written once either
@@ -149,26 +164,68 @@ fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
-/// The binary buffer and its views: one for vertex attributes (stride 12: every attribute is
-/// a VEC3 of f32), one for indices.
-#[derive(Default)]
-struct Buffers {
-    /// Per-instance transforms (EXT_mesh_gpu_instancing), a view of their own.
-    instance: Vec<u8>,
-    vertex: Vec<u8>,
-    /// Scalar f32 vertex attributes (feature ids), in a view of their own (stride 4).
-    scalar: Vec<u8>,
-    index: Vec<u8>,
+/// A stream of the binary buffer: each becomes one buffer view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Stream {
+    /// f32 VEC3 vertex attributes (positions, normals), stride 12.
+    Vertex,
+    /// Quantized positions, u16 VEC3 padded to 8 bytes (`--compress meshopt`).
+    Position16,
+    /// Quantized normals, i8 VEC3 normalized padded to 4 bytes (`--compress meshopt`).
+    Normal8,
+    /// Scalar f32 vertex attributes (feature ids), stride 4.
+    Scalar,
+    /// u32 triangle lists.
+    Triangles,
+    /// u32 line pairs (`--edges`); in the triangles' view unless compressed, where they need
+    /// a codec of their own.
+    Lines,
+    /// Per-instance transforms (EXT_mesh_gpu_instancing), read by the application.
+    Instance,
+}
+
+impl Stream {
+    /// Vertex streams' byte stride.
+    fn stride(self) -> Option<usize> {
+        match self {
+            Stream::Vertex => Some(12),
+            Stream::Position16 => Some(8),
+            Stream::Normal8 | Stream::Scalar => Some(4),
+            Stream::Triangles | Stream::Lines | Stream::Instance => None,
+        }
+    }
+
+    fn target(self) -> Option<json::buffer::Target> {
+        match self {
+            Stream::Triangles | Stream::Lines => Some(json::buffer::Target::ElementArrayBuffer),
+            // Instance attributes are not bound as vertex data: no target.
+            Stream::Instance => None,
+            _ => Some(json::buffer::Target::ArrayBuffer),
+        }
+    }
+
+    /// How it is compressed (instance transforms are few and stay as they are).
+    fn codec(self) -> Option<super::meshopt::Mode> {
+        use super::meshopt::Mode;
+        match self {
+            Stream::Triangles => Some(Mode::Triangles),
+            Stream::Lines => Some(Mode::Indices),
+            Stream::Instance => None,
+            s => s.stride().map(|stride| Mode::Attributes { stride }),
+        }
+    }
 }
 
 struct Document {
     root: json::Root,
-    buffers: Buffers,
-    /// Accessors, to be given their view once the two views' places are known.
-    vertex_accessors: Vec<json::Index<json::Accessor>>,
-    scalar_accessors: Vec<json::Index<json::Accessor>>,
-    instance_accessors: Vec<json::Index<json::Accessor>>,
-    index_accessors: Vec<json::Index<json::Accessor>>,
+    /// The bytes of each stream.
+    streams: BTreeMap<Stream, Vec<u8>>,
+    /// Accessors and their stream, to be given their view once the views' places are known.
+    accessors: Vec<(Stream, json::Index<json::Accessor>)>,
+    /// `--compress meshopt`: quantized normals, optimized orders, compressed views.
+    compress: bool,
+    /// The position grid of the mesh being written, if its positions are quantized.
+    grid: Option<super::meshopt::Grid>,
 }
 
 /// An accessor of `count` elements of `type_` at `offset` in a buffer view that is given
@@ -178,9 +235,8 @@ fn accessor(
     count: usize,
     component: json::accessor::ComponentType,
     type_: json::accessor::Type,
-    bounds: Option<([f32; 3], [f32; 3])>,
+    bounds: Option<(serde_json::Value, serde_json::Value)>,
 ) -> json::Accessor {
-    let bound = |b: [f32; 3]| serde_json::json!([b[0] as f64, b[1] as f64, b[2] as f64]);
     json::Accessor {
         buffer_view: None,
         byte_offset: Some(USize64::from(offset)),
@@ -189,23 +245,67 @@ fn accessor(
         extensions: None,
         extras: None,
         type_: Valid(type_),
-        min: bounds.map(|b| bound(b.0)),
-        max: bounds.map(|b| bound(b.1)),
+        min: bounds.as_ref().map(|b| b.0.clone()),
+        max: bounds.map(|b| b.1),
         name: None,
         normalized: false,
         sparse: None,
     }
 }
 
-fn push_f32s(buffer: &mut Vec<u8>, values: &[f32]) -> usize {
-    let offset = buffer.len();
+/// The componentwise min and max of `values`.
+fn bounds<T: Copy + PartialOrd>(values: &[[T; 3]]) -> Option<([T; 3], [T; 3])> {
+    let first = *values.first()?;
+    let (mut lo, mut hi) = (first, first);
     for v in values {
-        buffer.extend_from_slice(&v.to_le_bytes());
+        for k in 0..3 {
+            if v[k] < lo[k] {
+                lo[k] = v[k];
+            }
+            if v[k] > hi[k] {
+                hi[k] = v[k];
+            }
+        }
     }
-    offset
+    Some((lo, hi))
 }
 
 impl Document {
+    /// `bytes` appended to `stream`, with an accessor over them.
+    fn push(
+        &mut self,
+        stream: Stream,
+        bytes: &[u8],
+        a: json::Accessor,
+    ) -> json::Index<json::Accessor> {
+        self.streams
+            .entry(stream)
+            .or_default()
+            .extend_from_slice(bytes);
+        let a = self.root.push(a);
+        self.accessors.push((stream, a));
+        a
+    }
+
+    fn offset(&self, stream: Stream) -> usize {
+        self.streams.get(&stream).map_or(0, Vec::len)
+    }
+
+    /// f32 data of `count` elements of `type_`, `bounds` given for POSITION accessors.
+    fn f32s(
+        &mut self,
+        stream: Stream,
+        values: &[f32],
+        count: usize,
+        type_: json::accessor::Type,
+        bounds: Option<(serde_json::Value, serde_json::Value)>,
+    ) -> json::Index<json::Accessor> {
+        let offset = self.offset(stream);
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let f32s = json::accessor::ComponentType::F32;
+        self.push(stream, &bytes, accessor(offset, count, f32s, type_, bounds))
+    }
+
     /// Per-instance f32 data of `count` elements of `type_`.
     fn instance_data(
         &mut self,
@@ -213,47 +313,69 @@ impl Document {
         type_: json::accessor::Type,
         count: usize,
     ) -> json::Index<json::Accessor> {
-        let offset = push_f32s(&mut self.buffers.instance, values);
-        let f32s = json::accessor::ComponentType::F32;
-        let a = self.root.push(accessor(offset, count, f32s, type_, None));
-        self.instance_accessors.push(a);
-        a
+        self.f32s(Stream::Instance, values, count, type_, None)
     }
 
     /// A SCALAR f32 vertex attribute (exact for integers below 2^24: glTF has no 32-bit
     /// integer vertex attributes).
     fn scalars(&mut self, values: &[f32]) -> json::Index<json::Accessor> {
-        let offset = push_f32s(&mut self.buffers.scalar, values);
-        let (f32s, scalar) = (
-            json::accessor::ComponentType::F32,
-            json::accessor::Type::Scalar,
-        );
-        let a = self
-            .root
-            .push(accessor(offset, values.len(), f32s, scalar, None));
-        self.scalar_accessors.push(a);
-        a
+        let scalar = json::accessor::Type::Scalar;
+        self.f32s(Stream::Scalar, values, values.len(), scalar, None)
     }
 
-    fn vec3s(&mut self, values: &[[f32; 3]], with_bounds: bool) -> json::Index<json::Accessor> {
-        let offset = push_f32s(&mut self.buffers.vertex, values.as_flattened());
-        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for v in values {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
+    /// A POSITION accessor with its exact min and max: f32, or on the mesh's grid.
+    fn positions(&mut self, values: &[[f32; 3]]) -> json::Index<json::Accessor> {
+        let vec3 = json::accessor::Type::Vec3;
+        let Some(grid) = self.grid else {
+            let b = bounds(values).map(|(lo, hi)| {
+                let j = |b: [f32; 3]| serde_json::json!(b.map(|v| v as f64));
+                (j(lo), j(hi))
+            });
+            return self.f32s(Stream::Vertex, values.as_flattened(), values.len(), vec3, b);
+        };
+        let q: Vec<[u16; 4]> = values.iter().map(|&p| grid.quantize(p)).collect();
+        let xyz: Vec<[u16; 3]> = q.iter().map(|q| [q[0], q[1], q[2]]).collect();
+        let b = bounds(&xyz).map(|(lo, hi)| (serde_json::json!(lo), serde_json::json!(hi)));
+        let offset = self.offset(Stream::Position16);
+        let bytes: Vec<u8> = q
+            .as_flattened()
+            .iter()
+            .flat_map(|c| c.to_le_bytes())
+            .collect();
+        let u16s = json::accessor::ComponentType::U16;
+        self.push(
+            Stream::Position16,
+            &bytes,
+            accessor(offset, values.len(), u16s, vec3, b),
+        )
+    }
+
+    /// A NORMAL accessor: f32, or 8-bit normalized when compressing.
+    fn normals(&mut self, values: &[[f32; 3]]) -> json::Index<json::Accessor> {
+        let vec3 = json::accessor::Type::Vec3;
+        if !self.compress {
+            return self.f32s(
+                Stream::Vertex,
+                values.as_flattened(),
+                values.len(),
+                vec3,
+                None,
+            );
         }
-        let (f32s, vec3) = (
-            json::accessor::ComponentType::F32,
-            json::accessor::Type::Vec3,
+        let offset = self.offset(Stream::Normal8);
+        let bytes: Vec<u8> = values
+            .iter()
+            .flat_map(|&n| super::meshopt::quantize_normal(n).map(|c| c as u8))
+            .collect();
+        let mut a = accessor(
+            offset,
+            values.len(),
+            json::accessor::ComponentType::I8,
+            vec3,
+            None,
         );
-        let bounds = with_bounds.then_some((lo, hi));
-        let a = self
-            .root
-            .push(accessor(offset, values.len(), f32s, vec3, bounds));
-        self.vertex_accessors.push(a);
-        a
+        a.normalized = true;
+        self.push(Stream::Normal8, &bytes, a)
     }
 
     /// Per-vertex feature ids (`_FEATURE_ID_0`) added to `attributes`, and the primitive's
@@ -286,23 +408,21 @@ impl Document {
     }
 
     fn indices(&mut self, triangles: &[[u32; 3]]) -> json::Index<json::Accessor> {
-        self.index_list(triangles.as_flattened())
+        self.index_list(Stream::Triangles, triangles.as_flattened())
     }
 
-    fn index_list(&mut self, list: &[u32]) -> json::Index<json::Accessor> {
-        let offset = self.buffers.index.len();
-        for i in list {
-            self.buffers.index.extend_from_slice(&i.to_le_bytes());
-        }
+    fn index_list(&mut self, stream: Stream, list: &[u32]) -> json::Index<json::Accessor> {
+        let offset = self.offset(stream);
+        let bytes: Vec<u8> = list.iter().flat_map(|i| i.to_le_bytes()).collect();
         let (u32s, scalar) = (
             json::accessor::ComponentType::U32,
             json::accessor::Type::Scalar,
         );
-        let a = self
-            .root
-            .push(accessor(offset, list.len(), u32s, scalar, None));
-        self.index_accessors.push(a);
-        a
+        self.push(
+            stream,
+            &bytes,
+            accessor(offset, list.len(), u32s, scalar, None),
+        )
     }
 }
 
@@ -375,6 +495,7 @@ fn node_tree(
     bodies: &[BodyMesh],
     meshes: &[Option<json::Index<json::Mesh>>],
     axes: Axes,
+    grids: &mut BTreeMap<usize, super::meshopt::Grid>,
     gpu: bool,
 ) -> (Vec<json::Index<json::Node>>, bool) {
     let linked = model.bodies.len() == bodies.len();
@@ -452,13 +573,75 @@ fn node_tree(
             ..Default::default()
         }));
     }
-    let group_nodes: Vec<json::Index<json::Node>> = groups
+    // Viewers instance triangles only (three.js falls back to one copy when a mesh has
+    // lines): an instanced mesh with `--edges` lines is drawn as a mesh of its triangle
+    // primitives, instanced, and one of its line primitives on a node per occurrence; both
+    // share the original's accessors, so nothing is stored twice.
+    let mut split: BTreeMap<usize, (json::Index<json::Mesh>, Option<json::Index<json::Mesh>>)> =
+        BTreeMap::new();
+    // Meshes some node draws whole (not instanced): those keep their lines.
+    let mut drawn_whole = std::collections::BTreeSet::new();
+    for o in 0..n {
+        match of_occurrence[o].as_slice() {
+            [only] if group_of[o].is_none() => drawn_whole.extend(meshes[*only]),
+            [_] => {}
+            several => drawn_whole.extend(several.iter().filter_map(|&bi| meshes[bi])),
+        }
+    }
+    drawn_whole.extend(loose.iter().filter_map(|&bi| meshes[bi]));
+    for (mesh, _) in &groups {
+        let m = &doc.root.meshes[mesh.value()];
+        let is_lines = |p: &json::mesh::Primitive| p.mode == Valid(json::mesh::Mode::Lines);
+        if !m.primitives.iter().any(is_lines) || split.contains_key(&mesh.value()) {
+            continue;
+        }
+        let part = |lines: bool| json::Mesh {
+            primitives: m
+                .primitives
+                .iter()
+                .filter(|p| is_lines(p) == lines)
+                .cloned()
+                .collect(),
+            name: m.name.as_ref().map(|n| {
+                if lines {
+                    format!("{n} edges")
+                } else {
+                    n.clone()
+                }
+            }),
+            extras: m.extras.clone(),
+            extensions: None,
+            weights: None,
+        };
+        let (faces, lines) = (part(false), part(true));
+        let faces = if drawn_whole.contains(mesh) {
+            doc.root.push(faces)
+        } else {
+            // Only instanced: the mesh itself loses its lines.
+            doc.root.meshes[mesh.value()] = faces;
+            *mesh
+        };
+        let lines = doc.root.push(lines);
+        if let Some(&g) = grids.get(&mesh.value()) {
+            grids.insert(faces.value(), g);
+            grids.insert(lines.value(), g);
+        }
+        split.insert(mesh.value(), (faces, Some(lines)));
+    }
+    // Each group's nodes: the instanced one, then its occurrences' edge nodes.
+    let group_nodes: Vec<Vec<json::Index<json::Node>>> = groups
         .iter()
         .map(|(mesh, members)| {
+            let (mesh, lines) = split.get(&mesh.value()).copied().unwrap_or((*mesh, None));
             let (mut t, mut r, mut sc) = (vec![], vec![], vec![]);
             for &k in members {
-                let m = node_matrix(model.occurrences[k].transform, axes)
+                let mut m = node_matrix(model.occurrences[k].transform, axes)
                     .map_or(glam::Mat4::IDENTITY, |c| glam::Mat4::from_cols_array(&c));
+                // A quantized mesh's dequantization (a uniform scale and a translation)
+                // goes into each instance's transform: still a TRS.
+                if let Some(g) = grids.get(&mesh.value()) {
+                    m *= glam::Mat4::from_cols_array(&g.matrix());
+                }
                 let (scale, rotation, translation) = m.to_scale_rotation_translation();
                 t.push(translation.to_array());
                 r.push(rotation.normalize().to_array());
@@ -477,31 +660,45 @@ fn node_tree(
                 }}),
             );
             let first = &model.occurrences[members[0]];
-            doc.root.push(json::Node {
-                mesh: Some(*mesh),
+            let mut nodes = vec![doc.root.push(json::Node {
+                mesh: Some(mesh),
                 name: Some(format!("{} x{}", first.name, members.len())),
                 extensions: Some(json::extensions::scene::Node { others }),
                 ..Default::default()
-            })
+            })];
+            for &k in members.iter().filter(|_| lines.is_some()) {
+                let occ = &model.occurrences[k];
+                let label = crate::model::instance_label(&occ.name, occ.instance.as_deref());
+                nodes.push(doc.root.push(json::Node {
+                    mesh: lines,
+                    name: Some(format!("{label} edges")),
+                    matrix: node_matrix(occ.transform, axes),
+                    ..Default::default()
+                }));
+            }
+            nodes
         })
         .collect();
     for p in 0..n {
         let Some(node) = index[p] else { continue };
         let mut added = vec![false; groups.len()];
         for &k in &kids[p] {
-            let child = match group_of[k] {
+            let children = match group_of[k] {
                 Some(g) if added[g] => continue,
                 Some(g) => {
                     added[g] = true;
-                    group_nodes[g]
+                    group_nodes[g].clone()
                 }
                 None => match index[k] {
-                    Some(c) => c,
+                    Some(c) => vec![c],
                     None => continue,
                 },
             };
             let parent = &mut doc.root.nodes[node.value()];
-            parent.children.get_or_insert_with(Vec::new).push(child);
+            parent
+                .children
+                .get_or_insert_with(Vec::new)
+                .extend(children);
         }
     }
     let mut roots: Vec<json::Index<json::Node>> =
@@ -555,13 +752,13 @@ fn edge_lines(
     }
     let position = match shared {
         Some(a) => a,
-        None => doc.vec3s(&p, true),
+        None => doc.positions(&p),
     };
     attributes.insert(Valid(json::mesh::Semantic::Positions), position);
     let features = shared.is_none();
     let extensions = features
         .then(|| doc.feature_ids(&mut attributes, &ids, body.brep_edges.len(), "brep_edge"));
-    let indices = doc.index_list(pairs.as_flattened());
+    let indices = doc.index_list(Stream::Lines, pairs.as_flattened());
     // Edge feature, first segment and segment count of each edge.
     let extras = format!("{{\"edges\":{}}}", serde_json::json!(ranges));
     let primitive = json::mesh::Primitive {
@@ -642,12 +839,13 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             },
             ..Default::default()
         },
-        buffers: Buffers::default(),
-        vertex_accessors: vec![],
-        scalar_accessors: vec![],
-        instance_accessors: vec![],
-        index_accessors: vec![],
+        streams: BTreeMap::new(),
+        accessors: vec![],
+        compress: opts.compress == Compress::Meshopt,
+        grid: None,
     };
+    // The position grid of each quantized mesh (by mesh index), for its nodes.
+    let mut grids: BTreeMap<usize, super::meshopt::Grid> = BTreeMap::new();
     // Materials in order of first use, keyed by colour bits and sidedness.
     let mut materials: BTreeMap<([u32; 4], bool), json::Index<json::Material>> = BTreeMap::new();
     let mut any_features = false;
@@ -670,9 +868,14 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             placed.map_or(glam::DAffine3::IDENTITY, |b| b.placement),
         );
         let body = &local;
+        doc.grid = if doc.compress {
+            position_grid(body, placed.map(|b| b.placement), opts.axes)
+        } else {
+            None
+        };
         let shared = (!opts.normals && !body.triangles.is_empty()).then(|| {
             let p: Vec<[f32; 3]> = body.positions.iter().map(|&p| opts.axes.point(p)).collect();
-            doc.vec3s(&p, true)
+            doc.positions(&p)
         });
         // The faces of each primitive, in order of first appearance: one face each, or every
         // face of one material.
@@ -707,12 +910,16 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
             let indices = match shared {
                 Some(p) => {
                     attributes.insert(Valid(json::mesh::Semantic::Positions), p);
+                    let n = body.positions.len();
                     let tris: Vec<[u32; 3]> = faces
                         .iter()
                         .flat_map(|&k| {
-                            body.triangles[body.faces[k].triangles.clone()]
-                                .iter()
-                                .copied()
+                            let face = &body.triangles[body.faces[k].triangles.clone()];
+                            if doc.compress {
+                                super::meshopt::optimize_triangles(face, n)
+                            } else {
+                                face.to_vec()
+                            }
                         })
                         .collect();
                     doc.indices(&tris)
@@ -723,21 +930,30 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                     for &k in &faces {
                         let f = &body.faces[k];
                         let base = p.len() as u32;
-                        p.extend(
-                            f.vertices
+                        let mut local = f.local_triangles(&body.triangles);
+                        // Compressed: cache order, then vertices by first use.
+                        let order: Vec<u32> = if doc.compress {
+                            let (t, order) =
+                                super::meshopt::optimize_face(&local, f.vertices.len());
+                            local = t;
+                            order
+                        } else {
+                            (0..f.vertices.len() as u32).collect()
+                        };
+                        p.extend(order.iter().map(|&i| {
+                            opts.axes
+                                .point(body.positions[f.vertices[i as usize] as usize])
+                        }));
+                        n.extend(
+                            order
                                 .iter()
-                                .map(|&v| opts.axes.point(body.positions[v as usize])),
+                                .map(|&i| opts.axes.normal(f.normals[i as usize])),
                         );
-                        n.extend(f.normals.iter().map(|&n| opts.axes.normal(n)));
-                        ids.extend(std::iter::repeat_n(k as f32, f.vertices.len()));
-                        tris.extend(
-                            f.local_triangles(&body.triangles)
-                                .iter()
-                                .map(|t| t.map(|i| i + base)),
-                        );
+                        ids.extend(std::iter::repeat_n(k as f32, order.len()));
+                        tris.extend(local.iter().map(|t| t.map(|i| i + base)));
                     }
-                    let pa = doc.vec3s(&p, true);
-                    let na = doc.vec3s(&n, false);
+                    let pa = doc.positions(&p);
+                    let na = doc.normals(&n);
                     attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
                     attributes.insert(Valid(json::mesh::Semantic::Normals), na);
                     if features {
@@ -828,19 +1044,44 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
                 weights: None,
             })
         });
+        if let (Some(m), Some(g)) = (mesh, doc.grid) {
+            grids.insert(m.value(), g);
+        }
         part_meshes.insert(part, mesh);
         body_meshes.push(mesh);
     }
     let gpu = opts.instancing == Instancing::Gpu;
-    let (nodes, instanced) = node_tree(&mut doc, model, bodies, &body_meshes, opts.axes, gpu);
+    let (nodes, instanced) = node_tree(
+        &mut doc,
+        model,
+        bodies,
+        &body_meshes,
+        opts.axes,
+        &mut grids,
+        gpu,
+    );
+    dequantize_on_nodes(&mut doc.root, &grids);
+    let mut used = Vec::new();
     if any_features {
-        doc.root.extensions_used.push("EXT_mesh_features".into());
+        used.push("EXT_mesh_features");
     }
     if instanced {
-        doc.root
-            .extensions_used
-            .push("EXT_mesh_gpu_instancing".into());
+        used.push("EXT_mesh_gpu_instancing");
     }
+    let quantized = !grids.is_empty() || doc.streams.contains_key(&Stream::Normal8);
+    let mut required = Vec::new();
+    if quantized {
+        required.push("KHR_mesh_quantization");
+    }
+    if doc.compress && doc.streams.values().any(|s| !s.is_empty()) {
+        required.push("EXT_meshopt_compression");
+    }
+    doc.root.extensions_used = used
+        .iter()
+        .chain(&required)
+        .map(|s| s.to_string())
+        .collect();
+    doc.root.extensions_required = required.iter().map(|s| s.to_string()).collect();
     let scene = doc.root.push(json::Scene {
         extensions: None,
         extras: None,
@@ -848,98 +1089,223 @@ fn build(model: &Model, bodies: &[BodyMesh], opts: GltfOptions) -> (json::Root, 
         nodes,
     });
     doc.root.scene = Some(scene);
-    // One buffer: vertex data, then indices (both multiples of 4 bytes long).
-    let Buffers {
-        instance,
-        vertex,
-        scalar,
-        index,
-    } = doc.buffers;
-    let mut bin = vertex;
-    let vertex_len = bin.len();
-    bin.extend_from_slice(&scalar);
-    let scalar_len = scalar.len();
-    bin.extend_from_slice(&index);
-    let instance_at = bin.len();
-    bin.extend_from_slice(&instance);
-    if !bin.is_empty() {
-        let buffer = doc.root.push(json::Buffer {
-            byte_length: USize64::from(bin.len()),
+    let bin = if doc.compress {
+        compressed_layout(&mut doc, opts.binary)
+    } else {
+        plain_layout(&mut doc, opts.binary)
+    };
+    (doc.root, if opts.binary { bin } else { Vec::new() })
+}
+
+/// The grid a part's mesh is quantized on, if one keeps it within its faces' tolerances:
+/// the step bound of [`super::meshopt::max_step`] in the file's unit, divided by how much the
+/// placement can stretch a distance (placements are rigid motions, this is 1 for them).
+fn position_grid(
+    body: &BodyMesh,
+    placement: Option<glam::DAffine3>,
+    axes: Axes,
+) -> Option<super::meshopt::Grid> {
+    let faces = body
+        .faces
+        .iter()
+        .filter(|f| !f.triangles.is_empty())
+        .map(|f| (f.tolerance, f.max_chord_error));
+    let stretch = placement.map_or(1.0, |p| {
+        let m = p.matrix3;
+        [m.x_axis, m.y_axis, m.z_axis]
+            .map(|c| c.length())
+            .into_iter()
+            .fold(1.0, f64::max)
+    });
+    let unit = match axes.units {
+        Units::M => 1e-3,
+        Units::Mm => 1.0,
+    };
+    let max_step = super::meshopt::max_step(faces) * unit / stretch;
+    let points: Vec<[f32; 3]> = body.positions.iter().map(|&p| axes.point(p)).collect();
+    super::meshopt::Grid::fit(&points, max_step).filter(|g| g.keeps(&points, &body.triangles))
+}
+
+/// Every node drawing a quantized mesh (other than GPU instances, whose transforms already
+/// include it) dequantizes it: the grid's matrix as the node's own where the node has no
+/// transform or children, else on a child node that takes over the mesh.
+fn dequantize_on_nodes(root: &mut json::Root, grids: &BTreeMap<usize, super::meshopt::Grid>) {
+    for i in 0..root.nodes.len() {
+        let node = &root.nodes[i];
+        let Some(grid) = node.mesh.and_then(|m| grids.get(&m.value())) else {
+            continue;
+        };
+        if node.extensions.is_some() {
+            continue;
+        }
+        if node.matrix.is_none() && node.children.is_none() {
+            root.nodes[i].matrix = Some(grid.matrix());
+            continue;
+        }
+        let (mesh, name) = (root.nodes[i].mesh.take(), root.nodes[i].name.clone());
+        let child = root.push(json::Node {
+            mesh,
+            name,
+            matrix: Some(grid.matrix()),
+            ..Default::default()
+        });
+        root.nodes[i]
+            .children
+            .get_or_insert_with(Vec::new)
+            .insert(0, child);
+    }
+}
+
+/// One buffer: vertex data, feature ids, indices (triangles, then lines), instance
+/// transforms, each stream one view. Returns the buffer's bytes.
+fn plain_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
+    // Line pairs share the triangles' view here.
+    if let Some(lines) = doc.streams.remove(&Stream::Lines) {
+        let shift = doc.offset(Stream::Triangles);
+        for (stream, a) in &mut doc.accessors {
+            if *stream == Stream::Lines {
+                *stream = Stream::Triangles;
+                let acc = &mut doc.root.accessors[a.value()];
+                let at = acc.byte_offset.map_or(0, |o| o.0 as usize);
+                acc.byte_offset = Some(USize64::from(at + shift));
+            }
+        }
+        doc.streams
+            .entry(Stream::Triangles)
+            .or_default()
+            .extend_from_slice(&lines);
+    }
+    let mut bin = Vec::new();
+    let mut places = Vec::new();
+    for (&stream, bytes) in &doc.streams {
+        places.push((stream, bin.len(), bytes.len()));
+        bin.extend_from_slice(bytes);
+    }
+    if bin.is_empty() {
+        return bin;
+    }
+    let buffer = doc.root.push(json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        name: None,
+        uri: (!binary).then(|| data_uri(&bin)),
+        extensions: None,
+        extras: None,
+    });
+    let mut view_of = BTreeMap::new();
+    for (stream, offset, len) in places {
+        let v = doc.root.push(json::buffer::View {
+            buffer,
+            byte_length: USize64::from(len),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: stream.stride().map(json::buffer::Stride),
             name: None,
-            uri: (!opts.binary).then(|| {
-                format!(
-                    "data:application/octet-stream;base64,{}",
-                    super::base64::encode(&bin)
-                )
-            }),
+            target: stream.target().map(Valid),
             extensions: None,
             extras: None,
         });
-        let mut view = |offset: usize, len: usize, stride, target| {
-            doc.root.push(json::buffer::View {
-                buffer,
-                byte_length: USize64::from(len),
-                byte_offset: Some(USize64::from(offset)),
-                byte_stride: stride,
-                name: None,
-                target: Some(Valid(target)),
-                extensions: None,
-                extras: None,
-            })
-        };
-        let vertex_view = (vertex_len > 0).then(|| {
-            view(
-                0,
-                vertex_len,
-                Some(json::buffer::Stride(12)),
-                json::buffer::Target::ArrayBuffer,
-            )
-        });
-        let scalar_view = (scalar_len > 0).then(|| {
-            view(
-                vertex_len,
-                scalar_len,
-                Some(json::buffer::Stride(4)),
-                json::buffer::Target::ArrayBuffer,
-            )
-        });
-        let index_view = view(
-            vertex_len + scalar_len,
-            index.len(),
-            None,
-            json::buffer::Target::ElementArrayBuffer,
-        );
-        for a in doc.vertex_accessors {
-            doc.root.accessors[a.value()].buffer_view = vertex_view;
-        }
-        for a in doc.scalar_accessors {
-            doc.root.accessors[a.value()].buffer_view = scalar_view;
-        }
-        if !instance.is_empty() {
-            // Instance attributes are read by the application, not bound as vertex data:
-            // no target, no stride.
-            let v = doc.root.push(json::buffer::View {
-                buffer,
-                byte_length: USize64::from(instance.len()),
-                byte_offset: Some(USize64::from(instance_at)),
-                byte_stride: None,
-                name: None,
-                target: None,
-                extensions: None,
-                extras: None,
-            });
-            for a in doc.instance_accessors {
-                doc.root.accessors[a.value()].buffer_view = Some(v);
+        view_of.insert(stream, v);
+    }
+    for (stream, a) in &doc.accessors {
+        doc.root.accessors[a.value()].buffer_view = view_of.get(stream).copied();
+    }
+    bin
+}
+
+/// EXT_meshopt_compression: buffer 0 holds each stream compressed (padded to 4 bytes) and
+/// the instance transforms as they are; buffer 1 is the fallback, no data, only the size the
+/// decoded views take, which the compressed views' parents point into. Returns buffer 0.
+fn compressed_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
+    let mut bin = Vec::new();
+    let mut fallback_len = 0usize;
+    // (stream, compressed offset and length, fallback offset, decoded length)
+    let mut places = Vec::new();
+    for (&stream, bytes) in doc.streams.iter().filter(|s| !s.1.is_empty()) {
+        let at = bin.len();
+        match stream.codec() {
+            Some(mode) => {
+                let encoded = super::meshopt::encode(bytes, mode);
+                bin.extend_from_slice(&encoded);
+                while bin.len() % 4 != 0 {
+                    bin.push(0);
+                }
+                places.push((stream, at, encoded.len(), Some(fallback_len), bytes.len()));
+                fallback_len += bytes.len();
+            }
+            None => {
+                bin.extend_from_slice(bytes);
+                places.push((stream, at, bytes.len(), None, bytes.len()));
             }
         }
-        for a in doc.index_accessors {
-            doc.root.accessors[a.value()].buffer_view = Some(index_view);
-        }
     }
-    if !opts.binary {
-        bin.clear();
+    if places.is_empty() {
+        return bin;
     }
-    (doc.root, bin)
+    let buffer = doc.root.push(json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        name: None,
+        uri: (!binary).then(|| data_uri(&bin)),
+        extensions: None,
+        extras: None,
+    });
+    let fallback = (fallback_len > 0).then(|| {
+        let mut others = serde_json::Map::new();
+        others.insert(
+            "EXT_meshopt_compression".into(),
+            serde_json::json!({"fallback": true}),
+        );
+        doc.root.push(json::Buffer {
+            byte_length: USize64::from(fallback_len),
+            name: None,
+            uri: None,
+            extensions: Some(json::extensions::buffer::Buffer { others }),
+            extras: None,
+        })
+    });
+    let mut view_of = BTreeMap::new();
+    for (stream, at, len, decoded_at, decoded_len) in places {
+        let (parent, offset, length, extensions) = match (decoded_at, fallback) {
+            (Some(decoded_at), Some(fallback)) => {
+                let mode = stream.codec().expect("a compressed stream");
+                let mut others = serde_json::Map::new();
+                others.insert(
+                    "EXT_meshopt_compression".into(),
+                    serde_json::json!({
+                        "buffer": buffer.value(),
+                        "byteOffset": at,
+                        "byteLength": len,
+                        "byteStride": mode.stride(),
+                        "mode": mode.name(),
+                        "count": decoded_len / mode.stride(),
+                    }),
+                );
+                let ext = json::extensions::buffer::View { others };
+                (fallback, decoded_at, decoded_len, Some(ext))
+            }
+            _ => (buffer, at, len, None),
+        };
+        let v = doc.root.push(json::buffer::View {
+            buffer: parent,
+            byte_length: USize64::from(length),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: stream.stride().map(json::buffer::Stride),
+            name: None,
+            target: stream.target().map(Valid),
+            extensions,
+            extras: None,
+        });
+        view_of.insert(stream, v);
+    }
+    for (stream, a) in &doc.accessors {
+        doc.root.accessors[a.value()].buffer_view = view_of.get(stream).copied();
+    }
+    bin
+}
+
+fn data_uri(bin: &[u8]) -> String {
+    format!(
+        "data:application/octet-stream;base64,{}",
+        super::base64::encode(bin)
+    )
 }
 
 /// Writes all bodies as one glTF or GLB document.
@@ -1018,6 +1384,59 @@ mod tests {
         assert_eq!(mm_y.point(p), [1.0, 3.0, -2.0]);
         assert_eq!(mm_z.normal(DVec3::Z), [0.0, 0.0, 1.0]);
         assert!(!mm_z.is_standard() && Axes::default().is_standard());
+    }
+
+    /// A bare node drawing a quantized mesh takes the grid's matrix itself; one with a
+    /// transform (an occurrence) keeps it and hands the mesh to a child with the grid's
+    /// matrix, first among its children; a node of an unquantized mesh is left alone.
+    #[test]
+    fn dequantization_goes_where_it_cannot_move_anything_else() {
+        let mut root = json::Root::default();
+        let mesh = |root: &mut json::Root| {
+            root.push(json::Mesh {
+                extensions: None,
+                extras: None,
+                name: None,
+                primitives: vec![],
+                weights: None,
+            })
+        };
+        let (quantized, plain) = (mesh(&mut root), mesh(&mut root));
+        let grid = super::super::meshopt::Grid {
+            origin: [1.0, 2.0, 3.0],
+            step: 0.5,
+        };
+        let placed = [0.0f32; 16];
+        let other = root.push(json::Node::default());
+        let bare = root.push(json::Node {
+            mesh: Some(quantized),
+            ..Default::default()
+        });
+        let occurrence = root.push(json::Node {
+            mesh: Some(quantized),
+            matrix: Some(placed),
+            children: Some(vec![other]),
+            ..Default::default()
+        });
+        let untouched = root.push(json::Node {
+            mesh: Some(plain),
+            ..Default::default()
+        });
+        let grids = BTreeMap::from([(quantized.value(), grid)]);
+        dequantize_on_nodes(&mut root, &grids);
+        assert_eq!(root.nodes[bare.value()].matrix, Some(grid.matrix()));
+        let o = &root.nodes[occurrence.value()];
+        assert_eq!((o.mesh, o.matrix), (None, Some(placed)));
+        let children = o.children.clone().unwrap();
+        assert_eq!(children.len(), 2);
+        assert_eq!(children[1], other);
+        let child = &root.nodes[children[0].value()];
+        assert_eq!(
+            (child.mesh, child.matrix),
+            (Some(quantized), Some(grid.matrix()))
+        );
+        assert_eq!(root.nodes[untouched.value()].matrix, None);
+        assert_eq!(grid.matrix()[12..15], [1.0, 2.0, 3.0]);
     }
 
     #[test]

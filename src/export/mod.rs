@@ -4,6 +4,7 @@
 
 mod base64;
 pub mod gltf;
+pub mod meshopt;
 pub mod obj;
 pub mod ply;
 pub mod stl;

@@ -27,6 +27,11 @@ pub struct BodyFace {
     /// normal (flipped where the face's sense is against its surface's), or where the surface
     /// has none (a pole, a cone's apex) the area-weighted mean of the face's triangles there.
     pub normals: Vec<DVec3>,
+    /// The chord tolerance it was meshed to, mm.
+    pub tolerance: f64,
+    /// Its largest sampled chord error, mm: what is left of the tolerance is how far a writer
+    /// may move its vertices (quantization) with the face still within it.
+    pub max_chord_error: f64,
 }
 
 impl BodyFace {
@@ -296,6 +301,8 @@ pub fn assemble(model: &Model, tess: &Tessellation) -> Vec<BodyMesh> {
                     triangles: start..triangles.len(),
                     vertices: used.iter().map(|&(v, _)| v).collect(),
                     normals,
+                    tolerance: tess.tolerances[fid.index()],
+                    max_chord_error: fm.stats.max_chord_error,
                 });
             }
         }

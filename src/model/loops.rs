@@ -371,7 +371,7 @@ impl Builder<'_> {
         // Segments made as edges, by (side, the segment's v or u range from low to high).
         let mut made: Vec<(usize, (f64, f64), EdgeId)> = Vec::new();
         let span = |a: DVec2, b: DVec2, side: usize| {
-            let (x, y) = if side % 2 == 0 {
+            let (x, y) = if side.is_multiple_of(2) {
                 (a.x, b.x)
             } else {
                 (a.y, b.y)
