@@ -189,6 +189,26 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
 /// with it the grid found every case within the tolerance.
 pub const SAMPLE_MARGIN: f64 = 0.95;
 
+/// The fraction of the tolerance the samples are held to on `surface`: [`EXACT_MARGIN`] on
+/// planes and cylinders, where the samples see the deviation exactly, [`SAMPLE_MARGIN`]
+/// elsewhere. A triangle with its corners on a plane lies in it; on a cylinder of radius R
+/// the deviation of a point inside is R - r (r its distance to the axis), and over a
+/// triangle inscribed in the cylinder, whose projection along the axis is a triangle
+/// inscribed in a circle, the largest R - r is at the point nearest the axis: on an edge
+/// (a chord of the circle) at the chord's middle, which is the edge's own middle, a sample.
+/// (On a cone the section is a conic and the peak moves off the middle: the margin stays.)
+pub fn sample_margin(surface: &Surface) -> f64 {
+    match surface.kind() {
+        crate::geom::SurfaceKind::Plane | crate::geom::SurfaceKind::Cylinder => EXACT_MARGIN,
+        _ => SAMPLE_MARGIN,
+    }
+}
+
+/// Where the samples are exact, 2% of the tolerance is still kept: room for a writer to move
+/// the nodes (`--compress meshopt` puts them on a 16-bit grid, up to 1.3e-5 of the mesh's
+/// extent away, 1.3% of a tolerance of 1e-3 of its diagonal) with the faces still within it.
+pub const EXACT_MARGIN: f64 = 0.98;
+
 /// A triangle with corners on the surface and no side longer than `longest` (under half
 /// the chord target) departs from it by at most k longest^2 / 6, k the largest principal
 /// curvature: interpolation error of a quadratic over the triangle's smallest enclosing
@@ -303,7 +323,7 @@ pub fn out_of_tolerance(
     // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
     // from the other new nodes of the round: never a pile of nodes at one point.
     let gap = 0.05 * tolerance;
-    let target = SAMPLE_MARGIN * tolerance;
+    let target = sample_margin(surface) * tolerance;
     let creases = surface.crease_lines();
     let mut taken: rustc_hash::FxHashSet<[i64; 3]> = Default::default();
     // `excess`: the deviation over the target where known (the metric's shrink follows it),

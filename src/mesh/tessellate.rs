@@ -1136,6 +1136,9 @@ fn bubble_estimates(model: &Model, metrics: &[Result<FaceMetric, String>]) -> Ve
 /// stretch: that margin is for the irregularity of a 2D packing, and such a face is not
 /// packed, while its edges are spaced evenly in 1D.
 fn unpadded_boundaries(model: &Model, metrics: &mut [Result<FaceMetric, String>], bubbles: &[f64]) {
+    let uses = super::edges::edge_uses(model);
+    let margin_of = |f: usize| super::refine::sample_margin(model.surface(&model.faces[f]));
+    let exact = |f: usize| margin_of(f) > super::refine::SAMPLE_MARGIN;
     metrics.par_iter_mut().enumerate().for_each(|(f, m)| {
         let Ok(m) = m else { return };
         if m.boundary_stretch <= 1.0 {
@@ -1167,7 +1170,27 @@ fn unpadded_boundaries(model: &Model, metrics: &mut [Result<FaceMetric, String>]
                 span.x <= 1e-9 * (1.0 + lo.x.abs()) || span.y <= 1e-9 * (1.0 + lo.y.abs())
             });
         if aligned && bubbles[f] <= perimeter {
-            m.boundary_stretch /= SIZE_AIM;
+            // Where the samples see the deviation exactly (planes, cylinders) on this face
+            // and on every face across its edges, the boundary's chords may take what the
+            // faces' checks hold them to there (`refine::EXACT_MARGIN`, not the sampling's
+            // margin). (Next to a torus a chord at the cylinder's tolerance stands a
+            // little farther off the torus, and the edge's chord control halves it there:
+            // zylkopf_catia5's fillets took 52 triangles more.)
+            let neighbours_exact = model.faces[f]
+                .loops
+                .iter()
+                .flat_map(|l| &l.coedges)
+                .filter_map(|c| match c.kind {
+                    crate::model::CoedgeKind::Edge { edge, .. } => Some(edge),
+                    _ => None,
+                })
+                .all(|e| uses[e.index()].iter().all(|(g, _)| exact(g.index())));
+            let margin = if exact(f) && neighbours_exact {
+                super::refine::SAMPLE_MARGIN / margin_of(f)
+            } else {
+                1.0
+            };
+            m.boundary_stretch /= SIZE_AIM * margin.sqrt();
         }
     });
 }
