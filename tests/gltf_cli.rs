@@ -903,7 +903,7 @@ fn accessor_points(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<DVe
 /// unchanged), the quantized accessors' min and max are exact, the grid step is at most a
 /// quarter of the tolerance, and vertices shared by faces stay shared (exactly equal). The
 /// compressed file is smaller and the validator takes it. Checked on fixtures and a corpus
-/// assembly, with and without normals, edges and GPU instancing.
+/// assembly, with and without normals, edges, GPU instancing and a primitive per face.
 #[test]
 fn meshopt_decodes_to_the_plain_mesh() {
     let mut cases: Vec<(std::path::PathBuf, Vec<&str>)> = vec![];
@@ -924,6 +924,7 @@ fn meshopt_decodes_to_the_plain_mesh() {
         vec!["--instancing", "gpu", "--edges"],
     ));
     cases.push((fixture("sphere.step"), vec!["--units", "mm", "--up", "z"]));
+    cases.push((fixture("fillet_box.step"), vec!["--primitives", "face"]));
     // 50 mm across at 0.001 mm: 16 bits give steps of 0.76 um, over a quarter of it, so
     // positions stay f32.
     cases.push((fixture("holed_plate.step"), vec!["-t", "0.001"]));
