@@ -23,13 +23,26 @@ fuzz_target!(|data: &[u8]| {
     };
     let bodies = assemble(&model, &tess);
     let mut out = Vec::new();
+    // Half the inputs (by length, so each input always takes the same path) through the
+    // meshopt writer with GPU instancing: quantization, the codecs and the split of
+    // instanced meshes with lines.
+    let packed = data.len() % 2 == 0;
     let gltf = GltfOptions {
         binary: true,
         normals: true,
         axes: Default::default(),
-            primitives: Default::default(),
-            edges: true,
-            instancing: Default::default(),
+        primitives: Default::default(),
+        edges: true,
+        instancing: if packed {
+            bubblemesh::export::gltf::Instancing::Gpu
+        } else {
+            Default::default()
+        },
+        compress: if packed {
+            bubblemesh::export::gltf::Compress::Meshopt
+        } else {
+            Default::default()
+        },
     };
     write_gltf(&model, &bodies, gltf, &mut out).expect("in memory");
 });
