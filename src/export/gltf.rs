@@ -22,6 +22,9 @@
 //!   index-watertight;
 //! - one material per distinct STEP face colour (sRGB converted to linear), a neutral grey for
 //!   faces without one; double-sided only for open bodies;
+//! - with `Compress::Meshopt`, positions on a 16-bit grid per mesh where it keeps every face
+//!   within its tolerance (dequantized by the drawing node's matrix), 8-bit normals, and
+//!   every buffer view but the instance transforms compressed ([`super::meshopt`]);
 //! - output is a pure function of the meshes, so equal meshes give byte-identical files.
 
 use crate::mesh::assemble::BodyMesh;
@@ -1205,9 +1208,7 @@ fn plain_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
         });
         view_of.insert(stream, v);
     }
-    for (stream, a) in &doc.accessors {
-        doc.root.accessors[a.value()].buffer_view = view_of.get(stream).copied();
-    }
+    give_views(doc, &view_of);
     bin
 }
 
@@ -1295,10 +1296,15 @@ fn compressed_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
         });
         view_of.insert(stream, v);
     }
+    give_views(doc, &view_of);
+    bin
+}
+
+/// Each accessor its stream's view.
+fn give_views(doc: &mut Document, view_of: &BTreeMap<Stream, json::Index<json::buffer::View>>) {
     for (stream, a) in &doc.accessors {
         doc.root.accessors[a.value()].buffer_view = view_of.get(stream).copied();
     }
-    bin
 }
 
 fn data_uri(bin: &[u8]) -> String {
