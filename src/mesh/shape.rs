@@ -19,8 +19,10 @@
 //! no constrained segment's diametral circle (the boundary is shared with the neighbouring
 //! faces and cannot be split here, so a node that would need a split is dropped, and the
 //! triangle beside the segment stays as the boundary made it). Deterministic: triangles are
-//! visited worst first, ties in index order. Terminates: at most `MAX_ROUNDS`
-//! retriangulations and at most `max_nodes` nodes.
+//! visited worst first, ties in index order. Where the budget runs out, it returns the
+//! fewest of the nodes placed, in placement order, that give the face the smallest angle all
+//! of them give (so a node costs its two triangles only where it raises the worst angle). Terminates: at most
+//! `MAX_ROUNDS` retriangulations and at most `max_nodes` nodes, then log2 of them more.
 
 use super::delaunay::{NONE, TriMesh, metric_root};
 use glam::{DMat2, DVec2};
@@ -200,7 +202,40 @@ pub fn shape_nodes(
             }
         }
     }
+    // Where the budget ran out, the face's smallest angle is what the nodes bought (a full
+    // refinement keeps them all: it lifts every triangle it can): keep the fewest, in
+    // the order they were placed (worst triangles first), that already give it. Later nodes
+    // fix triangles better than the worst, two triangles each (holed_plate's plates: the
+    // first 2 of 6 give the same 0.74 degrees). Bisected: the worst angle rises with the
+    // nodes placed, so the shortest prefix reaching the final one is found in log2 steps.
+    if added.len() > 1 && added.len() >= max_nodes {
+        let goal = worst_angle(&current, &metric);
+        let (mut lo, mut hi) = (0, added.len());
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            let reaches =
+                retriangulate(&added[..mid]).is_some_and(|m| worst_angle(&m, &metric) >= goal);
+            if reaches {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        added.truncate(lo);
+    }
     added
+}
+
+/// The smallest angle (radians) of the triangles of `mesh`, each in the metric at its
+/// centroid.
+fn worst_angle(mesh: &TriMesh, metric: &impl Fn(DVec2) -> DMat2) -> f64 {
+    (0..mesh.tri.len())
+        .map(|t| {
+            let [a, b, c] = mesh.tri[t].map(|i| mesh.uv[i as usize]);
+            let l = metric_root(metric((a + b + c) / 3.0));
+            smallest_angle(l * a, l * b, l * c)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]
