@@ -583,7 +583,9 @@ mod tests {
             "x.step",
         ]);
         let stl = mesh_args(&["-f", "stl", "--stl-ascii", "--split", "bodies", "x.step"]);
-        for parent in [parent, gltf, stl] {
+        // And the defaults: a bare child is the bare parent.
+        let bare = mesh_args(&["x.step"]);
+        for parent in [parent, gltf, stl, bare] {
             let mut line: Vec<String> = parent
                 .child_args()
                 .iter()
@@ -598,19 +600,5 @@ mod tests {
             );
             assert_eq!(shape(&p), shape(&c));
         }
-        // And the defaults: a bare child is the bare parent.
-        let bare = mesh_args(&["x.step"]);
-        let mut line: Vec<String> = bare
-            .child_args()
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect();
-        line.push("x.step".into());
-        let refs: Vec<&str> = line.iter().map(String::as_str).collect();
-        let (p, c) = (
-            bare.batch_options(&files, false).unwrap(),
-            mesh_args(&refs).batch_options(&files, false).unwrap(),
-        );
-        assert_eq!(shape(&p), shape(&c));
     }
 }

@@ -817,38 +817,22 @@ fn decode_meshopt(doc: &serde_json::Value, bin: &[u8]) -> (serde_json::Value, Ve
                     e["byteStride"].as_u64().unwrap() as usize,
                 );
                 assert_eq!(count * stride, len, "count x stride is the view's length");
-                let mut d = vec![0u8; len];
-                let rc = unsafe {
-                    match e["mode"].as_str().unwrap() {
-                        "ATTRIBUTES" => {
-                            assert_eq!(data[0], 0xa0, "vertex codec version 0");
-                            meshopt::ffi::meshopt_decodeVertexBuffer(
-                                d.as_mut_ptr().cast(),
-                                count,
-                                stride,
-                                data.as_ptr(),
-                                data.len(),
-                            )
-                        }
-                        "TRIANGLES" => meshopt::ffi::meshopt_decodeIndexBuffer(
-                            d.as_mut_ptr().cast(),
-                            count,
-                            stride,
-                            data.as_ptr(),
-                            data.len(),
-                        ),
-                        "INDICES" => meshopt::ffi::meshopt_decodeIndexSequence(
-                            d.as_mut_ptr().cast(),
-                            count,
-                            stride,
-                            data.as_ptr(),
-                            data.len(),
-                        ),
-                        m => panic!("mode {m}"),
+                use bubblemesh::export::meshopt::Mode;
+                let mode = match e["mode"].as_str().unwrap() {
+                    "ATTRIBUTES" => {
+                        assert_eq!(data[0], 0xa0, "vertex codec version 0");
+                        Mode::Attributes { stride }
                     }
+                    "TRIANGLES" => Mode::Triangles,
+                    "INDICES" => Mode::Indices,
+                    m => panic!("mode {m}"),
                 };
-                assert_eq!(rc, 0, "the view decodes");
-                d
+                assert_eq!(
+                    mode.stride(),
+                    stride,
+                    "the extension's stride is the mode's"
+                );
+                bubblemesh::export::meshopt::decode(data, mode, len).expect("the view decodes")
             }
             None => {
                 let at = v["byteOffset"].as_u64().unwrap_or(0) as usize;
@@ -870,9 +854,6 @@ fn decode_meshopt(doc: &serde_json::Value, bin: &[u8]) -> (serde_json::Value, Ve
 fn accessor_points(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<DVec3> {
     let a = &doc["accessors"][index];
     assert_eq!(a["type"], "VEC3");
-    let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
-    let start = v["byteOffset"].as_u64().unwrap_or(0) as usize
-        + a["byteOffset"].as_u64().unwrap_or(0) as usize;
     let normalized = a["normalized"].as_bool().unwrap_or(false);
     type Read<'a> = &'a dyn Fn(&[u8]) -> f64;
     let (size, read): (usize, Read) = match a["componentType"].as_u64() {
@@ -887,11 +868,10 @@ fn accessor_points(doc: &serde_json::Value, bin: &[u8], index: usize) -> Vec<DVe
         }
         t => panic!("component type {t:?}"),
     };
-    let stride = v["byteStride"].as_u64().unwrap_or(3 * size as u64) as usize;
-    (0..a["count"].as_u64().unwrap() as usize)
-        .map(|k| {
-            let at = start + k * stride;
-            let c = |i: usize| read(&bin[at + i * size..at + (i + 1) * size]);
+    accessor_bytes(doc, bin, index, 3 * size)
+        .into_iter()
+        .map(|b| {
+            let c = |i: usize| read(&b[i * size..(i + 1) * size]);
             DVec3::new(c(0), c(1), c(2))
         })
         .collect()
@@ -934,6 +914,11 @@ fn meshopt_decodes_to_the_plain_mesh() {
     if let Some(d) = corpus() {
         cases.push((d.join("piattello_nx9.step"), vec!["-t", "0.204"]));
     }
+    // The same class in fixtures our scripts make: a loft pinched to 0.1 mm and a fin at a
+    // pole, whose nodes stand closer than a step (their chord ratios, 0.95, leave slack).
+    cases.push((fixture("pinched_loft.step"), vec![]));
+    cases.push((fixture("pole_seam_fin.step"), vec![]));
+    let collide = ["piattello_nx9", "pinched_loft", "pole_seam_fin"];
     if let Some(d) = corpus2() {
         cases.push((
             d.join("as1_asm_ug_theorem.step"),
@@ -941,8 +926,8 @@ fn meshopt_decodes_to_the_plain_mesh() {
         ));
     }
     for (k, (input, extra)) in cases.iter().enumerate() {
-        let refused = extra.contains(&"0.001") || extra.contains(&"0.204");
         let stem = input.file_stem().unwrap().to_string_lossy().into_owned();
+        let refused = extra.contains(&"0.001") || collide.contains(&stem.as_str());
         let plain = tmp(&format!("meshopt-{k}-{stem}.glb"));
         let packed = tmp(&format!("meshopt-{k}-{stem}.packed.glb"));
         let r = mesh_report(input, &plain, extra);

@@ -1187,25 +1187,10 @@ fn plain_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
     if bin.is_empty() {
         return bin;
     }
-    let buffer = doc.root.push(json::Buffer {
-        byte_length: USize64::from(bin.len()),
-        name: None,
-        uri: (!binary).then(|| data_uri(&bin)),
-        extensions: None,
-        extras: None,
-    });
+    let buffer = data_buffer(&mut doc.root, &bin, binary);
     let mut view_of = BTreeMap::new();
     for (stream, offset, len) in places {
-        let v = doc.root.push(json::buffer::View {
-            buffer,
-            byte_length: USize64::from(len),
-            byte_offset: Some(USize64::from(offset)),
-            byte_stride: stream.stride().map(json::buffer::Stride),
-            name: None,
-            target: stream.target().map(Valid),
-            extensions: None,
-            extras: None,
-        });
+        let v = stream_view(&mut doc.root, stream, buffer, offset, len, None);
         view_of.insert(stream, v);
     }
     give_views(doc, &view_of);
@@ -1241,13 +1226,7 @@ fn compressed_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
     if places.is_empty() {
         return bin;
     }
-    let buffer = doc.root.push(json::Buffer {
-        byte_length: USize64::from(bin.len()),
-        name: None,
-        uri: (!binary).then(|| data_uri(&bin)),
-        extensions: None,
-        extras: None,
-    });
+    let buffer = data_buffer(&mut doc.root, &bin, binary);
     let fallback = (fallback_len > 0).then(|| {
         let mut others = serde_json::Map::new();
         others.insert(
@@ -1284,20 +1263,43 @@ fn compressed_layout(doc: &mut Document, binary: bool) -> Vec<u8> {
             }
             _ => (buffer, at, len, None),
         };
-        let v = doc.root.push(json::buffer::View {
-            buffer: parent,
-            byte_length: USize64::from(length),
-            byte_offset: Some(USize64::from(offset)),
-            byte_stride: stream.stride().map(json::buffer::Stride),
-            name: None,
-            target: stream.target().map(Valid),
-            extensions,
-            extras: None,
-        });
+        let v = stream_view(&mut doc.root, stream, parent, offset, length, extensions);
         view_of.insert(stream, v);
     }
     give_views(doc, &view_of);
     bin
+}
+
+/// The buffer holding `bin`: the GLB's BIN chunk, or a data URI in a .gltf.
+fn data_buffer(root: &mut json::Root, bin: &[u8], binary: bool) -> json::Index<json::Buffer> {
+    root.push(json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        name: None,
+        uri: (!binary).then(|| data_uri(bin)),
+        extensions: None,
+        extras: None,
+    })
+}
+
+/// The view of `stream`'s `len` bytes at `offset` in `buffer`, with its stride and target.
+fn stream_view(
+    root: &mut json::Root,
+    stream: Stream,
+    buffer: json::Index<json::Buffer>,
+    offset: usize,
+    len: usize,
+    extensions: Option<json::extensions::buffer::View>,
+) -> json::Index<json::buffer::View> {
+    root.push(json::buffer::View {
+        buffer,
+        byte_length: USize64::from(len),
+        byte_offset: Some(USize64::from(offset)),
+        byte_stride: stream.stride().map(json::buffer::Stride),
+        name: None,
+        target: stream.target().map(Valid),
+        extensions,
+        extras: None,
+    })
 }
 
 /// Each accessor its stream's view.

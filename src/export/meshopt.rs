@@ -78,15 +78,15 @@ impl Grid {
             keys.dedup();
             keys.len()
         };
-        let mut before: Vec<[u32; 3]> = points.iter().map(|p| p.map(f32::to_bits)).collect();
-        let mut after: Vec<[u32; 3]> = points
+        let grid: Vec<[u32; 3]> = points
             .iter()
             .map(|&p| {
                 let q = self.quantize(p);
                 [q[0] as u32, q[1] as u32, q[2] as u32]
             })
             .collect();
-        if distinct(&mut before) != distinct(&mut after) {
+        let mut before: Vec<[u32; 3]> = points.iter().map(|p| p.map(f32::to_bits)).collect();
+        if distinct(&mut before) != distinct(&mut grid.clone()) {
             return false;
         }
         let normal = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
@@ -102,10 +102,7 @@ impl Grid {
         };
         triangles.iter().all(|t| {
             let [a, b, c] = t.map(|i| points[i as usize].map(|x| x as f64));
-            let [qa, qb, qc] = t.map(|i| {
-                let q = self.quantize(points[i as usize]);
-                [q[0] as f64, q[1] as f64, q[2] as f64]
-            });
+            let [qa, qb, qc] = t.map(|i| grid[i as usize].map(|c| c as f64));
             let (n, m) = (normal(a, b, c), normal(qa, qb, qc));
             n[0] * m[0] + n[1] * m[1] + n[2] * m[2] > 0.0
         })
@@ -259,41 +256,35 @@ pub fn encode(data: &[u8], mode: Mode) -> Vec<u8> {
     }
 }
 
+/// The inverse of [`encode`]: `len` bytes decoded from `encoded` in `mode` (meshoptimizer's
+/// decoders; for readers of our files and our tests). None when the data does not decode.
+pub fn decode(encoded: &[u8], mode: Mode, len: usize) -> Option<Vec<u8>> {
+    let stride = mode.stride();
+    let mut out = vec![0u8; len];
+    // The three decoders take the same arguments: destination, count, element size, source.
+    let decoder = match mode {
+        Mode::Attributes { .. } => meshopt::ffi::meshopt_decodeVertexBuffer,
+        Mode::Triangles => meshopt::ffi::meshopt_decodeIndexBuffer,
+        Mode::Indices => meshopt::ffi::meshopt_decodeIndexSequence,
+    };
+    let rc = unsafe {
+        decoder(
+            out.as_mut_ptr().cast(),
+            len / stride,
+            stride,
+            encoded.as_ptr(),
+            encoded.len(),
+        )
+    };
+    (rc == 0).then_some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn decode(encoded: &[u8], mode: Mode, len: usize) -> Vec<u8> {
-        let stride = mode.stride();
-        let count = len / stride;
-        let mut out = vec![0u8; len];
-        let rc = unsafe {
-            match mode {
-                Mode::Attributes { .. } => meshopt::ffi::meshopt_decodeVertexBuffer(
-                    out.as_mut_ptr().cast(),
-                    count,
-                    stride,
-                    encoded.as_ptr(),
-                    encoded.len(),
-                ),
-                Mode::Triangles => meshopt::ffi::meshopt_decodeIndexBuffer(
-                    out.as_mut_ptr().cast(),
-                    count,
-                    4,
-                    encoded.as_ptr(),
-                    encoded.len(),
-                ),
-                Mode::Indices => meshopt::ffi::meshopt_decodeIndexSequence(
-                    out.as_mut_ptr().cast(),
-                    count,
-                    4,
-                    encoded.as_ptr(),
-                    encoded.len(),
-                ),
-            }
-        };
-        assert_eq!(rc, 0, "decodes");
-        out
+        super::decode(encoded, mode, len).expect("decodes")
     }
 
     /// The grid spans the points' largest extent in 65535 steps; the highest point lands on

@@ -145,9 +145,7 @@ pub fn shape_nodes(
         // The triangles below the floor, worst first (ties by index: deterministic).
         let mut bad: Vec<(f64, usize, DMat2)> = (0..current.tri.len())
             .filter_map(|t| {
-                let [a, b, c] = current.tri[t].map(|i| current.uv[i as usize]);
-                let l = metric_root(metric((a + b + c) / 3.0));
-                let angle = smallest_angle(l * a, l * b, l * c);
+                let (angle, l) = metric_angle(&current, t, &metric);
                 (angle < floor).then_some((angle, t, l))
             })
             .collect();
@@ -226,15 +224,19 @@ pub fn shape_nodes(
     added
 }
 
+/// Triangle `t`'s smallest angle (radians) in the metric at its centroid, and that metric's
+/// root.
+fn metric_angle(mesh: &TriMesh, t: usize, metric: &impl Fn(DVec2) -> DMat2) -> (f64, DMat2) {
+    let [a, b, c] = mesh.tri[t].map(|i| mesh.uv[i as usize]);
+    let l = metric_root(metric((a + b + c) / 3.0));
+    (smallest_angle(l * a, l * b, l * c), l)
+}
+
 /// The smallest angle (radians) of the triangles of `mesh`, each in the metric at its
 /// centroid.
 fn worst_angle(mesh: &TriMesh, metric: &impl Fn(DVec2) -> DMat2) -> f64 {
     (0..mesh.tri.len())
-        .map(|t| {
-            let [a, b, c] = mesh.tri[t].map(|i| mesh.uv[i as usize]);
-            let l = metric_root(metric((a + b + c) / 3.0));
-            smallest_angle(l * a, l * b, l * c)
-        })
+        .map(|t| metric_angle(mesh, t, metric).0)
         .fold(f64::INFINITY, f64::min)
 }
 

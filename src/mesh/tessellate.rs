@@ -1176,16 +1176,18 @@ fn unpadded_boundaries(model: &Model, metrics: &mut [Result<FaceMetric, String>]
             // margin). (Next to a torus a chord at the cylinder's tolerance stands a
             // little farther off the torus, and the edge's chord control halves it there:
             // zylkopf_catia5's fillets took 52 triangles more.)
-            let neighbours_exact = model.faces[f]
-                .loops
-                .iter()
-                .flat_map(|l| &l.coedges)
-                .filter_map(|c| match c.kind {
-                    crate::model::CoedgeKind::Edge { edge, .. } => Some(edge),
-                    _ => None,
-                })
-                .all(|e| uses[e.index()].iter().all(|(g, _)| exact(g.index())));
-            let margin = if exact(f) && neighbours_exact {
+            let neighbours_exact = || {
+                model.faces[f]
+                    .loops
+                    .iter()
+                    .flat_map(|l| &l.coedges)
+                    .filter_map(|c| match c.kind {
+                        crate::model::CoedgeKind::Edge { edge, .. } => Some(edge),
+                        _ => None,
+                    })
+                    .all(|e| uses[e.index()].iter().all(|(g, _)| exact(g.index())))
+            };
+            let margin = if exact(f) && neighbours_exact() {
                 super::refine::SAMPLE_MARGIN / margin_of(f)
             } else {
                 1.0

@@ -206,7 +206,7 @@ pub fn read_glb(path: &Path) -> (serde_json::Value, Vec<u8>) {
 }
 
 /// The bytes of accessor `index` (tightly packed elements of `size` bytes each).
-fn accessor_bytes<'a>(
+pub fn accessor_bytes<'a>(
     doc: &serde_json::Value,
     bin: &'a [u8],
     index: usize,
