@@ -56,27 +56,35 @@ fn planar_min_angle(r: &serde_json::Value) -> f64 {
 /// shape node per 16 of them, which raises the planes' smallest angle over the boundary's
 /// own Delaunay triangulation (`--min-angle 0`); its hole cylinders are strips (no interior
 /// node: a loop of B nodes makes B - 2 triangles). With `--max-size` every face is packed.
+/// The inch plate (25.4 times larger) too: its 152 mm hole's circles take the fewest chords
+/// within 0.01 mm, 0.9801 of it, over the 0.98 the samples were held to, and every quad of
+/// that strip got a node (2,598 triangles, BRepMesh 2,068) before the samples were held to
+/// no less than the boundary's own deviation (`refine::sample_target`).
 #[test]
 fn planes_from_their_boundary_cylinders_as_strips() {
+    for name in ["holed_plate.step", "holed_plate_inch.step"] {
+        let r = mesh_report(&fixture(name), &["-t", "0.01"]);
+        assert_eq!(r["status"], "ok");
+        assert_eq!(r["watertight"], true);
+        assert!(r["chord_ratio"].as_f64().unwrap() <= 1.0);
+        for f in faces(&r, "plane") {
+            assert_eq!(f["from_boundary"], true, "{name}: {f}");
+            let nodes = f["nodes"].as_u64().unwrap();
+            let shape = f["shape_nodes"].as_u64().unwrap();
+            assert!(shape <= (nodes - shape) / 16, "{name}: {f}");
+        }
+        for f in faces(&r, "cylinder") {
+            assert_eq!(f["from_boundary"], true, "{name}: {f}");
+            assert_eq!(f["shape_nodes"], 0, "{name}: {f}");
+            assert_eq!(
+                f["triangles"].as_u64().unwrap() + 2,
+                f["nodes"].as_u64().unwrap(),
+                "{name}: a strip: {f}"
+            );
+        }
+    }
     let plate = fixture("holed_plate.step");
     let r = mesh_report(&plate, &["-t", "0.01"]);
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
-    for f in faces(&r, "plane") {
-        assert_eq!(f["from_boundary"], true, "{f}");
-        let nodes = f["nodes"].as_u64().unwrap();
-        let shape = f["shape_nodes"].as_u64().unwrap();
-        assert!(shape <= (nodes - shape) / 16, "{f}");
-    }
-    for f in faces(&r, "cylinder") {
-        assert_eq!(f["from_boundary"], true, "{f}");
-        assert_eq!(f["shape_nodes"], 0, "{f}");
-        assert_eq!(
-            f["triangles"].as_u64().unwrap() + 2,
-            f["nodes"].as_u64().unwrap(),
-            "a strip: {f}"
-        );
-    }
     let bare = mesh_report(&plate, &["-t", "0.01", "--min-angle", "0"]);
     assert!(faces(&bare, "plane").iter().all(|f| f["shape_nodes"] == 0));
     assert!(
@@ -96,6 +104,28 @@ fn planes_from_their_boundary_cylinders_as_strips() {
             .all(|f| f["from_boundary"] == false)
     );
     assert!(bounded["triangles"].as_u64().unwrap() > 2 * r["triangles"].as_u64().unwrap());
+}
+
+/// The pins' end caps in the assembly fixture (discs of 39 nodes): the boundary's own
+/// triangulation is a fan of 4.6-degree slivers; one shape node, at the centre, makes it a
+/// fan of 9.2 degrees (360 / 39), and a second node would leave that angle where it is, so
+/// the face keeps one (it kept two, for a rounding difference, before).
+#[test]
+fn a_disc_gets_one_shape_node_at_its_centre() {
+    let r = mesh_report(&fixture("assembly.step"), &["-t", "0.01"]);
+    assert_eq!(r["status"], "ok");
+    let caps: Vec<_> = faces(&r, "plane")
+        .into_iter()
+        .filter(|f| f["nodes"].as_u64().unwrap() > 4)
+        .collect();
+    assert_eq!(caps.len(), 2);
+    for f in caps {
+        assert_eq!(f["shape_nodes"], 1, "{f}");
+        let boundary = f["nodes"].as_u64().unwrap() - 1;
+        assert_eq!(f["triangles"].as_u64().unwrap(), boundary, "a fan: {f}");
+        let angle = f["min_angle_metric_deg"].as_f64().unwrap();
+        assert!((angle - 360.0 / boundary as f64).abs() < 0.05, "{f}");
+    }
 }
 
 /// as1_motor_occ at one tolerance for the whole model (-t 136.76, 1e-3 of its largest part):

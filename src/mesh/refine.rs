@@ -204,6 +204,41 @@ pub fn sample_margin(surface: &Surface) -> f64 {
     }
 }
 
+/// The deviation the samples of a face on `surface` are held to: [`sample_margin`] of the
+/// tolerance, and where the samples are exact (planes, cylinders) no less than what the
+/// face's boundary chords deviate already (`boundary`, at most the tolerance). There the
+/// boundary sets the face's chord error: a cylinder's circles split into the fewest chords
+/// within the tolerance may stand a hair over the margin (fixtures/holed_plate_inch.step's
+/// 152 mm hole at 0.01 mm: 277 chords at 0.9801 of it), and every quad's diagonal, which
+/// deviates as much as the chord beside it, missed; the node refinement put in each (277)
+/// lowered nothing. Elsewhere the margin covers what the samples miss, and stays.
+pub fn sample_target(surface: &Surface, tolerance: f64, boundary: f64) -> f64 {
+    let margin = sample_margin(surface) * tolerance;
+    if margin == EXACT_MARGIN * tolerance {
+        margin.max(boundary.min(tolerance))
+    } else {
+        margin
+    }
+}
+
+/// The largest deviation from `surface` of the chords between boundary nodes `segments`
+/// (pairs into `points` and `uv`), at their middles.
+pub fn boundary_deviation(
+    surface: &Surface,
+    points: &[DVec3],
+    uv: &[DVec2],
+    segments: impl Iterator<Item = (u32, u32)>,
+) -> f64 {
+    segments
+        .map(|(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            let x = (points[i] + points[j]) * 0.5;
+            let foot = surface.project_near(x, (uv[i] + uv[j]) * 0.5);
+            x.distance(surface.point(foot.x, foot.y))
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Where the samples are exact, 2% of the tolerance is still kept: room for a writer to move
 /// the nodes (`--compress meshopt` puts them on a 16-bit grid, up to 1.3e-5 of the mesh's
 /// extent away, 1.3% of a tolerance of 1e-3 of its diagonal) with the faces still within it.
@@ -308,14 +343,15 @@ fn seam_twins(mesh: &TriMesh, points: &[DVec3], periods: [Option<f64>; 2]) -> Ve
 
 /// The (u, v) where nodes should be inserted (module contract): the worst sample of each
 /// triangle and of each interior edge whose mesh point lies farther than
-/// [`SAMPLE_MARGIN`] x `tolerance` from the surface (the same samples as [`chord_error`], so refinement ends within it), and the
+/// `target` (mm, [`sample_target`]) from the surface (the same samples as [`chord_error`], so
+/// refinement ends within it), and the
 /// midpoint of each interior edge longer than the tolerance whose end normals differ by more
 /// than `angle` radians.
 pub fn out_of_tolerance(
     mesh: &TriMesh,
     points: &[DVec3],
     surface: &Surface,
-    tolerance: f64,
+    (tolerance, target): (f64, f64),
     angle: f64,
     clean: &mut Clean,
 ) -> Vec<(DVec2, f64)> {
@@ -323,7 +359,6 @@ pub fn out_of_tolerance(
     // A new node at least a twentieth of the tolerance (in 3D) from the corners it splits and
     // from the other new nodes of the round: never a pile of nodes at one point.
     let gap = 0.05 * tolerance;
-    let target = sample_margin(surface) * tolerance;
     let creases = surface.crease_lines();
     let mut taken: rustc_hash::FxHashSet<[i64; 3]> = Default::default();
     // `excess`: the deviation over the target where known (the metric's shrink follows it),
@@ -593,6 +628,42 @@ mod tests {
         assert!(!within_by_size(&sphere(1.0), uc, 0.006, 0.01));
     }
 
+    /// On a cylinder the samples are held to 0.98 of the tolerance, or to what its boundary
+    /// chords deviate already when that is more (never over the tolerance); on a sphere to
+    /// 0.95 whatever the boundary. A circle of n chords deviates R (1 - cos(pi / n)).
+    #[test]
+    fn samples_are_held_no_tighter_than_the_boundary_on_exact_faces() {
+        use crate::geom::Frame;
+        let cylinder = Surface::Cylinder {
+            frame: Frame::WORLD,
+            radius: 152.4,
+        };
+        let sphere = Surface::Sphere {
+            frame: Frame::WORLD,
+            radius: 152.4,
+        };
+        let n = 277;
+        let uv: Vec<DVec2> = (0..=n)
+            .map(|i| DVec2::new(std::f64::consts::TAU * i as f64 / n as f64, 0.0))
+            .collect();
+        let points: Vec<DVec3> = uv.iter().map(|q| cylinder.point(q.x, q.y)).collect();
+        let deviation =
+            boundary_deviation(&cylinder, &points, &uv, (0..n as u32).map(|i| (i, i + 1)));
+        let exact = 152.4 * (1.0 - (std::f64::consts::PI / n as f64).cos());
+        assert!(
+            (deviation - exact).abs() < 1e-9 * exact,
+            "{deviation} vs {exact}"
+        );
+        assert!(deviation > 0.0098 && deviation < 0.0099);
+        assert_eq!(sample_target(&cylinder, 0.01, deviation), deviation);
+        assert_eq!(sample_target(&cylinder, 0.01, 0.005), 0.01 * EXACT_MARGIN);
+        assert_eq!(sample_target(&cylinder, 0.01, 0.02), 0.01);
+        assert_eq!(
+            sample_target(&sphere, 0.01, deviation),
+            0.01 * SAMPLE_MARGIN
+        );
+    }
+
     /// A round that skips what the last round found clean asks for exactly the nodes a round
     /// measuring everything asks for: a grid on a cylinder of radius 2, fine then coarse across
     /// it (a 0.01 tolerance), then the same grid with its first requests inserted.
@@ -622,17 +693,30 @@ mod tests {
         };
         let (mesh, points) = mesh_of(&uv);
         let mut clean = Clean::default();
-        let first = out_of_tolerance(&mesh, &points, &surface, 0.01, f64::INFINITY, &mut clean);
+        let first = out_of_tolerance(
+            &mesh,
+            &points,
+            &surface,
+            (0.01, 0.0098),
+            f64::INFINITY,
+            &mut clean,
+        );
         assert!(!first.is_empty() && !clean.triangles.is_empty());
         uv.extend(first.iter().take(first.len() / 2).map(|m| m.0));
         let (mesh, points) = mesh_of(&uv);
-        let with_clean =
-            out_of_tolerance(&mesh, &points, &surface, 0.01, f64::INFINITY, &mut clean);
+        let with_clean = out_of_tolerance(
+            &mesh,
+            &points,
+            &surface,
+            (0.01, 0.0098),
+            f64::INFINITY,
+            &mut clean,
+        );
         let full = out_of_tolerance(
             &mesh,
             &points,
             &surface,
-            0.01,
+            (0.01, 0.0098),
             f64::INFINITY,
             &mut Clean::default(),
         );

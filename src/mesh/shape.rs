@@ -206,8 +206,11 @@ pub fn shape_nodes(
     // fix triangles better than the worst, two triangles each (holed_plate's plates: the
     // first 2 of 6 give the same 0.74 degrees). Bisected: the worst angle rises with the
     // nodes placed, so the shortest prefix reaching the final one is found in log2 steps.
+    // Reaching it within rounding: a disc's fan around its centre node has one angle in every
+    // triangle, and a later node that leaves some of them is no gain (fixtures/assembly.step's
+    // caps kept a second node for 1e-16 radians).
     if added.len() > 1 && added.len() >= max_nodes {
-        let goal = worst_angle(&current, &metric);
+        let goal = worst_angle(&current, &metric) * (1.0 - 1e-9);
         let (mut lo, mut hi) = (0, added.len());
         while lo < hi {
             let mid = (lo + hi) / 2;

@@ -331,6 +331,19 @@ fn mesh_face(
             .collect(),
         creases: surface.crease_lines(),
         domain,
+        target: super::refine::sample_target(
+            surface,
+            opts.metric.tolerance,
+            super::refine::boundary_deviation(
+                surface,
+                &on_surface.0,
+                &b.uv,
+                b.loop_segments
+                    .iter()
+                    .chain(&b.inner_segments)
+                    .map(|&[i, j]| (i, j)),
+            ),
+        ),
         fixed_on_surface: on_surface.0.clone(),
     };
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
@@ -371,6 +384,8 @@ struct FaceJob<'a> {
     creases: [Vec<f64>; 2],
     /// The constrained triangulation of the boundary nodes: the region to fill.
     domain: Cdt,
+    /// The deviation refinement holds the samples to (`refine::sample_target`).
+    target: f64,
     /// The boundary nodes as the chord error measures them ([`fixed_on_surface`]).
     fixed_on_surface: Vec<DVec3>,
 }
@@ -464,7 +479,7 @@ impl FaceJob<'_> {
             mesh,
             &self.measured(points),
             self.surface,
-            m.tolerance,
+            (m.tolerance, self.target),
             m.angle,
             clean,
         )
