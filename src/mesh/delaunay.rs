@@ -656,10 +656,16 @@ pub fn anisotropic_flips(
     metric: impl Fn(DVec2) -> DMat2,
     tensor: FlipTensor,
 ) -> usize {
+    // Each flippable edge once, from its lower-numbered triangle: checked from the other
+    // side too, it gave the same answer unless a flip nearby changed it, and a flip queues
+    // the edges it changes (the metric lookups were a third of a packing's flip time).
     let mut queue: Vec<(u32, u8)> = Vec::new();
     for t in 0..mesh.tri.len() {
         for k in 0..3 {
-            queue.push((t as u32, k as u8));
+            let o = mesh.nbr[t][k];
+            if o != NONE && (o as usize) > t && mesh.fixed[t] & (1 << k) == 0 {
+                queue.push((t as u32, k as u8));
+            }
         }
     }
     let mut flips = 0;

@@ -343,7 +343,9 @@ pub fn pack_face(
                     v[2 * i + 1] = 0.0;
                     continue;
                 }
-                motion = motion.max(metric_length(metric.m_uv(p), p - old));
+                // In the metric the step began with (`mob_m`): a bubble moves a small part of
+                // its size per step, and this is only the measure of settling.
+                motion = motion.max(metric_length(mob_m[i], p - old));
             }
             result.iterations += 1;
             result.last_motion = motion;
