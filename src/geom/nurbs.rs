@@ -97,8 +97,57 @@ const NB_SMALL: usize = 8;
 
 /// Basis function values and derivatives up to order 2 at `t` on `span`:
 /// `out[k][j]` = k-th derivative of N_{span-p+j, p}; N > p.
+#[derive(Clone, Copy)]
 struct Basis<const N: usize> {
     d: [[f64; N]; 3],
+}
+
+/// Slots of [`cached_ders2`]'s table (per thread).
+const BASIS_SLOTS: usize = 1024;
+
+/// A key of [`cached_ders2`]: t, p and the 2p knots A2.3 reads (knots[span+1-p..=span+p]),
+/// as bits.
+type BasisKey = [u64; 2 * NB_SMALL];
+
+thread_local! {
+    static DERS_TABLE: std::cell::RefCell<Vec<Option<(BasisKey, Basis<NB_SMALL>)>>> =
+        std::cell::RefCell::new(vec![None; BASIS_SLOTS]);
+}
+
+/// The key of the basis of degree `p` at `t` on `span`, and its slot.
+fn basis_key(span: usize, t: f64, p: usize, knots: &[f64]) -> (BasisKey, usize) {
+    let mut key: BasisKey = [0; 2 * NB_SMALL];
+    key[0] = t.to_bits();
+    key[1] = p as u64;
+    for (k, x) in knots[span + 1 - p..=span + p].iter().enumerate() {
+        key[2 + k] = x.to_bits();
+    }
+    let mut h: u64 = 0;
+    for x in &key[..2 + 2 * p] {
+        h = (h.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    (key, (h >> 40) as usize % BASIS_SLOTS)
+}
+
+/// [`basis_ders2`] for degrees below [`NB_SMALL`], remembered per thread by everything it
+/// reads (t, p and the knots of the span), so a hit returns the very values a computation
+/// would. Surfaces are mostly evaluated on grids (the metric's background grid, its grading,
+/// the boundary's samples), where every u and every v recurs along a row or a column; the
+/// basis was a third of meshing a B-spline-heavy file (tough2nd_sw2016: 26% of the samples in
+/// basis_ders2, 40% of the meshing stages in the metric's grid).
+fn cached_ders2(span: usize, t: f64, p: usize, knots: &[f64]) -> Basis<NB_SMALL> {
+    let (key, slot) = basis_key(span, t, p, knots);
+    DERS_TABLE.with(|table| {
+        let mut table = table.borrow_mut();
+        if let Some((k, b)) = &table[slot]
+            && *k == key
+        {
+            return *b;
+        }
+        let b = basis_ders2::<NB_SMALL>(span, t, p, knots);
+        table[slot] = Some((key, b));
+        b
+    })
 }
 
 impl<const N: usize> Basis<N> {
@@ -412,13 +461,22 @@ impl NurbsSurface {
 
     /// S and its derivatives to order two at (u, v).
     pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
-        if self.degree_u.max(self.degree_v) < NB_SMALL {
-            self.derivs_n::<NB_SMALL>(u, v)
+        let (u0, u1) = self.range_u();
+        let (v0, v1) = self.range_v();
+        let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
+        let (p, q) = (self.degree_u, self.degree_v);
+        let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
+        let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
+        if p.max(q) < NB_SMALL {
+            let nu = cached_ders2(su, u, p, &self.knots_u);
+            let nv = cached_ders2(sv, v, q, &self.knots_v);
+            self.derivs_from(su, sv, &nu, &nv)
         } else {
             self.derivs_n::<NB>(u, v)
         }
     }
 
+    /// [`NurbsSurface::derivs`] with basis tables of size N, computed afresh.
     fn derivs_n<const N: usize>(&self, u: f64, v: f64) -> SurfaceDerivs {
         let (u0, u1) = self.range_u();
         let (v0, v1) = self.range_v();
@@ -428,6 +486,18 @@ impl NurbsSurface {
         let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
         let nu = basis_ders2::<N>(su, u, p, &self.knots_u);
         let nv = basis_ders2::<N>(sv, v, q, &self.knots_v);
+        self.derivs_from(su, sv, &nu, &nv)
+    }
+
+    /// The derivatives from the basis tables of spans `su`, `sv`.
+    fn derivs_from<const N: usize>(
+        &self,
+        su: usize,
+        sv: usize,
+        nu: &Basis<N>,
+        nv: &Basis<N>,
+    ) -> SurfaceDerivs {
+        let (p, q) = (self.degree_u, self.degree_v);
         // h[k][l] = d^{k+l} A / du^k dv^l (homogeneous), k + l <= 2.
         let mut h = [[DVec4::ZERO; 3]; 3];
         for i in 0..=p {
@@ -458,6 +528,8 @@ impl NurbsSurface {
         }
     }
 
+    // Not remembered as `derivs`'s tables are: these are cheap, and looking them up cost
+    // more than it saved (tough2nd_sw2016's read 1.82 -> 2.29 s).
     fn point_n<const N: usize>(&self, u: f64, v: f64) -> DVec3 {
         let (p, q) = (self.degree_u, self.degree_v);
         let (u0, u1) = self.range_u();
@@ -505,6 +577,31 @@ fn rational_surface(h: [[DVec4; 3]; 3]) -> SurfaceDerivs {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    /// The remembered basis is the computed one, bit for bit, whatever was asked before:
+    /// t values that recur (a grid's rows), two knot vectors sharing a span's knots (one
+    /// entry serves both: the basis reads nothing else), and keys that differ only in the
+    /// knots (never confused), in more calls than the table has slots.
+    #[test]
+    fn remembered_basis_is_the_computed_one() {
+        let a = [0.0, 0.0, 0.0, 0.0, 0.3, 0.5, 0.5, 0.8, 1.0, 1.0, 1.0, 1.0];
+        let mut b = a;
+        b[4] = 0.31; // spans touching knot 4 read it
+        let p = 3;
+        for round in 0..3 {
+            for k in 0..3000 {
+                let t = (k as f64 * 0.618_033_988_7 + round as f64 * 1e-3).fract();
+                for knots in [&a, &b] {
+                    let span = find_span(p, knots.len() - p - 1, t, knots);
+                    let direct = basis_ders2::<NB_SMALL>(span, t, p, knots);
+                    let cached = cached_ders2(span, t, p, knots);
+                    for (x, y) in direct.d.iter().flatten().zip(cached.d.iter().flatten()) {
+                        assert_eq!(x.to_bits(), y.to_bits(), "t {t} span {span}");
+                    }
+                }
+            }
+        }
+    }
 
     /// A quarter circle as a rational quadratic: every point must lie on the unit circle,
     /// which only holds if the weights are applied (rational path of A4.2).
@@ -641,6 +738,13 @@ pub(crate) mod tests {
                 (1.0, 0.95),
             ] {
                 let (a, b) = (s.derivs_n::<NB_SMALL>(u, v), s.derivs_n::<NB>(u, v));
+                let remembered = [s.derivs(u, v), s.derivs(u, v)];
+                for r in remembered {
+                    assert_eq!(
+                        [r.p, r.su, r.sv, r.suu, r.suv, r.svv],
+                        [a.p, a.su, a.sv, a.suu, a.suv, a.svv]
+                    );
+                }
                 for (x, y) in [
                     (a.p, b.p),
                     (a.su, b.su),
