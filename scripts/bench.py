@@ -26,6 +26,10 @@ meshing time, whole-process time, peak RSS, and the ratios bubblemesh / peer.
     .venv/bin/python scripts/bench.py [--bin target/release/bubblemesh]
         [--truck benches/truck_peer/target/release/truck-peer] [--corpus ../shared/step-corpus]
         [--files NAME ...] [--quick] [--repeat 3] [--json OUT.json] [--markdown OUT.md]
+        [--flat] [--corpus2 ../shared/step-corpus-2]
+
+`--flat` runs FLAT instead: the other models issue 19 names whose faces are planes, cylinders
+and cones (the cross-check list's flat fixtures and three second-corpus files).
 """
 import argparse
 import json
@@ -62,6 +66,16 @@ FILES = [
     ("angled_clamp_inv10", "corpus"),
 ]
 QUICK = ["torus", "holed_plate"]
+# `--flat`: issue 19's other models made of planes, cylinders and cones (the cross-check list's
+# flat fixtures, and second-corpus files at 1e-3 of their diagonal; s1_alibre is left out:
+# OpenCASCADE leaves its occurrences unplaced, so the placed mesh cannot be verified on it).
+FLAT = [
+    ("holed_plate_inch", "fixture"), ("sliver_step", "fixture"), ("assembly", "fixture"),
+    ("open_shell", "fixture"), ("swept_closed_profiles", "fixture"), ("cone_sectors", "fixture"),
+    ("shifted_lines_cube", "fixture"),
+    ("material_onshape", "corpus2"), ("boundarycolors_3dx", "corpus2"),
+    ("manybodies_fusion", "corpus2"),
+]
 FIXTURE_TOLERANCE = 0.01
 RELATIVE = 1e-3
 # crosscheck.py's rules: a mesh meets E when mesh -> exact <= 1.05 E, and it covers the model
@@ -342,6 +356,8 @@ def main(argv=None):
     ap.add_argument("--bin", default=str(ROOT / "target/release/bubblemesh"))
     ap.add_argument("--truck", default=str(ROOT / "benches/truck_peer/target/release/truck-peer"))
     ap.add_argument("--corpus", default=str(ROOT.parent / "shared/step-corpus"))
+    ap.add_argument("--corpus2", default=str(ROOT.parent / "shared/step-corpus-2"))
+    ap.add_argument("--flat", action="store_true", help="issue 19's flat models instead (FLAT)")
     ap.add_argument("--files", nargs="*")
     ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
     ap.add_argument("--peers", nargs="*", default=["bubblemesh", "occ_serial", "occ_parallel", "gmsh", "truck"])
@@ -364,12 +380,12 @@ def main(argv=None):
                            "scripts/bench.py --from-json --markdown", table)
         return 0
 
-    files = FILES
+    files = FLAT if args.flat else FILES
     if args.quick:
         files = [f for f in FILES if f[0] in QUICK]
     if args.files:
-        files = [f for f in FILES if f[0] in args.files]
-    corpus = pathlib.Path(args.corpus)
+        files = [f for f in FILES + FLAT if f[0] in args.files]
+    corpora = {"corpus": pathlib.Path(args.corpus), "corpus2": pathlib.Path(args.corpus2)}
     meshers = {"bubblemesh": Bubblemesh(args.bin), "occ_serial": Occ("serial"),
                "occ_parallel": Occ("parallel"), "gmsh": Gmsh(), "truck": Truck(args.truck)}
     meshers = [meshers[p] for p in args.peers]
@@ -378,7 +394,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="bubblemesh-bench-") as tmp:
         tmp = pathlib.Path(tmp)
         for name, where in files:
-            step = ROOT / "fixtures" / f"{name}.step" if where == "fixture" else corpus / f"{name}.step"
+            step = ROOT / "fixtures" / f"{name}.step" if where == "fixture" else corpora[where] / f"{name}.step"
             if not step.exists():
                 print(f"{name}: {step} not found, skipped", file=sys.stderr)
                 continue
@@ -403,8 +419,10 @@ def main(argv=None):
     table = markdown(results, [m.name for m in meshers])
     print(table)
     if args.markdown:
-        benchdoc.write(args.markdown, "Meshers at the same verified tolerance",
-                       "scripts/bench.py --markdown", table)
+        benchdoc.write(args.markdown, "Meshers at the same verified tolerance"
+                       + (": issue 19's flat models" if args.flat else ""),
+                       "scripts/bench.py" + (" --flat" if args.flat else "") + " --markdown",
+                       table)
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1, default=str))
     if args.check:
