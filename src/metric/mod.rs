@@ -484,6 +484,11 @@ impl FaceMetric {
     /// node's size must shrink, its whole tensor is scaled (anisotropy kept). Sweeps until
     /// nothing changes.
     fn grade(&mut self, s: &Surface, beta: f64) {
+        // A size within this fraction over its limit is left: sizes are known to a few
+        // percent (the grid interpolates within 0.05 in log), and the corrections under it
+        // crept on, sweep after sweep; 140 of the corpora's 128-grids ran all 64 sweeps at
+        // 1e-9 (36 at 1e-3), grading half the metric stage's time on B-spline faces.
+        const GRADE_SLACK: f64 = 1e-3;
         let n = self.n;
         let idx = |i: usize, j: usize| i * (n + 1) + j;
         let cell = (self.hi - self.lo) / n as f64;
@@ -542,7 +547,7 @@ impl FaceMetric {
                     // Sizes in mm: the grid step in 3D times the per-step size factor.
                     let (hp, hq) = (h[p][dir] * dist, h[q][dir] * dist);
                     let limit = hq + (beta - 1.0) * dist;
-                    if dist > 0.0 && hp > limit * (1.0 + 1e-9) {
+                    if dist > 0.0 && hp > limit * (1.0 + GRADE_SLACK) {
                         let r = hp / limit;
                         h[p][0] /= r;
                         h[p][1] /= r;
