@@ -356,8 +356,9 @@ fn floor_collapsed(m: DMat2, speed: DVec2) -> DMat2 {
 pub struct FaceMetric {
     lo: DVec2,
     hi: DVec2,
-    n: usize,
-    /// (n + 1)^2 nodes, row-major in u: log M_uv.
+    /// Grid steps along u and along v.
+    n: [usize; 2],
+    /// (n_u + 1) (n_v + 1) nodes, row-major in u: log M_uv.
     logm: Vec<[f64; 3]>,
     /// Grid refinement steps taken (the field's variation decides).
     pub refinements: usize,
@@ -415,20 +416,30 @@ impl FaceMetric {
         };
         // Refine the whole grid until bilinear interpolation of the log-metric reproduces the
         // field at (a sample of) cell centres within 0.05 in log, about 2.5% in size.
-        let mut n = 8;
+        // Refined per direction: a field that varies along v only (a sphere's, a cone's, a
+        // torus's, any surface of revolution's in its own parameters) needs no u nodes beyond
+        // the first 8; refined together, the 610 such faces of both corpora that reach a
+        // pole, an apex or a torus's flat circles took 128 x 128 samples each.
+        let mut n = [8usize, 8];
         let mut refinements = 0;
-        let node = |n: usize, i: usize, j: usize| {
-            lo + (hi - lo) * DVec2::new(i as f64, j as f64) / n as f64
+        let node = |n: [usize; 2], i: f64, j: f64| {
+            let d = hi - lo;
+            lo + DVec2::new(d.x * i / n[0] as f64, d.y * j / n[1] as f64)
         };
-        // The grid at resolution n; `coarser`, the one at n / 2, gives every other node
-        // as it is (node(n, 2i, 2j) is node(n / 2, i, j) exactly: the factor 2 is exact).
-        let grid = |n: usize, coarser: Option<&[[f64; 3]]>| -> Result<Vec<[f64; 3]>, String> {
-            let mut g = Vec::with_capacity((n + 1) * (n + 1));
-            for i in 0..=n {
-                for j in 0..=n {
+        // The grid at resolution n; `coarser` (at n with a direction halved) gives the nodes
+        // it has as they are (node(n, 2i, j) is node(n / 2, i, j) exactly: the factor 2 is
+        // exact).
+        let grid = |n: [usize; 2],
+                    coarser: Option<(&[[f64; 3]], [usize; 2])>|
+         -> Result<Vec<[f64; 3]>, String> {
+            let mut g = Vec::with_capacity((n[0] + 1) * (n[1] + 1));
+            for i in 0..=n[0] {
+                for j in 0..=n[1] {
                     g.push(match coarser {
-                        Some(c) if i % 2 == 0 && j % 2 == 0 => c[(i / 2) * (n / 2 + 1) + j / 2],
-                        _ => sample(node(n, i, j))?,
+                        Some((c, m)) if i % (n[0] / m[0]) == 0 && j % (n[1] / m[1]) == 0 => {
+                            c[(i / (n[0] / m[0])) * (m[1] + 1) + j / (n[1] / m[1])]
+                        }
+                        _ => sample(node(n, i as f64, j as f64))?,
                     });
                 }
             }
@@ -436,26 +447,52 @@ impl FaceMetric {
         };
         let mut logm = grid(n, None)?;
         loop {
-            let mut worst: f64 = 0.0;
-            let stride = (n / 8).max(1);
-            for i in (0..n).step_by(stride) {
-                for j in (0..n).step_by(stride) {
-                    let c = sample(
-                        lo + (hi - lo) * DVec2::new(i as f64 + 0.5, j as f64 + 0.5) / n as f64,
-                    )?;
-                    let at = |a: usize, b: usize| logm[a * (n + 1) + b];
+            // Interpolation error (in log) at a sample of cell centres, and of the midpoints
+            // of u and of v grid steps: the first decides whether to refine, as the grid
+            // was refined before; the others which way.
+            let (mut centre, mut along_u, mut along_v): (f64, f64, f64) = (0.0, 0.0, 0.0);
+            let stride = [(n[0] / 8).max(1), (n[1] / 8).max(1)];
+            let at = |a: usize, b: usize| logm[a * (n[1] + 1) + b];
+            let off = |mean: [f64; 3], c: [f64; 3]| {
+                (0..3).map(|k| (mean[k] - c[k]).abs()).fold(0.0, f64::max)
+            };
+            let avg = |x: &[[f64; 3]]| {
+                let w = 1.0 / x.len() as f64;
+                [0, 1, 2].map(|k| x.iter().map(|v| v[k]).sum::<f64>() * w)
+            };
+            for i in (0..n[0]).step_by(stride[0]) {
+                for j in (0..n[1]).step_by(stride[1]) {
                     let (p, q, r, t) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
-                    for k in 0..3 {
-                        worst = worst.max((0.25 * (p[k] + q[k] + r[k] + t[k]) - c[k]).abs());
-                    }
+                    let c = sample(node(n, i as f64 + 0.5, j as f64 + 0.5))?;
+                    centre = centre.max(off(avg(&[p, q, r, t]), c));
+                    let cu = sample(node(n, i as f64 + 0.5, j as f64))?;
+                    along_u = along_u.max(off(avg(&[p, q]), cu));
+                    let cv = sample(node(n, i as f64, j as f64 + 0.5))?;
+                    along_v = along_v.max(off(avg(&[p, r]), cv));
                 }
             }
-            if worst < 0.05 || n >= MAX_GRID {
+            const WITHIN: f64 = 0.05;
+            if centre < WITHIN {
                 break;
             }
-            n *= 2;
+            // Each direction whose steps miss half the allowance; both where neither does
+            // (the error is in the cross term).
+            let mixed = along_u <= 0.5 * WITHIN && along_v <= 0.5 * WITHIN;
+            let refine = [
+                n[0] < MAX_GRID && (mixed || along_u > 0.5 * WITHIN),
+                n[1] < MAX_GRID && (mixed || along_v > 0.5 * WITHIN),
+            ];
+            if !refine[0] && !refine[1] {
+                break;
+            }
+            let before = n;
+            for k in 0..2 {
+                if refine[k] {
+                    n[k] *= 2;
+                }
+            }
             refinements += 1;
-            logm = grid(n, Some(&logm))?;
+            logm = grid(n, Some((&logm, before)))?;
         }
         let stretch = user.is_none()
             && opts.kind == MetricKind::Curvature
@@ -489,11 +526,11 @@ impl FaceMetric {
         // crept on, sweep after sweep; 140 of the corpora's 128-grids ran all 64 sweeps at
         // 1e-9 (36 at 1e-3), grading half the metric stage's time on B-spline faces.
         const GRADE_SLACK: f64 = 1e-3;
-        let n = self.n;
-        let idx = |i: usize, j: usize| i * (n + 1) + j;
-        let cell = (self.hi - self.lo) / n as f64;
-        let pos: Vec<DVec3> = (0..=n)
-            .flat_map(|i| (0..=n).map(move |j| (i, j)))
+        let [nu, nv] = self.n;
+        let idx = |i: usize, j: usize| i * (nv + 1) + j;
+        let cell = (self.hi - self.lo) / DVec2::new(nu as f64, nv as f64);
+        let pos: Vec<DVec3> = (0..=nu)
+            .flat_map(|i| (0..=nv).map(move |j| (i, j)))
             .map(|(i, j)| {
                 let q = self.lo + cell * DVec2::new(i as f64, j as f64);
                 s.point(q.x, q.y)
@@ -518,10 +555,10 @@ impl FaceMetric {
         const STEPS: [(i64, i64, usize); 4] = [(1, 0, 0), (-1, 0, 0), (0, 1, 1), (0, -1, 1)];
         let steps: Vec<[(usize, f64); 4]> = (0..h.len())
             .map(|p| {
-                let (i, j) = (p / (n + 1), p % (n + 1));
+                let (i, j) = (p / (nv + 1), p % (nv + 1));
                 STEPS.map(|(di, dj, _)| {
                     let (a, b) = (i as i64 + di, j as i64 + dj);
-                    if a < 0 || b < 0 || a > n as i64 || b > n as i64 {
+                    if a < 0 || b < 0 || a > nu as i64 || b > nv as i64 {
                         return (usize::MAX, 0.0);
                     }
                     let q = idx(a as usize, b as usize);
@@ -532,13 +569,9 @@ impl FaceMetric {
         let mut scale = vec![0.0f64; h.len()];
         for sweep in 0..64 {
             let mut changed = false;
-            for k in 0..=n * (n + 1) + n {
+            for k in 0..h.len() {
                 // Alternate the sweep direction so fronts cross the grid quickly.
-                let k = if sweep % 2 == 0 {
-                    k
-                } else {
-                    (n + 1) * (n + 1) - 1 - k
-                };
+                let k = if sweep % 2 == 0 { k } else { h.len() - 1 - k };
                 let p = k;
                 for (&(q, dist), &(_, _, dir)) in steps[p].iter().zip(&STEPS) {
                     if q == usize::MAX {
@@ -570,13 +603,14 @@ impl FaceMetric {
     /// M_uv at (u, v): bilinear interpolation of the log-metric, then exp.
     pub fn m_uv(&self, uv: DVec2) -> DMat2 {
         let t =
-            ((uv - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE) * self.n as f64;
+            ((uv - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE) * self.steps();
+        let [nu, nv] = self.n;
         let (i, j) = (
-            (t.x.floor() as usize).min(self.n - 1),
-            (t.y.floor() as usize).min(self.n - 1),
+            (t.x.floor() as usize).min(nu - 1),
+            (t.y.floor() as usize).min(nv - 1),
         );
         let (fx, fy) = (t.x - i as f64, t.y - j as f64);
-        let at = |a: usize, b: usize| self.logm[a * (self.n + 1) + b];
+        let at = |a: usize, b: usize| self.logm[a * (nv + 1) + b];
         let (p, q, r, s) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
         let mut x = [0.0; 3];
         for k in 0..3 {
@@ -644,16 +678,25 @@ impl FaceMetric {
     /// each point's cell and their neighbours, each node once. The mesher's correction where
     /// the chord tolerance was missed (the rule's estimate was too coarse there).
     pub fn shrink_near(&mut self, points: &[(DVec2, f64)]) {
+        // At the resolution of the finer direction in both, so a shrink stays as local as
+        // the field's detail (on a sphere's 8 x 128 grid a miss's cell spans an eighth of the
+        // turn: 6.5% more triangles). The field is unchanged: within a cell the bilinear
+        // interpolant is bilinear on each part of it.
+        let m = self.grid_size();
+        if self.n != [m, m] {
+            self.resample([m, m]);
+        }
         // Per grid node the largest shrink asked near it: log M += -2 ln(factor).
         let mut add = vec![0.0f64; self.logm.len()];
         for (q, factor) in points {
             let grow = -2.0 * factor.clamp(1e-3, 1.0).ln(); // k M with k = 1 / factor^2
             let t = ((*q - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE)
-                * self.n as f64;
+                * self.steps();
             let (i, j) = (t.x.floor() as i64, t.y.floor() as i64);
-            for a in (i - 1).max(0)..=(i + 2).min(self.n as i64) {
-                for b in (j - 1).max(0)..=(j + 2).min(self.n as i64) {
-                    let k = a as usize * (self.n + 1) + b as usize;
+            let [nu, nv] = self.n;
+            for a in (i - 1).max(0)..=(i + 2).min(nu as i64) {
+                for b in (j - 1).max(0)..=(j + 2).min(nv as i64) {
+                    let k = a as usize * (nv + 1) + b as usize;
                     add[k] = add[k].max(grow);
                 }
             }
@@ -703,9 +746,44 @@ impl FaceMetric {
         n
     }
 
-    /// The background grid's resolution per direction.
+    /// The grid at resolution `n` (multiples of the present one per direction), each new
+    /// node the bilinear interpolation of the log-metric: the same field.
+    fn resample(&mut self, n: [usize; 2]) {
+        let [nu, nv] = self.n;
+        let mut logm = Vec::with_capacity((n[0] + 1) * (n[1] + 1));
+        for i in 0..=n[0] {
+            for j in 0..=n[1] {
+                let (x, y) = (
+                    i as f64 * nu as f64 / n[0] as f64,
+                    j as f64 * nv as f64 / n[1] as f64,
+                );
+                let (a, b) = (
+                    (x.floor() as usize).min(nu - 1),
+                    (y.floor() as usize).min(nv - 1),
+                );
+                let (fx, fy) = (x - a as f64, y - b as f64);
+                let at = |a: usize, b: usize| self.logm[a * (nv + 1) + b];
+                let (p, q, r, t) = (at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1));
+                logm.push([0, 1, 2].map(|k| {
+                    p[k] * (1.0 - fx) * (1.0 - fy)
+                        + q[k] * fx * (1.0 - fy)
+                        + r[k] * (1.0 - fx) * fy
+                        + t[k] * fx * fy
+                }));
+            }
+        }
+        self.n = n;
+        self.logm = logm;
+    }
+
+    /// The background grid's resolution: its steps along the direction with more.
     pub fn grid_size(&self) -> usize {
-        self.n
+        self.n[0].max(self.n[1])
+    }
+
+    /// The grid's steps along u and v, as a vector.
+    fn steps(&self) -> DVec2 {
+        DVec2::new(self.n[0] as f64, self.n[1] as f64)
     }
 }
 
@@ -935,6 +1013,49 @@ mod tests {
                 "eq. 12 normal diameter"
             );
         }
+    }
+
+    /// A whole sphere, pole to pole: its field varies with the latitude v alone, so its grid
+    /// is refined along v only (8 steps around), and still gives the closed-form size
+    /// everywhere but at the poles themselves. A shrink near one point stays local: the grid
+    /// is resampled square first, and a point a quarter turn away keeps its size.
+    #[test]
+    fn a_sphere_grid_is_refined_along_its_latitude_only() {
+        let (r, e) = (10.0, 0.05);
+        let half = std::f64::consts::FRAC_PI_2;
+        let m = one_face_model(
+            Surface::Sphere {
+                frame: Frame::WORLD,
+                radius: r,
+            },
+            DVec2::new(0.0, -half),
+            DVec2::new(std::f64::consts::TAU, half),
+        );
+        let o = opts(e, 100.0);
+        let mut fm = FaceMetric::new(&m, FaceId(0), &o, o.bounds(1.0), None).unwrap();
+        assert_eq!(fm.n[0], 8, "{:?}", fm.n);
+        assert!(fm.n[1] > 8, "{:?}", fm.n);
+        let want = 0.75f64.sqrt() * 2.0 * (2.0 * e * r - e * e).sqrt();
+        let s = m.surface(&m.faces[0]);
+        let size = |fm: &FaceMetric, uv: DVec2| fm.at(s, uv).d;
+        for k in 0..40 {
+            let uv = DVec2::new(0.157 * k as f64, -1.45 + 0.0725 * k as f64);
+            let d = size(&fm, uv);
+            assert!(
+                (d[0] - want).abs() < 0.03 * want && (d[1] - want).abs() < 0.03 * want,
+                "{uv}: {d:?} vs {want}"
+            );
+        }
+        let (near, far) = (DVec2::new(1.0, 0.3), DVec2::new(1.0 + half, 0.3));
+        let before = size(&fm, far);
+        fm.shrink_near(&[(near, 0.5)]);
+        assert_eq!(fm.n, [fm.n[1], fm.n[1]]);
+        assert!(size(&fm, near)[0] < 0.6 * want);
+        let after = size(&fm, far);
+        assert!(
+            (after[0] - before[0]).abs() < 1e-9 * want,
+            "{before:?} {after:?}"
+        );
     }
 
     /// Cylinder radius R: D_max along the axis, the chord size from R around it.
