@@ -459,14 +459,20 @@ impl NurbsSurface {
         )
     }
 
-    /// S and its derivatives to order two at (u, v).
-    pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+    /// (u, v) clamped to the surface's range, and the knot spans holding them.
+    fn spans(&self, u: f64, v: f64) -> (f64, f64, usize, usize) {
         let (u0, u1) = self.range_u();
         let (v0, v1) = self.range_v();
         let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
+        let su = find_span(self.degree_u, self.ctrl.len(), u, &self.knots_u);
+        let sv = find_span(self.degree_v, self.ctrl[0].len(), v, &self.knots_v);
+        (u, v, su, sv)
+    }
+
+    /// S and its derivatives to order two at (u, v).
+    pub fn derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        let (u, v, su, sv) = self.spans(u, v);
         let (p, q) = (self.degree_u, self.degree_v);
-        let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
-        let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
         if p.max(q) < NB_SMALL {
             let nu = cached_ders2(su, u, p, &self.knots_u);
             let nv = cached_ders2(sv, v, q, &self.knots_v);
@@ -478,12 +484,8 @@ impl NurbsSurface {
 
     /// [`NurbsSurface::derivs`] with basis tables of size N, computed afresh.
     fn derivs_n<const N: usize>(&self, u: f64, v: f64) -> SurfaceDerivs {
-        let (u0, u1) = self.range_u();
-        let (v0, v1) = self.range_v();
-        let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
+        let (u, v, su, sv) = self.spans(u, v);
         let (p, q) = (self.degree_u, self.degree_v);
-        let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
-        let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
         let nu = basis_ders2::<N>(su, u, p, &self.knots_u);
         let nv = basis_ders2::<N>(sv, v, q, &self.knots_v);
         self.derivs_from(su, sv, &nu, &nv)
@@ -532,11 +534,7 @@ impl NurbsSurface {
     // more than it saved (tough2nd_sw2016's read 1.82 -> 2.29 s).
     fn point_n<const N: usize>(&self, u: f64, v: f64) -> DVec3 {
         let (p, q) = (self.degree_u, self.degree_v);
-        let (u0, u1) = self.range_u();
-        let (v0, v1) = self.range_v();
-        let (u, v) = (u.clamp(u0, u1), v.clamp(v0, v1));
-        let su = find_span(p, self.ctrl.len(), u, &self.knots_u);
-        let sv = find_span(q, self.ctrl[0].len(), v, &self.knots_v);
+        let (u, v, su, sv) = self.spans(u, v);
         let (mut nu, mut nv) = ([0.0; N], [0.0; N]);
         basis_funs(su, u, p, &self.knots_u, &mut nu);
         basis_funs(sv, v, q, &self.knots_v, &mut nv);
