@@ -198,24 +198,35 @@ pub const SAMPLE_MARGIN: f64 = 0.95;
 /// (a chord of the circle) at the chord's middle, which is the edge's own middle, a sample.
 /// (On a cone the section is a conic and the peak moves off the middle: the margin stays.)
 pub fn sample_margin(surface: &Surface) -> f64 {
-    match surface.kind() {
-        crate::geom::SurfaceKind::Plane | crate::geom::SurfaceKind::Cylinder => EXACT_MARGIN,
-        _ => SAMPLE_MARGIN,
+    if exact_samples(surface) {
+        EXACT_MARGIN
+    } else {
+        SAMPLE_MARGIN
     }
+}
+
+/// Whether the samples see a triangle's deviation from `surface` exactly (planes and
+/// cylinders: see [`sample_margin`]).
+fn exact_samples(surface: &Surface) -> bool {
+    matches!(
+        surface.kind(),
+        crate::geom::SurfaceKind::Plane | crate::geom::SurfaceKind::Cylinder
+    )
 }
 
 /// The deviation the samples of a face on `surface` are held to: [`sample_margin`] of the
 /// tolerance, and where the samples are exact (planes, cylinders) no less than what the
-/// face's boundary chords deviate already (`boundary`, at most the tolerance). There the
+/// face's boundary chords deviate already (`boundary`, measured only there; at most the
+/// tolerance). There the
 /// boundary sets the face's chord error: a cylinder's circles split into the fewest chords
 /// within the tolerance may stand a hair over the margin (fixtures/holed_plate_inch.step's
 /// 152 mm hole at 0.01 mm: 277 chords at 0.9801 of it), and every quad's diagonal, which
 /// deviates as much as the chord beside it, missed; the node refinement put in each (277)
 /// lowered nothing. Elsewhere the margin covers what the samples miss, and stays.
-pub fn sample_target(surface: &Surface, tolerance: f64, boundary: f64) -> f64 {
+pub fn sample_target(surface: &Surface, tolerance: f64, boundary: impl FnOnce() -> f64) -> f64 {
     let margin = sample_margin(surface) * tolerance;
-    if margin == EXACT_MARGIN * tolerance {
-        margin.max(boundary.min(tolerance))
+    if exact_samples(surface) {
+        margin.max(boundary().min(tolerance))
     } else {
         margin
     }
@@ -655,11 +666,14 @@ mod tests {
             "{deviation} vs {exact}"
         );
         assert!(deviation > 0.0098 && deviation < 0.0099);
-        assert_eq!(sample_target(&cylinder, 0.01, deviation), deviation);
-        assert_eq!(sample_target(&cylinder, 0.01, 0.005), 0.01 * EXACT_MARGIN);
-        assert_eq!(sample_target(&cylinder, 0.01, 0.02), 0.01);
+        assert_eq!(sample_target(&cylinder, 0.01, || deviation), deviation);
         assert_eq!(
-            sample_target(&sphere, 0.01, deviation),
+            sample_target(&cylinder, 0.01, || 0.005),
+            0.01 * EXACT_MARGIN
+        );
+        assert_eq!(sample_target(&cylinder, 0.01, || 0.02), 0.01);
+        assert_eq!(
+            sample_target(&sphere, 0.01, || deviation),
             0.01 * SAMPLE_MARGIN
         );
     }

@@ -331,9 +331,7 @@ fn mesh_face(
             .collect(),
         creases: surface.crease_lines(),
         domain,
-        target: super::refine::sample_target(
-            surface,
-            opts.metric.tolerance,
+        target: super::refine::sample_target(surface, opts.metric.tolerance, || {
             super::refine::boundary_deviation(
                 surface,
                 &on_surface.0,
@@ -342,8 +340,8 @@ fn mesh_face(
                     .iter()
                     .chain(&b.inner_segments)
                     .map(|&[i, j]| (i, j)),
-            ),
-        ),
+            )
+        }),
         fixed_on_surface: on_surface.0.clone(),
     };
     let mut out = FaceMesh::empty(face, FaceStatus::Ok);
