@@ -604,6 +604,12 @@ impl FaceMetric {
     pub fn m_uv(&self, uv: DVec2) -> DMat2 {
         let t =
             ((uv - self.lo) / (self.hi - self.lo)).clamp(DVec2::ZERO, DVec2::ONE) * self.steps();
+        exp2(self.log_at(t))
+    }
+
+    /// log M_uv at grid coordinates `t` (in steps from `lo`, within the grid): bilinear
+    /// interpolation of the nodes' log-metric.
+    fn log_at(&self, t: DVec2) -> [f64; 3] {
         let [nu, nv] = self.n;
         let (i, j) = (
             (t.x.floor() as usize).min(nu - 1),
@@ -619,7 +625,7 @@ impl FaceMetric {
                 + r[k] * (1.0 - fx) * fy
                 + s[k] * fx * fy;
         }
-        exp2(x)
+        x
     }
 
     /// The full metric at (u, v) of `surface`: M_uv, the tangent diameters and directions, and
@@ -753,23 +759,10 @@ impl FaceMetric {
         let mut logm = Vec::with_capacity((n[0] + 1) * (n[1] + 1));
         for i in 0..=n[0] {
             for j in 0..=n[1] {
-                let (x, y) = (
+                logm.push(self.log_at(DVec2::new(
                     i as f64 * nu as f64 / n[0] as f64,
                     j as f64 * nv as f64 / n[1] as f64,
-                );
-                let (a, b) = (
-                    (x.floor() as usize).min(nu - 1),
-                    (y.floor() as usize).min(nv - 1),
-                );
-                let (fx, fy) = (x - a as f64, y - b as f64);
-                let at = |a: usize, b: usize| self.logm[a * (nv + 1) + b];
-                let (p, q, r, t) = (at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1));
-                logm.push([0, 1, 2].map(|k| {
-                    p[k] * (1.0 - fx) * (1.0 - fy)
-                        + q[k] * fx * (1.0 - fy)
-                        + r[k] * (1.0 - fx) * fy
-                        + t[k] * fx * fy
-                }));
+                )));
             }
         }
         self.n = n;
