@@ -705,35 +705,17 @@ mod tests {
             let points: Vec<DVec3> = uv.iter().map(|q| surface.point(q.x, q.y)).collect();
             (mesh, points)
         };
-        let (mesh, points) = mesh_of(&uv);
+        // Held to 0.98 of the 0.01 tolerance, as a cylinder's samples are.
+        let ask = |(mesh, points): &(TriMesh, Vec<DVec3>), clean: &mut Clean| {
+            out_of_tolerance(mesh, points, &surface, (0.01, 0.0098), f64::INFINITY, clean)
+        };
         let mut clean = Clean::default();
-        let first = out_of_tolerance(
-            &mesh,
-            &points,
-            &surface,
-            (0.01, 0.0098),
-            f64::INFINITY,
-            &mut clean,
-        );
+        let first = ask(&mesh_of(&uv), &mut clean);
         assert!(!first.is_empty() && !clean.triangles.is_empty());
         uv.extend(first.iter().take(first.len() / 2).map(|m| m.0));
-        let (mesh, points) = mesh_of(&uv);
-        let with_clean = out_of_tolerance(
-            &mesh,
-            &points,
-            &surface,
-            (0.01, 0.0098),
-            f64::INFINITY,
-            &mut clean,
-        );
-        let full = out_of_tolerance(
-            &mesh,
-            &points,
-            &surface,
-            (0.01, 0.0098),
-            f64::INFINITY,
-            &mut Clean::default(),
-        );
+        let refined = mesh_of(&uv);
+        let with_clean = ask(&refined, &mut clean);
+        let full = ask(&refined, &mut Clean::default());
         assert_eq!(with_clean, full);
     }
 }
