@@ -94,6 +94,9 @@ const NB: usize = MAX_DEGREE + 1;
 /// degree 25 are 5 kB, and zeroing them was a third of reading a B-spline-heavy file. Same
 /// arithmetic on the same entries, so the same values.
 const NB_SMALL: usize = 8;
+/// Basis arrays for degrees 8 to 15 (lofts through many sections: fixtures/lofted.step is of
+/// degree 9, and zeroing the degree-25 tables was 15% of meshing it).
+const NB_MID: usize = 16;
 
 /// Basis function values and derivatives up to order 2 at `t` on `span`:
 /// `out[k][j]` = k-th derivative of N_{span-p+j, p}; N > p.
@@ -315,6 +318,8 @@ impl NurbsCurve {
     pub fn eval2(&self, t: f64) -> [DVec3; 3] {
         if self.degree < NB_SMALL {
             self.eval2_n::<NB_SMALL>(t)
+        } else if self.degree < NB_MID {
+            self.eval2_n::<NB_MID>(t)
         } else {
             self.eval2_n::<NB>(t)
         }
@@ -477,6 +482,8 @@ impl NurbsSurface {
             let nu = cached_ders2(su, u, p, &self.knots_u);
             let nv = cached_ders2(sv, v, q, &self.knots_v);
             self.derivs_from(su, sv, &nu, &nv)
+        } else if p.max(q) < NB_MID {
+            self.derivs_n::<NB_MID>(u, v)
         } else {
             self.derivs_n::<NB>(u, v)
         }
@@ -525,6 +532,8 @@ impl NurbsSurface {
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
         if self.degree_u.max(self.degree_v) < NB_SMALL {
             self.point_n::<NB_SMALL>(u, v)
+        } else if self.degree_u.max(self.degree_v) < NB_MID {
+            self.point_n::<NB_MID>(u, v)
         } else {
             self.point_n::<NB>(u, v)
         }
@@ -716,8 +725,8 @@ pub(crate) mod tests {
         }
     }
 
-    /// The small basis tables (degrees below 8) give the very bits of the full-size ones: the
-    /// same arithmetic on the same entries, only less to zero.
+    /// The small basis tables (degrees below 8, and below 16) give the very bits of the
+    /// full-size ones: the same arithmetic on the same entries, only less to zero.
     #[test]
     fn small_basis_tables_give_the_same_bits() {
         for (rational, degree) in [(false, 1), (false, 3), (true, 3), (true, 5), (true, 7)] {
@@ -755,6 +764,27 @@ pub(crate) mod tests {
                 }
                 assert_eq!(s.point_n::<NB_SMALL>(u, v), s.point_n::<NB>(u, v));
                 assert_eq!(c.eval2_n::<NB_SMALL>(u), c.eval2_n::<NB>(u));
+            }
+        }
+        for (rational, degree) in [(false, 8), (true, 9), (true, 15)] {
+            let s = test_surface(rational, degree);
+            let c = NurbsCurve {
+                degree: s.degree_u,
+                knots: s.knots_u.clone(),
+                ctrl: s.ctrl.iter().map(|row| row[1]).collect(),
+                rational,
+            };
+            for (u, v) in [(0.0, 0.0), (0.25, 0.6), (1.0, 0.95)] {
+                let (a, b) = (s.derivs_n::<NB_MID>(u, v), s.derivs_n::<NB>(u, v));
+                let d = s.derivs(u, v);
+                assert_eq!(
+                    [a.p, a.su, a.sv, a.suu, a.suv, a.svv],
+                    [b.p, b.su, b.sv, b.suu, b.suv, b.svv],
+                    "degree {degree} at {u}, {v}"
+                );
+                assert_eq!([d.p, d.suu], [b.p, b.suu]);
+                assert_eq!(s.point(u, v), s.point_n::<NB>(u, v));
+                assert_eq!(c.eval2(u), c.eval2_n::<NB>(u));
             }
         }
     }
