@@ -660,12 +660,12 @@ impl Surface {
             }
             _ => {
                 let start = hint.unwrap_or_else(|| self.grid_guess(p));
-                let mut uv = self.newton(p, start);
+                let (mut uv, at_uv) = self.newton(p, start);
                 if hint.is_some() {
                     // A hint may lead to a far local minimum: unless Newton ended at a true
                     // foot point (residual normal to the surface) close by, compare with a
                     // fresh start from the sample grid.
-                    let d = self.derivs(uv.x, uv.y);
+                    let d = at_uv.unwrap_or_else(|| self.derivs(uv.x, uv.y));
                     let r = d.p - p;
                     let dist = r.length();
                     // Length scale of the surface itself (not of where it sits).
@@ -677,7 +677,7 @@ impl Surface {
                         && r.dot(d.sv).abs() <= 1e-6 * dist * d.sv.length();
                     let foot = dist <= 1e-9 * scale || (normal_residual && dist <= 1e-5 * scale);
                     if !foot {
-                        let alt = self.newton(p, self.grid_guess(p));
+                        let alt = self.newton(p, self.grid_guess(p)).0;
                         if self.point(alt.x, alt.y).distance(p) < dist - 1e-9 * scale {
                             uv = alt;
                         }
@@ -718,14 +718,14 @@ impl Surface {
         ) {
             return self.project(p, Some(hint));
         }
-        let uv = self.newton(p, hint);
-        let d = self.derivs(uv.x, uv.y);
+        let (uv, at_uv) = self.newton(p, hint);
+        let d = at_uv.unwrap_or_else(|| self.derivs(uv.x, uv.y));
         let r = d.p - p;
         let dist = r.length();
         let tol = (1e-6 * dist).max(1e-12 * (1.0 + p.length()));
         let normal =
             r.dot(d.su).abs() <= tol * d.su.length() && r.dot(d.sv).abs() <= tol * d.sv.length();
-        if !normal || self.degenerate_direction(uv.x, uv.y).is_some() {
+        if !normal || Self::degenerate_from(&d).is_some() {
             return self.project(p, Some(hint));
         }
         let mut uv = uv;
@@ -809,10 +809,12 @@ impl Surface {
 
     /// Newton from `start`; where it stalls off a foot point (at a C0 knot the one-sided
     /// derivatives can point nowhere useful), restarts a little way off in each direction and
-    /// keeps the best.
-    fn newton(&self, p: DVec3, start: DVec2) -> DVec2 {
-        let mut uv = self.newton_once(p, start);
-        let d = self.derivs(uv.x, uv.y);
+    /// keeps the best. With the derivatives at the answer where they were evaluated there
+    /// (a projection's checks need them: evaluating them again was half its cost on a
+    /// degree-9 B-spline).
+    fn newton(&self, p: DVec3, start: DVec2) -> (DVec2, Option<SurfaceDerivs>) {
+        let (uv, at_uv) = self.newton_once(p, start);
+        let d = at_uv.unwrap_or_else(|| self.derivs(uv.x, uv.y));
         let r = d.p - p;
         let rl = r.length();
         let [ru, rv] = self.natural_range();
@@ -838,21 +840,24 @@ impl Surface {
                 DVec2::new(0.0, 1e-3 * (rv.1 - rv.0)),
             ] {
                 for sign in [1.0, -1.0] {
-                    let q = self.newton_once(p, uv + off * sign);
+                    let q = self.newton_once(p, uv + off * sign).0;
                     let dq = self.point(q.x, q.y).distance(p);
                     if dq < best.0 {
                         best = (dq, q);
                     }
                 }
             }
-            uv = best.1;
+            if best.1 != uv {
+                return (best.1, None);
+            }
         }
-        uv
+        (uv, Some(d))
     }
 
     /// Damped Newton on the closest-point conditions (S - p).S_u = (S - p).S_v = 0, clamped to
-    /// the natural range in non-periodic directions.
-    fn newton_once(&self, p: DVec3, start: DVec2) -> DVec2 {
+    /// the natural range in non-periodic directions; with the derivatives at the answer where
+    /// the last iteration evaluated them there.
+    fn newton_once(&self, p: DVec3, start: DVec2) -> (DVec2, Option<SurfaceDerivs>) {
         let [ru, rv] = self.natural_range();
         let [pu, pv] = self.periods();
         let clamp = |q: DVec2| {
@@ -870,9 +875,12 @@ impl Surface {
             )
         };
         let mut uv = clamp(start);
+        // The first iteration's derivatives, unless the start moves off a pole.
+        let mut next = Some(self.derivs(uv.x, uv.y));
         // Newton cannot leave a pole (one tangent vanishes there): start just off it, at the
         // best of a scan of the coordinate the pole does not fix.
-        if let Some(d) = self.degenerate_direction(uv.x, uv.y) {
+        if let Some(d) = next.as_ref().and_then(Self::degenerate_from) {
+            next = None;
             let e = 1 - d;
             let (rd, re) = if d == 0 { (ru, rv) } else { (rv, ru) };
             let (lo, hi) = bounded(re);
@@ -892,8 +900,10 @@ impl Surface {
             uv = clamp(best.1);
         }
         let mut dist = self.point(uv.x, uv.y).distance_squared(p);
+        let mut last = None;
         for _ in 0..50 {
-            let d = self.derivs(uv.x, uv.y);
+            let d = next.take().unwrap_or_else(|| self.derivs(uv.x, uv.y));
+            last = None;
             let r = d.p - p;
             let g = DVec2::new(r.dot(d.su), r.dot(d.sv));
             // Converged: the residual is normal to the surface (or nil) to rounding, in each
@@ -914,6 +924,7 @@ impl Surface {
                 || ((held_u || g.x.abs() <= noise * d.su.length())
                     && (held_v || g.y.abs() <= noise * d.sv.length()))
             {
+                last = Some(d);
                 break;
             }
             let a = d.su.length_squared() + r.dot(d.suu);
@@ -1000,11 +1011,15 @@ impl Surface {
                 }
             }
             // Done when nothing improves or the parameters stop moving.
-            if !improved || (uv - before).length() <= 1e-13 * (1.0 + uv.length()) {
+            if !improved {
+                last = Some(d);
+                break;
+            }
+            if (uv - before).length() <= 1e-13 * (1.0 + uv.length()) {
                 break;
             }
         }
-        uv
+        (uv, last)
     }
 
     /// True where S_u or S_v (nearly) vanishes: a pole of the parametrisation, where u (or v)
