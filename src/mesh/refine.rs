@@ -276,14 +276,32 @@ fn within_by_size(surface: &Surface, uc: DVec2, longest: f64, target: f64) -> bo
 pub const OTHER_EXCESS: f64 = 1.5625;
 
 /// Triangles (sorted node triples) and interior edges found within tolerance by an earlier
-/// round over the same nodes. What a triangle or edge asks for is a function of its corners
-/// alone, so a later round skips them and measures only what the new nodes changed; the
-/// result is the same as measuring everything. Valid while node indices keep their (u, v):
-/// refinement only appends nodes; a new packing needs a new `Clean`.
+/// round over the same nodes, with the deviation their samples measured (NaN where none was
+/// measured: too small to need it). What a triangle or edge asks for is a function of its
+/// corners alone, so a later round skips them and measures only what the new nodes changed;
+/// the result is the same as measuring everything, and [`chord_error`] takes the deviations
+/// from here instead of measuring the final mesh again (it was a sixth of meshing both
+/// corpora). Valid while node indices keep their (u, v): refinement only appends nodes; a
+/// new packing needs a new `Clean`.
 #[derive(Debug, Default)]
 pub struct Clean {
-    triangles: rustc_hash::FxHashSet<[u32; 3]>,
-    edges: rustc_hash::FxHashSet<(u32, u32)>,
+    triangles: rustc_hash::FxHashMap<[u32; 3], f64>,
+    edges: rustc_hash::FxHashMap<(u32, u32), f64>,
+}
+
+impl Clean {
+    fn triangle(&self, t: [u32; 3]) -> Option<f64> {
+        self.triangles
+            .get(&sorted3(t))
+            .copied()
+            .filter(|d| !d.is_nan())
+    }
+    fn edge(&self, i: u32, j: u32) -> Option<f64> {
+        self.edges
+            .get(&undirected(i, j))
+            .copied()
+            .filter(|d| !d.is_nan())
+    }
 }
 
 fn sorted3(mut t: [u32; 3]) -> [u32; 3] {
@@ -389,7 +407,7 @@ pub fn out_of_tolerance(
     let mut wide: rustc_hash::FxHashSet<(u32, u32)> = Default::default();
     for t in 0..mesh.tri.len() {
         let key = sorted3(mesh.tri[t]);
-        let skip_triangle = clean.triangles.contains(&key);
+        let skip_triangle = clean.triangles.contains_key(&key);
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
@@ -412,6 +430,7 @@ pub fn out_of_tolerance(
         }
         let before = out.len();
         let mut asked = false;
+        let mut measured = f64::NAN;
         // A triangle standing across the surface (its normal more than 75 degrees from the
         // surface's) is a fold the chord test cannot see: near a pole or a seam, three nodes
         // of one boundary curve can make a valid (u, v) triangle that is flat along the curve
@@ -428,6 +447,7 @@ pub fn out_of_tolerance(
         } else {
             let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
             let (worst, at) = triangle_worst(surface, [pa, pb, pc], q);
+            measured = worst;
             if worst > target {
                 push(at, worst / target, &[pa, pb, pc], &mut out);
                 asked = true;
@@ -440,7 +460,7 @@ pub fn out_of_tolerance(
         }
         debug_assert!(asked || out.len() == before);
         if !asked && !skip_triangle {
-            clean.triangles.insert(key);
+            clean.triangles.insert(key, measured);
         }
         for k in 0..3 {
             let o = mesh.nbr[t][k];
@@ -451,9 +471,10 @@ pub fn out_of_tolerance(
             }
             let (i, j) = mesh.edge(t, k);
             let edge_key = undirected(i, j);
-            if clean.edges.contains(&edge_key) {
+            if clean.edges.contains_key(&edge_key) {
                 continue;
             }
+            let mut measured = f64::NAN;
             let (i, j) = (i as usize, j as usize);
             let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
             let length = points[i].distance(points[j]);
@@ -467,6 +488,7 @@ pub fn out_of_tolerance(
             if length >= 0.05 * tolerance {
                 let (worst, at) =
                     edge_worst(surface, [points[i], points[j]], [mesh.uv[i], mesh.uv[j]]);
+                measured = worst;
                 if worst > target {
                     push(at, worst / target, &[points[i], points[j]], &mut out);
                     continue;
@@ -476,7 +498,7 @@ pub fn out_of_tolerance(
                 push(um, OTHER_EXCESS, &[points[i], points[j]], &mut out);
                 continue;
             }
-            clean.edges.insert(edge_key);
+            clean.edges.insert(edge_key, measured);
         }
     }
     out
@@ -492,18 +514,34 @@ pub fn measured_points(points: &[DVec3], fixed: &[DVec3]) -> Vec<DVec3> {
 }
 
 /// Largest distance from the mesh to the surface, at the samples of every triangle and of
-/// every edge (boundary edges included), each mesh point projected onto the surface from its
-/// (u, v) as the hint.
-pub fn chord_error(mesh: &TriMesh, points: &[DVec3], surface: &Surface) -> f64 {
+/// every edge (boundary edges included, each edge once), each mesh point projected onto the
+/// surface from its (u, v) as the hint. What `clean` holds of these nodes was measured by
+/// [`out_of_tolerance`] on these very samples and is taken from there.
+pub fn chord_error(
+    mesh: &TriMesh,
+    points: &[DVec3],
+    surface: &Surface,
+    clean: Option<&Clean>,
+) -> f64 {
     let mut worst: f64 = 0.0;
-    for t in &mesh.tri {
-        let [a, b, c] = t.map(|i| i as usize);
+    for (t, tri) in mesh.tri.iter().enumerate() {
+        let [a, b, c] = tri.map(|i| i as usize);
         let p = [points[a], points[b], points[c]];
         let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
-        worst = worst.max(triangle_worst(surface, p, q).0);
+        let known = clean.and_then(|c| c.triangle(*tri));
+        worst = worst.max(known.unwrap_or_else(|| triangle_worst(surface, p, q).0));
         for k in 0..3 {
-            let (i, j) = (k, (k + 1) % 3);
-            worst = worst.max(edge_worst(surface, [p[i], p[j]], [q[i], q[j]]).0);
+            let o = mesh.nbr[t][k];
+            if o != super::delaunay::NONE && (o as usize) < t {
+                continue;
+            }
+            let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+            let interior = o != super::delaunay::NONE;
+            let known = clean
+                .filter(|_| interior)
+                .and_then(|c| c.edge(tri[i], tri[j]));
+            worst = worst
+                .max(known.unwrap_or_else(|| edge_worst(surface, [p[i], p[j]], [q[i], q[j]]).0));
         }
     }
     worst
@@ -679,8 +717,9 @@ mod tests {
     }
 
     /// A round that skips what the last round found clean asks for exactly the nodes a round
-    /// measuring everything asks for: a grid on a cylinder of radius 2, fine then coarse across
-    /// it (a 0.01 tolerance), then the same grid with its first requests inserted.
+    /// measuring everything asks for, and the chord error it recorded is the one measured
+    /// afresh: a grid on a cylinder of radius 2, fine then coarse across it (a 0.01
+    /// tolerance), then the same grid with its first requests inserted.
     #[test]
     fn clean_rounds_ask_what_full_rounds_ask() {
         use crate::geom::Frame;
@@ -717,5 +756,10 @@ mod tests {
         let with_clean = ask(&refined, &mut clean);
         let full = ask(&refined, &mut Clean::default());
         assert_eq!(with_clean, full);
+        // The chord error taken from what the rounds measured is the one measured afresh.
+        let (mesh, points) = &refined;
+        let measured = chord_error(mesh, points, &surface, None);
+        let reused = chord_error(mesh, points, &surface, Some(&clean));
+        assert!(measured > 0.0098 && (reused - measured).abs() <= 1e-12 * measured);
     }
 }

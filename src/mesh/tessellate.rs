@@ -313,6 +313,7 @@ fn mesh_face(
                 metric,
                 (f.same_sense, surface),
                 opts,
+                None,
             );
         }
     };
@@ -365,6 +366,7 @@ fn mesh_face(
         &packing.metric,
         (f.same_sense, surface),
         opts,
+        Some(&packing.clean),
     )
 }
 
@@ -772,9 +774,10 @@ fn finish_face(
     metric: &FaceMetric,
     (same_sense, surface): (bool, &crate::geom::Surface),
     opts: &MeshOptions,
+    clean: Option<&super::refine::Clean>,
 ) -> FaceMesh {
     let measured = super::refine::measured_points(&points, &fixed_on_surface);
-    out.stats.max_chord_error = chord_error(&mesh, &measured, surface);
+    out.stats.max_chord_error = chord_error(&mesh, &measured, surface, clean);
     out.stats.boundary_gap = boundary_gap;
     out.fixed_on_surface = fixed_on_surface;
     if out.status == FaceStatus::Ok && out.stats.max_chord_error > opts.metric.tolerance {
@@ -1302,7 +1305,7 @@ fn split_shared_chords(
         let fm = &mut faces[fi];
         let surface = model.surface(&model.faces[fi]);
         let measured = super::refine::measured_points(&fm.points, &fm.fixed_on_surface);
-        fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &measured, surface);
+        fm.stats.max_chord_error = chord_error(&fm.uv_mesh, &measured, surface, None);
         if let Ok(metric) = &metrics[fi] {
             fm.quality = measure(&fm.uv_mesh, fm.fixed(), |q| metric.m_uv(q));
         }
