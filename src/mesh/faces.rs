@@ -194,6 +194,32 @@ pub fn seed(
     Ok(out)
 }
 
+/// Where a packing starts: the seed of [`seed`], or the bubbles of an earlier packing of the
+/// face, for a repack in a metric shrunk where that one missed the tolerance. Away from the
+/// misses its bubbles are already in place; population control runs first, and there splits
+/// every edge the shrink lengthened to over [`SHRUNK_SPLIT`] diameters (the usual
+/// `split_above` would leave a region shrunk by 0.8 as it was: its edges grow from about 1
+/// to 1.25); a few iterations relax the rest.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// The initial placement of [`seed`].
+    Seed,
+    /// These bubbles (each strictly inside the face), relaxed for at most this many
+    /// iterations, in a metric shrunk from this one.
+    From(&'a [DVec2], usize, &'a FaceMetric),
+}
+
+/// A repack's first population control splits edges longer than this many diameters that
+/// its shrink lengthened by more than [`SHRUNK_BY`]. Measured on both corpora and the
+/// fixtures at --relative 1e-3 (105 files) against fresh repacks from a new seed: 1.2 gave
+/// 1.2% fewer triangles in all (1.1: more; 1.6, the usual threshold, with a bubble added at
+/// each miss instead: +39% on pinched_loft), eps_t and eps_g lower on every doubly curved
+/// model of the benchmark, and one file with over 3% more triangles (pinched_loft, +7.6%).
+pub const SHRUNK_SPLIT: f64 = 1.2;
+
+/// The lengthening that marks an edge as in the shrunk region (against rounding elsewhere).
+pub const SHRUNK_BY: f64 = 1.02;
+
 /// Packs one face (module contract). `domain` is the constrained triangulation of the fixed
 /// nodes; `map` the plane transform used for the adjacency triangulations.
 pub fn pack_face(
@@ -202,10 +228,17 @@ pub fn pack_face(
     metric: &FaceMetric,
     map: &PlaneMap,
     opts: &FacePacking,
+    start: Start,
     stop: &dyn Fn() -> bool,
 ) -> Result<PackedFace, String> {
     let (lo, hi) = crate::geom::uv_bounds(&boundary.uv).ok_or("the face has no boundary nodes")?;
-    let mut mobile = seed(domain, &boundary.uv, metric, lo, hi, opts.max_bubbles)?;
+    let (mut mobile, max_iterations) = match start {
+        Start::Seed => (
+            seed(domain, &boundary.uv, metric, lo, hi, opts.max_bubbles)?,
+            opts.max_iterations,
+        ),
+        Start::From(bubbles, iterations, _) => (bubbles.to_vec(), iterations),
+    };
     let mut result = PackedFace {
         seeded: mobile.len(),
         ..Default::default()
@@ -247,18 +280,28 @@ pub fn pack_face(
         };
         super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q), opts.flip_tensor);
         let edges = tri.edges();
-        if result.iterations >= opts.max_iterations || stop() {
+        if result.iterations >= max_iterations || stop() {
             break;
         }
         let settled = result.last_motion < 0.1 || since_population >= 4;
-        if settled && result.iterations > 0 && !just_controlled {
+        // A repack controls its population first (`Start`).
+        let warm = matches!(start, Start::From(..)) && result.iterations == 0;
+        if (warm || (settled && result.iterations > 0)) && !just_controlled {
             since_population = 0;
             just_controlled = true;
+            // A repack's first pass: edges the shrink lengthened are split from SHRUNK_SPLIT.
+            let shrunk = |mid: DVec2, d: DVec2, len: f64| match start {
+                Start::From(_, _, before) if warm => {
+                    len > SHRUNK_SPLIT && len > SHRUNK_BY * metric_length(before.m_uv(mid), d)
+                }
+                _ => false,
+            };
             let changed = control_population(
                 &all,
                 nf,
                 &edges,
                 |q| metric.m_uv(q),
+                shrunk,
                 opts,
                 &mut mobile,
                 &mut vel,
@@ -349,7 +392,7 @@ pub fn pack_face(
             }
             result.iterations += 1;
             result.last_motion = motion;
-            if result.iterations >= opts.max_iterations || stop() {
+            if result.iterations >= max_iterations || stop() {
                 break;
             }
         }
@@ -373,6 +416,7 @@ fn control_population(
     nf: usize,
     edges: &[(u32, u32, bool)],
     metric: impl Fn(DVec2) -> DMat2,
+    split_shorter: impl Fn(DVec2, DVec2, f64) -> bool,
     opts: &FacePacking,
     mobile: &mut Vec<DVec2>,
     vel: &mut Vec<DVec2>,
@@ -387,9 +431,10 @@ fn control_population(
             continue;
         }
         let mid = (all[a] + all[b]) * 0.5;
-        let len = metric_length(metric(mid), all[b] - all[a]);
+        let d = all[b] - all[a];
+        let len = metric_length(metric(mid), d);
         // A boundary segment is the edges' business: its middle is not inside the face.
-        if len > opts.split_above && !constrained {
+        if (len > opts.split_above || split_shorter(mid, d, len)) && !constrained {
             add.push(mid);
             touched[a] = true;
             touched[b] = true;
@@ -461,6 +506,7 @@ mod tests {
             nf,
             &edges,
             m,
+            |_, _, _| false,
             &opts,
             &mut mobile,
             &mut vel,
@@ -482,7 +528,15 @@ mod tests {
         let mut v = vec![DVec2::ZERO];
         let e = vec![(0, 1, true), (1, 2, false), (2, 0, false)];
         assert!(!control_population(
-            &calm, 2, &e, m, &opts, &mut mob, &mut v, &mut r
+            &calm,
+            2,
+            &e,
+            m,
+            |_, _, _| false,
+            &opts,
+            &mut mob,
+            &mut v,
+            &mut r
         ));
     }
 

@@ -15,7 +15,7 @@ use super::delaunay::{
     Cdt, FlipTensor, PlaneMap, TriMesh, anisotropic_flips, lenient_triangulation, metric_root,
 };
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
-use super::faces::{FacePacking, PackedFace, pack_face};
+use super::faces::{FacePacking, PackedFace, Start, pack_face};
 use super::pinches::{ChordFace, split_coinciding_chords};
 use super::quality::{Quality, measure};
 use super::refine::{chord_error, out_of_tolerance};
@@ -220,6 +220,12 @@ const MAX_REPACKS: usize = 1;
 /// A repacked face's size where it missed the tolerance, relative to what the excess alone
 /// asks: 0.95 (packings are irregular; a miss's neighbours were near the target too).
 const REPACK_AIM: f64 = 0.95;
+
+/// Relaxation iterations of a repack, which starts from the last packing's bubbles
+/// (`faces::Start::From`) instead of a new seed and 60 iterations: the benchmark's torus at
+/// 0.01 mm, one thread, 0.76 -> 0.59 s with 2.7% fewer triangles. 10, 20 and 30 gave the same
+/// triangles within 0.2% and eps_g 0.0131, 0.0127, 0.0125 on it (sphere, fillet_box alike).
+const REPACK_ITERATIONS: usize = 20;
 
 /// Shape nodes a face meshed from its boundary may get: one per this many boundary nodes,
 /// the worst triangles mended first. Each costs two triangles, where the boundary alone makes
@@ -458,6 +464,8 @@ struct Packing {
     metric: FaceMetric,
     /// No packed bubble was kept.
     no_bubbles: bool,
+    /// The packed bubbles kept (a repack starts from them).
+    bubbles: Vec<DVec2>,
 }
 
 impl FaceJob<'_> {
@@ -504,14 +512,18 @@ impl FaceJob<'_> {
 
     /// Packing, with a fallback to the boundary nodes alone. Where the packed mesh misses the
     /// chord tolerance at more than a few samples, the metric was too coarse there: it is
-    /// shrunk around those samples and the face packed again (at most MAX_REPACKS times), so
-    /// the nodes the tolerance needs are bubbles of the packing, not unrelaxed insertions.
+    /// shrunk around those samples and the face packed again from its bubbles (at most
+    /// MAX_REPACKS times), so the nodes the tolerance needs are bubbles of the packing, not
+    /// unrelaxed insertions.
     /// None when the budget ran out.
     fn pack(&self, metric: &FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
         let mut local = metric.clone();
         let mut attempt = 0;
+        let mut start: Option<Vec<DVec2>> = None;
+        let mut before: Option<FaceMetric> = None;
         loop {
-            let packing = self.attempt(local, pack, out)?;
+            let from = start.as_deref().zip(before.as_ref());
+            let packing = self.attempt(local, pack, from, out)?;
             let last = attempt == MAX_REPACKS
                 || out.status != FaceStatus::Ok
                 || packing.no_bubbles
@@ -529,8 +541,10 @@ impl FaceJob<'_> {
                 .iter()
                 .map(|&(q, excess)| (q, (REPACK_AIM / excess.sqrt()).clamp(0.5, REPACK_AIM)))
                 .collect();
+            before = Some(packing.metric.clone());
             local = packing.metric;
             local.shrink_near(&shrink);
+            start = Some(packing.bubbles);
             attempt += 1;
             out.stats.repacks += 1;
         }
@@ -591,17 +605,28 @@ impl FaceJob<'_> {
             bc: b.clone(),
             metric: metric.clone(),
             no_bubbles: added.is_empty(),
+            bubbles: vec![],
         })
     }
 
     /// One packing in `local`, its bubbles filtered, the crease chains added, triangulated,
     /// flipped and measured. None when the budget ran out.
-    fn attempt(&self, local: FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
+    fn attempt(
+        &self,
+        local: FaceMetric,
+        pack: bool,
+        start: Option<(&[DVec2], &FaceMetric)>,
+        out: &mut FaceMesh,
+    ) -> Option<Packing> {
         let (b, opts, surface, domain) = (self.b, self.opts, self.surface, &self.domain);
         let budget = self.budget;
         let packed = crate::error::catch_panic(|| {
             if pack {
-                pack_face(b, domain, &local, self.map, &opts.faces, &|| {
+                let start = match start {
+                    Some((bubbles, before)) => Start::From(bubbles, REPACK_ITERATIONS, before),
+                    None => Start::Seed,
+                };
+                pack_face(b, domain, &local, self.map, &opts.faces, start, &|| {
                     budget.exhausted()
                 })
             } else {
@@ -719,6 +744,7 @@ impl FaceJob<'_> {
             bc,
             metric: local,
             no_bubbles: mobile.is_empty(),
+            bubbles: mobile,
         })
     }
 
@@ -1386,6 +1412,69 @@ mod tests {
             side,
             serde_json::json!({"type": "constant", "tensor_uv": [[4, 0], [0, 4]]}),
         )
+    }
+
+    /// A repack starts from the last packing's bubbles (issue 18: a new seed and 60 more
+    /// iterations doubled a face's time). Where the metric was shrunk by 0.8 the edges grow
+    /// to 1.25 diameters, under the usual split threshold: population control splits them
+    /// from `faces::SHRUNK_SPLIT` there, and the repack reaches the bubble count of a packing
+    /// seeded afresh in the shrunk metric within 10%, in at most REPACK_ITERATIONS.
+    #[test]
+    fn repacks_from_its_bubbles_to_the_density_of_a_new_seed() {
+        // A 12 mm square of diameter-1 bubbles, its boundary nodes 1 mm apart, packed; then
+        // the metric shrunk by 0.8 around its centre (the grid cells there and their
+        // neighbours).
+        let model = flat_square(12.0);
+        let own = model.faces[0].metric.as_ref().map(UserField::compile);
+        let own = own.transpose().unwrap();
+        let opts = MetricOptions::DEFAULT;
+        let bounds = opts.bounds(model.extent());
+        let metric = FaceMetric::new(&model, FaceId(0), &opts, bounds, own.as_ref()).unwrap();
+        let corners = [(0.0, 0.0), (12.0, 0.0), (12.0, 12.0), (0.0, 12.0)].map(DVec2::from);
+        let uv: Vec<DVec2> = (0..48)
+            .map(|i| corners[i / 12].lerp(corners[(i / 12 + 1) % 4], (i % 12) as f64 / 12.0))
+            .collect();
+        let b = FaceBoundary {
+            global: (0..48).collect(),
+            loop_segments: (0..48u32).map(|i| [i, (i + 1) % 48]).collect(),
+            inner_segments: vec![],
+            loop_ranges: std::iter::once(0..48).collect(),
+            segment_source: vec![None; 48],
+            uv,
+        };
+        let map = PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: glam::DMat2::IDENTITY,
+        };
+        let domain = Cdt::new(&b.uv, &b.loop_segments, &[], &map).unwrap();
+        let packing = FacePacking::DEFAULT;
+        let pack = |m: &FaceMetric, start: Start| {
+            pack_face(&b, &domain, m, &map, &packing, start, &|| false).unwrap()
+        };
+        let first = pack(&metric, Start::Seed);
+        let mut shrunk = metric.clone();
+        shrunk.shrink_near(&[(DVec2::splat(6.0), 0.8)]);
+        let fresh = pack(&shrunk, Start::Seed);
+        let warm = pack(&shrunk, Start::From(&first.uv, REPACK_ITERATIONS, &metric));
+        // Told nothing was shrunk, population control leaves edges of 1.25 diameters alone.
+        let unsplit = pack(&shrunk, Start::From(&first.uv, REPACK_ITERATIONS, &shrunk));
+        let n = |p: &PackedFace| p.uv.len() as f64;
+        eprintln!(
+            "first {}, fresh {}, warm {} in {} iterations, unsplit {}",
+            n(&first),
+            n(&fresh),
+            n(&warm),
+            warm.iterations,
+            n(&unsplit)
+        );
+        assert!(
+            n(&fresh) > 1.1 * n(&first),
+            "the shrink asks for more bubbles"
+        );
+        assert!((n(&warm) / n(&fresh) - 1.0).abs() < 0.1);
+        assert!(warm.iterations <= REPACK_ITERATIONS);
+        assert!(n(&unsplit) < 1.1 * n(&first));
+        assert!(warm.uv.iter().all(|q| domain.contains(*q)));
     }
 
     /// Issue 4's lattice test: on a flat square with a uniform isotropic metric the packed
