@@ -64,7 +64,7 @@ pub fn metric_root(m: DMat2) -> DMat2 {
     DMat2::from_cols(DVec2::new(ra, 0.0), DVec2::new(b / ra, c.sqrt()))
 }
 
-fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+pub(crate) fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     (b - a).perp_dot(c - a)
 }
 
@@ -668,6 +668,17 @@ pub fn anisotropic_flips(
             }
         }
     }
+    flip_from(mesh, &metric, tensor, queue)
+}
+
+/// [`anisotropic_flips`] from the edges in `queue` (triangle, corner opposite) alone: where
+/// only they can break eq. 19 (the edges facing a node just inserted, `mesh::insertion`).
+pub fn flip_from(
+    mesh: &mut TriMesh,
+    metric: &impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
+    mut queue: Vec<(u32, u8)>,
+) -> usize {
     let mut flips = 0;
     // Flips of a varying metric need not reach a fixed point in theory; bound the work.
     let budget = 20 * mesh.tri.len() + 100;
@@ -675,7 +686,7 @@ pub fn anisotropic_flips(
         if flips >= budget {
             break;
         }
-        if let Some(new) = try_flip(mesh, t as usize, k as usize, &metric, tensor) {
+        if let Some(new) = try_flip(mesh, t as usize, k as usize, metric, tensor) {
             flips += 1;
             for (tt, kk) in new {
                 queue.push((tt, kk));
@@ -753,7 +764,7 @@ fn try_flip(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A square whose loop crosses itself (a bow-tie: segments 1-2 and 3-0 cross) with a

@@ -12,6 +12,7 @@ pub mod creases;
 pub mod delaunay;
 pub mod edges;
 pub mod faces;
+pub mod insertion;
 pub mod orient;
 pub mod pinches;
 pub mod pins;

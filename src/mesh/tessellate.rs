@@ -16,6 +16,7 @@ use super::delaunay::{
 };
 use super::edges::{EdgeNodes, EdgePacking, EdgeUse, edge_uses, pack_edge};
 use super::faces::{FacePacking, PackedFace, Start, pack_face};
+use super::insertion::insert;
 use super::pinches::{ChordFace, split_coinciding_chords};
 use super::quality::{Quality, measure};
 use super::refine::{chord_error, out_of_tolerance};
@@ -458,8 +459,6 @@ struct Packing {
     missed: Vec<(DVec2, f64)>,
     /// What refinement rounds found within tolerance (see refine::Clean).
     clean: super::refine::Clean,
-    /// The boundary with the creases' constraints added.
-    bc: FaceBoundary,
     /// The metric it was packed in (shrunk where an earlier packing missed).
     metric: FaceMetric,
     /// No packed bubble was kept.
@@ -602,7 +601,6 @@ impl FaceJob<'_> {
             flips,
             missed,
             clean,
-            bc: b.clone(),
             metric: metric.clone(),
             no_bubbles: added.is_empty(),
             bubbles: vec![],
@@ -717,15 +715,13 @@ impl FaceJob<'_> {
             }
             // A chain that meets the boundary badly costs the face its chain, not its packing.
             uv.truncate(b.uv.len() + mobile.len());
-            bc = b.clone();
-            triangulate_flipped(&uv, &bc, self.map, &local, tensor)
+            triangulate_flipped(&uv, b, self.map, &local, tensor)
         });
         let (mesh, flips) = match triangulated {
             Ok(m) => m,
             Err(e) => {
                 out.status = FaceStatus::Degraded(format!("triangulation of packed nodes: {e}"));
                 uv.truncate(b.uv.len());
-                bc = b.clone();
                 let mut m = domain.mesh.clone();
                 let fl = anisotropic_flips(&mut m, |q| local.m_uv(q), tensor);
                 (m, fl)
@@ -741,7 +737,6 @@ impl FaceJob<'_> {
             flips,
             missed,
             clean,
-            bc,
             metric: local,
             no_bubbles: mobile.is_empty(),
             bubbles: mobile,
@@ -749,7 +744,7 @@ impl FaceJob<'_> {
     }
 
     /// Chord error control, starting from the samples the packing already measured: nodes
-    /// inserted at the worst samples and the face re-triangulated, up to `refine_rounds`.
+    /// inserted at the worst samples, up to `refine_rounds`.
     fn refine(&self, p: &mut Packing, out: &mut FaceMesh) {
         let opts = self.opts;
         let mut measured = Some(std::mem::take(&mut p.missed));
@@ -763,17 +758,20 @@ impl FaceJob<'_> {
             if extra.is_empty() {
                 break;
             }
+            // Inserted one by one into the triangulation (`mesh::insertion`); a node it
+            // refuses (on a boundary segment, or flat against an edge) is left out.
             let before = p.uv.len();
-            p.uv.extend(extra.iter().map(|m| m.0));
-            match triangulate_flipped(&p.uv, &p.bc, self.map, &p.metric, opts.faces.flip_tensor) {
-                Ok((m, fl)) => {
-                    p.mesh = m;
-                    out.stats.flips += fl;
+            let mut hint = 0;
+            let tensor = opts.faces.flip_tensor;
+            for &(q, _) in &extra {
+                let metric = |q: DVec2| p.metric.m_uv(q);
+                if let Ok(flips) = insert(&mut p.mesh, q, &mut hint, &metric, tensor) {
+                    p.uv.push(q);
+                    out.stats.flips += flips;
                 }
-                Err(_) => {
-                    p.uv.truncate(before);
-                    break;
-                }
+            }
+            if p.uv.len() == before {
+                break;
             }
             for i in before..p.uv.len() {
                 let q = p.uv[i];
