@@ -25,6 +25,7 @@ use super::bubble::{Rk4Scratch, force_shape, rk4_step};
 use super::delaunay::{Cdt, FlipTensor, PlaneMap};
 use crate::metric::{FaceMetric, metric_length};
 use glam::{DMat2, DVec2};
+use rayon::prelude::*;
 
 /// Options of face packing. Defaults in `DEFAULT`.
 #[derive(Debug, Clone, Copy)]
@@ -92,6 +93,11 @@ pub struct PackedFace {
     /// Largest motion in the last iteration, in bubble diameters.
     pub last_motion: f64,
 }
+
+/// Mobile bubbles from which a face's forces and metric lookups run on all cores: below it
+/// the cost of handing work to threads outweighs what it saves (each RK4 stage is a few
+/// hundred microseconds at this size).
+const PARALLEL_BUBBLES: usize = 4096;
 
 /// Bubbles per unit of metric area (diameter units) in a hexagonal close packing.
 const HEX_DENSITY: f64 = 1.154_700_538_379_251_5; // 2 / sqrt(3)
@@ -251,6 +257,7 @@ pub fn pack_face(
     let mut v: Vec<f64> = Vec::new();
     let mut mob_m: Vec<DMat2> = Vec::new();
     let mut before: Vec<f64> = Vec::new();
+    let mut pushes: Vec<DVec2> = Vec::new();
     let mut since_population = 0;
     let mut just_controlled = false;
     // Each bubble's domain triangle from the last step: its inside test walks from there.
@@ -340,7 +347,12 @@ pub fn pack_face(
             // small part of its size per step, and at rest (what packing seeks) the stages
             // coincide, so the equilibrium is the same; it quarters the metric evaluations.
             mob_m.clear();
-            mob_m.extend((0..n).map(|i| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]))));
+            let metric_at = |i: usize| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]));
+            if n >= PARALLEL_BUBBLES {
+                mob_m.par_extend((0..n).into_par_iter().map(metric_at));
+            } else {
+                mob_m.extend((0..n).map(metric_at));
+            }
             rk4_step(&mut x, &mut v, opts.dt, &mut scratch, |x, v, acc| {
                 for i in 0..2 * n {
                     acc[i] = -opts.damping * v[i];
@@ -353,17 +365,30 @@ pub fn pack_face(
                         (DVec2::new(x[2 * i], x[2 * i + 1]), &mob_m[i])
                     }
                 };
-                for &(a, b) in &pairs {
-                    let (a, b) = (a as usize, b as usize);
-                    let ((pa, ma), (pb, mb)) = (pos(a), pos(b));
+                let push_of = |&(a, b): &(u32, u32)| -> DVec2 {
+                    let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
                     let d = pa - pb;
                     let (ra, rb) = (d.dot(*ma * d).sqrt(), d.dot(*mb * d).sqrt());
                     if !(ra > 0.0 && rb > 0.0) {
-                        continue;
+                        return DVec2::ZERO;
                     }
                     let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
                     // Eq. 14 with k0 = l0^2: f = l0 shape(w), in (u, v) along D.
-                    let push = d * (force_shape(1.0 / s) * s);
+                    d * (force_shape(1.0 / s) * s)
+                };
+                // A large face's forces on both cores, summed in pair order afterwards: the
+                // same sums as one thread's, to the bit.
+                if n >= PARALLEL_BUBBLES {
+                    pushes.clear();
+                    pushes.par_extend(pairs.par_iter().map(push_of));
+                }
+                for (e, &(a, b)) in pairs.iter().enumerate() {
+                    let (a, b) = (a as usize, b as usize);
+                    let push = if n >= PARALLEL_BUBBLES {
+                        pushes[e]
+                    } else {
+                        push_of(&(a as u32, b as u32))
+                    };
                     if a >= nf {
                         acc[2 * (a - nf)] += push.x;
                         acc[2 * (a - nf) + 1] += push.y;
