@@ -23,6 +23,7 @@
 use super::boundary::FaceBoundary;
 use super::bubble::{Rk4Scratch, force_shape, rk4_step};
 use super::delaunay::{Cdt, FlipTensor, PlaneMap};
+use super::insertion::insert;
 use crate::metric::{FaceMetric, metric_length};
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
@@ -303,6 +304,7 @@ pub fn pack_face(
                 }
                 _ => false,
             };
+            let (kept, removed) = (mobile.len(), result.removed);
             let changed = control_population(
                 &all,
                 nf,
@@ -315,7 +317,19 @@ pub fn pack_face(
                 &mut result,
             );
             if changed {
-                continue; // re-triangulate with the new population, then relax
+                // Bubbles only added (at edge middles): inserted into this adjacency
+                // (`mesh::insertion`) instead of a new triangulation of all; with removals,
+                // or where an insertion is refused, the next round triangulates anew.
+                if result.removed == removed {
+                    let mut hint = 0;
+                    let m_uv = |q: DVec2| metric.m_uv(q);
+                    let tensor = opts.flip_tensor;
+                    let inserted = mobile[kept..]
+                        .iter()
+                        .all(|&q| insert(&mut tri, q, &mut hint, &m_uv, tensor).is_ok());
+                    previous = inserted.then_some(tri);
+                }
+                continue;
             }
             if result.last_motion < opts.settle {
                 break;
