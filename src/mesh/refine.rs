@@ -404,32 +404,25 @@ pub fn out_of_tolerance(
     };
     let periods = surface.periods();
     let seam_twin = seam_twins(mesh, points, periods);
-    let mut wide: rustc_hash::FxHashSet<(u32, u32)> = Default::default();
-    for t in 0..mesh.tri.len() {
+    // Each triangle and its edges judged on their own (on all cores for a large face), then
+    // the requests taken in triangle order: the same requests as one pass in that order.
+    let judge = |t: usize| -> Verdict {
         let key = sorted3(mesh.tri[t]);
         let skip_triangle = clean.triangles.contains_key(&key);
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
-        if !skip_triangle {
-            if let Some(mid) = wide_edge(mesh, t, periods, surface, &seam_twin) {
-                let (i, j) = mesh.edge(t, mid);
-                let key = undirected(i, j);
-                if wide.insert(key) {
-                    let (i, j) = (key.0 as usize, key.1 as usize);
-                    out.push(((mesh.uv[i] + mesh.uv[j]) * 0.5, OTHER_EXCESS));
-                }
-                continue;
-            }
+        if !skip_triangle && let Some(mid) = wide_edge(mesh, t, periods, surface, &seam_twin) {
+            let (i, j) = mesh.edge(t, mid);
+            return Verdict::Wide(undirected(i, j));
         }
         // A triangle small against the tolerance is within it whatever its (u, v) shape;
         // splitting it (a fold at a seam, a fan at a pole) would only pile up nodes.
         let longest = pa.distance(pb).max(pb.distance(pc)).max(pc.distance(pa));
         if longest < 0.05 * tolerance || within_by_size(surface, uc, longest, target) {
-            continue;
+            return Verdict::Small;
         }
-        let before = out.len();
-        let mut asked = false;
+        let mut ask = None;
         let mut measured = f64::NAN;
         // A triangle standing across the surface (its normal more than 75 degrees from the
         // surface's) is a fold the chord test cannot see: near a pole or a seam, three nodes
@@ -442,27 +435,22 @@ pub fn out_of_tolerance(
         };
         if skip_triangle {
         } else if folded {
-            push(uc, OTHER_EXCESS, &[pa, pb, pc], &mut out);
-            asked = true;
+            ask = Some((uc, OTHER_EXCESS));
         } else {
             let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
             let (worst, at) = triangle_worst(surface, [pa, pb, pc], q);
             measured = worst;
             if worst > target {
-                push(at, worst / target, &[pa, pb, pc], &mut out);
-                asked = true;
+                ask = Some((at, worst / target));
             } else if let Some(at) =
                 crease_worst(surface, &creases, [pa, pb, pc], q, mesh.fixed[t], target)
             {
-                push(at, OTHER_EXCESS, &[pa, pb, pc], &mut out);
-                asked = true;
+                ask = Some((at, OTHER_EXCESS));
             }
         }
-        debug_assert!(asked || out.len() == before);
-        if !asked && !skip_triangle {
-            clean.triangles.insert(key, measured);
-        }
-        for k in 0..3 {
+        let clean_triangle = (ask.is_none() && !skip_triangle).then_some((key, measured));
+        let mut edges = [EdgeVerdict::Skip; 3];
+        for (k, verdict) in edges.iter_mut().enumerate() {
             let o = mesh.nbr[t][k];
             // Each interior edge once (from its lower-numbered triangle); boundary segments
             // belong to the edge packing.
@@ -490,18 +478,92 @@ pub fn out_of_tolerance(
                     edge_worst(surface, [points[i], points[j]], [mesh.uv[i], mesh.uv[j]]);
                 measured = worst;
                 if worst > target {
-                    push(at, worst / target, &[points[i], points[j]], &mut out);
+                    *verdict = EdgeVerdict::Ask(at, worst / target, [i as u32, j as u32]);
                     continue;
                 }
             }
             if angle < std::f64::consts::PI && length > tolerance && turns() {
-                push(um, OTHER_EXCESS, &[points[i], points[j]], &mut out);
+                *verdict = EdgeVerdict::Ask(um, OTHER_EXCESS, [i as u32, j as u32]);
                 continue;
             }
-            clean.edges.insert(edge_key, measured);
+            *verdict = EdgeVerdict::Clean(edge_key, measured);
+        }
+        Verdict::Judged {
+            ask,
+            clean_triangle,
+            edges,
+        }
+    };
+    let verdicts: Vec<Verdict> = if mesh.tri.len() >= PARALLEL_TRIANGLES {
+        use rayon::prelude::*;
+        (0..mesh.tri.len()).into_par_iter().map(judge).collect()
+    } else {
+        (0..mesh.tri.len()).map(judge).collect()
+    };
+    let mut wide: rustc_hash::FxHashSet<(u32, u32)> = Default::default();
+    for (t, verdict) in verdicts.into_iter().enumerate() {
+        match verdict {
+            Verdict::Wide(key) => {
+                if wide.insert(key) {
+                    let (i, j) = (key.0 as usize, key.1 as usize);
+                    out.push(((mesh.uv[i] + mesh.uv[j]) * 0.5, OTHER_EXCESS));
+                }
+            }
+            Verdict::Small => {}
+            Verdict::Judged {
+                ask,
+                clean_triangle,
+                edges,
+            } => {
+                if let Some((q, excess)) = ask {
+                    let corners = mesh.tri[t].map(|i| points[i as usize]);
+                    push(q, excess, &corners, &mut out);
+                }
+                if let Some((key, measured)) = clean_triangle {
+                    clean.triangles.insert(key, measured);
+                }
+                for edge in edges {
+                    match edge {
+                        EdgeVerdict::Skip => {}
+                        EdgeVerdict::Ask(q, excess, [i, j]) => {
+                            let corners = [points[i as usize], points[j as usize]];
+                            push(q, excess, &corners, &mut out);
+                        }
+                        EdgeVerdict::Clean(key, measured) => {
+                            clean.edges.insert(key, measured);
+                        }
+                    }
+                }
+            }
         }
     }
     out
+}
+
+/// Triangles from which [`out_of_tolerance`] judges a mesh on all cores: below it handing the
+/// work to threads costs more than it saves.
+const PARALLEL_TRIANGLES: usize = 2048;
+
+/// What [`out_of_tolerance`] finds of one triangle and of the interior edges it owns.
+enum Verdict {
+    /// An edge across a third of a period from a seam node (`wide_edge`): a node at its middle.
+    Wide((u32, u32)),
+    /// Smaller than the tolerance can see: nothing asked, nothing recorded.
+    Small,
+    /// Measured: a node asked at a sample with its excess, or the triangle clean with its
+    /// deviation; per edge the same.
+    Judged {
+        ask: Option<(DVec2, f64)>,
+        clean_triangle: Option<([u32; 3], f64)>,
+        edges: [EdgeVerdict; 3],
+    },
+}
+
+#[derive(Clone, Copy)]
+enum EdgeVerdict {
+    Skip,
+    Ask(DVec2, f64, [u32; 2]),
+    Clean((u32, u32), f64),
 }
 
 /// `points` with the first `fixed.len()` (a face's boundary nodes) replaced by `fixed`: the
@@ -714,6 +776,62 @@ mod tests {
             sample_target(&sphere, 0.01, || deviation),
             0.01 * SAMPLE_MARGIN
         );
+    }
+
+    /// A face large enough to be judged on all cores asks for the very nodes, in the same
+    /// order, and records the same clean triangles and edges, on one thread and on two: a
+    /// 40 x 40 grid (3,042 triangles) on a cylinder of radius 2, coarse enough to miss.
+    #[test]
+    fn out_of_tolerance_is_the_same_on_any_thread_count() {
+        use crate::geom::Frame;
+        use crate::mesh::delaunay::{PlaneMap, triangulate};
+        let surface = Surface::Cylinder {
+            frame: Frame::WORLD,
+            radius: 2.0,
+        };
+        let uv: Vec<DVec2> = (0..40)
+            .flat_map(|i| {
+                (0..40)
+                    .map(move |j| DVec2::new(0.04 * i as f64 + 0.002 * j as f64, 0.05 * j as f64))
+            })
+            .collect();
+        let map = PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: glam::DMat2::IDENTITY,
+        };
+        let mesh = triangulate(&uv, &[], &[], &map).unwrap();
+        assert!(mesh.tri.len() >= PARALLEL_TRIANGLES);
+        let points: Vec<DVec3> = uv.iter().map(|q| surface.point(q.x, q.y)).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut clean = Clean::default();
+                let asked =
+                    out_of_tolerance(&mesh, &points, &surface, (4e-4, 3.8e-4), 0.3, &mut clean);
+                let mut tris: Vec<_> = clean
+                    .triangles
+                    .into_iter()
+                    .map(|(k, v)| (k, v.to_bits()))
+                    .collect();
+                let mut edges: Vec<_> = clean
+                    .edges
+                    .into_iter()
+                    .map(|(k, v)| (k, v.to_bits()))
+                    .collect();
+                tris.sort_unstable();
+                edges.sort_unstable();
+                (asked, tris, edges)
+            })
+        };
+        let one = run(1);
+        assert!(
+            !one.0.is_empty() && !one.1.is_empty(),
+            "some asked, some clean"
+        );
+        assert_eq!(one, run(2));
     }
 
     /// A round that skips what the last round found clean asks for exactly the nodes a round
