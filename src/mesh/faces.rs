@@ -413,22 +413,37 @@ pub fn pack_face(
                     }
                 }
             });
-            // Keep every bubble inside the trimmed region.
-            let mut motion: f64 = 0.0;
-            for i in 0..n {
-                let p = DVec2::new(x[2 * i], x[2 * i + 1]);
-                let old = DVec2::new(before[2 * i], before[2 * i + 1]);
-                if !domain.contains_near(p, &mut hints[i]) {
-                    x[2 * i] = old.x;
-                    x[2 * i + 1] = old.y;
-                    v[2 * i] = 0.0;
-                    v[2 * i + 1] = 0.0;
-                    continue;
+            // Keep every bubble inside the trimmed region; the largest motion (a maximum: the
+            // same in any order).
+            type Bubble<'b> = (
+                ((&'b mut [f64], &'b mut [f64]), &'b mut u32),
+                (&'b [f64], &'b DMat2),
+            );
+            let keep = |(((xi, vi), hint), (old, m)): Bubble| -> f64 {
+                let p = DVec2::new(xi[0], xi[1]);
+                let old = DVec2::new(old[0], old[1]);
+                if !domain.contains_near(p, hint) {
+                    xi.copy_from_slice(&[old.x, old.y]);
+                    vi.copy_from_slice(&[0.0, 0.0]);
+                    return 0.0;
                 }
                 // In the metric the step began with (`mob_m`): a bubble moves a small part of
                 // its size per step, and this is only the measure of settling.
-                motion = motion.max(metric_length(mob_m[i], p - old));
-            }
+                metric_length(*m, p - old)
+            };
+            let motion = if n >= PARALLEL_BUBBLES {
+                (x.par_chunks_mut(2)
+                    .zip(v.par_chunks_mut(2))
+                    .zip(hints.par_iter_mut()))
+                .zip(before.par_chunks(2).zip(mob_m.par_iter()))
+                .map(keep)
+                .reduce(|| 0.0, f64::max)
+            } else {
+                (x.chunks_mut(2).zip(v.chunks_mut(2)).zip(hints.iter_mut()))
+                    .zip(before.chunks(2).zip(mob_m.iter()))
+                    .map(keep)
+                    .fold(0.0, f64::max)
+            };
             result.iterations += 1;
             result.last_motion = motion;
             if result.iterations >= max_iterations || stop() {

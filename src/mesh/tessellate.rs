@@ -222,6 +222,9 @@ const MAX_REPACKS: usize = 1;
 /// asks: 0.95 (packings are irregular; a miss's neighbours were near the target too).
 const REPACK_AIM: f64 = 0.95;
 
+/// Nodes from which a face's surface points are evaluated on all cores.
+const PARALLEL_POINTS: usize = 4096;
+
 /// Relaxation iterations of a repack, which starts from the last packing's bubbles
 /// (`faces::Start::From`) instead of a new seed and 60 iterations: the benchmark's torus at
 /// 0.01 mm, one thread, 0.76 -> 0.59 s with 2.7% fewer triangles. 10, 20 and 30 gave the same
@@ -494,10 +497,12 @@ impl FaceJob<'_> {
 
     /// The positions of nodes `uv` in order ([`FaceJob::point`]).
     fn points(&self, uv: &[DVec2]) -> Vec<DVec3> {
-        uv.iter()
-            .enumerate()
-            .map(|(i, q)| self.point(i, *q))
-            .collect()
+        let point = |(i, q): (usize, &DVec2)| self.point(i, *q);
+        if uv.len() >= PARALLEL_POINTS {
+            uv.par_iter().enumerate().map(point).collect()
+        } else {
+            uv.iter().enumerate().map(point).collect()
+        }
     }
 
     /// The position of node i: boundary nodes from the node table, the others on the surface.
