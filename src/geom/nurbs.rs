@@ -725,18 +725,23 @@ pub(crate) mod tests {
         }
     }
 
+    /// The curve of the surface's second column of control points (its u knots and degree).
+    fn second_column(s: &NurbsSurface, rational: bool) -> NurbsCurve {
+        NurbsCurve {
+            degree: s.degree_u,
+            knots: s.knots_u.clone(),
+            ctrl: s.ctrl.iter().map(|row| row[1]).collect(),
+            rational,
+        }
+    }
+
     /// The small basis tables (degrees below 8, and below 16) give the very bits of the
     /// full-size ones: the same arithmetic on the same entries, only less to zero.
     #[test]
     fn small_basis_tables_give_the_same_bits() {
         for (rational, degree) in [(false, 1), (false, 3), (true, 3), (true, 5), (true, 7)] {
             let s = test_surface(rational, degree);
-            let c = NurbsCurve {
-                degree: s.degree_u,
-                knots: s.knots_u.clone(),
-                ctrl: s.ctrl.iter().map(|row| row[1]).collect(),
-                rational,
-            };
+            let c = second_column(&s, rational);
             for (u, v) in [
                 (0.0, 0.0),
                 (0.1, 0.2),
@@ -768,12 +773,7 @@ pub(crate) mod tests {
         }
         for (rational, degree) in [(false, 8), (true, 9), (true, 15)] {
             let s = test_surface(rational, degree);
-            let c = NurbsCurve {
-                degree: s.degree_u,
-                knots: s.knots_u.clone(),
-                ctrl: s.ctrl.iter().map(|row| row[1]).collect(),
-                rational,
-            };
+            let c = second_column(&s, rational);
             for (u, v) in [(0.0, 0.0), (0.25, 0.6), (1.0, 0.95)] {
                 let (a, b) = (s.derivs_n::<NB_MID>(u, v), s.derivs_n::<NB>(u, v));
                 let d = s.derivs(u, v);

@@ -477,6 +477,31 @@ impl TriMesh {
         (self.tri[t][(k + 1) % 3], self.tri[t][(k + 2) % 3])
     }
 
+    /// The triangle across edge k of t and its corner opposite that edge; None on the
+    /// region's boundary.
+    pub(crate) fn across(&self, t: usize, k: usize) -> Option<(usize, usize)> {
+        let o = self.nbr[t][k];
+        if o == NONE {
+            return None;
+        }
+        let o = o as usize;
+        (0..3)
+            .find(|&j| self.nbr[o][j] == t as u32)
+            .map(|ko| (o, ko))
+    }
+
+    /// Points neighbour `n` (NONE: nothing) at `to` where it pointed at `from`, after a flip
+    /// or a split gave their shared edge to `to` (two triangles share one edge).
+    pub(crate) fn relink(&mut self, n: u32, from: usize, to: usize) {
+        if n != NONE {
+            for j in 0..3 {
+                if self.nbr[n as usize][j] == from as u32 {
+                    self.nbr[n as usize][j] = to as u32;
+                }
+            }
+        }
+    }
+
     /// Fills `nbr` from `tri` (shared edges, by sorting).
     pub fn link(&mut self) {
         // Half-edges bucketed by their lower node (a counting sort), then each small bucket
@@ -704,16 +729,14 @@ fn try_flip(
     metric: &impl Fn(DVec2) -> DMat2,
     tensor: FlipTensor,
 ) -> Option<[(u32, u8); 4]> {
-    let o = mesh.nbr[t][k];
-    if o == NONE || mesh.fixed[t] & (1 << k) != 0 {
+    if mesh.fixed[t] & (1 << k) != 0 {
         return None;
     }
-    let o = o as usize;
+    let (o, ko) = mesh.across(t, k)?;
     // t = (c, a, b) with c = tri[t][k]; o = (d, b, a).
     let c = mesh.tri[t][k];
     let a = mesh.tri[t][(k + 1) % 3];
     let b = mesh.tri[t][(k + 2) % 3];
-    let ko = (0..3).find(|&j| mesh.nbr[o][j] == t as u32)?;
     let d = mesh.tri[o][ko];
     if mesh.tri[o][(ko + 1) % 3] != b || mesh.tri[o][(ko + 2) % 3] != a {
         return None;
@@ -749,17 +772,8 @@ fn try_flip(
     mesh.nbr[o] = [o_db.0, t_bc.0, t as u32];
     mesh.fixed[o] = o_db.1 | t_bc.1 << 1;
     // The outer triangles that changed sides now point at their new neighbour.
-    let mut relink = |n: u32, from: usize, to: usize| {
-        if n != NONE {
-            for j in 0..3 {
-                if mesh.nbr[n as usize][j] == from as u32 {
-                    mesh.nbr[n as usize][j] = to as u32;
-                }
-            }
-        }
-    };
-    relink(o_ad.0, o, t);
-    relink(t_bc.0, t, o);
+    mesh.relink(o_ad.0, o, t);
+    mesh.relink(t_bc.0, t, o);
     Some([(t as u32, 0), (t as u32, 2), (o as u32, 0), (o as u32, 1)])
 }
 

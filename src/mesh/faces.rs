@@ -95,7 +95,8 @@ pub struct PackedFace {
     pub last_motion: f64,
 }
 
-/// Mobile bubbles from which a face's forces and metric lookups run on all cores: below it
+/// Mobile bubbles from which a face's forces, metric lookups and containment checks run on
+/// all cores: below it
 /// the cost of handing work to threads outweighs what it saves (each RK4 stage is a few
 /// hundred microseconds at this size).
 const PARALLEL_BUBBLES: usize = 4096;
@@ -354,6 +355,7 @@ pub fn pack_face(
             x.extend([p.x, p.y]);
             v.extend([q.x, q.y]);
         }
+        let parallel = n >= PARALLEL_BUBBLES;
         for _ in 0..opts.adjacency_every {
             before.clear();
             before.extend_from_slice(&x);
@@ -362,7 +364,7 @@ pub fn pack_face(
             // coincide, so the equilibrium is the same; it quarters the metric evaluations.
             mob_m.clear();
             let metric_at = |i: usize| metric.m_uv(DVec2::new(x[2 * i], x[2 * i + 1]));
-            if n >= PARALLEL_BUBBLES {
+            if parallel {
                 mob_m.par_extend((0..n).into_par_iter().map(metric_at));
             } else {
                 mob_m.extend((0..n).map(metric_at));
@@ -392,17 +394,13 @@ pub fn pack_face(
                 };
                 // A large face's forces on both cores, summed in pair order afterwards: the
                 // same sums as one thread's, to the bit.
-                if n >= PARALLEL_BUBBLES {
+                if parallel {
                     pushes.clear();
                     pushes.par_extend(pairs.par_iter().map(push_of));
                 }
-                for (e, &(a, b)) in pairs.iter().enumerate() {
-                    let (a, b) = (a as usize, b as usize);
-                    let push = if n >= PARALLEL_BUBBLES {
-                        pushes[e]
-                    } else {
-                        push_of(&(a as u32, b as u32))
-                    };
+                for (e, pair) in pairs.iter().enumerate() {
+                    let push = if parallel { pushes[e] } else { push_of(pair) };
+                    let (a, b) = (pair.0 as usize, pair.1 as usize);
                     if a >= nf {
                         acc[2 * (a - nf)] += push.x;
                         acc[2 * (a - nf) + 1] += push.y;
@@ -431,7 +429,7 @@ pub fn pack_face(
                 // its size per step, and this is only the measure of settling.
                 metric_length(*m, p - old)
             };
-            let motion = if n >= PARALLEL_BUBBLES {
+            let motion = if parallel {
                 (x.par_chunks_mut(2)
                     .zip(v.par_chunks_mut(2))
                     .zip(hints.par_iter_mut()))

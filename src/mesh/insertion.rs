@@ -115,29 +115,6 @@ fn proper(a: DVec2, b: DVec2, c: DVec2) -> bool {
     orient(a, b, c) > ON_EDGE * scale
 }
 
-/// In the triangle across edge k of t, the corner opposite that edge.
-fn across(mesh: &TriMesh, t: usize, k: usize) -> Option<(usize, usize)> {
-    let o = mesh.nbr[t][k];
-    if o == NONE {
-        return None;
-    }
-    let o = o as usize;
-    (0..3)
-        .find(|&j| mesh.nbr[o][j] == t as u32)
-        .map(|ko| (o, ko))
-}
-
-/// Points neighbour `n` at `to` where it pointed at `from` (two triangles share one edge).
-fn relink(mesh: &mut TriMesh, n: u32, from: usize, to: usize) {
-    if n != NONE {
-        for j in 0..3 {
-            if mesh.nbr[n as usize][j] == from as u32 {
-                mesh.nbr[n as usize][j] = to as u32;
-            }
-        }
-    }
-}
-
 /// t = (a0, a1, a2) into (p, a1, a2), (p, a2, a0), (p, a0, a1): the first in t's slot.
 fn split_triangle(
     mesh: &mut TriMesh,
@@ -163,8 +140,8 @@ fn split_triangle(
     mesh.tri.push([p, a0, a1]);
     mesh.nbr.push([n[2], t as u32, s1 as u32]);
     mesh.fixed.push(f >> 2 & 1);
-    relink(mesh, n[1], t, s1);
-    relink(mesh, n[2], t, s2);
+    mesh.relink(n[1], t, s1);
+    mesh.relink(n[2], t, s2);
     Ok(vec![(t as u32, 0), (s1 as u32, 0), (s2 as u32, 0)])
 }
 
@@ -180,7 +157,7 @@ fn split_edge(
     if mesh.fixed[t] >> k & 1 != 0 {
         return Err(Refused::Degenerate);
     }
-    let Some((o, ko)) = across(mesh, t, k) else {
+    let Some((o, ko)) = mesh.across(t, k) else {
         return Err(Refused::Degenerate);
     };
     let c = mesh.tri[t][k];
@@ -214,8 +191,8 @@ fn split_edge(
     mesh.tri.push([p, a, d]);
     mesh.nbr.push([n_ad, o as u32, t as u32]);
     mesh.fixed.push(f_ad);
-    relink(mesh, n_bc, t, t2);
-    relink(mesh, n_ad, o, t4);
+    mesh.relink(n_bc, t, t2);
+    mesh.relink(n_ad, o, t4);
     Ok(vec![
         (t as u32, 0),
         (t2 as u32, 0),

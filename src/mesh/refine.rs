@@ -598,10 +598,8 @@ pub fn chord_error(
                 continue;
             }
             let (i, j) = ((k + 1) % 3, (k + 2) % 3);
-            let interior = o != super::delaunay::NONE;
-            let known = clean
-                .filter(|_| interior)
-                .and_then(|c| c.edge(tri[i], tri[j]));
+            // Boundary segments are never in `clean`: measured here.
+            let known = clean.and_then(|c| c.edge(tri[i], tri[j]));
             worst = worst
                 .max(known.unwrap_or_else(|| edge_worst(surface, [p[i], p[j]], [q[i], q[j]]).0));
         }

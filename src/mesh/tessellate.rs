@@ -523,10 +523,12 @@ impl FaceJob<'_> {
     fn pack(&self, metric: &FaceMetric, pack: bool, out: &mut FaceMesh) -> Option<Packing> {
         let mut local = metric.clone();
         let mut attempt = 0;
-        let mut start: Option<Vec<DVec2>> = None;
-        let mut before: Option<FaceMetric> = None;
+        // A repack's start: the last packing's bubbles and the metric it was packed in.
+        let mut start: Option<(Vec<DVec2>, FaceMetric)> = None;
         loop {
-            let from = start.as_deref().zip(before.as_ref());
+            let from = start
+                .as_ref()
+                .map(|(bubbles, before)| (&bubbles[..], before));
             let packing = self.attempt(local, pack, from, out)?;
             let last = attempt == MAX_REPACKS
                 || out.status != FaceStatus::Ok
@@ -545,10 +547,9 @@ impl FaceJob<'_> {
                 .iter()
                 .map(|&(q, excess)| (q, (REPACK_AIM / excess.sqrt()).clamp(0.5, REPACK_AIM)))
                 .collect();
-            before = Some(packing.metric.clone());
-            local = packing.metric;
+            local = packing.metric.clone();
             local.shrink_near(&shrink);
-            start = Some(packing.bubbles);
+            start = Some((packing.bubbles, packing.metric));
             attempt += 1;
             out.stats.repacks += 1;
         }
