@@ -172,9 +172,14 @@ fn coedge_nodes(
                     } else {
                         // Near a pole the samples' own copy of a periodic direction is not
                         // reliable: keep to the previous node where it is a short step.
+                        // A node at a pole (an edge through it: a meridian of a sphere)
+                        // has no copy of its own and is no guide for the next: the edge's
+                        // samples place both (the next node after a pole keeps the copy
+                        // the loop's samples have there: foot_sw2017).
                         let mut q = uv_on_coedge(curve, surface, c, ts[k]);
+                        let prev_free = surface.degenerate_direction(prev.x, prev.y);
                         for d in 0..2 {
-                            if let Some(p) = periods[d] {
+                            if let (Some(p), false) = (periods[d], prev_free == Some(d)) {
                                 let near = crate::geom::unwrap_near(q[d], prev[d], p);
                                 if (near - prev[d]).abs() <= p / 3.0 {
                                     q[d] = near;
@@ -183,7 +188,9 @@ fn coedge_nodes(
                         }
                         q
                     };
-                    prev = uv;
+                    if surface.degenerate_direction(uv.x, uv.y).is_none() || i == 0 {
+                        prev = uv;
+                    }
                     let interval = if forward { k } else { k.wrapping_sub(1) };
                     let source = (interval < n - 1).then_some((edge, interval));
                     (nodes.edge_node(model, edge, k), uv, source)
@@ -249,14 +256,23 @@ pub fn face_boundary(
         // vertex: `mesh::pins`) is the same local node, so the pinch is one point.
         let start = b.loop_segments.len() as u32;
         let mut ids = Vec::new();
+        let mut sources = Vec::new();
         for c in &l.coedges {
             for (g, uv, source) in coedge_nodes(model, nodes, face, c, false, &pole_spacing) {
                 ids.push(b.node(g, uv, tol));
-                b.segment_source.push(source);
+                sources.push(source);
             }
         }
-        for (k, &i) in ids.iter().enumerate() {
-            b.loop_segments.push([i, ids[(k + 1) % ids.len()]]);
+        // A segment from a node to itself is no segment: a closed edge of no length (a
+        // B-spline collapsed at a pole, written between two pole runs by I-DEAS) has its
+        // one vertex as its only node.
+        let n = ids.len();
+        for k in 0..n {
+            let next = ids[(k + 1) % n];
+            if next != ids[k] || n == 1 {
+                b.loop_segments.push([ids[k], next]);
+                b.segment_source.push(sources[k]);
+            }
         }
         b.loop_ranges.push(start..b.loop_segments.len() as u32);
     }

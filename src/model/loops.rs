@@ -130,6 +130,32 @@ impl Builder<'_> {
         self.model.vertices[v.index()].point
     }
 
+    /// [`Self::sample`], remembered for the reader's second pass (`Seats`): the same edge,
+    /// range, surface, direction, hint and sense give the same samples.
+    fn sample_once(&mut self, edge: EdgeId, forward: bool, hint: Option<DVec2>) -> Coedge {
+        let e = &self.model.edges[edge.index()];
+        let Some(id) = e.step_id else {
+            return self.sample(edge, forward, hint);
+        };
+        let h = hint.map_or([u64::MAX; 2], |q| [q.x.to_bits(), q.y.to_bits()]);
+        let key = crate::model::SampleKey {
+            edge: id,
+            range: [e.t_start.to_bits(), e.t_end.to_bits()],
+            surface: self.surface_id.0,
+            forward,
+            hint: h,
+            sense: self.sense > 0.0,
+        };
+        if let Some(c) = self.model.seats.earlier.get(&key) {
+            return c.clone();
+        }
+        let c = self.sample(edge, forward, hint);
+        if !self.model.seats.free.is_empty() {
+            self.model.seats.samples.insert(key, c.clone());
+        }
+        c
+    }
+
     /// Samples an edge use and maps the samples to (u, v), continuing from `hint`.
     fn sample(&self, edge: EdgeId, forward: bool, hint: Option<DVec2>) -> Coedge {
         let e = &self.model.edges[edge.index()];
@@ -234,10 +260,56 @@ impl Builder<'_> {
             }
         }
         settle_pole_samples(surf, &mut uv);
+        self.pass_poles(&mut uv);
         Coedge {
             kind: CoedgeKind::Edge { edge, forward },
             uv,
             t: ts,
+        }
+    }
+
+    /// An edge through a pole (a sphere's meridian over its top) comes out on the other
+    /// side half a turn over, and half a turn either way is as near: the projection's copy
+    /// was a coin toss, and its last sample, projected from the next edge's side, could land
+    /// a period from the rest (foot_sw2017's quarter spheres, a 2 pi segment inside the
+    /// loop). The samples are made continuous, and at a pole the turn runs the way that keeps
+    /// the face on the loop's left: along the top of the domain against the free direction,
+    /// along its bottom with it (the other way round for a reversed face).
+    fn pass_poles(&self, uv: &mut [DVec2]) {
+        let surf = &*self.surface;
+        let periods = surf.periods();
+        let ranges = surf.natural_range();
+        for d in 0..2 {
+            let Some(per) = periods[d] else { continue };
+            let o = 1 - d;
+            for i in 1..uv.len() {
+                let (a, b) = (uv[i - 1], uv[i]);
+                let mut delta = (b[d] - a[d]).rem_euclid(per);
+                if delta > 0.5 * per {
+                    delta -= per;
+                }
+                // Near the pole on both sides: the surface's speed in the free direction
+                // nearly gone against the other's (within about 3 degrees of a sphere's pole).
+                let near_pole = |q: DVec2| {
+                    let g = surf.derivs(q.x, q.y);
+                    let (free, other) = if d == 0 {
+                        (g.su.length(), g.sv.length())
+                    } else {
+                        (g.sv.length(), g.su.length())
+                    };
+                    free <= 0.05 * other
+                };
+                let at_pole = near_pole(a) && near_pole(b);
+                if delta.abs() > 0.45 * per && at_pole {
+                    let (lo, hi) = ranges[o];
+                    let top = (a[o] - hi).abs() < (a[o] - lo).abs();
+                    // u free (d = 0): the top is run towards -u; v free: the right side
+                    // (u high) is run towards +v.
+                    let sign = if d == 0 { -1.0 } else { 1.0 } * if top { 1.0 } else { -1.0 };
+                    delta = sign * self.sense * delta.abs();
+                }
+                uv[i][d] = a[d] + delta;
+            }
         }
     }
 
@@ -658,7 +730,7 @@ impl Builder<'_> {
                     let mut starts = Vec::new();
                     for &(e, fwd) in uses {
                         let hint = coedges.last().and_then(|c| c.uv.last().copied());
-                        coedges.push(self.sample(e, fwd, hint));
+                        coedges.push(self.sample_once(e, fwd, hint));
                         let ed = &self.model.edges[e.index()];
                         starts.push(if fwd { ed.start } else { ed.end });
                     }
@@ -799,15 +871,35 @@ impl Builder<'_> {
             let mut total =
                 w.coedges.last().unwrap().uv.last().unwrap()[dir] - w.coedges[0].uv[0][dir];
             let mut k = (total / per).round();
+            // Closed up to a whole number of periods: exactly, or within a gap that is one
+            // point in 3D where the surface is regular (the loop's first and last edges meet
+            // as loosely as its other junctions: an Inventor bore's loop chains B-spline
+            // intersection curves and circle arcs whose ends differ by 1e-6 of a turn).
+            let closes_around = |w: &Work, total: f64, k: f64| {
+                let residual = (total - k * per).abs();
+                if residual < 1e-6 * per {
+                    return true;
+                }
+                let last = *w.coedges.last().unwrap().uv.last().unwrap();
+                let mut first = w.coedges[0].uv[0];
+                first[dir] += k * per;
+                residual < 1e-3 * per
+                    && surface
+                        .point(last.x, last.y)
+                        .distance(surface.point(first.x, first.y))
+                        < self.geo_tol
+                    && !turns_at_pole(&surface, last, first, self.geo_tol)
+            };
             // At a pole or apex the direction around is free: a loop that passes through one
             // (a cone sector whose edges meet at the apex) turns there, it does not wind. The
             // chain above may have turned the wrong way at that junction (the two ways are
             // equally near): the coedges after it are moved back by the winding.
-            if k != 0.0 && (total - k * per).abs() < 1e-6 * per {
+            if k != 0.0 && closes_around(w, total, k) {
                 let n = w.coedges.len();
                 let at_pole = (0..n - 1).find(|&i| {
                     let (a, z) = (*w.coedges[i].uv.last().unwrap(), w.coedges[i + 1].uv[0]);
-                    (a[dir] - z[dir]).abs() > 1e-9 * per && collapses(&surface, a, z, self.geo_tol)
+                    (a[dir] - z[dir]).abs() > 1e-9 * per
+                        && turns_at_pole(&surface, a, z, self.geo_tol)
                 });
                 if let Some(i) = at_pole {
                     for c in &mut w.coedges[i + 1..] {
@@ -817,7 +909,7 @@ impl Builder<'_> {
                     k = 0.0;
                 }
             }
-            winding.push(if (total - k * per).abs() < 1e-6 * per {
+            winding.push(if k != 0.0 && closes_around(w, total, k) {
                 k as i64
             } else {
                 0
@@ -872,7 +964,7 @@ impl Builder<'_> {
                             *w.coedges[i].uv.last().unwrap(),
                             w.coedges[(i + 1) % n].uv[0],
                         );
-                        a.distance(z) > 1e-9 && collapses(surface, a, z, self.geo_tol)
+                        a.distance(z) > 1e-9 && turns_at_pole(surface, a, z, self.geo_tol)
                     })
                     .collect();
                 if junctions.len() != 2 {
@@ -924,6 +1016,7 @@ impl Builder<'_> {
                     }
                 }
             }
+            fold_degenerate_edges_at_poles(&surface, &mut out, tol);
             // Snap: each coedge starts exactly where the previous one ended (the two are one
             // vertex in 3D, within the data's tolerance).
             let m = out.len();
@@ -1096,6 +1189,234 @@ fn collapses(s: &Surface, a: DVec2, z: DVec2, tol: f64) -> bool {
     })
 }
 
+/// An edge of no length at a pole (a B-spline collapsed there, written between two runs
+/// along the pole by I-DEAS 8) takes whatever (u, v) its projection gives, and the pole runs
+/// before and after it go there and back: a spike along the pole line, out of the face (its
+/// triangles lay over the surface beyond the face, 14 times the tolerance off). The edge is
+/// moved to where the first run starts, and the second run goes straight on from there.
+fn fold_degenerate_edges_at_poles(surface: &Surface, out: &mut Vec<Coedge>, tol: f64) {
+    let is_pole_run = |c: &Coedge| matches!(c.kind, CoedgeKind::Pole { .. });
+    let mut k = 1;
+    while out.len() >= 3 && k < out.len() {
+        let n = out.len();
+        let (prev, next) = (k - 1, (k + 1) % n);
+        let c = &out[k];
+        let degenerate = matches!(c.kind, CoedgeKind::Edge { .. })
+            && c.uv.iter().all(|q| q.distance(c.uv[0]) <= tol)
+            && surface.degenerate_direction(c.uv[0].x, c.uv[0].y).is_some();
+        let same_pole = match (out[prev].kind, out[next].kind) {
+            (CoedgeKind::Pole { vertex: a }, CoedgeKind::Pole { vertex: b }) => a == b,
+            _ => false,
+        };
+        if degenerate && same_pole && is_pole_run(&out[prev]) && next != prev {
+            let a = out[prev].uv[0];
+            for q in &mut out[k].uv {
+                *q = a;
+            }
+            out[next].uv[0] = a;
+            out.remove(prev);
+            // The edge is now at `prev`; look past the run after it.
+            k = prev + 1;
+        } else {
+            k += 1;
+        }
+    }
+}
+
+/// True when the (u, v) junction a -> z is a turn at a pole or apex: it collapses in 3D and
+/// the surface degenerates there (its derivative along the jump nearly vanishes against the
+/// other). Two coedges that meet a few 1e-6 apart in (u, v) on a cylinder (an NX notched
+/// tube end's vertex, rounded differently by its two edges) also collapse, but they meet
+/// where the surface is regular: no turn, the loop winds on.
+fn turns_at_pole(s: &Surface, a: DVec2, z: DVec2, tol: f64) -> bool {
+    if !collapses(s, a, z, tol) {
+        return false;
+    }
+    let dir = if (z.x - a.x).abs() >= (z.y - a.y).abs() {
+        0
+    } else {
+        1
+    };
+    [a, z, a.lerp(z, 0.5)].iter().any(|q| {
+        let d = s.derivs(q.x, q.y);
+        let (along, across) = if dir == 0 {
+            (d.su.length(), d.sv.length())
+        } else {
+            (d.sv.length(), d.su.length())
+        };
+        along <= 1e-3 * along.max(across)
+    })
+}
+
+/// The (u, v) segments of every loop, in its own copy of the domain and the copies one
+/// period either side in `dir`.
+fn loop_segments_in_copies(works: &[Work], dir: usize, per: f64) -> Vec<(DVec2, DVec2)> {
+    let mut out = Vec::new();
+    for k in [0.0, per, -per] {
+        let mut off = DVec2::ZERO;
+        off[dir] = k;
+        for c in works.iter().flat_map(|w| &w.coedges) {
+            out.extend(c.uv.windows(2).map(|w| (w[0] + off, w[1] + off)));
+        }
+    }
+    out
+}
+
+/// Whether the straight (u, v) cut a -> b crosses one of `segments`.
+fn cut_crosses(segments: &[(DVec2, DVec2)], a: DVec2, b: DVec2) -> bool {
+    let (lo, hi) = (a.min(b), a.max(b));
+    segments.iter().any(|&(p, q)| {
+        p.min(q).cmplt(hi).all() && p.max(q).cmpgt(lo).all() && segments_cross(a, b, p, q)
+    })
+}
+
+/// Where a loop made of one closed edge crosses `u` (in `dir`, modulo `per`): its (u, v)
+/// there and the curve parameter, found between the samples that bracket it and refined on
+/// the surface (an ellipse's u is not linear in its parameter).
+fn closed_loop_at(
+    surface: &Surface,
+    curve: &Curve,
+    c: &Coedge,
+    u: f64,
+    dir: usize,
+    per: f64,
+) -> Option<(DVec2, f64)> {
+    let lo = c.uv.iter().map(|q| q[dir]).fold(f64::INFINITY, f64::min);
+    let target = crate::geom::wrap(u, lo, per);
+    let k = (0..c.uv.len() - 1).find(|&k| {
+        let (a, z) = (c.uv[k][dir] - target, c.uv[k + 1][dir] - target);
+        a * z <= 0.0 && a != z
+    })?;
+    let at = |t: f64| {
+        let q = surface.project_boundary(curve.point(t), Some(c.uv[k]));
+        let mut q = q;
+        q[dir] = unwrap_near(q[dir], target, per);
+        q
+    };
+    // Regula falsi on the bracket.
+    let (mut ta, mut tz) = (c.t[k], c.t[k + 1]);
+    let (mut fa, mut fz) = (c.uv[k][dir] - target, c.uv[k + 1][dir] - target);
+    let mut t = ta;
+    for _ in 0..40 {
+        t = if fz != fa {
+            ta - fa * (tz - ta) / (fz - fa)
+        } else {
+            ta
+        };
+        let f = at(t)[dir] - target;
+        if f.abs() < 1e-12 * per {
+            break;
+        }
+        if (f < 0.0) == (fa < 0.0) {
+            (ta, fa) = (t, f);
+        } else {
+            (tz, fz) = (t, f);
+        }
+    }
+    Some((at(t), t))
+}
+
+impl Builder<'_> {
+    /// Asks for a closed edge's vertex to sit where the cut between two winding loops runs
+    /// straight along the ruling and crosses nothing (`Seats`): under the other loop's vertex
+    /// that gives the shortest such cut, or, when both loops are free closed edges and the
+    /// face has holes, in the middle of the widest gap between the holes. Only the STEP
+    /// reader's first pass asks (it lists the free edges); nothing is asked when the vertex
+    /// is there already.
+    fn request_seats(
+        &mut self,
+        works: &[Work],
+        (ia, ib): (usize, usize),
+        dir: usize,
+        per: f64,
+        segments: &[(DVec2, DVec2)],
+    ) {
+        let free = |w: &Work| -> Option<(EdgeId, u64)> {
+            let [c] = w.coedges.as_slice() else {
+                return None;
+            };
+            let CoedgeKind::Edge { edge, .. } = c.kind else {
+                return None;
+            };
+            let e = &self.model.edges[edge.index()];
+            let id = e.step_id?;
+            let periodic = self.model.curves[e.curve.index()].period().is_some();
+            (e.start == e.end && periodic && self.model.seats.free.contains(&id))
+                .then_some((edge, id))
+        };
+        let (fa, fb) = (free(&works[ia]), free(&works[ib]));
+        if fa.is_none() && fb.is_none() {
+            return;
+        }
+        let surface = self.surface.clone();
+        let on = |w: &Work, edge: EdgeId, u: f64| {
+            let curve = self.model.edge_curve(edge);
+            closed_loop_at(&surface, curve, &w.coedges[0], u, dir, per)
+        };
+        // (edge id, the curve parameter its vertex goes to, its (u, v) there).
+        let mut moves: Vec<(u64, f64, DVec2)> = Vec::new();
+        let vertex_u = |w: &Work| w.coedges[0].uv[0][dir];
+        let holes: Vec<Loop> = (0..works.len())
+            .filter(|&k| k != ia && k != ib)
+            .map(|k| Loop {
+                coedges: works[k].coedges.clone(),
+                uv_area: 0.0,
+            })
+            .collect();
+        match (fa, fb) {
+            (Some((ea, ida)), Some((eb, idb))) if !holes.is_empty() => {
+                let u = widest_gap(&holes, dir, per);
+                if let (Some((qa, ta)), Some((qb, tb))) =
+                    (on(&works[ia], ea, u), on(&works[ib], eb, u))
+                {
+                    moves.push((ida, ta, qa));
+                    moves.push((idb, tb, qb));
+                    let mut qb = qb;
+                    qb[dir] = unwrap_near(qb[dir], qa[dir], per);
+                    if cut_crosses(segments, qa, qb) {
+                        moves.clear();
+                    }
+                }
+            }
+            (_, Some((eb, idb))) | (Some((eb, idb)), None) => {
+                // The free loop (B where both are) moves under the vertex of the other that
+                // gives the shortest clear cut.
+                let (fixed, mover) = if fb.is_some() { (ia, ib) } else { (ib, ia) };
+                let mut best: Option<(f64, u64, f64, DVec2)> = None;
+                for k in 0..works[fixed].coedges.len() {
+                    let qa = works[fixed].coedges[k].uv[0];
+                    let Some((mut qb, t)) = on(&works[mover], eb, qa[dir]) else {
+                        continue;
+                    };
+                    qb[dir] = unwrap_near(qb[dir], qa[dir], per);
+                    let len = qa.distance(qb);
+                    if best.is_none_or(|b| len < b.0) && !cut_crosses(segments, qa, qb) {
+                        best = Some((len, idb, t, qb));
+                    }
+                }
+                if let Some((_, id, t, q)) = best {
+                    moves.push((id, t, q));
+                }
+            }
+            _ => {}
+        }
+        for (id, t, q) in moves {
+            // Nothing to ask where the vertex is there already.
+            let now = works
+                .iter()
+                .find(|w| free(w).is_some_and(|f| f.1 == id))
+                .map(vertex_u);
+            let already = now.is_some_and(|u| {
+                let d = (u - q[dir]).rem_euclid(per);
+                d.min(per - d) < 1e-9 * per
+            });
+            if !already {
+                self.model.seats.requests.entry(id).or_insert(t);
+            }
+        }
+    }
+}
+
 /// Rotates a loop so that it starts at coedge `k`, shifting the coedges that move to the end
 /// by the loop's winding so that it stays continuous.
 fn rotate(w: &mut Work, k: usize, dir: usize, per: f64) {
@@ -1107,6 +1428,10 @@ fn rotate(w: &mut Work, k: usize, dir: usize, per: f64) {
     w.coedges.rotate_left(k);
     w.starts.rotate_left(k);
 }
+
+/// The share of a turn past which a cut between vertices is re-seated (`Seats`): cylblock's
+/// bore cut of 0.056 turns ran within 0.05 mm of an edge's chords and crossed them.
+const SLANTED_CUT: f64 = 0.05;
 
 /// Joins two loops that wind in opposite senses around periodic direction `dir` with a
 /// synthetic cut edge between a vertex of each (the pair closest in `dir`).
@@ -1132,29 +1457,29 @@ fn join_two(
         }
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    // Every loop of the face, the holes too (an Inventor bore's hole straddles the line
+    // between the two circles' vertices: cylblock_inv2015), each in the copies of the domain
+    // beside it: a loop is continuous, not wrapped, so the part of it that the cut passes may
+    // lie one period over (an NX tube end whose notch curves dip past the seam from the
+    // other side: part281390_nx9).
+    let segments = loop_segments_in_copies(works, dir, per);
     let crosses = |i: usize, j: usize| -> bool {
         let qa = works[ia].coedges[i].uv[0];
-        let qb0 = works[ib].coedges[j].uv[0];
-        let mut qb = qb0;
-        qb[dir] = unwrap_near(qb0[dir], qa[dir], per);
-        let shift_b = qb - qb0;
-        let a_segs = works[ia]
-            .coedges
-            .iter()
-            .flat_map(|c| c.uv.windows(2).map(|w| (w[0], w[1])));
-        let b_segs = works[ib]
-            .coedges
-            .iter()
-            .flat_map(|c| c.uv.windows(2).map(|w| (w[0] + shift_b, w[1] + shift_b)));
-        a_segs
-            .chain(b_segs)
-            .any(|(p, q)| segments_cross(qa, qb, p, q))
+        let mut qb = works[ib].coedges[j].uv[0];
+        qb[dir] = unwrap_near(qb[dir], qa[dir], per);
+        cut_crosses(&segments, qa, qb)
     };
-    let (_, _, i, j) = pairs
-        .iter()
-        .copied()
-        .find(|p| !crosses(p.2, p.3))
-        .unwrap_or(pairs[0]);
+    let clear = pairs.iter().copied().find(|p| !crosses(p.2, p.3));
+    let (_, _, i, j) = clear.unwrap_or(pairs[0]);
+    // A cut that crosses a loop, or winds a good part of a turn on its way (a helix that
+    // runs along the other loop and dips across its chords), is worth a second reading.
+    let slant = {
+        let (qa, qb) = (works[ia].coedges[i].uv[0], works[ib].coedges[j].uv[0]);
+        (unwrap_near(qb[dir], qa[dir], per) - qa[dir]).abs()
+    };
+    if clear.is_none() || slant > SLANTED_CUT * per {
+        b.request_seats(works, (ia, ib), dir, per, &segments);
+    }
     let (mut wa, mut wb) = if ia < ib {
         let wb = works.remove(ib);
         let wa = works.remove(ia);

@@ -272,6 +272,48 @@ pub struct Model {
     pub tolerance: f64,
     /// Where the model came from.
     pub provenance: Provenance,
+    /// Closed edges the loop builder may re-seat, and where it asked for them (the reader's
+    /// second pass applies them).
+    pub seats: Seats,
+}
+
+/// Where the one vertex of a closed edge sits is the writer's choice, and a face on a
+/// periodic surface without a seam is cut from loop to loop through the vertices. Where a
+/// loop is a closed edge whose vertex no other edge uses, the cut can run straight along
+/// the surface's ruling instead, from the other loop's vertex, or through the gap between the
+/// face's holes (an Inventor engine block's bores: the vertex cut ran through a hole
+/// crossing the bore). The loop builder asks for the vertex to sit there; the STEP reader
+/// reads the file again with it moved, so that every face of the edge sees it there.
+#[derive(Debug, Default, Clone)]
+pub struct Seats {
+    /// STEP ids of closed edges (a circle or ellipse with one vertex) whose vertex nothing
+    /// else in the file refers to: free to move along the edge.
+    pub free: std::collections::HashSet<u64>,
+    /// Asked for: STEP id of the edge -> the curve parameter its vertex should sit at (the
+    /// first face to ask wins).
+    pub requests: std::collections::BTreeMap<u64, f64>,
+    /// Edge uses sampled in (u, v) by the first pass, kept for the second: most faces touch
+    /// no re-seated edge and sample just as before.
+    pub samples: std::collections::HashMap<SampleKey, Coedge>,
+    /// The first pass's samples, read by the second.
+    pub earlier: std::collections::HashMap<SampleKey, Coedge>,
+}
+
+/// What an edge use's samples in (u, v) depend on (`Seats::samples`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SampleKey {
+    /// The edge's STEP id.
+    pub edge: u64,
+    /// Its parameter range (bits).
+    pub range: [u64; 2],
+    /// The face's surface.
+    pub surface: u32,
+    /// Run from start to end.
+    pub forward: bool,
+    /// Where the previous use ended, in (u, v) (bits; all ones for none).
+    pub hint: [u64; 2],
+    /// The face's sense.
+    pub sense: bool,
 }
 
 impl Model {

@@ -840,7 +840,14 @@ impl<'f> Decoder<'f> {
             self.m.vertices[v1.index()].point,
             self.m.vertices[v2.index()].point,
         );
-        let (t1, t2) = edge_params(&c, p1, p2, v1 == v2, same_sense);
+        let (mut t1, mut t2) = edge_params(&c, p1, p2, v1 == v2, same_sense);
+        if let Some(&at) = self.m.seats.requests.get(&id) {
+            if v1 == v2 && c.period().is_some() && self.m.seats.free.is_empty() {
+                // Re-seated (`Seats`): the same closed curve from the vertex's new place.
+                (t1, t2) = (at, t2 + (at - t1));
+                self.m.vertices[v1.index()].point = c.point(at);
+            }
+        }
         let mut pcs = Vec::new();
         for (s, pc) in pcurves {
             if let Ok(sid) = self.surface_id(s) {
@@ -1586,6 +1593,54 @@ fn product_name(f: &StepFile, pd: &RawEntity) -> String {
 /// (representations, products, relationships, assemblies), then one body per geometric item
 /// per placed product, then the representations no product reaches.
 pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
+    let first = decode_seated(
+        f,
+        Seats {
+            free: free_closed_edges(f),
+            ..Seats::default()
+        },
+    )?;
+    if first.seats.requests.is_empty() {
+        return Ok(first);
+    }
+    // The loop builder asked for closed edges' vertices elsewhere (`Seats`): read the file
+    // again with them there, so that every face of each edge is built from where it sits.
+    let mut seats = first.seats;
+    seats.free.clear();
+    seats.earlier = std::mem::take(&mut seats.samples);
+    let mut second = decode_seated(f, seats)?;
+    second.seats.earlier.clear();
+    Ok(second)
+}
+
+/// The EDGE_CURVEs that start and end at one VERTEX_POINT which nothing else in the file
+/// refers to (`Seats::free`).
+fn free_closed_edges(f: &StepFile) -> HashSet<u64> {
+    fn count(p: &Param, refs: &mut HashMap<u64, u32>) {
+        match p {
+            Param::Ref(r) => *refs.entry(*r).or_default() += 1,
+            Param::List(l) | Param::Typed(_, l) => l.iter().for_each(|q| count(q, refs)),
+            _ => {}
+        }
+    }
+    let mut refs: HashMap<u64, u32> = HashMap::new();
+    for e in &f.entities {
+        for (_, params) in &e.parts {
+            params.iter().for_each(|p| count(p, &mut refs));
+        }
+    }
+    f.entities
+        .iter()
+        .filter_map(|e| {
+            let a = e.part("EDGE_CURVE")?;
+            let (v1, v2) = (a.get(1)?.as_ref()?, a.get(2)?.as_ref()?);
+            (v1 == v2 && refs.get(&v1) == Some(&2)).then_some(e.id)
+        })
+        .collect()
+}
+
+/// [`decode`] with closed edges' vertices where `seats.requests` puts them.
+fn decode_seated(f: &StepFile, seats: Seats) -> Result<Model, Diagnostic> {
     let mut d = Decoder {
         f,
         m: Model::default(),
@@ -1601,6 +1656,7 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
         nesting: std::cell::Cell::new(0),
         notes: Default::default(),
     };
+    d.m.seats = seats;
     d.provenance();
     d.colours();
     let mut s = Structure {
