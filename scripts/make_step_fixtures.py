@@ -21,6 +21,16 @@
   rational B-spline circle (class 1, loops on periodic surfaces): two closed loops without a
   seam edge, one loop through a seam edge, and a clockwise profile from another start point.
 
+- fixtures/window_tube.step: a tube (a cylinder face with no seam edge, its two circles each
+  closed at one vertex at angle 0) with a window cut through its wall across angle 0 (issue
+  33, class 1: the cut between the circles' vertices ran through the window, as through the
+  holes of an Inventor engine block's bores).
+- fixtures/meridian_hemisphere.step: a closed hemisphere whose two quarter faces meet along a
+  meridian arc over the pole (issue 33, class 2: an edge through a pole, as SolidWorks wrote a
+  foot's rounded ends).
+- fixtures/far_nappe_frustum.step: a closed frustum on the nappe of a cone beyond its apex
+  (issue 33, class 5: Euclid's screw, whose edges projected to the apex, 12 mm off).
+
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
 """
@@ -643,6 +653,112 @@ def lifted_edges_cylinder():
     return s.text(f"{name}.step")
 
 
+def circle(s, centre, axis, ref, radius):
+    frame = s.add(f"AXIS2_PLACEMENT_3D('',{s.point(centre)},{s.direction(axis)},{s.direction(ref)})")
+    return s.add(f"CIRCLE('',{frame},{radius})")
+
+
+def vertex(s, p):
+    return s.add(f"VERTEX_POINT('',{s.point(p)})")
+
+
+def face(s, loops, surface, sense=".T."):
+    """An ADVANCED_FACE of edge loops, each a list of (edge, orientation); the first is the
+    outer bound."""
+    bounds = []
+    for k, loop in enumerate(loops):
+        oriented = ",".join(s.add(f"ORIENTED_EDGE('',*,*,{e},{o})") for e, o in loop)
+        kind = "FACE_OUTER_BOUND" if k == 0 else "FACE_BOUND"
+        bounds.append(s.add(f"{kind}('',{s.add(f'EDGE_LOOP({chr(39)}{chr(39)},({oriented}))')},.T.)"))
+    return s.add(f"ADVANCED_FACE('',({','.join(bounds)}),{surface},{sense})")
+
+
+def window_tube():
+    """A tube of radius 10 mm, 10 mm long, about +z: one cylinder face without a seam edge,
+    bounded by its end circles (each a closed edge at one vertex, at angle 0) and by a window
+    through its wall from angle -0.5 to 0.5 rad and 3 to 7 mm up, across angle 0. The cut
+    from circle to circle cannot run through their vertices at angle 0: it would cross the
+    window; their vertices, which nothing else uses, are moved to where it can."""
+    import math
+    s = Step()
+    ctx = s.context()
+    r, h, half, lo, hi = 10.0, 10.0, 0.5, 3.0, 7.0
+    z, x = (0, 0, 1), (1, 0, 0)
+    at = lambda a, zz: (r * math.cos(a), r * math.sin(a), zz)
+    cylinder = s.add(f"CYLINDRICAL_SURFACE('',{s.add(f'AXIS2_PLACEMENT_3D({chr(39)}{chr(39)},{s.point((0, 0, 0))},{s.direction(z)},{s.direction(x)})')},{r})")
+    ends = []
+    for zz in (0.0, h):
+        v = vertex(s, at(0.0, zz))
+        ends.append(s.add(f"EDGE_CURVE('',{v},{v},{circle(s, (0, 0, zz), z, x, r)},.T.)"))
+    corner = {(a, zz): vertex(s, at(a, zz)) for a in (-half, half) for zz in (lo, hi)}
+    arc = {zz: s.add(f"EDGE_CURVE('',{corner[(-half, zz)]},{corner[(half, zz)]},{circle(s, (0, 0, zz), z, x, r)},.T.)")
+           for zz in (lo, hi)}
+    side = {a: s.add(f"EDGE_CURVE('',{corner[(a, lo)]},{corner[(a, hi)]},{line(s, at(a, lo), at(a, hi))[0]},.T.)")
+            for a in (-half, half)}
+    # The face lies left of its loops in (u, v): the bottom circle runs with u, the top one
+    # against it, the window clockwise.
+    window = [(side[-half], ".T."), (arc[hi], ".T."), (side[half], ".F."), (arc[lo], ".F.")]
+    tube = face(s, [[(ends[0], ".T.")], [(ends[1], ".F.")], window], cylinder)
+    shell = s.add(f"OPEN_SHELL('',({tube}))")
+    model = s.add(f"SHELL_BASED_SURFACE_MODEL('window tube',({shell}))")
+    s.product("window_tube", "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", [model], ctx)
+    return s.text("window_tube.step")
+
+
+def meridian_hemisphere():
+    """Closed hemispheres of radius 10 mm, each its disk and two quarter spheres that meet along
+    a meridian arc from (10, 0, 0) over the pole (0, 0, 10) to (-10, 0, 0): the arc passes the
+    pole in the middle of the edge, where the sphere's u turns half round. The sphere's frame
+    starts u at +x, +y, -x and -y, so that the meridian lies at u = 0 and pi, at pi/2 and
+    3 pi/2, and so on (which way the half turn goes was a coin toss at some of them)."""
+    s = Step()
+    ctx = s.context()
+    r = 10.0
+    z = (0, 0, 1)
+    items = []
+    for k, ref in enumerate([(1, 0, 0), (0, 1, 0), (-1, 0, 0), (0, -1, 0)]):
+        c = (25.0 * k, 0.0, 0.0)
+        at = lambda p: tuple(a + b for a, b in zip(c, p))
+        place = lambda axis, x: s.add(f"AXIS2_PLACEMENT_3D('',{s.point(c)},{s.direction(axis)},{s.direction(x)})")
+        sphere = s.add(f"SPHERICAL_SURFACE('',{place(z, ref)},{r})")
+        disk = s.add(f"PLANE('',{place((0, 0, -1), (1, 0, 0))})")
+        a, b = vertex(s, at((r, 0, 0))), vertex(s, at((-r, 0, 0)))
+        equator = circle(s, c, z, (1, 0, 0), r)
+        e1 = s.add(f"EDGE_CURVE('',{a},{b},{equator},.T.)")  # through +y
+        e2 = s.add(f"EDGE_CURVE('',{b},{a},{equator},.T.)")  # through -y
+        # In the plane y = 0: from +x up over the pole to -x.
+        meridian = s.add(f"EDGE_CURVE('',{a},{b},{circle(s, c, (0, -1, 0), (1, 0, 0), r)},.T.)")
+        faces = [face(s, [[(e1, ".T."), (meridian, ".F.")]], sphere),
+                 face(s, [[(e2, ".T."), (meridian, ".T.")]], sphere),
+                 face(s, [[(e2, ".F."), (e1, ".F.")]], disk)]
+        shell = s.add(f"CLOSED_SHELL('',({','.join(faces)}))")
+        items.append(s.add(f"MANIFOLD_SOLID_BREP('hemisphere {k}',{shell})"))
+    s.product("meridian_hemisphere", "ADVANCED_BREP_SHAPE_REPRESENTATION", items, ctx)
+    return s.text("meridian_hemisphere.step")
+
+
+def far_nappe_frustum():
+    """A closed frustum from radius 7 mm at z = -12 to radius 3 mm at z = -8, on the cone of
+    radius 5 at z = 0 and semi-angle 45 degrees about +z: the nappe beyond the apex (z = -5),
+    with a seam line and two plane caps."""
+    s = Step()
+    ctx = s.context()
+    z, x = (0, 0, 1), (1, 0, 0)
+    place = lambda zz, axis: s.add(f"AXIS2_PLACEMENT_3D('',{s.point((0, 0, zz))},{s.direction(axis)},{s.direction(x)})")
+    import math
+    cone = s.add(f"CONICAL_SURFACE('',{place(0.0, z)},5.,{math.pi / 4:.12f})")
+    v1, v2 = vertex(s, (7, 0, -12)), vertex(s, (3, 0, -8))
+    bottom = s.add(f"EDGE_CURVE('',{v1},{v1},{circle(s, (0, 0, -12), z, x, 7.0)},.T.)")
+    top = s.add(f"EDGE_CURVE('',{v2},{v2},{circle(s, (0, 0, -8), z, x, 3.0)},.T.)")
+    seam = s.add(f"EDGE_CURVE('',{v1},{v2},{line(s, (7, 0, -12), (3, 0, -8))[0]},.T.)")
+    faces = [face(s, [[(bottom, ".T."), (seam, ".T."), (top, ".F."), (seam, ".F.")]], cone),
+             face(s, [[(bottom, ".F.")]], s.add(f"PLANE('',{place(-12.0, (0, 0, -1))})")),
+             face(s, [[(top, ".T.")]], s.add(f"PLANE('',{place(-8.0, z)})"))]
+    brep = s.add(f"MANIFOLD_SOLID_BREP('frustum',{s.add(f'CLOSED_SHELL({chr(39)}{chr(39)},({chr(44).join(faces)}))')})")
+    s.product("far_nappe_frustum", "ADVANCED_BREP_SHAPE_REPRESENTATION", [brep], ctx)
+    return s.text("far_nappe_frustum.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -653,7 +769,10 @@ def main():
            "closed_spline_edges.step": closed_spline_edges(),
            "beyond_bspline_edges.step": beyond_bspline_edges(),
            "shifted_lines_cube.step": shifted_lines_cube(),
-           "lifted_edges_cylinder.step": lifted_edges_cylinder()}
+           "lifted_edges_cylinder.step": lifted_edges_cylinder(),
+           "window_tube.step": window_tube(),
+           "meridian_hemisphere.step": meridian_hemisphere(),
+           "far_nappe_frustum.step": far_nappe_frustum()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

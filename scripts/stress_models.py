@@ -35,6 +35,19 @@ finds invalid, or that it cannot build, are drawn again (counted as `redrawn`). 
 fails, and the smallest recipe is printed and kept (`--keep`) with its STEP file and report, for
 a fixture in scripts/make_fixtures.py and a named test.
 
+Writer styles (`--styles`, issue 33): OpenCASCADE's writer alone does not write what other
+systems write, so each model can also be written
+- `nurbs`: every surface and curve as a B-spline (BRepBuilderAPI_NurbsConvert);
+- `split`: closed faces split at their seams (ShapeUpgrade_ShapeDivideClosed), so no face
+  winds around a cylinder or sphere alone;
+- `nopcurves`: without PCURVEs (`write.surfacecurve.mode` 0): loops from 3D curves alone;
+- `reversed`: every face bound written the other way (FACE_BOUND .F. over its loop reversed,
+  each edge use turned), as several writers do;
+- `coarse`: a declared uncertainty of 1e-2 of the model's size (files declare coarse ones);
+- `inch`, `metre`: the numbers in inches or metres, the unit declared as such;
+and `occ` is the writer as it is. A model's recipe is the same in every style; each style is
+a check of its own (a row with `style`).
+
 Exit status 1 if any model failed. CI runs a bounded sample (tests/stress.rs); the long
 campaign and its findings are in docs/validation.md ("Stress campaign").
 """
@@ -44,6 +57,7 @@ import math
 import os
 import pathlib
 import random
+import re
 import subprocess
 import sys
 import tempfile
@@ -304,24 +318,154 @@ def valid(shape):
     return BRepCheck_Analyzer(shape.wrapped).IsValid()
 
 
+# ---- writer styles (issue 33) ----------------------------------------------------------
+
+STYLES = ["occ", "nurbs", "split", "nopcurves", "reversed", "coarse", "inch", "metre"]
+SHAPE_STYLES = {"nurbs", "split"}
+# The file's numbers stay as written and the unit is declared as these: the model read is
+# that much larger, and so is the reference it is checked against.
+UNIT_FACTOR = {"inch": 25.4, "metre": 1000.0}
+
+
+def scaled(topods, factor):
+    """A copy of an OpenCASCADE shape scaled about the origin."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Pnt, gp_Trsf
+    t = gp_Trsf()
+    t.SetScale(gp_Pnt(0, 0, 0), factor)
+    return BRepBuilderAPI_Transform(topods, t, True).Shape()
+
+
+def styled_shape(bd, shape, style):
+    """The shape as the style has it before writing (`nurbs`, `split`; the rest unchanged).
+    An assembly keeps its structure: shape styles apply to parts, not to it."""
+    if style not in SHAPE_STYLES or isinstance(shape, bd.Compound) and shape.children:
+        return shape
+    if style == "nurbs":
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
+        new = BRepBuilderAPI_NurbsConvert(shape.wrapped, True).Shape()
+    else:
+        from OCP.ShapeUpgrade import ShapeUpgrade_ShapeDivideClosed
+        div = ShapeUpgrade_ShapeDivideClosed(shape.wrapped)
+        div.Perform()
+        new = div.Result()
+    return bd.Shape.cast(new) if hasattr(bd.Shape, "cast") else type(shape)(new)
+
+
+def export_styled(bd, shape, step, style, diagonal):
+    """Writes `shape` to `step` in `style`; False if the writer fails."""
+    factor = UNIT_FACTOR.get(style)
+    if not bd.export_step(shape, str(step), timestamp="2026-01-01T00:00:00"):
+        return False
+    text = step.read_text()
+    if style == "nopcurves":
+        text = without_pcurves(text)
+    elif style == "reversed":
+        text = reversed_bounds(text)
+    elif style == "coarse":
+        text = re.sub(r"UNCERTAINTY_MEASURE_WITH_UNIT\(LENGTH_MEASURE\([^)]*\)",
+                      f"UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({1e-2 * diagonal:.6E})", text)
+    elif factor:
+        mm = "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )"
+        if mm not in text:
+            return False
+        # Every context's length unit (OpenCASCADE writes one per representation).
+        if style == "metre":
+            text = text.replace(mm, "( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) )")
+        else:
+            text = text.replace(mm, "( CONVERSION_BASED_UNIT('INCH',#90001) LENGTH_UNIT() NAMED_UNIT(#90003) )")
+            text = text.replace("\nENDSEC;\nEND-ISO", "\n#90001 = LENGTH_MEASURE_WITH_UNIT(LENGTH_MEASURE(25.4),#90002);\n"
+                                "#90002 = " + mm + ";\n#90003 = DIMENSIONAL_EXPONENTS(1.,0.,0.,0.,0.,0.,0.);"
+                                "\nENDSEC;\nEND-ISO", 1)
+    step.write_text(text)
+    return True
+
+
+def without_pcurves(text):
+    """The file as a writer without PCURVEs has it (what OpenCASCADE's `write.surfacecurve.mode`
+    0 was for; its XCAF writer no longer reads that static): each SURFACE_CURVE and SEAM_CURVE
+    associated with its surfaces instead of its PCURVEs, its master the 3D curve. The PCURVEs
+    themselves are left unreferenced."""
+    basis = {m.group(1): m.group(2) for m in
+             re.finditer(r"^#(\d+) = PCURVE\('[^']*',#(\d+),#\d+\);$", text, re.M)}
+
+    def fix(m):
+        body = re.sub(r"#(\d+)", lambda r: f"#{basis.get(r.group(1), r.group(1))}", m.group(2))
+        body = re.sub(r"\.PCURVE_S[12]\.", ".CURVE_3D.", body)
+        return f"#{m.group(1)} = {body};"
+    return re.sub(r"^#(\d+) = ((?:SURFACE_CURVE|SEAM_CURVE)\(.*?\));$", fix, text, flags=re.M | re.S)
+
+
+def reversed_bounds(text):
+    """Every FACE_BOUND / FACE_OUTER_BOUND turned round: its orientation flag flipped, its
+    EDGE_LOOP's list reversed and each ORIENTED_EDGE in it turned: the same loop, written the
+    other way. Loops whose oriented edges another loop shares are left as they are."""
+    ents = {int(m.group(1)): m for m in re.finditer(r"^#(\d+) = (.*?);$", text, re.M | re.S)}
+    body = {k: m.group(2) for k, m in ents.items()}
+    uses = {}
+    for k, b in body.items():
+        if b.startswith("EDGE_LOOP"):
+            for r in re.findall(r"#(\d+)", b):
+                uses[int(r)] = uses.get(int(r), 0) + 1
+    new = dict(body)
+    for k, b in body.items():
+        m = re.match(r"(FACE_OUTER_BOUND|FACE_BOUND)\('([^']*)',#(\d+),\.([TF])\.\)$", b, re.S)
+        if not m:
+            continue
+        loop = int(m.group(3))
+        lm = re.match(r"EDGE_LOOP\('([^']*)',\((.*)\)\)$", body.get(loop, ""), re.S)
+        if not lm:
+            continue
+        refs = [int(r) for r in re.findall(r"#(\d+)", lm.group(2))]
+        if any(uses.get(r, 0) != 1 or not body.get(r, "").startswith("ORIENTED_EDGE") for r in refs):
+            continue
+        for r in refs:
+            new[r] = re.sub(r"\.([TF])\.\)$", lambda x: ".F.)" if x.group(1) == "T" else ".T.)", body[r].rstrip())
+        new[loop] = f"EDGE_LOOP('{lm.group(1)}',({','.join(f'#{r}' for r in reversed(refs))}))"
+        flag = "F" if m.group(4) == "T" else "T"
+        new[k] = f"{m.group(1)}('{m.group(2)}',#{loop},.{flag}.)"
+    out, last = [], 0
+    for k in sorted(ents, key=lambda k: ents[k].start()):
+        m = ents[k]
+        out.append(text[last:m.start(2)])
+        out.append(new[k])
+        last = m.end(2)
+    out.append(text[last:])
+    return "".join(out)
+
+
 # ---- meshing and checking one model -----------------------------------------------------
 
-def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=0.0):
-    """Builds, exports, meshes and cross-checks one recipe. Returns (outcome, failures), or
-    (None, reason) if the recipe does not make a valid model."""
+def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=0.0, style="occ"):
+    """Builds, exports (in the writer `style`), meshes and cross-checks one recipe. Returns
+    (outcome, failures), or (None, reason) if the recipe does not make a valid model."""
     try:
         shape = build(bd, recipe)
     except Exception as e:  # noqa: BLE001 (any construction failure: draw again)
         return None, f"build: {type(e).__name__}"
     if not valid(shape):
         return None, "invalid"
-    step = workdir / f"{name}.step"
-    if not bd.export_step(shape, str(step), timestamp="2026-01-01T00:00:00"):
-        return None, "export"
     # The model as built is the reference (OpenCASCADE's reading of its own file can differ:
     # stress 1:61, a sphere face read back with half again its area).
     reference = shape.wrapped
+    if style in UNIT_FACTOR:
+        reference = scaled(reference, UNIT_FACTOR[style])
     e = RELATIVE * crosscheck.diagonal(reference)
+    step = workdir / f"{name}.step"
+    # A style OpenCASCADE cannot apply to this model skips the writing (the recipe is the
+    # same in every style: it is not drawn again).
+    try:
+        written = styled_shape(bd, shape, style)
+        if written is not shape and not valid(written):
+            return "skip", f"invalid in style {style}"
+        exported = export_styled(bd, written, step, style, e / RELATIVE)
+    except Exception as x:  # noqa: BLE001 (OpenCASCADE's converters failing)
+        return "skip", f"style {style}: {type(x).__name__}"
+    if not exported:
+        return None if style == "occ" else "skip", "export"
+    if written is not shape:
+        # The faces the file holds are the styled shape's (a split closed face is two).
+        shape = written
     out, report = workdir / f"{name}.glb", workdir / f"{name}.json"
     start = time.perf_counter()
     run = subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(e), "-q",
@@ -463,7 +607,7 @@ def file_differs(built, read):
                zip(sorted(built["face_areas"]), sorted(read["face_areas"])))
 
 
-def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow=0.0):
+def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow=0.0, style="occ"):
     """The smallest `boolean` recipe (fewer ops, no turn) that still fails in the same first
     way: one op or the turn dropped at a time, while the failure stays."""
     if recipe["family"] != "boolean":
@@ -477,15 +621,15 @@ def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, 
         if any(best["turn"]):
             candidates.append(dict(best, turn=[0, 0, 0]))
         for c in candidates:
-            outcome, f = check(bd, crosscheck, c, binary, workdir, "shrink", samples, threads, slow)
-            if outcome is not None and f and f[0].split(":")[0] == key:
+            outcome, f = check(bd, crosscheck, c, binary, workdir, "shrink", samples, threads, slow, style)
+            if outcome not in (None, "skip") and f and f[0].split(":")[0] == key:
                 best, changed = c, True
                 break
     return best
 
 
 def worker(task):
-    seed, index, binary, keep, samples, threads, do_shrink, slow = task
+    seed, index, binary, keep, samples, threads, do_shrink, slow, style = task
     import build123d as bd
     import crosscheck
     with tempfile.TemporaryDirectory() as tmp:
@@ -493,24 +637,29 @@ def worker(task):
         redrawn = []
         for attempt in range(20):
             recipe = draw(seed, index, attempt)
-            outcome, failures = check(bd, crosscheck, recipe, binary, workdir, "model", samples, threads, slow)
+            outcome, failures = check(bd, crosscheck, recipe, binary, workdir, "model", samples, threads, slow,
+                                      style)
+            if outcome == "skip":
+                return {"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
+                        "pass": None, "style_skipped": failures}
             if outcome is not None:
                 break
             redrawn.append(failures)
         else:
-            return {"seed": seed, "index": index, "family": None, "redrawn": len(redrawn), "pass": None}
-        row = {"seed": seed, "index": index, "attempt": attempt, "family": recipe["family"],
+            return {"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
+                    "pass": None}
+        row = {"seed": seed, "index": index, "style": style, "attempt": attempt, "family": recipe["family"],
                "redrawn": len(redrawn), **outcome, "failures": failures, "pass": not failures}
         if failures:
             row["recipe"] = recipe
             if do_shrink:
-                small = shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow)
+                small = shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow, style)
                 if small is not recipe:
                     row["shrunk"] = small
             if keep:
                 dest = pathlib.Path(keep)
                 dest.mkdir(parents=True, exist_ok=True)
-                stem = f"stress_{seed}_{index}"
+                stem = f"stress_{seed}_{index}" + ("" if style == "occ" else f"_{style}")
                 for suffix in (".step", ".json", ".glb"):
                     src = workdir / f"model{suffix}"
                     if src.exists():
@@ -546,19 +695,19 @@ def forked(tasks, jobs, limit):
                 try:
                     done[k] = recv.recv()
                 except EOFError:
-                    done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                    done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
                                "pass": None, "harness_error": f"child exited {child.exitcode}"}
                 child.join()
                 del running[k]
             elif not child.is_alive():
                 child.join()
-                done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
                            "pass": None, "harness_error": f"child exited {child.exitcode}"}
                 del running[k]
             elif time.monotonic() - started > limit:
                 child.kill()
                 child.join()
-                done[k] = {"seed": task[0], "index": task[1], "family": None, "redrawn": 0,
+                done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
                            "pass": None, "harness_timeout": limit}
                 del running[k]
         while following in done:
@@ -576,14 +725,22 @@ def markdown(rows, seconds):
         lines.append(f"| {fam} | {len(rs)} | {sum(r['pass'] for r in rs)} | {sum(not r['pass'] for r in rs)} | "
                      f"{sum(r['redrawn'] for r in rs)} | {sum('roundtrip' in r for r in rs)} | {secs[len(secs) // 2]:.2f} | {secs[-1]:.2f} | "
                      f"{sum(r.get('triangles', 0) for r in rs)} |")
+    styles = sorted({r.get("style", "occ") for r in rows if r["family"]})
+    if len(styles) > 1:
+        lines += ["", "| writer style | writings | passed | failed | failure rate |", "|---|---:|---:|---:|---:|"]
+        for st in styles + ["all"]:
+            rs = [r for r in rows if r["family"] and (st == "all" or r.get("style", "occ") == st)]
+            bad = sum(not r["pass"] for r in rs)
+            lines.append(f"| {st} | {len(rs)} | {len(rs) - bad} | {bad} | {100 * bad / max(len(rs), 1):.2f}% |")
     lost = [r for r in rows if r["pass"] is None]
     lines += ["", f"Wall time {seconds:.0f} s. Models lost to the harness (OpenCASCADE building or "
               f"sampling the reference past the time limit, or crashing; not bubblemesh): {len(lost)}"
               + (f" ({', '.join(str(r['seed']) + ':' + str(r['index']) for r in lost)})" if lost else "") + "."]
     fails = [r for r in rows if r["family"] and not r["pass"]]
     if fails:
-        lines += ["", "| model | family | first failure |", "|---|---|---|"]
-        lines += [f"| {r['seed']}:{r['index']} | {r['family']} | {r['failures'][0][:120]} |" for r in fails]
+        lines += ["", "| model | style | family | first failure |", "|---|---|---|---|"]
+        lines += [f"| {r['seed']}:{r['index']} | {r.get('style', 'occ')} | {r['family']} | {r['failures'][0][:120]} |"
+                  for r in fails]
     return "\n".join(lines) + "\n"
 
 
@@ -616,20 +773,27 @@ def main(argv=None):
                     "its child is killed and the model counted as a harness timeout (default 300)")
     ap.add_argument("--slow", type=float, default=0.0,
                     help="fail a model whose meshing takes longer than this many seconds (0: no limit)")
-    ap.add_argument("--replay", help="SEED:INDEX: rebuild and check one model")
+    ap.add_argument("--styles", default="occ",
+                    help=f"writer styles, comma-separated, each model checked in each: {','.join(STYLES)} "
+                    "or all (default occ)")
+    ap.add_argument("--replay", help="SEED:INDEX[:STYLE]: rebuild and check one model")
     ap.add_argument("--recipe", help="a recipe (JSON, as a failure prints it): write its STEP "
                     "file to --keep (default .) and check it")
     args = ap.parse_args(argv)
     if args.recipe:
         return check_recipe(json.loads(pathlib.Path(args.recipe).read_text()), args)
     threads = 1 if args.jobs > 1 else 2
+    styles = STYLES if args.styles == "all" else args.styles.split(",")
+    unknown = [x for x in styles if x not in STYLES]
+    if unknown:
+        ap.error(f"unknown styles {unknown}: choose from {STYLES}")
     if args.replay:
-        seed, index = (int(x) for x in args.replay.split(":"))
-        tasks = [(seed, index, args.bubblemesh, args.keep, args.samples, threads, not args.no_shrink,
-                  args.slow)]
+        seed, index, *style = args.replay.split(":")
+        tasks = [(int(seed), int(index), args.bubblemesh, args.keep, args.samples, threads,
+                  not args.no_shrink, args.slow, style[0] if style else "occ")]
     else:
         tasks = [(args.seed, i, args.bubblemesh, args.keep, args.samples, threads, not args.no_shrink,
-                  args.slow) for i in range(args.start, args.start + args.count)]
+                  args.slow, style) for i in range(args.start, args.start + args.count) for style in styles]
     start = time.perf_counter()
     rows = []
     sink = open(args.jsonl, "a") if args.jsonl else None
@@ -641,7 +805,7 @@ def main(argv=None):
             sink.flush()
         mark = ("time" if "harness_timeout" in row else "skip") if row["pass"] is None else "ok  " if row["pass"] else "FAIL"
         detail = "" if row["pass"] is not False else "  " + "; ".join(row["failures"])
-        print(f"{mark} {row['seed']}:{row['index']} {row['family'] or '-'} "
+        print(f"{mark} {row['seed']}:{row['index']}:{row['style']} {row['family'] or '-'} "
               f"{row.get('seconds', 0):.2f} s {row.get('triangles', 0)} triangles{detail}", flush=True)
         if row["pass"] is False and "shrunk" in row:
             print("     shrunk to " + json.dumps(row["shrunk"]), flush=True)
@@ -649,7 +813,7 @@ def main(argv=None):
     done = [r for r in rows if r["family"]]
     failed = []
     for r in done:
-        key = f"{r['seed']}:{r['index']}"
+        key = f"{r['seed']}:{r['index']}" + ("" if r["style"] == "occ" else f":{r['style']}")
         if key in KNOWN and not r["pass"]:
             print(f"known {key}: {KNOWN[key]}")
         elif key in KNOWN:
@@ -658,12 +822,14 @@ def main(argv=None):
         elif not r["pass"]:
             failed.append(r)
     harness = [r for r in rows if r["pass"] is None]
-    print(f"{len(done)} models, {len(failed)} failed, {sum(r['redrawn'] for r in rows)} redrawn, "
+    print(f"{len(done)} model writings ({len(styles)} styles), {len(failed)} failed, "
+          f"{sum(r['redrawn'] for r in rows)} redrawn, "
           f"{len(harness)} lost to the harness (OpenCASCADE over its time limit or crashed), {seconds:.0f} s")
     if args.markdown:
         import benchdoc
         benchdoc.write(args.markdown, "Stress campaign",
-                       f"scripts/stress_models.py --count {args.count} --seed {args.seed} --start {args.start}",
+                       f"scripts/stress_models.py --count {args.count} --seed {args.seed} --start {args.start}"
+                       f" --styles {args.styles}",
                        markdown(rows, seconds))
     return 1 if failed else 0
 

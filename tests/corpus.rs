@@ -108,3 +108,59 @@ fn corpus_topology_is_sound_where_the_brep_is_valid() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// step-corpus-3 files whose face count differs from OpenCASCADE's, and why.
+const CORPUS3_COUNTS_DIFFER: [(&str, u64, &str); 3] = [
+    (
+        "b2_cascade4",
+        250,
+        "OpenCASCADE splits one face whose wire it splits",
+    ),
+    (
+        "part281390_nx9",
+        20,
+        "OpenCASCADE splits one face whose wire it splits",
+    ),
+    // Two closed shells in representations no product uses: placed at the origin, with a
+    // warning, never dropped; OpenCASCADE does not transfer them.
+    ("f1_catia4_debis", 20, "two solids no product places"),
+];
+
+/// `info` on step-corpus-3 (skipped when absent): every file loads with no face failed, every
+/// face entity of the file is in the model (bare B-spline surfaces of a geometric set too),
+/// and the face counts match OpenCASCADE's except where listed above.
+#[test]
+fn corpus3_face_counts_match_opencascade() {
+    let Some(dir) = corpus3() else {
+        eprintln!("skipped: ../shared/step-corpus-3 not found");
+        return;
+    };
+    let manifest = read_tsv(&dir.join("MANIFEST.tsv"));
+    let (_, reports, stderr) = info_json(&[&dir]);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(reports.len(), manifest.len(), "one report per corpus file");
+    let mut bad = Vec::new();
+    for r in &reports {
+        let name = input_stem(r);
+        if r["status"] == "failed" || r["faces_failed"] != 0 {
+            bad.push(format!("{name}: {} {:?}", r["status"], r["errors"]));
+        }
+        if r["faces_unique"] != r["faces_in_file"] {
+            bad.push(format!(
+                "{name}: {} faces of {} in the file",
+                r["faces_unique"], r["faces_in_file"]
+            ));
+        }
+        let faces = r["faces"].as_u64().unwrap();
+        let occ: u64 = manifest[&name]["occ_faces"].parse().unwrap();
+        let listed = CORPUS3_COUNTS_DIFFER.iter().find(|d| d.0 == name);
+        match listed {
+            Some(&(_, ours, why)) if faces != ours || faces == occ => {
+                bad.push(format!("{name}: {faces} faces, listed as {ours} ({why})"));
+            }
+            None if faces != occ => bad.push(format!("{name}: {faces} faces, OpenCASCADE {occ}")),
+            _ => {}
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}

@@ -569,7 +569,58 @@ fn corpus2_meshes_ok_or_says_why_not() {
         eprintln!("skipped: ../shared/step-corpus-2 not found");
         return;
     };
-    let out = temp("corpus2");
+    let (reports, mut problems) =
+        corpus_meshes_ok_or_says_why("corpus2", &dir, "brep_valid", &CORPUS2_DEGRADED);
+    // t106blade_ansa's blade side has an edge 0.73 mm off its surface: ok, and the gap said
+    // (the mesh follows the edge).
+    for r in reports
+        .iter()
+        .filter(|r| common::input_stem(r) == "t106blade_ansa")
+    {
+        if r["max_boundary_gap"].as_f64().unwrap() <= 0.5 {
+            problems.push(format!(
+                "t106blade_ansa: gap {} not reported",
+                r["max_boundary_gap"]
+            ));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// The files of `../shared/step-corpus-3` that are still degraded, each with the kinds of
+/// reason its faces give: the open part of issue 33 (a file leaving or joining the list
+/// fails the test).
+const CORPUS3_DEGRADED: [(&str, &[&str]); 2] = [
+    // A B-spline face collapsed to a pole along two sides: refinement stops 1.1 E off.
+    ("k1_ideas8", &["chord error"]),
+    // zoo.dev's manifold: four B-spline faces refined to 1.3-1.6 E and no further.
+    ("manifold_zoo", &["chord error"]),
+];
+
+/// Issue 33: every file of the third corpus (skipped when absent) meshes at 1e-3 of its size;
+/// every file OpenCASCADE finds valid is ok, watertight and within its tolerance, except the
+/// ones listed above, degraded with those reasons.
+#[test]
+fn corpus3_meshes_ok_or_says_why_not() {
+    let Some(dir) = common::corpus3() else {
+        eprintln!("skipped: ../shared/step-corpus-3 not found");
+        return;
+    };
+    let (_, problems) =
+        corpus_meshes_ok_or_says_why("corpus3", &dir, "occ_valid", &CORPUS3_DEGRADED);
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// Meshes a corpus at `--relative 1e-3` and checks each file its manifest's `valid` column
+/// calls valid: clean, or degraded with the listed kinds of reason; the exit code 3 while any
+/// is listed. Returns the reports and the problems found.
+fn corpus_meshes_ok_or_says_why(
+    tag: &str,
+    dir: &std::path::Path,
+    valid: &str,
+    known_degraded: &[(&str, &[&str])],
+) -> (Vec<serde_json::Value>, Vec<String>) {
+    let out = temp(tag);
     let report = out.join("report.json");
     let o = common::bubblemesh(&[
         std::ffi::OsStr::new("mesh"),
@@ -583,7 +634,7 @@ fn corpus2_meshes_ok_or_says_why_not() {
         "-q".as_ref(),
     ]);
     // Exit 3 while a file is degraded, 0 once every one is ok.
-    let expected = if CORPUS2_DEGRADED.is_empty() { 0 } else { 3 };
+    let expected = if known_degraded.is_empty() { 0 } else { 3 };
     assert_eq!(
         o.status.code(),
         Some(expected),
@@ -597,19 +648,10 @@ fn corpus2_meshes_ok_or_says_why_not() {
     let mut problems = vec![];
     for r in &reports {
         let name = common::input_stem(r);
-        if manifest[&name]["brep_valid"] != "True" {
+        if manifest[&name][valid] != "True" {
             continue;
         }
-        // t106blade_ansa's blade side has an edge 0.73 mm off its surface: ok, and the gap
-        // said (the mesh follows the edge).
-        if name == "t106blade_ansa" && r["max_boundary_gap"].as_f64().unwrap() <= 0.5 {
-            problems.push(format!(
-                "{name}: gap {} not reported",
-                r["max_boundary_gap"]
-            ));
-        }
-        let known = CORPUS2_DEGRADED.iter().find(|(n, _)| *n == name);
-        match known {
+        match known_degraded.iter().find(|(n, _)| *n == name) {
             None => {
                 let clean = r["status"] == "ok"
                     && r["watertight"] == true
@@ -648,8 +690,43 @@ fn corpus2_meshes_ok_or_says_why_not() {
             }
         }
     }
-    assert!(problems.is_empty(), "{}", problems.join("\n"));
     std::fs::remove_dir_all(&out).unwrap();
+    (reports, problems)
+}
+
+/// Issue 33, class 1 (loops around a cylinder): fixtures/window_tube.step is a tube whose two
+/// circles close at one vertex each, at angle 0, with a window through the wall across angle
+/// 0. The cut between the circles' vertices would run through the window (an Inventor engine
+/// block's bores had holes across it): the vertices, which nothing else uses, are re-seated
+/// where the cut crosses nothing, and the face is ok.
+#[test]
+fn class33_cuts_between_winding_loops_cross_no_hole() {
+    let r = ok_and_watertight("window_tube.step", "0.05");
+    assert_eq!(r["faces_degraded"], 0);
+}
+
+/// Issue 33, class 2 (a turn at a pole inside an edge): fixtures/meridian_hemisphere.step has
+/// four closed hemispheres whose quarter spheres meet along a meridian arc over the pole, the
+/// sphere's u starting at +x, +y, -x and -y. The half turn at the pole went either way (a
+/// tie), and one of the four crossed its own boundary; every one is now closed and ok.
+#[test]
+fn class33_edges_through_a_pole_keep_the_face_left() {
+    let r = ok_and_watertight("meridian_hemisphere.step", "0.05");
+    assert_eq!(r["bodies"], 4);
+}
+
+/// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
+/// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
+/// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes
+/// is taken, and the solid is watertight and within the tolerance.
+#[test]
+fn class33_faces_beyond_a_cone_apex() {
+    let r = ok_and_watertight("far_nappe_frustum.step", "0.05");
+    assert!(
+        r["chord_ratio"].as_f64().unwrap() <= 1.0,
+        "{}",
+        r["chord_ratio"]
+    );
 }
 
 /// Class 4, tori as some writers define them: fixtures/torus_patches.step holds a quarter

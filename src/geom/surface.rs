@@ -603,14 +603,21 @@ impl Surface {
                 let l = frame.to_local(p);
                 let t = semi_angle.tan();
                 let rho = l.x.hypot(l.y);
-                let mut u = l.y.atan2(l.x);
-                let mut v = ((rho - radius) * t + l.z) / (t * t + 1.0);
-                if radius + v * t < 0.0 {
-                    // The point is nearer the other nappe: use the mirrored angle.
-                    u += std::f64::consts::PI;
-                    v = ((-rho - radius) * t + l.z) / (t * t + 1.0);
-                }
-                DVec2::new(wrap(u, 0.0, TAU), v)
+                let u = l.y.atan2(l.x);
+                // The foot on the generator through the point, and on the generator of the
+                // other nappe half a turn over: the nearer one in 3D. (Testing only whether
+                // the first falls past the apex missed a point on the other nappe whose first
+                // foot is the apex itself: a Euclid screw's cone face lies wholly there.)
+                let near = DVec2::new(
+                    wrap(u, 0.0, TAU),
+                    ((rho - radius) * t + l.z) / (t * t + 1.0),
+                );
+                let far = DVec2::new(
+                    wrap(u + std::f64::consts::PI, 0.0, TAU),
+                    ((-rho - radius) * t + l.z) / (t * t + 1.0),
+                );
+                let off = |q: DVec2| self.point(q.x, q.y).distance(p);
+                if off(far) < off(near) { far } else { near }
             }
             Surface::Sphere { frame, .. } => {
                 let l = frame.to_local(p);

@@ -263,16 +263,11 @@ pub fn face_boundary(
                 sources.push(source);
             }
         }
-        // A segment from a node to itself is no segment: a closed edge of no length (a
-        // B-spline collapsed at a pole, written between two pole runs by I-DEAS) has its
-        // one vertex as its only node.
+        let (ids, sources) = without_spikes(ids, sources);
         let n = ids.len();
         for k in 0..n {
-            let next = ids[(k + 1) % n];
-            if next != ids[k] || n == 1 {
-                b.loop_segments.push([ids[k], next]);
-                b.segment_source.push(sources[k]);
-            }
+            b.loop_segments.push([ids[k], ids[(k + 1) % n]]);
+            b.segment_source.push(sources[k]);
         }
         b.loop_ranges.push(start..b.loop_segments.len() as u32);
     }
@@ -293,6 +288,49 @@ pub fn face_boundary(
     let face_left = f.loops.first().is_none_or(|l| l.uv_area >= 0.0);
     separate_slit_nodes(&mut b, face_left);
     b
+}
+
+/// A loop's nodes (local ids) with what encloses nothing taken out: a segment from a node to
+/// itself (a closed edge of no length, a B-spline collapsed at a pole that I-DEAS writes
+/// between two pole runs, has its one vertex as its only node) and a spike out and back
+/// along the same nodes (FreeCAD's cover runs one line edge out to a vertex and a shorter
+/// edge on the same line back: the two faces beside the spike meet there, and the spike's
+/// own triangles made their shared mesh edge non-manifold). `sources[k]` is the source of
+/// the segment from node k; a loop that is nothing but a spike is kept as it is.
+fn without_spikes(
+    mut ids: Vec<u32>,
+    mut sources: Vec<Option<(EdgeId, usize)>>,
+) -> (Vec<u32>, Vec<Option<(EdgeId, usize)>>) {
+    loop {
+        let n = ids.len();
+        if n < 3 {
+            break;
+        }
+        let at = (0..n).find(|&k| {
+            let next = ids[(k + 1) % n];
+            next == ids[k] || ids[(k + 2) % n] == ids[k]
+        });
+        let Some(k) = at else { break };
+        let (k1, k2) = ((k + 1) % n, (k + 2) % n);
+        // Drop node k + 1 (a repeat of k, or a spike's tip) and, for a spike, the return to k
+        // at k + 2, keeping k's source for what follows.
+        let mut drop = vec![k1];
+        if ids[k1] != ids[k] {
+            drop.push(k2);
+        }
+        if n - drop.len() < 3 {
+            break;
+        }
+        let keep_source = sources[*drop.last().unwrap()];
+        drop.sort_unstable();
+        for &d in drop.iter().rev() {
+            ids.remove(d);
+            sources.remove(d);
+        }
+        let k_now = k - drop.iter().filter(|&&d| d < k).count();
+        sources[k_now] = keep_source;
+    }
+    (ids, sources)
 }
 
 /// Where two edges of the face are one curve (a slit of no width: an imprinted curve written as

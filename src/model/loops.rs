@@ -1262,11 +1262,22 @@ fn loop_segments_in_copies(works: &[Work], dir: usize, per: f64) -> Vec<(DVec2, 
     out
 }
 
-/// Whether the straight (u, v) cut a -> b crosses one of `segments`.
+/// Whether the straight (u, v) cut a -> b crosses one of `segments`, or passes through one
+/// of their ends (a loop's sample on the cut's line, as an arc's middle sample lies on a cut
+/// along the ruling through it).
 fn cut_crosses(segments: &[(DVec2, DVec2)], a: DVec2, b: DVec2) -> bool {
     let (lo, hi) = (a.min(b), a.max(b));
+    let d = b - a;
+    let len2 = d.length_squared().max(1e-300);
+    let eps = 1e-9 * len2.sqrt();
+    let on_cut = |p: DVec2| {
+        let s = (p - a).dot(d) / len2;
+        s > 1e-9 && s < 1.0 - 1e-9 && (p - a).perp_dot(d).abs() / len2.sqrt() <= eps
+    };
     segments.iter().any(|&(p, q)| {
-        p.min(q).cmplt(hi).all() && p.max(q).cmpgt(lo).all() && segments_cross(a, b, p, q)
+        p.min(q).cmple(hi).all()
+            && p.max(q).cmpge(lo).all()
+            && (segments_cross(a, b, p, q) || on_cut(p) || on_cut(q))
     })
 }
 

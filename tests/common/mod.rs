@@ -35,6 +35,12 @@ pub fn corpus2() -> Option<PathBuf> {
     p.join("MANIFEST.tsv").exists().then_some(p)
 }
 
+/// The third shared corpus (issue 33's unseen files), when present.
+pub fn corpus3() -> Option<PathBuf> {
+    let p = root().join("../shared/step-corpus-3");
+    p.join("MANIFEST.tsv").exists().then_some(p)
+}
+
 /// Runs the real binary with these arguments.
 pub fn bubblemesh<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bubblemesh"))

@@ -32,6 +32,61 @@ fn diag(e: &RawEntity, msg: impl Into<String>) -> Diagnostic {
 /// Types counted as faces in the file text (for the never-drop accounting).
 const FACE_TYPES: [&str; 3] = ["ADVANCED_FACE", "FACE_SURFACE", "CURVE_BOUNDED_SURFACE"];
 
+/// Whether an entity is a bounded surface that can stand as a face on its own, on its natural
+/// bounds: a B-spline or Bezier surface, or a rectangular trim of a surface.
+fn is_bare_bounded_surface(e: &RawEntity) -> bool {
+    e.parts.iter().any(|(n, _)| {
+        n.starts_with("B_SPLINE_SURFACE")
+            || n == "BEZIER_SURFACE"
+            || n == "RECTANGULAR_TRIMMED_SURFACE"
+    })
+}
+
+/// Bounded surfaces written as items of a GEOMETRIC_SET or a shape representation, with no
+/// face around them (an aircraft tool's fuselage: eight B-spline patches in a geometric
+/// set). OpenCASCADE transfers each as a face on its natural bounds; so does bubblemesh.
+fn bare_surface_items(f: &StepFile) -> HashSet<u64> {
+    // Referenced by anything but a set or representation (a face's or a bounded curve's
+    // basis, Alias's spaceship lists those as items too): not bare.
+    fn refs(p: &Param, out: &mut HashSet<u64>) {
+        match p {
+            Param::Ref(r) => {
+                out.insert(*r);
+            }
+            Param::List(l) | Param::Typed(_, l) => l.iter().for_each(|q| refs(q, out)),
+            _ => {}
+        }
+    }
+    let mut used = HashSet::new();
+    for e in &f.entities {
+        let holder =
+            e.has("GEOMETRIC_SET") || e.parts.iter().any(|(n, _)| n.ends_with("REPRESENTATION"));
+        if !holder {
+            for (_, params) in &e.parts {
+                params.iter().for_each(|p| refs(p, &mut used));
+            }
+        }
+    }
+    let mut out = HashSet::new();
+    for e in &f.entities {
+        let items = e.part("GEOMETRIC_SET").or_else(|| {
+            e.parts
+                .iter()
+                .find(|(n, _)| n.ends_with("SHAPE_REPRESENTATION"))
+                .map(|(_, a)| a.as_slice())
+        });
+        let Some(list) = items.and_then(|a| a.get(1)).and_then(|p| p.as_list()) else {
+            continue;
+        };
+        for r in list.iter().filter_map(|p| p.as_ref()) {
+            if !used.contains(&r) && f.get(r).is_some_and(is_bare_bounded_surface) {
+                out.insert(r);
+            }
+        }
+    }
+    out
+}
+
 struct Decoder<'f> {
     f: &'f StepFile,
     m: Model,
@@ -53,6 +108,8 @@ struct Decoder<'f> {
     /// Warnings found while decoding geometry (which borrows the decoder shared), moved into
     /// the model's warnings at the end, once each.
     notes: std::cell::RefCell<Vec<Diagnostic>>,
+    /// Bounded surfaces that stand as faces of their own (`bare_surface_items`).
+    bare: HashSet<u64>,
 }
 
 /// Holds one level of [`Decoder::nesting`] while alive.
@@ -1053,6 +1110,12 @@ impl<'f> Decoder<'f> {
             *surface = Some(self.surface_id(self.rf(e, a, 1)?)?);
             return self.curve_bounded_surface(e, a, flip);
         }
+        if is_bare_bounded_surface(e) {
+            let sid = self.surface_id(e.id)?;
+            *surface = Some(sid);
+            let fl = build_face_loops(&mut self.m, sid, !flip, &[]).map_err(|m| diag(e, m))?;
+            return Ok((sid, fl));
+        }
         let a = self
             .args(e, "ADVANCED_FACE")
             .or_else(|_| self.args(e, "FACE_SURFACE"))?;
@@ -1209,7 +1272,7 @@ impl<'f> Decoder<'f> {
                 let mut faces = Vec::new();
                 for el in self.refs(e, a, 1)? {
                     let ee = self.ent(el)?;
-                    if FACE_TYPES.iter().any(|t| ee.has(t)) {
+                    if FACE_TYPES.iter().any(|t| ee.has(t)) || self.bare.contains(&el) {
                         faces.push(self.face(el, false));
                     }
                 }
@@ -1223,7 +1286,7 @@ impl<'f> Decoder<'f> {
                 });
                 vec![ShellId(self.m.shells.len() as u32 - 1)]
             }
-            _ if FACE_TYPES.iter().any(|t| e.has(t)) => {
+            _ if FACE_TYPES.iter().any(|t| e.has(t)) || self.bare.contains(&id) => {
                 let f = self.face(id, false);
                 self.m.shells.push(Shell {
                     faces: vec![f],
@@ -1655,6 +1718,7 @@ fn decode_seated(f: &StepFile, seats: Seats) -> Result<Model, Diagnostic> {
         reached_faces: HashSet::new(),
         nesting: std::cell::Cell::new(0),
         notes: Default::default(),
+        bare: bare_surface_items(f),
     };
     d.m.seats = seats;
     d.provenance();
@@ -1705,7 +1769,8 @@ impl Decoder<'_> {
             .entities
             .iter()
             .filter(|e| FACE_TYPES.iter().any(|t| e.has(t)))
-            .count();
+            .count()
+            + self.bare.len();
     }
 
     /// Colours: STYLED_ITEM (and OVER_RIDING_STYLED_ITEM) -> item.
