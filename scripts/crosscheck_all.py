@@ -6,7 +6,7 @@ every mesh against the exact B-rep and against OpenCASCADE's BRepMesh at the sam
 fails a check. Run by .ci/run; `--markdown docs/benchmarks/crosscheck.md` writes its table there.
 
     .venv/bin/python scripts/crosscheck_all.py [--bubblemesh BIN] [--corpus DIR]
-        [--corpus2 [DIR]] [--compressed] [--json OUT.json] [--files NAME ...]
+        [--corpus2 [DIR]] [--corpus3 [DIR]] [--compressed] [--json OUT.json] [--files NAME ...]
 
 With --compressed, each file is also meshed with `--compress meshopt`, decoded by gltf-transform
 and meshoptimizer's decoder (scripts/gltf/decode.mjs: an independent reader, which needs
@@ -72,14 +72,19 @@ KNOWN_CORPUS2 = {
 }
 
 
+# The third corpus (issue 33), with `--corpus3`: the files OpenCASCADE finds valid.
+KNOWN_CORPUS3 = {}
+
+
 def corpus2_files(folder):
-    """The files of the second corpus whose B-rep OpenCASCADE finds valid (its MANIFEST)."""
+    """The files of a shared corpus whose B-rep OpenCASCADE finds valid (its MANIFEST names
+    the verdict `brep_valid`, or `occ_valid` in the third corpus)."""
     lines = (folder / "MANIFEST.tsv").read_text().splitlines()
     head = lines[0].split("\t")
     rows = [dict(zip(head, line.split("\t"))) for line in lines[1:] if line.strip()]
     names = []
     for r in rows:
-        if r.get("brep_valid") != "True":
+        if r.get("brep_valid", r.get("occ_valid")) != "True":
             continue
         found = [folder / f"{r['name']}{ext}" for ext in (".step", ".stp", ".STEP", ".STP")]
         names += [f for f in found if f.exists()][:1]
@@ -174,6 +179,8 @@ def main():
     ap.add_argument("--corpus", default=str(ROOT.parent / "shared/step-corpus"))
     ap.add_argument("--corpus2", nargs="?", const=str(ROOT.parent / "shared/step-corpus-2"),
                     help="also every valid file of the second corpus (default ../shared/step-corpus-2)")
+    ap.add_argument("--corpus3", nargs="?", const=str(ROOT.parent / "shared/step-corpus-3"),
+                    help="also every valid file of the third corpus (default ../shared/step-corpus-3)")
     ap.add_argument("--compressed", action="store_true",
                     help="also check the --compress meshopt output, decoded by scripts/gltf/decode.mjs")
     ap.add_argument("--json")
@@ -195,6 +202,13 @@ def main():
             known.update(KNOWN_CORPUS2)
         else:
             print(f"second corpus not found at {folder}: skipped", file=sys.stderr)
+    if args.corpus3:
+        folder = pathlib.Path(args.corpus3)
+        if (folder / "MANIFEST.tsv").exists():
+            jobs += [(f, 1e-3) for f in corpus2_files(folder)]
+            known.update(KNOWN_CORPUS3)
+        else:
+            print(f"third corpus not found at {folder}: skipped", file=sys.stderr)
     if args.files:
         jobs = [j for j in jobs if j[0].stem in args.files]
     results, failed = [], []

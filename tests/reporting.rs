@@ -589,17 +589,12 @@ fn corpus2_meshes_ok_or_says_why_not() {
 
 /// The files of `../shared/step-corpus-3` that are still degraded, each with the kinds of
 /// reason its faces give: the open part of issue 33 (a file leaving or joining the list
-/// fails the test).
-const CORPUS3_DEGRADED: [(&str, &[&str]); 2] = [
-    // A B-spline face collapsed to a pole along two sides: refinement stops 1.1 E off.
-    ("k1_ideas8", &["chord error"]),
-    // zoo.dev's manifold: four B-spline faces refined to 1.3-1.6 E and no further.
-    ("manifold_zoo", &["chord error"]),
-];
+/// fails the test; none since 2026-12-24).
+const CORPUS3_DEGRADED: [(&str, &[&str]); 0] = [];
 
 /// Issue 33: every file of the third corpus (skipped when absent) meshes at 1e-3 of its size;
-/// every file OpenCASCADE finds valid is ok, watertight and within its tolerance, except the
-/// ones listed above, degraded with those reasons.
+/// every file OpenCASCADE finds valid is ok, watertight and within its tolerance (none is
+/// listed above now), and the exit code is 0.
 #[test]
 fn corpus3_meshes_ok_or_says_why_not() {
     let Some(dir) = common::corpus3() else {

@@ -306,17 +306,37 @@ impl Surface {
     }
 
     /// Parameter lines along which the surface is only C0 (creases): interior knots of a
-    /// B-spline surface repeated at least its degree times, as (u values, v values). A mesh
-    /// whose triangles straddle one misses the ridge between their samples.
+    /// B-spline surface repeated at least its degree times, as (u values, v values), where the
+    /// normals either side of the line differ. A mesh whose triangles straddle one misses the
+    /// ridge between their samples. A knot of full multiplicity whose sides meet tangent is no
+    /// crease: a rational circle's quadrants are C0 in their parameter but smooth (zoo.dev's
+    /// exhaust manifold: taken for ridges, refinement asked for nodes along them every round
+    /// and stopped, after 12, at 1.6 times the tolerance).
     pub fn crease_lines(&self) -> [Vec<f64>; 2] {
         let Surface::Nurbs(b) = self else {
             return [vec![], vec![]];
         };
         let n = &b.nurbs;
-        [
+        let ranges = [n.range_u(), n.range_v()];
+        let mut out = [
             c0_knots(&n.knots_u, n.degree_u),
             c0_knots(&n.knots_v, n.degree_v),
-        ]
+        ];
+        for (d, lines) in out.iter_mut().enumerate() {
+            let (lo, hi) = ranges[1 - d];
+            let step = 1e-9 * (ranges[d].1 - ranges[d].0);
+            lines.retain(|&k| {
+                (0..=8).any(|i| {
+                    let w = lo + (hi - lo) * (0.05 + 0.9 * i as f64 / 8.0);
+                    let at = |x: f64| if d == 0 { (x, w) } else { (w, x) };
+                    let (a, z) = (at(k - step), at(k + step));
+                    let (na, nz) = (self.normal(a.0, a.1), self.normal(z.0, z.1));
+                    // A side where the surface degenerates (no normal) says nothing.
+                    na.is_finite() && nz.is_finite() && na.dot(nz) < (1e-4f64).cos()
+                })
+            });
+        }
+        out
     }
 
     /// Its kind.
@@ -1189,6 +1209,39 @@ pub(crate) mod tests {
     }
 
     /// A triple interior knot of a cubic is a crease; a double one is not; the ends never.
+    #[test]
+    fn creases_are_knot_lines_where_the_normal_turns() {
+        // Along u, a quadratic of two knot spans joined at u = 1 with full multiplicity;
+        // along v, a 10 mm extrusion. `rational`: two quadrants of a rational circle (smooth
+        // across u = 1); else two parabolic arcs meeting at a corner (a crease).
+        let surface = |rational: bool| {
+            let h = std::f64::consts::FRAC_1_SQRT_2;
+            let ring = if rational {
+                [(1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 0.0)]
+            } else {
+                // The tangent turns at (0, 1), from -x to -x + y.
+                [(1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (-1.0, 2.0), (-2.0, 2.0)]
+            };
+            let pts: Vec<Vec<DVec3>> = ring
+                .iter()
+                .map(|&(x, y)| (0..2).map(|j| DVec3::new(x, y, 10.0 * j as f64)).collect())
+                .collect();
+            let w: Vec<Vec<f64>> = if rational {
+                [1.0, h, 1.0, h, 1.0].iter().map(|&w| vec![w, w]).collect()
+            } else {
+                vec![]
+            };
+            let ku = vec![0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 2.0];
+            let kv = vec![0.0, 0.0, 1.0, 1.0];
+            Surface::Nurbs(BSplineFace::new(
+                NurbsSurface::new(2, 1, ku, kv, &pts, &w).unwrap(),
+            ))
+        };
+        let none: [Vec<f64>; 2] = [vec![], vec![]];
+        assert_eq!(surface(true).crease_lines(), none);
+        assert_eq!(surface(false).crease_lines(), [vec![1.0], vec![]]);
+    }
+
     #[test]
     fn c0_knots_are_interior_knots_repeated_degree_times() {
         let k = [
