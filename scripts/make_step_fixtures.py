@@ -30,6 +30,8 @@
   foot's rounded ends).
 - fixtures/far_nappe_frustum.step: a closed frustum on the nappe of a cone beyond its apex
   (issue 33, class 5: Euclid's screw, whose edges projected to the apex, 12 mm off).
+- fixtures/apex_cone_metres.step: a closed cone to its apex, with a seam, in a file in metres
+  (issue 33's writer styles: the turn at the apex taken for a gap to snap).
 
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
@@ -68,11 +70,12 @@ class Step:
     def direction(self, d):
         return self.add(f"DIRECTION('',({d[0]:.9f},{d[1]:.9f},{d[2]:.9f}))")
 
-    def context(self, uncertainty="1.E-07"):
-        """The millimetre, radian context with its uncertainty (entities #1 to #5)."""
+    def context(self, uncertainty="1.E-07", prefix=".MILLI."):
+        """The millimetre (or, with `prefix` "$", metre), radian context with its uncertainty
+        (entities #1 to #5)."""
         ctx = self.add("( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#4)) "
                        "GLOBAL_UNIT_ASSIGNED_CONTEXT((#2,#3,#5)) REPRESENTATION_CONTEXT('',''))")
-        self.add("( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) )")
+        self.add(f"( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT({prefix},.METRE.) )")
         self.add("( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) )")
         self.add(f"UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({uncertainty}),#2,'distance_accuracy_value','')")
         self.add("( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() )")
@@ -759,6 +762,28 @@ def far_nappe_frustum():
     return s.text("far_nappe_frustum.step")
 
 
+def apex_cone_metres():
+    """A closed cone in a file whose unit is the metre: radius 0.5 m at z = 0, its apex at
+    z = -1 m, a seam line from the base circle to the apex, and the plane disk on top. On a
+    cone u is an angle and v a length: one (u, v) tolerance from both extents was a hundredth
+    of a radian per metre of height, and the turn at the apex, a whole period between the two
+    uses of the seam, was taken for a gap to snap shut (stress 20261224:66, metre style)."""
+    import math
+    s = Step()
+    ctx = s.context(prefix="$")
+    z, x = (0, 0, 1), (1, 0, 0)
+    place = lambda zz: s.add(f"AXIS2_PLACEMENT_3D('',{s.point((0, 0, zz))},{s.direction(z)},{s.direction(x)})")
+    cone = s.add(f"CONICAL_SURFACE('',{place(0.0)},0.5,{math.atan(0.5):.12f})")
+    base, apex = vertex(s, (0.5, 0, 0)), vertex(s, (0, 0, -1))
+    circle_edge = s.add(f"EDGE_CURVE('',{base},{base},{circle(s, (0, 0, 0), z, x, 0.5)},.T.)")
+    seam = s.add(f"EDGE_CURVE('',{apex},{base},{line(s, (0, 0, -1), (0.5, 0, 0))[0]},.T.)")
+    faces = [face(s, [[(seam, ".T."), (circle_edge, ".F."), (seam, ".F.")]], cone),
+             face(s, [[(circle_edge, ".T.")]], s.add(f"PLANE('',{place(0.0)})"))]
+    brep = s.add(f"MANIFOLD_SOLID_BREP('cone',{s.add(f'CLOSED_SHELL({chr(39)}{chr(39)},({chr(44).join(faces)}))')})")
+    s.product("apex_cone_metres", "ADVANCED_BREP_SHAPE_REPRESENTATION", [brep], ctx)
+    return s.text("apex_cone_metres.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -772,7 +797,8 @@ def main():
            "lifted_edges_cylinder.step": lifted_edges_cylinder(),
            "window_tube.step": window_tube(),
            "meridian_hemisphere.step": meridian_hemisphere(),
-           "far_nappe_frustum.step": far_nappe_frustum()}
+           "far_nappe_frustum.step": far_nappe_frustum(),
+           "apex_cone_metres.step": apex_cone_metres()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -710,6 +710,29 @@ fn class33_edges_through_a_pole_keep_the_face_left() {
     assert_eq!(r["bodies"], 4);
 }
 
+/// Issue 33's writer styles (a file in metres): fixtures/apex_cone_metres.step is a closed
+/// cone to its apex with a seam, its unit the metre. One (u, v) tolerance from both extents
+/// (u an angle, v a length) was a hundredth of a radian per metre of height, and the turn at
+/// the apex between the seam's two uses, a whole period, was snapped shut as a gap: 446 mm of
+/// chord error at a 1.7 mm tolerance. Gaps are now measured per direction.
+#[test]
+fn class33_a_cone_apex_in_metres_is_a_turn_not_a_gap() {
+    let dir = temp("apex_cone_metres");
+    let r = common::mesh_report(
+        &fixture("apex_cone_metres.step"),
+        &dir.join("out.glb"),
+        &["--relative", "1e-3"],
+    );
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["watertight"], true);
+    assert!(
+        r["chord_ratio"].as_f64().unwrap() <= 1.0,
+        "{}",
+        r["chord_ratio"]
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
 /// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
 /// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes

@@ -40,6 +40,17 @@ pub fn uv_tolerance(coedges: &[Coedge]) -> f64 {
     1e-5 * ext.max(1e-6)
 }
 
+/// [`uv_tolerance`] per direction: 1e-5 of the coedges' extent in that direction (or of its
+/// period, where larger), and never under 1e-3 of the scalar one.
+pub fn uv_tolerances(coedges: &[Coedge], periods: [Option<f64>; 2]) -> DVec2 {
+    let ext = crate::geom::uv_bounds(coedges.iter().flat_map(|c| c.uv.iter()))
+        .filter(|(lo, _)| lo.x.is_finite())
+        .map_or(DVec2::ONE, |(lo, hi)| hi - lo);
+    let floor = 1e-3 * ext.max_element().max(1e-6);
+    let per = DVec2::new(periods[0].unwrap_or(0.0), periods[1].unwrap_or(0.0));
+    1e-5 * ext.max(per).max(DVec2::splat(floor))
+}
+
 /// True when a loop's `area` is nothing next to the size of its polygon (1e-12 of its box's
 /// diagonal squared: far below any sliver a CAD system would write, above rounding).
 fn encloses_nothing(area: f64, poly: &[DVec2]) -> bool {
@@ -998,13 +1009,19 @@ impl Builder<'_> {
         for w in works {
             let mut out: Vec<Coedge> = Vec::new();
             let n = w.coedges.len();
-            let tol = uv_tolerance(&w.coedges);
+            let tols = uv_tolerances(&w.coedges, surface.periods());
+            let tol = tols.min_element();
+            // Gaps measured per direction, in units of that direction's tolerance: u is an
+            // angle and v a length on a cone, and in a file in metres one tolerance from
+            // both extents was a tenth of a turn, which took a turn at the apex for a gap
+            // to close (stress 20261224:66, metre style).
+            let within = |a: DVec2, z: DVec2, k: f64| ((a - z).abs() / tols).max_element() <= k;
             for (i, c) in w.coedges.iter().enumerate() {
                 out.push(c.clone());
                 let next = &w.coedges[(i + 1) % n];
                 let (a, z) = (*c.uv.last().unwrap(), next.uv[0]);
                 let gap3 = surface.point(a.x, a.y).distance(surface.point(z.x, z.y));
-                if a.distance(z) > tol && !(gap3 < self.geo_tol && a.distance(z) < 1e3 * tol) {
+                if !(within(a, z, 1.0) || gap3 < self.geo_tol && within(a, z, 1e3)) {
                     if collapses(&surface, a, z, self.geo_tol) {
                         let v = w.starts[(i + 1) % n];
                         out.push(self.pole_coedge(v, a, z));
@@ -1027,9 +1044,7 @@ impl Builder<'_> {
                     .point(end.x, end.y)
                     .distance(surface.point(next.uv[0].x, next.uv[0].y))
                     < self.geo_tol;
-                if next.uv[0].distance(end) <= tol
-                    || (close3 && next.uv[0].distance(end) < 1e3 * tol)
-                {
+                if within(next.uv[0], end, 1.0) || (close3 && within(next.uv[0], end, 1e3)) {
                     next.uv[0] = end;
                 }
             }
