@@ -195,20 +195,15 @@ def main():
     else:
         print(f"corpus not found at {corpus}: fixtures only", file=sys.stderr)
     known = dict(KNOWN)
-    if args.corpus2:
-        folder = pathlib.Path(args.corpus2)
+    for which, given, gaps in (("second", args.corpus2, KNOWN_CORPUS2), ("third", args.corpus3, KNOWN_CORPUS3)):
+        if not given:
+            continue
+        folder = pathlib.Path(given)
         if (folder / "MANIFEST.tsv").exists():
             jobs += [(f, 1e-3) for f in corpus2_files(folder)]
-            known.update(KNOWN_CORPUS2)
+            known.update(gaps)
         else:
-            print(f"second corpus not found at {folder}: skipped", file=sys.stderr)
-    if args.corpus3:
-        folder = pathlib.Path(args.corpus3)
-        if (folder / "MANIFEST.tsv").exists():
-            jobs += [(f, 1e-3) for f in corpus2_files(folder)]
-            known.update(KNOWN_CORPUS3)
-        else:
-            print(f"third corpus not found at {folder}: skipped", file=sys.stderr)
+            print(f"{which} corpus not found at {folder}: skipped", file=sys.stderr)
     if args.files:
         jobs = [j for j in jobs if j[0].stem in args.files]
     results, failed = [], []
