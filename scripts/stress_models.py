@@ -732,10 +732,15 @@ def markdown(rows, seconds):
             rs = [r for r in rows if r["family"] and (st == "all" or r.get("style", "occ") == st)]
             bad = sum(not r["pass"] for r in rs)
             lines.append(f"| {st} | {len(rs)} | {len(rs) - bad} | {bad} | {100 * bad / max(len(rs), 1):.2f}% |")
-    lost = [r for r in rows if r["pass"] is None]
-    lines += ["", f"Wall time {seconds:.0f} s. Models lost to the harness (OpenCASCADE building or "
+    lost = [r for r in rows if r["pass"] is None and "style_skipped" not in r]
+    skipped = [r for r in rows if "style_skipped" in r]
+    wall = "" if seconds is None else f"Wall time {seconds:.0f} s. "
+    lines += ["", wall + "Models lost to the harness (OpenCASCADE building or "
               f"sampling the reference past the time limit, or crashing; not bubblemesh): {len(lost)}"
-              + (f" ({', '.join(str(r['seed']) + ':' + str(r['index']) for r in lost)})" if lost else "") + "."]
+              + (f" ({', '.join(str(r['seed']) + ':' + str(r['index']) for r in lost)})" if lost else "") + "."
+              + (f" Writings skipped because OpenCASCADE could not apply the style: {len(skipped)}"
+                 f" ({', '.join(str(r['seed']) + ':' + str(r['index']) + ':' + r['style'] for r in skipped)})."
+                 if skipped else "")]
     fails = [r for r in rows if r["family"] and not r["pass"]]
     if fails:
         lines += ["", "| model | style | family | first failure |", "|---|---|---|---|"]
@@ -777,9 +782,21 @@ def main(argv=None):
                     help=f"writer styles, comma-separated, each model checked in each: {','.join(STYLES)} "
                     "or all (default occ)")
     ap.add_argument("--replay", help="SEED:INDEX[:STYLE]: rebuild and check one model")
+    ap.add_argument("--summarize", nargs="+", metavar="JSONL",
+                    help="write --markdown (or print) the table of the rows in these --jsonl files "
+                    "(a campaign run in parts), meshing nothing")
     ap.add_argument("--recipe", help="a recipe (JSON, as a failure prints it): write its STEP "
                     "file to --keep (default .) and check it")
     args = ap.parse_args(argv)
+    if args.summarize:
+        rows = [json.loads(line) for f in args.summarize for line in open(f) if line.strip()]
+        body = markdown(rows, None)
+        if args.markdown:
+            import benchdoc
+            benchdoc.write(args.markdown, "Stress campaign",
+                           "scripts/stress_models.py --summarize " + " ".join(args.summarize), body)
+        print(body, end="")
+        return 0
     if args.recipe:
         return check_recipe(json.loads(pathlib.Path(args.recipe).read_text()), args)
     threads = 1 if args.jobs > 1 else 2
