@@ -32,6 +32,8 @@
   (issue 33, class 5: Euclid's screw, whose edges projected to the apex, 12 mm off).
 - fixtures/apex_cone_metres.step: a closed cone to its apex, with a seam, in a file in metres
   (issue 33's writer styles: the turn at the apex taken for a gap to snap).
+- fixtures/pole_degenerate_edges.step: B-spline patches collapsed to a pole, each bounded by
+  a closed edge of no length there (issue 33, class 3: I-DEAS 8's key).
 
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
@@ -784,6 +786,35 @@ def apex_cone_metres():
     return s.text("apex_cone_metres.step")
 
 
+def pole_degenerate_edges():
+    """Two planar B-spline patches of degree 1 whose v = 1 rows collapse to one point (a
+    pole), as I-DEAS writes a key's faces: each bounded by two lines, a closed B-spline edge
+    of no length at the pole (all its control points the pole, one vertex) and the line they
+    share. The loop builder runs along the pole before and after that edge, and the edge's own
+    (u, v) is anywhere on the pole line (k1_ideas8: a node-to-itself segment and a spike)."""
+    s = Step()
+    ctx = s.context()
+    pole = (5.0, 10.0, 0.0)
+    items = []
+    for k, (x0, x1) in enumerate([(0.0, 10.0), (20.0, 30.0)]):
+        tip = (pole[0] + 20.0 * k, pole[1], 0.0)
+        pts = [[(x0, 0.0, 0.0), tip], [(x1, 0.0, 0.0), tip]]
+        rows = ",".join("(" + ",".join(s.point(p) for p in row) + ")" for row in pts)
+        surface = s.add(f"B_SPLINE_SURFACE_WITH_KNOTS('',1,1,({rows}),.UNSPECIFIED.,.F.,.F.,.F.,"
+                        "(2,2),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.)")
+        a, b, t = vertex(s, (x0, 0.0, 0.0)), vertex(s, (x1, 0.0, 0.0)), vertex(s, tip)
+        bottom = s.add(f"EDGE_CURVE('',{a},{b},{line(s, (x0, 0.0, 0.0), (x1, 0.0, 0.0))[0]},.T.)")
+        right = s.add(f"EDGE_CURVE('',{b},{t},{line(s, (x1, 0.0, 0.0), tip)[0]},.T.)")
+        left = s.add(f"EDGE_CURVE('',{t},{a},{line(s, tip, (x0, 0.0, 0.0))[0]},.T.)")
+        dot = ",".join(s.point(tip) for _ in range(4))
+        spline = s.add(f"B_SPLINE_CURVE_WITH_KNOTS('',3,({dot}),.UNSPECIFIED.,.F.,.F.,(4,4),(0.,1.),.UNSPECIFIED.)")
+        collapsed = s.add(f"EDGE_CURVE('',{t},{t},{spline},.T.)")
+        loop = [(bottom, ".T."), (right, ".T."), (collapsed, ".T."), (left, ".T.")]
+        items.append(s.open_patch(f"patch {k}", loop, surface))
+    s.product("pole_degenerate_edges", "MANIFOLD_SURFACE_SHAPE_REPRESENTATION", items, ctx)
+    return s.text("pole_degenerate_edges.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -798,7 +829,8 @@ def main():
            "window_tube.step": window_tube(),
            "meridian_hemisphere.step": meridian_hemisphere(),
            "far_nappe_frustum.step": far_nappe_frustum(),
-           "apex_cone_metres.step": apex_cone_metres()}
+           "apex_cone_metres.step": apex_cone_metres(),
+           "pole_degenerate_edges.step": pole_degenerate_edges()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

@@ -733,6 +733,17 @@ fn class33_a_cone_apex_in_metres_is_a_turn_not_a_gap() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Issue 33, class 3 (a segment from a node to itself): fixtures/pole_degenerate_edges.step
+/// has two B-spline patches collapsed to a pole along a row, each bounded by a closed
+/// B-spline edge of no length there, as I-DEAS 8 writes them (k1_ideas8). That edge's one
+/// vertex was its only node: a boundary segment from it to itself, and the face was meshed
+/// leniently; now it is no segment, and both faces are ok.
+#[test]
+fn class33_closed_edges_of_no_length_at_a_pole() {
+    let r = ok_and_watertight("pole_degenerate_edges.step", "0.05");
+    assert_eq!(r["faces_degraded"], 0);
+}
+
 /// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
 /// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
 /// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes
