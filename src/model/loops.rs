@@ -1436,7 +1436,7 @@ impl Builder<'_> {
                 let d = (u - q[dir]).rem_euclid(per);
                 d.min(per - d) < 1e-9 * per
             });
-            if !already {
+            if !already && t.is_finite() && q.is_finite() {
                 self.model.seats.requests.entry(id).or_insert(t);
             }
         }
