@@ -512,8 +512,13 @@ fn mesh_obj(name: &str, tolerance: &str) -> (PathBuf, serde_json::Value, common:
 /// Meshes a fixture at `tolerance` (exit 0, checked by `mesh_report`) and checks that the
 /// file is ok and watertight; returns its report.
 fn ok_and_watertight(name: &str, tolerance: &str) -> serde_json::Value {
+    ok_and_watertight_with(name, &["-t", tolerance])
+}
+
+/// [`ok_and_watertight`] with the tolerance given as these arguments (`--relative 1e-3`).
+fn ok_and_watertight_with(name: &str, args: &[&str]) -> serde_json::Value {
     let dir = temp(name);
-    let r = common::mesh_report(&fixture(name), &dir.join("out.glb"), &["-t", tolerance]);
+    let r = common::mesh_report(&fixture(name), &dir.join("out.glb"), args);
     assert_eq!(r["status"], "ok", "{name}");
     assert_eq!(r["watertight"], true, "{name}");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -717,20 +722,12 @@ fn class33_edges_through_a_pole_keep_the_face_left() {
 /// chord error at a 1.7 mm tolerance. Gaps are now measured per direction.
 #[test]
 fn class33_a_cone_apex_in_metres_is_a_turn_not_a_gap() {
-    let dir = temp("apex_cone_metres");
-    let r = common::mesh_report(
-        &fixture("apex_cone_metres.step"),
-        &dir.join("out.glb"),
-        &["--relative", "1e-3"],
-    );
-    assert_eq!(r["status"], "ok");
-    assert_eq!(r["watertight"], true);
+    let r = ok_and_watertight_with("apex_cone_metres.step", &["--relative", "1e-3"]);
     assert!(
         r["chord_ratio"].as_f64().unwrap() <= 1.0,
         "{}",
         r["chord_ratio"]
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Issue 33, class 3 (a segment from a node to itself): fixtures/pole_degenerate_edges.step

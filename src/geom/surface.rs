@@ -628,16 +628,18 @@ impl Surface {
                 // other nappe half a turn over: the nearer one in 3D. (Testing only whether
                 // the first falls past the apex missed a point on the other nappe whose first
                 // foot is the apex itself: a Euclid screw's cone face lies wholly there.)
-                let near = DVec2::new(
-                    wrap(u, 0.0, TAU),
-                    ((rho - radius) * t + l.z) / (t * t + 1.0),
-                );
-                let far = DVec2::new(
-                    wrap(u + std::f64::consts::PI, 0.0, TAU),
-                    ((-rho - radius) * t + l.z) / (t * t + 1.0),
-                );
-                let off = |q: DVec2| self.point(q.x, q.y).distance(p);
-                if off(far) < off(near) { far } else { near }
+                // Both measured in the point's half-plane through the axis, where the near
+                // nappe's point at v lies at (r + v t, v) and the other's at -(r + v t).
+                let v_near = ((rho - radius) * t + l.z) / (t * t + 1.0);
+                let v_far = ((-rho - radius) * t + l.z) / (t * t + 1.0);
+                let off = |side: f64, v: f64| {
+                    DVec2::new(rho - side * (radius + v * t), l.z - v).length_squared()
+                };
+                if off(-1.0, v_far) < off(1.0, v_near) {
+                    DVec2::new(wrap(u + std::f64::consts::PI, 0.0, TAU), v_far)
+                } else {
+                    DVec2::new(wrap(u, 0.0, TAU), v_near)
+                }
             }
             Surface::Sphere { frame, .. } => {
                 let l = frame.to_local(p);

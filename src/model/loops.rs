@@ -157,11 +157,14 @@ impl Builder<'_> {
             hint: h,
             sense: self.sense > 0.0,
         };
-        if let Some(c) = self.model.seats.earlier.get(&key) {
+        // The first pass (the one that lists free edges) keeps its samples; the second reads
+        // them.
+        let first_pass = !self.model.seats.free.is_empty();
+        if !first_pass && let Some(c) = self.model.seats.samples.get(&key) {
             return c.clone();
         }
         let c = self.sample(edge, forward, hint);
-        if !self.model.seats.free.is_empty() {
+        if first_pass {
             self.model.seats.samples.insert(key, c.clone());
         }
         c
@@ -299,19 +302,11 @@ impl Builder<'_> {
                 if delta > 0.5 * per {
                     delta -= per;
                 }
-                // Near the pole on both sides: the surface's speed in the free direction
-                // nearly gone against the other's (within about 3 degrees of a sphere's pole).
-                let near_pole = |q: DVec2| {
-                    let g = surf.derivs(q.x, q.y);
-                    let (free, other) = if d == 0 {
-                        (g.su.length(), g.sv.length())
-                    } else {
-                        (g.sv.length(), g.su.length())
-                    };
-                    free <= 0.05 * other
-                };
-                let at_pole = near_pole(a) && near_pole(b);
-                if delta.abs() > 0.45 * per && at_pole {
+                // Near the pole on both sides (within about 3 degrees of a sphere's pole).
+                if delta.abs() > 0.45 * per
+                    && nearly_degenerate(surf, a, d, 0.05)
+                    && nearly_degenerate(surf, b, d, 0.05)
+                {
                     let (lo, hi) = ranges[o];
                     let top = (a[o] - hi).abs() < (a[o] - lo).abs();
                     // u free (d = 0): the top is run towards -u; v free: the right side
@@ -1210,7 +1205,6 @@ fn collapses(s: &Surface, a: DVec2, z: DVec2, tol: f64) -> bool {
 /// triangles lay over the surface beyond the face, 14 times the tolerance off). The edge is
 /// moved to where the first run starts, and the second run goes straight on from there.
 fn fold_degenerate_edges_at_poles(surface: &Surface, out: &mut Vec<Coedge>, tol: f64) {
-    let is_pole_run = |c: &Coedge| matches!(c.kind, CoedgeKind::Pole { .. });
     let mut k = 1;
     while out.len() >= 3 && k < out.len() {
         let n = out.len();
@@ -1223,7 +1217,7 @@ fn fold_degenerate_edges_at_poles(surface: &Surface, out: &mut Vec<Coedge>, tol:
             (CoedgeKind::Pole { vertex: a }, CoedgeKind::Pole { vertex: b }) => a == b,
             _ => false,
         };
-        if degenerate && same_pole && is_pole_run(&out[prev]) && next != prev {
+        if degenerate && same_pole {
             let a = out[prev].uv[0];
             for q in &mut out[k].uv {
                 *q = a;
@@ -1252,15 +1246,21 @@ fn turns_at_pole(s: &Surface, a: DVec2, z: DVec2, tol: f64) -> bool {
     } else {
         1
     };
-    [a, z, a.lerp(z, 0.5)].iter().any(|q| {
-        let d = s.derivs(q.x, q.y);
-        let (along, across) = if dir == 0 {
-            (d.su.length(), d.sv.length())
-        } else {
-            (d.sv.length(), d.su.length())
-        };
-        along <= 1e-3 * along.max(across)
-    })
+    [a, z, a.lerp(z, 0.5)]
+        .iter()
+        .any(|&q| nearly_degenerate(s, q, dir, 1e-3))
+}
+
+/// Whether the surface's speed along parameter direction `dir` at `q` is at most `ratio` of
+/// its speed across it: at or near a pole, where that direction barely moves the point.
+fn nearly_degenerate(s: &Surface, q: DVec2, dir: usize, ratio: f64) -> bool {
+    let d = s.derivs(q.x, q.y);
+    let (along, across) = if dir == 0 {
+        (d.su.length(), d.sv.length())
+    } else {
+        (d.sv.length(), d.su.length())
+    };
+    along <= ratio * along.max(across)
 }
 
 /// The (u, v) segments of every loop, in its own copy of the domain and the copies one
@@ -1382,15 +1382,15 @@ impl Builder<'_> {
         // (edge id, the curve parameter its vertex goes to, its (u, v) there).
         let mut moves: Vec<(u64, f64, DVec2)> = Vec::new();
         let vertex_u = |w: &Work| w.coedges[0].uv[0][dir];
-        let holes: Vec<Loop> = (0..works.len())
-            .filter(|&k| k != ia && k != ib)
-            .map(|k| Loop {
-                coedges: works[k].coedges.clone(),
-                uv_area: 0.0,
-            })
-            .collect();
         match (fa, fb) {
-            (Some((ea, ida)), Some((eb, idb))) if !holes.is_empty() => {
+            (Some((ea, ida)), Some((eb, idb))) if works.len() > 2 => {
+                let holes: Vec<Loop> = (0..works.len())
+                    .filter(|&k| k != ia && k != ib)
+                    .map(|k| Loop {
+                        coedges: works[k].coedges.clone(),
+                        uv_area: 0.0,
+                    })
+                    .collect();
                 let u = widest_gap(&holes, dir, per);
                 if let (Some((qa, ta)), Some((qb, tb))) =
                     (on(&works[ia], ea, u), on(&works[ib], eb, u))

@@ -292,11 +292,9 @@ pub struct Seats {
     /// Asked for: STEP id of the edge -> the curve parameter its vertex should sit at (the
     /// first face to ask wins).
     pub requests: std::collections::BTreeMap<u64, f64>,
-    /// Edge uses sampled in (u, v) by the first pass, kept for the second: most faces touch
+    /// Edge uses sampled in (u, v) by the first pass, read by the second: most faces touch
     /// no re-seated edge and sample just as before.
     pub samples: std::collections::HashMap<SampleKey, Coedge>,
-    /// The first pass's samples, read by the second.
-    pub earlier: std::collections::HashMap<SampleKey, Coedge>,
 }
 
 /// What an edge use's samples in (u, v) depend on (`Seats::samples`).

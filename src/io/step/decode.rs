@@ -42,31 +42,47 @@ fn is_bare_bounded_surface(e: &RawEntity) -> bool {
     })
 }
 
+/// How the file refers to each entity: how many references it gets in all, and whether any
+/// comes from an entity that is neither a set nor a representation (one walk over the
+/// parameters, serving [`free_closed_edges`] and [`bare_surface_items`]).
+#[derive(Default)]
+struct RefUses {
+    count: HashMap<u64, u32>,
+    by_other: HashSet<u64>,
+}
+
+impl RefUses {
+    fn of(f: &StepFile) -> RefUses {
+        fn walk(p: &Param, other: bool, out: &mut RefUses) {
+            match p {
+                Param::Ref(r) => {
+                    *out.count.entry(*r).or_default() += 1;
+                    if other {
+                        out.by_other.insert(*r);
+                    }
+                }
+                Param::List(l) | Param::Typed(_, l) => l.iter().for_each(|q| walk(q, other, out)),
+                _ => {}
+            }
+        }
+        let mut out = RefUses::default();
+        for e in &f.entities {
+            let holder = e.has("GEOMETRIC_SET")
+                || e.parts.iter().any(|(n, _)| n.ends_with("REPRESENTATION"));
+            for (_, params) in &e.parts {
+                params.iter().for_each(|p| walk(p, !holder, &mut out));
+            }
+        }
+        out
+    }
+}
+
 /// Bounded surfaces written as items of a GEOMETRIC_SET or a shape representation, with no
 /// face around them (an aircraft tool's fuselage: eight B-spline patches in a geometric
-/// set). OpenCASCADE transfers each as a face on its natural bounds; so does bubblemesh.
-fn bare_surface_items(f: &StepFile) -> HashSet<u64> {
-    // Referenced by anything but a set or representation (a face's or a bounded curve's
-    // basis, Alias's spaceship lists those as items too): not bare.
-    fn refs(p: &Param, out: &mut HashSet<u64>) {
-        match p {
-            Param::Ref(r) => {
-                out.insert(*r);
-            }
-            Param::List(l) | Param::Typed(_, l) => l.iter().for_each(|q| refs(q, out)),
-            _ => {}
-        }
-    }
-    let mut used = HashSet::new();
-    for e in &f.entities {
-        let holder =
-            e.has("GEOMETRIC_SET") || e.parts.iter().any(|(n, _)| n.ends_with("REPRESENTATION"));
-        if !holder {
-            for (_, params) in &e.parts {
-                params.iter().for_each(|p| refs(p, &mut used));
-            }
-        }
-    }
+/// set). OpenCASCADE transfers each as a face on its natural bounds; so does bubblemesh. One
+/// that anything but a set or representation refers to (a face's or a bounded curve's basis,
+/// which Alias's spaceship lists as items too) is not bare.
+fn bare_surface_items(f: &StepFile, uses: &RefUses) -> HashSet<u64> {
     let mut out = HashSet::new();
     for e in &f.entities {
         let items = e.part("GEOMETRIC_SET").or_else(|| {
@@ -79,7 +95,7 @@ fn bare_surface_items(f: &StepFile) -> HashSet<u64> {
             continue;
         };
         for r in list.iter().filter_map(|p| p.as_ref()) {
-            if !used.contains(&r) && f.get(r).is_some_and(is_bare_bounded_surface) {
+            if !uses.by_other.contains(&r) && f.get(r).is_some_and(is_bare_bounded_surface) {
                 out.insert(r);
             }
         }
@@ -1656,13 +1672,13 @@ fn product_name(f: &StepFile, pd: &RawEntity) -> String {
 /// (representations, products, relationships, assemblies), then one body per geometric item
 /// per placed product, then the representations no product reaches.
 pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
-    let first = decode_seated(
-        f,
-        Seats {
-            free: free_closed_edges(f),
-            ..Seats::default()
-        },
-    )?;
+    let uses = RefUses::of(f);
+    let bare = bare_surface_items(f, &uses);
+    let seats = Seats {
+        free: free_closed_edges(f, &uses),
+        ..Seats::default()
+    };
+    let first = decode_seated(f, seats, bare.clone())?;
     if first.seats.requests.is_empty() {
         return Ok(first);
     }
@@ -1670,40 +1686,27 @@ pub fn decode(f: &StepFile) -> Result<Model, Diagnostic> {
     // again with them there, so that every face of each edge is built from where it sits.
     let mut seats = first.seats;
     seats.free.clear();
-    seats.earlier = std::mem::take(&mut seats.samples);
-    let mut second = decode_seated(f, seats)?;
-    second.seats.earlier.clear();
+    let mut second = decode_seated(f, seats, bare)?;
+    second.seats.samples.clear();
     Ok(second)
 }
 
 /// The EDGE_CURVEs that start and end at one VERTEX_POINT which nothing else in the file
 /// refers to (`Seats::free`).
-fn free_closed_edges(f: &StepFile) -> HashSet<u64> {
-    fn count(p: &Param, refs: &mut HashMap<u64, u32>) {
-        match p {
-            Param::Ref(r) => *refs.entry(*r).or_default() += 1,
-            Param::List(l) | Param::Typed(_, l) => l.iter().for_each(|q| count(q, refs)),
-            _ => {}
-        }
-    }
-    let mut refs: HashMap<u64, u32> = HashMap::new();
-    for e in &f.entities {
-        for (_, params) in &e.parts {
-            params.iter().for_each(|p| count(p, &mut refs));
-        }
-    }
+fn free_closed_edges(f: &StepFile, uses: &RefUses) -> HashSet<u64> {
     f.entities
         .iter()
         .filter_map(|e| {
             let a = e.part("EDGE_CURVE")?;
             let (v1, v2) = (a.get(1)?.as_ref()?, a.get(2)?.as_ref()?);
-            (v1 == v2 && refs.get(&v1) == Some(&2)).then_some(e.id)
+            (v1 == v2 && uses.count.get(&v1) == Some(&2)).then_some(e.id)
         })
         .collect()
 }
 
-/// [`decode`] with closed edges' vertices where `seats.requests` puts them.
-fn decode_seated(f: &StepFile, seats: Seats) -> Result<Model, Diagnostic> {
+/// [`decode`] with closed edges' vertices where `seats.requests` puts them, and `bare` the
+/// surfaces that stand as faces (`bare_surface_items`).
+fn decode_seated(f: &StepFile, seats: Seats, bare: HashSet<u64>) -> Result<Model, Diagnostic> {
     let mut d = Decoder {
         f,
         m: Model::default(),
@@ -1718,7 +1721,7 @@ fn decode_seated(f: &StepFile, seats: Seats) -> Result<Model, Diagnostic> {
         reached_faces: HashSet::new(),
         nesting: std::cell::Cell::new(0),
         notes: Default::default(),
-        bare: bare_surface_items(f),
+        bare,
     };
     d.m.seats = seats;
     d.provenance();
