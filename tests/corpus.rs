@@ -30,10 +30,7 @@ fn corpus_face_counts_match_opencascade() {
         eprintln!("skipped: ../shared/step-corpus not found");
         return;
     };
-    let manifest = read_tsv(&dir.join("MANIFEST.tsv"));
-    let (_, reports, stderr) = info_json(&[&dir]);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(reports.len(), manifest.len(), "one report per corpus file");
+    let (manifest, reports) = info_with_manifest(&dir);
     let mut mismatches = Vec::new();
     for r in &reports {
         let input = r["input"].as_str().unwrap();
@@ -135,10 +132,7 @@ fn corpus3_face_counts_match_opencascade() {
         eprintln!("skipped: ../shared/step-corpus-3 not found");
         return;
     };
-    let manifest = read_tsv(&dir.join("MANIFEST.tsv"));
-    let (_, reports, stderr) = info_json(&[&dir]);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(reports.len(), manifest.len(), "one report per corpus file");
+    let (manifest, reports) = info_with_manifest(&dir);
     let mut bad = Vec::new();
     for r in &reports {
         let name = input_stem(r);
@@ -163,4 +157,18 @@ fn corpus3_face_counts_match_opencascade() {
         }
     }
     assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// `info --json` on a corpus folder (no panic, a report per file) and its MANIFEST.tsv.
+fn info_with_manifest(
+    dir: &std::path::Path,
+) -> (
+    std::collections::HashMap<String, std::collections::HashMap<String, String>>,
+    Vec<serde_json::Value>,
+) {
+    let manifest = read_tsv(&dir.join("MANIFEST.tsv"));
+    let (_, reports, stderr) = info_json(&[dir]);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(reports.len(), manifest.len(), "one report per corpus file");
+    (manifest, reports)
 }
