@@ -40,13 +40,22 @@ systems write, so each model can also be written
 - `nurbs`: every surface and curve as a B-spline (BRepBuilderAPI_NurbsConvert);
 - `split`: closed faces split at their seams (ShapeUpgrade_ShapeDivideClosed), so no face
   winds around a cylinder or sphere alone;
+- `halves`: closed edges (a full circle at one vertex) split in two
+  (ShapeUpgrade_ShapeDivideClosedEdges), as most writers have them;
+- `fitted`: every edge's 3D curve that is not a B-spline fitted as one within `FIT` of the
+  model's diagonal (GeomConvert_ApproxCurve), its PCURVEs kept: intersection curves as other
+  systems write them, off the exact edge by up to the fit;
+- `poles`: degenerate edges at poles and apexes written (OpenCASCADE writes none), each a
+  B-spline of coincident control points over the edge's range, with its PCURVE;
 - `nopcurves`: without PCURVEs (`write.surfacecurve.mode` 0): loops from 3D curves alone;
 - `reversed`: every face bound written the other way (FACE_BOUND .F. over its loop reversed,
   each edge use turned), as several writers do;
 - `coarse`: a declared uncertainty of 1e-2 of the model's size (files declare coarse ones);
 - `inch`, `metre`: the numbers in inches or metres, the unit declared as such;
 and `occ` is the writer as it is. A model's recipe is the same in every style; each style is
-a check of its own (a row with `style`).
+a check of its own (a row with `style`). A model is built, validated and sampled once for all
+its styles (a `Model`); `--rotate K` checks each in `occ` and K - 1 of the others, in turn by
+model index (the campaign of issue 33: 1,000 models times 5 styles).
 
 Exit status 1 if any model failed. CI runs a bounded sample (tests/stress.rs); the long
 campaign and its findings are in docs/validation.md ("Stress campaign").
@@ -320,11 +329,19 @@ def valid(shape):
 
 # ---- writer styles (issue 33) ----------------------------------------------------------
 
-STYLES = ["occ", "nurbs", "split", "nopcurves", "reversed", "coarse", "inch", "metre"]
-SHAPE_STYLES = {"nurbs", "split"}
+STYLES = ["occ", "nurbs", "split", "halves", "fitted", "poles", "nopcurves", "reversed", "coarse",
+          "inch", "metre"]
+SHAPE_STYLES = {"nurbs", "split", "halves", "fitted", "poles"}
+# Styles whose shape OpenCASCADE's checker refuses by design: `poles` gives its degenerate
+# edges a 3D curve of no length, which BRepCheck calls a bad edge (the file is what is meant).
+UNCHECKED_STYLES = {"poles"}
 # The file's numbers stay as written and the unit is declared as these: the model read is
 # that much larger, and so is the reference it is checked against.
 UNIT_FACTOR = {"inch": 25.4, "metre": 1000.0}
+# `fitted`: how far an edge's fitted B-spline may be from its exact curve, of the model's
+# diagonal (1e-3 of the diagonal is E: the file's edges then lie up to E off their faces,
+# which bubblemesh must report as the file's gap).
+FIT = 1e-4
 
 
 def scaled(topods, factor):
@@ -336,20 +353,143 @@ def scaled(topods, factor):
     return BRepBuilderAPI_Transform(topods, t, True).Shape()
 
 
-def styled_shape(bd, shape, style):
-    """The shape as the style has it before writing (`nurbs`, `split`; the rest unchanged).
-    An assembly keeps its structure: shape styles apply to parts, not to it."""
-    if style not in SHAPE_STYLES or isinstance(shape, bd.Compound) and shape.children:
+def edges_of(topods):
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+    out, exp = [], TopExp_Explorer(topods, TopAbs_EDGE)
+    while exp.More():
+        out.append(TopoDS.Edge(exp.Current()))
+        exp.Next()
+    return out
+
+
+def fitted_edges(topods, tolerance):
+    """A copy whose edges' 3D curves that are not B-splines are B-splines fitted within
+    `tolerance` (GeomConvert_ApproxCurve), their PCURVEs kept: the intersection and
+    projection curves other systems write, off the exact edge by up to the fit."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+    from OCP.Geom import Geom_BSplineCurve, Geom_TrimmedCurve
+    from OCP.GeomAbs import GeomAbs_C2
+    from OCP.GeomConvert import GeomConvert_ApproxCurve
+    from OCP.TopLoc import TopLoc_Location
+    copy = BRepBuilderAPI_Copy(topods, True).Shape()
+    builder = BRep_Builder()
+    for edge in edges_of(copy):
+        if BRep_Tool.Degenerated_s(edge):
+            continue
+        loc = TopLoc_Location()
+        first, last = BRep_Tool.Range_s(edge)
+        curve = BRep_Tool.Curve_s(edge, loc, first, last)
+        if curve is None or isinstance(curve, Geom_BSplineCurve):
+            continue
+        approx = GeomConvert_ApproxCurve(Geom_TrimmedCurve(curve, first, last), tolerance, GeomAbs_C2, 64, 8)
+        if not approx.HasResult():
+            continue
+        fit = approx.Curve()
+        builder.UpdateEdge(edge, fit, loc, max(BRep_Tool.Tolerance_s(edge), approx.MaxError()))
+        builder.Range(edge, fit.FirstParameter(), fit.LastParameter(), True)
+    return copy
+
+
+# Per degenerate edge made real by `real_degenerate_edges`: its vertex and parameter range,
+# which the text of a zero-radius CIRCLE does not carry and its B-spline must (its PCURVE runs
+# over that range: a pole's edge spans the face's u range there).
+DEGENERATE_RANGES = []
+
+
+def real_degenerate_edges(topods):
+    """A copy whose degenerate edges (a pole's, an apex's: OpenCASCADE writes none) are real
+    edges of no length, a zero-radius circle at their vertex that `export_styled` writes as a
+    B-spline of coincident poles over the edge's range: the edges I-DEAS, CATIA and others
+    write there."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+    from OCP.Geom import Geom_Circle
+    from OCP.TopExp import TopExp
+    from OCP.gp import gp_Ax2, gp_Dir
+    copy = BRepBuilderAPI_Copy(topods, True).Shape()
+    builder = BRep_Builder()
+    for edge in edges_of(copy):
+        if not BRep_Tool.Degenerated_s(edge):
+            continue
+        first, last = BRep_Tool.Range_s(edge)
+        at = BRep_Tool.Pnt_s(TopExp.FirstVertex_s(edge))
+        DEGENERATE_RANGES.append(((at.X(), at.Y(), at.Z()), first, last))
+        builder.UpdateEdge(edge, Geom_Circle(gp_Ax2(at, gp_Dir(0, 0, 1)), 0.0), 1e-7)
+        builder.Range(edge, first, last)
+        builder.Degenerated(edge, False)
+    return copy
+
+
+def styled_shape(bd, shape, style, diagonal):
+    """The shape as the style has it before writing (the shape styles; the rest unchanged).
+    An assembly keeps its structure: each distinct part is styled once, and placed where its
+    placements were (a part placed twice is still one part in the file)."""
+    if style not in SHAPE_STYLES:
         return shape
+    if isinstance(shape, bd.Compound) and shape.children:
+        from OCP.TopLoc import TopLoc_Location
+        parts, children = [], []
+        for child in shape.children:
+            bare = child.wrapped.Located(TopLoc_Location())
+            found = next((new for old, new in parts if old.IsPartner(bare)), None)
+            if found is None:
+                found = styled_topods(bare, style, diagonal)
+                parts.append((bare, found))
+            placed = bd.Shape.cast(found.Located(child.wrapped.Location()))
+            placed.label = child.label
+            children.append(placed)
+        asm = bd.Compound(children=children)
+        asm.label = shape.label
+        return asm
+    return bd.Shape.cast(styled_topods(shape.wrapped, style, diagonal))
+
+
+def styled_topods(topods, style, diagonal):
+    """One part (an OpenCASCADE shape) in a shape style."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
     if style == "nurbs":
         from OCP.BRepBuilderAPI import BRepBuilderAPI_NurbsConvert
-        new = BRepBuilderAPI_NurbsConvert(shape.wrapped, True).Shape()
-    else:
+        return BRepBuilderAPI_NurbsConvert(topods, True).Shape()
+    if style == "split":
         from OCP.ShapeUpgrade import ShapeUpgrade_ShapeDivideClosed
-        div = ShapeUpgrade_ShapeDivideClosed(shape.wrapped)
+        div = ShapeUpgrade_ShapeDivideClosed(topods)
         div.Perform()
-        new = div.Result()
-    return bd.Shape.cast(new) if hasattr(bd.Shape, "cast") else type(shape)(new)
+        return div.Result()
+    if style == "halves":
+        # Closed edges (a full circle, one vertex) split in two, as most writers have them.
+        from OCP.ShapeUpgrade import ShapeUpgrade_ShapeDivideClosedEdges
+        from OCP.ShapeFix import ShapeFix_Shape
+        div = ShapeUpgrade_ShapeDivideClosedEdges(topods)
+        div.Perform()
+        if BRepCheck_Analyzer(div.Result()).IsValid():
+            return div.Result()
+        # One model in 25 needs its wires' order fixed after the split (ShapeFix).
+        fix = ShapeFix_Shape(div.Result())
+        fix.Perform()
+        return fix.Shape()
+    if style == "fitted":
+        return fitted_edges(topods, FIT * diagonal)
+    return real_degenerate_edges(topods)
+
+
+def coincident_pole_splines(text):
+    """Each zero-radius CIRCLE (`real_degenerate_edges`) written as a degree-1 B-spline whose
+    two poles are its centre, its knots the edge's range (found by its centre)."""
+    centre = {m.group(1): m.group(2) for m in
+              re.finditer(r"^#(\d+) = AXIS2_PLACEMENT_3D\('[^']*',#(\d+),", text, re.M)}
+    points = {m.group(1): [float(x) for x in m.group(2).split(",")] for m in
+              re.finditer(r"^#(\d+) = CARTESIAN_POINT\('[^']*',\(([^)]*)\)\);$", text, re.M)}
+
+    def spline(m):
+        at = centre[m.group(3)]
+        xyz = points[at]
+        _, first, last = min(DEGENERATE_RANGES, key=lambda r: math.dist(r[0], xyz))
+        return (f"#{m.group(1)} = B_SPLINE_CURVE_WITH_KNOTS('{m.group(2)}',1,(#{at},#{at}),"
+                f".UNSPECIFIED.,.F.,.F.,(2,2),({first!r},{last!r}),.UNSPECIFIED.);")
+    return re.sub(r"^#(\d+) = CIRCLE\('([^']*)',#(\d+),0\.(?:E\+?0+)?\);$", spline, text, flags=re.M)
 
 
 def export_styled(bd, shape, step, style, diagonal):
@@ -360,6 +500,9 @@ def export_styled(bd, shape, step, style, diagonal):
     text = step.read_text()
     if style == "nopcurves":
         text = without_pcurves(text)
+    elif style == "poles":
+        text = coincident_pole_splines(text)
+        DEGENERATE_RANGES.clear()
     elif style == "reversed":
         text = reversed_bounds(text)
     elif style == "coarse":
@@ -436,27 +579,53 @@ def reversed_bounds(text):
 
 # ---- meshing and checking one model -----------------------------------------------------
 
-def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=0.0, style="occ"):
-    """Builds, exports (in the writer `style`), meshes and cross-checks one recipe. Returns
-    (outcome, failures), or (None, reason) if the recipe does not make a valid model."""
+class Model:
+    """A recipe built and validated once, and its reference sampled once (lazily), for every
+    writer style it is checked in: the campaign's cost is per model, not per writing."""
+
+    def __init__(self, bd, crosscheck, recipe, samples):
+        self.recipe, self.crosscheck, self.samples = recipe, crosscheck, samples
+        self.shape = build(bd, recipe)
+        self.valid = valid(self.shape)
+        self.e = RELATIVE * crosscheck.diagonal(self.shape.wrapped) if self.valid else None
+        self._reference = None
+
+    def reference(self):
+        """The model as built, sampled at E; its mesh-sample generator reset, so each style's
+        mesh is sampled as it would be alone (a `--replay` of one style sees the same)."""
+        import numpy as np
+        if self._reference is None:
+            self._reference = self.crosscheck.Reference(self.shape.wrapped, self.e, self.samples, 1)
+        self._reference.rng = np.random.default_rng(1)
+        return self._reference
+
+
+def prepared(bd, crosscheck, recipe, samples):
+    """The recipe as a `Model`, or (None, reason) when it makes no valid model."""
     try:
-        shape = build(bd, recipe)
+        model = Model(bd, crosscheck, recipe, samples)
     except Exception as e:  # noqa: BLE001 (any construction failure: draw again)
         return None, f"build: {type(e).__name__}"
-    if not valid(shape):
-        return None, "invalid"
+    return (model, None) if model.valid else (None, "invalid")
+
+
+def check(bd, crosscheck, model, binary, workdir, name, threads, slow=0.0, style="occ"):
+    """Exports `model` in the writer `style`, meshes and cross-checks it. Returns (outcome,
+    failures); ("skip", reason) if OpenCASCADE cannot apply the style; (None, reason) if the
+    plain writer fails (the recipe is drawn again)."""
+    recipe, shape, samples = model.recipe, model.shape, model.samples
     # The model as built is the reference (OpenCASCADE's reading of its own file can differ:
-    # stress 1:61, a sphere face read back with half again its area).
-    reference = shape.wrapped
-    if style in UNIT_FACTOR:
-        reference = scaled(reference, UNIT_FACTOR[style])
-    e = RELATIVE * crosscheck.diagonal(reference)
+    # stress 1:61, a sphere face read back with half again its area). A file in other units
+    # holds the same numbers, so the model read is `factor` times larger: its mesh is scaled
+    # back and judged against the one reference, at the one E.
+    factor = UNIT_FACTOR.get(style, 1.0)
+    e = model.e
     step = workdir / f"{name}.step"
     # A style OpenCASCADE cannot apply to this model skips the writing (the recipe is the
     # same in every style: it is not drawn again).
     try:
-        written = styled_shape(bd, shape, style)
-        if written is not shape and not valid(written):
+        written = styled_shape(bd, shape, style, e / RELATIVE)
+        if written is not shape and style not in UNCHECKED_STYLES and not valid(written):
             return "skip", f"invalid in style {style}"
         exported = export_styled(bd, written, step, style, e / RELATIVE)
     except Exception as x:  # noqa: BLE001 (OpenCASCADE's converters failing)
@@ -468,12 +637,12 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
         shape = written
     out, report = workdir / f"{name}.glb", workdir / f"{name}.json"
     start = time.perf_counter()
-    run = subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(e), "-q",
+    run = subprocess.run([binary, "mesh", str(step), "-o", str(out), "-t", repr(e * factor), "-q",
                           "--allow-degraded", "--report", str(report), "--threads", str(threads),
                           "--timeout", "120"],
                          capture_output=True, text=True)
     seconds = time.perf_counter() - start
-    outcome = {"tolerance": e, "seconds": round(seconds, 3), "exit": run.returncode}
+    outcome = {"tolerance": e * factor, "seconds": round(seconds, 3), "exit": run.returncode}
     failures = []
     if run.returncode != 0 or not report.exists():
         failures.append(f"exit {run.returncode}: {run.stderr.strip()[:300]}")
@@ -486,36 +655,39 @@ def check(bd, crosscheck, recipe, binary, workdir, name, samples, threads, slow=
                           if f["status"] != "ok"})
         failures.append(f"{rep['status']}: {rep['faces_degraded']} degraded, {rep['faces_failed']} failed"
                         + (f" ({'; '.join(r[:160] for r in reasons[:3])})" if reasons else ""))
-    ref = crosscheck.Reference(reference, e, samples, 1)
     faces = distinct_faces(shape, recipe)
     if slow and seconds > slow:
         failures.append(f"slow: {seconds:.1f} s")
-    if out.exists():
-        mesh = crosscheck.read_mesh(out)
-        figures = crosscheck.evaluate(ref, *mesh)
-        if figures["failures"]:
-            # OpenCASCADE's writer can lose what its shape holds (stress 1:78: a revolved
-            # arc written as the whole circle's revolution, bounded by a vertex loop alone):
-            # a mesh of what the file says is right. Judged then against OpenCASCADE's
-            # reading of the file, and counted apart (`roundtrip`).
-            reread = crosscheck.read_reference(step, e)
-            again = crosscheck.Reference(reread, e, samples, 1)
-            if file_differs(ref.facts, again.facts):
-                outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
-                # The file is then what is meshed: its faces, as OpenCASCADE reads them
-                # (stress 4:733: the writer wrote 10 of the model's 11), unless that reading
-                # splits a face the file holds whole.
-                if recipe["family"] != "assembly":
-                    faces = min(faces, again.facts["faces"])
-                figures = crosscheck.evaluate(again, *mesh)
-                if figures["failures"] and recipe["family"] == "assembly":
-                    figures = judge_bodies(crosscheck, reference, reread, mesh, e, samples, outcome)
-        outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
-        if rep["faces"] != faces:
-            failures.append(f"faces: {rep['faces']} against the model's {faces}")
-        failures += excuse_file_gap(figures, rep, ref.facts, e, outcome)
-    else:
-        failures.append("no output written")
+    if not out.exists():
+        return outcome, failures + ["no output written"]
+    ref = model.reference()
+    p, *rest = crosscheck.read_mesh(out)
+    mesh = (p / factor, *rest)
+    gap = {"max_boundary_gap": rep.get("max_boundary_gap", 0.0) / factor}
+    figures = crosscheck.evaluate(ref, *mesh)
+    if figures["failures"]:
+        # OpenCASCADE's writer can lose what its shape holds (stress 1:78: a revolved
+        # arc written as the whole circle's revolution, bounded by a vertex loop alone):
+        # a mesh of what the file says is right. Judged then against OpenCASCADE's
+        # reading of the file, and counted apart (`roundtrip`).
+        reread = crosscheck.read_reference(step, e * factor)
+        if factor != 1.0:
+            reread = scaled(reread, 1.0 / factor)
+        again = crosscheck.Reference(reread, e, samples, 1)
+        if file_differs(ref.facts, again.facts):
+            outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
+            # The file is then what is meshed: its faces, as OpenCASCADE reads them
+            # (stress 4:733: the writer wrote 10 of the model's 11), unless that reading
+            # splits a face the file holds whole.
+            if recipe["family"] != "assembly":
+                faces = min(faces, again.facts["faces"])
+            figures = crosscheck.evaluate(again, *mesh)
+            if figures["failures"] and recipe["family"] == "assembly":
+                figures = judge_bodies(crosscheck, model.shape.wrapped, reread, mesh, e, samples, outcome)
+    outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
+    if rep["faces"] != faces:
+        failures.append(f"faces: {rep['faces']} against the model's {faces}")
+    failures += excuse_file_gap(figures, gap, ref.facts, e, outcome)
     return outcome, failures
 
 
@@ -621,7 +793,10 @@ def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, 
         if any(best["turn"]):
             candidates.append(dict(best, turn=[0, 0, 0]))
         for c in candidates:
-            outcome, f = check(bd, crosscheck, c, binary, workdir, "shrink", samples, threads, slow, style)
+            model, _ = prepared(bd, crosscheck, c, samples)
+            if model is None:
+                continue
+            outcome, f = check(bd, crosscheck, model, binary, workdir, "shrink", threads, slow, style)
             if outcome not in (None, "skip") and f and f[0].split(":")[0] == key:
                 best, changed = c, True
                 break
@@ -629,7 +804,9 @@ def shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, 
 
 
 def worker(task):
-    seed, index, binary, keep, samples, threads, do_shrink, slow, style = task
+    """One model (drawn again while it is invalid) checked in every style of the task: a row
+    per style, in the task's order."""
+    seed, index, binary, keep, samples, threads, do_shrink, slow, styles = task
     import build123d as bd
     import crosscheck
     with tempfile.TemporaryDirectory() as tmp:
@@ -637,43 +814,59 @@ def worker(task):
         redrawn = []
         for attempt in range(20):
             recipe = draw(seed, index, attempt)
-            outcome, failures = check(bd, crosscheck, recipe, binary, workdir, "model", samples, threads, slow,
-                                      style)
-            if outcome == "skip":
-                return {"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
-                        "pass": None, "style_skipped": failures}
-            if outcome is not None:
-                break
-            redrawn.append(failures)
-        else:
-            return {"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
-                    "pass": None}
-        row = {"seed": seed, "index": index, "style": style, "attempt": attempt, "family": recipe["family"],
-               "redrawn": len(redrawn), **outcome, "failures": failures, "pass": not failures}
-        if failures:
-            row["recipe"] = recipe
-            if do_shrink:
-                small = shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow, style)
-                if small is not recipe:
-                    row["shrunk"] = small
-            if keep:
-                dest = pathlib.Path(keep)
-                dest.mkdir(parents=True, exist_ok=True)
-                stem = f"stress_{seed}_{index}" + ("" if style == "occ" else f"_{style}")
-                for suffix in (".step", ".json", ".glb"):
-                    src = workdir / f"model{suffix}"
-                    if src.exists():
-                        (dest / f"{stem}{suffix if suffix != '.json' else '.report.json'}").write_bytes(src.read_bytes())
-                (dest / f"{stem}.recipe.json").write_text(json.dumps(row, indent=1) + "\n")
-        return row
+            model, reason = prepared(bd, crosscheck, recipe, samples)
+            if model is None:
+                redrawn.append(reason)
+                continue
+            rows = [one_style(bd, crosscheck, model, style, task, attempt, redrawn, workdir) for style in styles]
+            if all(r is not None for r in rows):
+                return rows
+            redrawn.append("export")
+        return [{"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
+                 "pass": None} for style in styles]
+
+
+def one_style(bd, crosscheck, model, style, task, attempt, redrawn, workdir):
+    """The row of one model in one writer style (None: the plain writer failed, draw again);
+    a failure shrunk and kept as the task asks."""
+    seed, index, binary, keep, samples, threads, do_shrink, slow, _ = task
+    recipe = model.recipe
+    outcome, failures = check(bd, crosscheck, model, binary, workdir, "model", threads, slow, style)
+    if outcome is None:
+        return None
+    if outcome == "skip":
+        return {"seed": seed, "index": index, "style": style, "family": None, "redrawn": len(redrawn),
+                "pass": None, "style_skipped": failures}
+    row = {"seed": seed, "index": index, "style": style, "attempt": attempt, "family": recipe["family"],
+           "redrawn": len(redrawn), **outcome, "failures": failures, "pass": not failures}
+    if failures:
+        row["recipe"] = recipe
+        if keep:
+            dest = pathlib.Path(keep)
+            dest.mkdir(parents=True, exist_ok=True)
+            stem = f"stress_{seed}_{index}" + ("" if style == "occ" else f"_{style}")
+            for suffix in (".step", ".json", ".glb"):
+                src = workdir / f"model{suffix}"
+                if src.exists():
+                    (dest / f"{stem}{suffix if suffix != '.json' else '.report.json'}").write_bytes(src.read_bytes())
+        if do_shrink:
+            small = shrink(bd, crosscheck, recipe, failures, binary, workdir, samples, threads, slow, style)
+            if small is not recipe:
+                row["shrunk"] = small
+        if keep:
+            (pathlib.Path(keep) / f"{stem}.recipe.json").write_text(json.dumps(row, indent=1) + "\n")
+    return row
 
 
 def forked(tasks, jobs, limit):
-    """`worker` over `tasks` in forked children, at most `jobs` at a time, yielding rows in
-    task order. A child still running after `limit` seconds (OpenCASCADE itself can take
-    minutes: BRepMesh in the reference's sampling, a boolean) is killed and its model counted
-    apart (`harness_timeout`), not as bubblemesh's failure: bubblemesh's own time is bounded
-    by the `--timeout` it is given. Forking after build123d is imported costs no import."""
+    """`worker` over `tasks` in forked children, at most `jobs` at a time, yielding each task's
+    rows in task order. A child still running after `limit` seconds, and a quarter of that
+    for each style after the first (building and sampling the reference are once per model;
+    OpenCASCADE
+    itself can take minutes: BRepMesh in the reference's sampling, a boolean) is killed and its
+    model counted apart (`harness_timeout`), not as bubblemesh's failure: bubblemesh's own time
+    is bounded by the `--timeout` it is given. Forking after build123d is imported costs no
+    import."""
     import multiprocessing
     import build123d  # noqa: F401  (imported once, before the forks)
     import crosscheck  # noqa: F401
@@ -682,6 +875,10 @@ def forked(tasks, jobs, limit):
     running = {}
     done = {}
     following = 0
+
+    def lost(task, **why):
+        return [{"seed": task[0], "index": task[1], "style": style, "family": None, "redrawn": 0,
+                 "pass": None, **why} for style in task[-1]]
     while pending or running:
         while pending and len(running) < jobs:
             k, task = pending.pop(0)
@@ -695,23 +892,20 @@ def forked(tasks, jobs, limit):
                 try:
                     done[k] = recv.recv()
                 except EOFError:
-                    done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
-                               "pass": None, "harness_error": f"child exited {child.exitcode}"}
+                    done[k] = lost(task, harness_error=f"child exited {child.exitcode}")
                 child.join()
                 del running[k]
             elif not child.is_alive():
                 child.join()
-                done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
-                           "pass": None, "harness_error": f"child exited {child.exitcode}"}
+                done[k] = lost(task, harness_error=f"child exited {child.exitcode}")
                 del running[k]
-            elif time.monotonic() - started > limit:
+            elif time.monotonic() - started > limit * (0.75 + 0.25 * len(task[-1])):
                 child.kill()
                 child.join()
-                done[k] = {"seed": task[0], "index": task[1], "style": task[-1], "family": None, "redrawn": 0,
-                           "pass": None, "harness_timeout": limit}
+                done[k] = lost(task, harness_timeout=limit * (0.75 + 0.25 * len(task[-1])))
                 del running[k]
         while following in done:
-            yield done.pop(following)
+            yield from done.pop(following)
             following += 1
 
 
@@ -749,6 +943,17 @@ def markdown(rows, seconds):
     return "\n".join(lines) + "\n"
 
 
+def rotated(styles, index, k):
+    """Model `index`'s styles under `--rotate k`: `occ` (when asked for) and the next k - 1
+    of the others, in turn."""
+    if k <= 0 or k >= len(styles):
+        return styles
+    first = [s for s in styles if s == "occ"]
+    rest = [s for s in styles if s != "occ"]
+    want = k - len(first)
+    return first + [rest[(index * want + j) % len(rest)] for j in range(want)]
+
+
 def check_recipe(recipe, args):
     """One recipe built, kept as `recipe.step` (with its mesh and report) and checked."""
     import build123d as bd
@@ -756,7 +961,11 @@ def check_recipe(recipe, args):
     recipe = recipe.get("shrunk", recipe.get("recipe", recipe))
     dest = pathlib.Path(args.keep or ".")
     dest.mkdir(parents=True, exist_ok=True)
-    outcome, failures = check(bd, crosscheck, recipe, args.bubblemesh, dest, "recipe", args.samples, 2)
+    model, reason = prepared(bd, crosscheck, recipe, args.samples)
+    if model is None:
+        print(f"the recipe makes no valid model ({reason})")
+        return 1
+    outcome, failures = check(bd, crosscheck, model, args.bubblemesh, dest, "recipe", 2)
     print(json.dumps({"outcome": outcome, "failures": failures}, indent=1))
     return 1 if failures or outcome is None else 0
 
@@ -774,13 +983,17 @@ def main(argv=None):
     ap.add_argument("--markdown", help="write the campaign's table here")
     ap.add_argument("--no-shrink", action="store_true")
     ap.add_argument("--harness-limit", type=float, default=300.0,
-                    help="seconds one model may take in all (building, meshing, checking) before "
-                    "its child is killed and the model counted as a harness timeout (default 300)")
+                    help="seconds one model may take in all (building, meshing, checking; a quarter "
+                    "more per style after the first) before its child is killed and the model "
+                    "counted as a harness timeout (default 300)")
     ap.add_argument("--slow", type=float, default=0.0,
                     help="fail a model whose meshing takes longer than this many seconds (0: no limit)")
     ap.add_argument("--styles", default="occ",
                     help=f"writer styles, comma-separated, each model checked in each: {','.join(STYLES)} "
                     "or all (default occ)")
+    ap.add_argument("--rotate", type=int, default=0, metavar="K",
+                    help="check each model in K of the --styles only: `occ` and K-1 of the others, "
+                    "taken in turn by model index, so every style gets its share (0: all of them)")
     ap.add_argument("--replay", help="SEED:INDEX[:STYLE]: rebuild and check one model")
     ap.add_argument("--summarize", nargs="+", metavar="JSONL",
                     help="write --markdown (or print) the table of the rows in these --jsonl files "
@@ -807,10 +1020,10 @@ def main(argv=None):
     if args.replay:
         seed, index, *style = args.replay.split(":")
         tasks = [(int(seed), int(index), args.bubblemesh, args.keep, args.samples, threads,
-                  not args.no_shrink, args.slow, style[0] if style else "occ")]
+                  not args.no_shrink, args.slow, style or ["occ"])]
     else:
         tasks = [(args.seed, i, args.bubblemesh, args.keep, args.samples, threads, not args.no_shrink,
-                  args.slow, style) for i in range(args.start, args.start + args.count) for style in styles]
+                  args.slow, rotated(styles, i, args.rotate)) for i in range(args.start, args.start + args.count)]
     start = time.perf_counter()
     rows = []
     sink = open(args.jsonl, "a") if args.jsonl else None
