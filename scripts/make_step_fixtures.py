@@ -34,6 +34,8 @@
   (issue 33's writer styles: the turn at the apex taken for a gap to snap).
 - fixtures/pole_degenerate_edges.step: B-spline patches collapsed to a pole, each bounded by
   a closed edge of no length there (issue 33, class 3: I-DEAS 8's key).
+- fixtures/pole_line_wedges.step: closed sphere wedges whose sphere faces have an edge of no
+  length along each pole, placed by its PCURVE alone (issue 33's `poles` writer style).
 
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
@@ -815,6 +817,65 @@ def pole_degenerate_edges():
     return s.text("pole_degenerate_edges.step")
 
 
+def pole_line_wedges():
+    """Closed sphere wedges of radius 10 mm between the meridians at u = a and u = a + w (100,
+    187 and 300 degrees from u = 0, and 100 degrees from u = 250 across the sphere's seam),
+    each its sphere face and two half disks. The sphere face is bounded by the two meridians
+    and by an edge of no length at each pole, as I-DEAS, CATIA and others write them: a
+    degree-1 B-spline whose two control points are the pole, its PCURVE the line along the
+    pole from one meridian's u to the other's. Projection cannot say where such an edge runs
+    (at a pole u is arbitrary): only its PCURVE can (stress 20261224:23 in the `poles`
+    style: a loop that ran back along the pole, meshed leniently, 1.8 E off)."""
+    import math
+    s = Step()
+    ctx = s.context()
+    uv = s.add("( GEOMETRIC_REPRESENTATION_CONTEXT(2) PARAMETRIC_REPRESENTATION_CONTEXT() "
+               "REPRESENTATION_CONTEXT('2D SPACE','') )")
+    r = 10.0
+    z = (0.0, 0.0, 1.0)
+    items = []
+    for k, (start, width) in enumerate([(0, 100), (0, 187), (0, 300), (250, 100)]):
+        a0, w = math.radians(start), math.radians(width)
+        c = (30.0 * k, 0.0, 0.0)
+        at = lambda p: tuple(x + y for x, y in zip(c, p))
+        place = lambda axis, x: s.add(f"AXIS2_PLACEMENT_3D('',{s.point(c)},{s.direction(axis)},{s.direction(x)})")
+        sphere = s.add(f"SPHERICAL_SURFACE('',{place(z, (1, 0, 0))},{r})")
+        south, north = vertex(s, at((0, 0, -r))), vertex(s, at((0, 0, r)))
+        meridian = {}
+        for u in (a0, a0 + w):
+            d = (math.cos(u), math.sin(u), 0.0)
+            normal = (d[1], -d[0], 0.0)  # d x z: the circle runs from the south pole up
+            meridian[u] = s.add(f"EDGE_CURVE('',{south},{north},{circle(s, c, normal, d, r)},.T.)")
+        axis = s.add(f"EDGE_CURVE('',{south},{north},{line(s, at((0, 0, -r)), at((0, 0, r)))[0]},.T.)")
+
+        def pole_edge(v, p, u_from, du):
+            tip = s.point(at(p))
+            spline = s.add(f"B_SPLINE_CURVE_WITH_KNOTS('',1,({tip},{tip}),.UNSPECIFIED.,.F.,.F.,(2,2),"
+                           f"(0.,{w:.12f}),.UNSPECIFIED.)")
+            origin = s.add(f"CARTESIAN_POINT('',({u_from:.12f},{v:.12f}))")
+            along = s.add(f"VECTOR('',{s.add(f'DIRECTION({chr(39)}{chr(39)},({du:.1f},0.))')},1.)")
+            line2d = s.add(f"LINE('',{origin},{along})")
+            rep = s.add(f"DEFINITIONAL_REPRESENTATION('',({line2d}),{uv})")
+            pcurve = s.add(f"PCURVE('',{sphere},{rep})")
+            curve = s.add(f"SURFACE_CURVE('',{spline},({pcurve}),.PCURVE_S1.)")
+            vert = south if v < 0 else north
+            return s.add(f"EDGE_CURVE('',{vert},{vert},{curve},.T.)")
+        bottom = pole_edge(-math.pi / 2, (0, 0, -r), a0, 1.0)
+        top = pole_edge(math.pi / 2, (0, 0, r), a0 + w, -1.0)
+        # In (u, v) the face lies left of bottom (+u), the far meridian (up), top (-u) and the
+        # near meridian (down).
+        lune = face(s, [[(bottom, ".T."), (meridian[a0 + w], ".T."), (top, ".T."), (meridian[a0], ".F.")]],
+                    sphere)
+        out0 = (math.sin(a0), -math.cos(a0), 0.0)
+        out1 = (-math.sin(a0 + w), math.cos(a0 + w), 0.0)
+        near = face(s, [[(meridian[a0], ".T."), (axis, ".F.")]], s.add(f"PLANE('',{place(out0, (0, 0, 1))})"))
+        far = face(s, [[(axis, ".T."), (meridian[a0 + w], ".F.")]], s.add(f"PLANE('',{place(out1, (0, 0, 1))})"))
+        shell = s.add(f"CLOSED_SHELL('',({lune},{near},{far}))")
+        items.append(s.add(f"MANIFOLD_SOLID_BREP('wedge {start}+{width}',{shell})"))
+    s.product("pole_line_wedges", "ADVANCED_BREP_SHAPE_REPRESENTATION", items, ctx)
+    return s.text("pole_line_wedges.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -830,7 +891,8 @@ def main():
            "meridian_hemisphere.step": meridian_hemisphere(),
            "far_nappe_frustum.step": far_nappe_frustum(),
            "apex_cone_metres.step": apex_cone_metres(),
-           "pole_degenerate_edges.step": pole_degenerate_edges()}
+           "pole_degenerate_edges.step": pole_degenerate_edges(),
+           "pole_line_wedges.step": pole_line_wedges()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

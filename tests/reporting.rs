@@ -741,6 +741,24 @@ fn class33_closed_edges_of_no_length_at_a_pole() {
     assert_eq!(r["faces_degraded"], 0);
 }
 
+/// Issue 33's `poles` writer style (stress 20261224:23): fixtures/pole_line_wedges.step has
+/// closed sphere wedges whose sphere faces run along each pole on an edge of no length, a
+/// B-spline of coincident control points placed by its PCURVE alone. Projected, all its
+/// samples fell on one (u, v) and the loop ran back along the pole: the face was meshed
+/// leniently, 72 times the tolerance off. Its PCURVE says where it runs, and it is meshed as
+/// the pole segment it is (as an edge of its own, one segment across a cone's apex line left
+/// the triangles there over the tolerance: stress 20261224:8); every face is ok.
+#[test]
+fn class33_edges_along_a_pole_follow_their_pcurves() {
+    let r = ok_and_watertight("pole_line_wedges.step", "0.05");
+    assert_eq!(r["faces_degraded"], 0);
+    assert!(
+        r["chord_ratio"].as_f64().unwrap() <= 1.0,
+        "{}",
+        r["chord_ratio"]
+    );
+}
+
 /// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
 /// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
 /// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes
