@@ -232,6 +232,12 @@ impl EdgeField {
     /// The bubble radius (centre to boundary) at curve parameter `t` along 3D direction
     /// `dir`: the smallest over the faces (the finest metric wins) and the curve's bend.
     pub fn radius(&self, t: f64, dir: DVec3) -> f64 {
+        self.radius_at(self.locate(t), dir)
+    }
+
+    /// Where `t` lies among the samples: the sample interval's end index and the fraction
+    /// along it (found once per bubble where several radii are asked there).
+    pub fn locate(&self, t: f64) -> (usize, f64) {
         let n = self.ts.len();
         let increasing = self.ts[n - 1] >= self.ts[0];
         let k = if increasing {
@@ -246,6 +252,11 @@ impl EdgeField {
         } else {
             0.0
         };
+        (k, f)
+    }
+
+    /// [`Self::radius`] at a place [`Self::locate`] found.
+    pub fn radius_at(&self, (k, f): (usize, f64), dir: DVec3) -> f64 {
         let mut r = self.curve_r[k - 1] * (1.0 - f) + self.curve_r[k] * f;
         if !r.is_finite() {
             r = self.curve_r[k - 1].min(self.curve_r[k]);
@@ -463,31 +474,64 @@ fn relax(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) ->
     let c = 2.0 * opts.damping;
     let spacing = (tb - ta).abs() / (m - 1) as f64;
     let mut iterations = 0;
+    // Per force sum: each bubble's point and tangent from one evaluation, and each spring's
+    // force once for the two bubbles it joins (the same numbers, in the same order, as
+    // evaluating them per bubble and per side: IEEE negation and addition are exact and
+    // commutative, so the packing is bit for bit what it was at a third of the curve and
+    // metric evaluations: pm2_cascade3's edge relaxation was 27% of its time).
+    let mut all: Vec<f64> = Vec::with_capacity(m);
+    let mut p: Vec<DVec3> = Vec::with_capacity(m);
+    let mut d1: Vec<DVec3> = Vec::with_capacity(m);
+    let mut at: Vec<(usize, f64)> = Vec::with_capacity(m);
+    let mut spring: Vec<Option<(DVec3, f64)>> = Vec::with_capacity(m);
     for _ in 0..opts.max_iterations {
         let before = x.clone();
         rk4_step(&mut x, &mut v, 0.3, &mut scratch, |x, v, acc| {
-            let all: Vec<f64> = std::iter::once(ta)
-                .chain(x.iter().copied())
-                .chain(std::iter::once(tb))
-                .collect();
-            let p: Vec<DVec3> = all.iter().map(|t| curve.point(*t)).collect();
+            all.clear();
+            all.push(ta);
+            all.extend_from_slice(x);
+            all.push(tb);
+            p.clear();
+            d1.clear();
+            at.clear();
+            for (k, t) in all.iter().enumerate() {
+                let e = curve.eval2(*t);
+                p.push(e[0]);
+                at.push(field.locate(*t));
+                // The ends' tangents are never used.
+                d1.push(if k == 0 || k + 1 == all.len() {
+                    DVec3::ZERO
+                } else {
+                    e[1]
+                });
+            }
+            // Spring g joins bubbles g and g + 1: its vector from g to g + 1 and its force
+            // (None where the two coincide).
+            spring.clear();
+            for g in 0..all.len() - 1 {
+                let d = p[g + 1] - p[g];
+                let l = d.length();
+                if l <= 0.0 {
+                    spring.push(None);
+                    continue;
+                }
+                let u = d / l;
+                let l0 = field.radius_at(at[g + 1], -u) + field.radius_at(at[g], u);
+                // k0 = l0^2 gives every spring unit stiffness in parameter units (per unit
+                // of l/l0), so one time step suits every scale.
+                spring.push(Some((d, force(l, l0, l0 * l0) * l0 / l)));
+            }
             for i in 0..x.len() {
                 let k = i + 1;
-                let d1 = curve.eval2(all[k])[1];
+                let speed2 = d1[k].length_squared().max(1e-300);
                 let mut f_t = 0.0;
-                for j in [k - 1, k + 1] {
-                    let d = p[k] - p[j];
-                    let l = d.length();
-                    if l <= 0.0 {
-                        continue;
-                    }
-                    let u = d / l;
-                    let l0 = field.radius(all[k], -u) + field.radius(all[j], u);
-                    // k0 = l0^2 gives every spring unit stiffness in parameter units (per unit
-                    // of l/l0), so one time step suits every scale.
-                    let f = force(l, l0, l0 * l0) * l0 / l;
-                    // The tangential part, mapped to the parameter: F . C' / |C'|^2.
-                    f_t += f * d.dot(d1) / d1.length_squared().max(1e-300);
+                // The tangential part, mapped to the parameter: F . C' / |C'|^2, from the
+                // spring behind (pushing along g -> g + 1) and the one ahead (against it).
+                if let Some((d, f)) = spring[k - 1] {
+                    f_t += f * d.dot(d1[k]) / speed2;
+                }
+                if let Some((d, f)) = spring[k] {
+                    f_t += f * (-d).dot(d1[k]) / speed2;
                 }
                 acc[i] = f_t - c * v[i];
             }
