@@ -15,10 +15,11 @@ parallel, timed):
 
 - mesh -> exact: distance from dense samples of every triangle (its vertices, edge midpoints,
   centroid and two random barycentric points) to the nearest B-rep face, each by projection
-  onto the face's surface and a test that the foot lies inside the face, else BRepExtrema's
-  exact point-face distance; the projection's extrema search can miss the nearest foot on a
-  B-spline (which only overestimates), so the largest values are then made exact, worst
-  first, until the maximum is certain: max (exact) and RMS;
+  onto the face's surface (OpenCASCADE's extrema search on a tree of surface samples) and a
+  test that the foot lies inside the face, else BRepExtrema's exact point-face distance; the
+  projection can miss the nearest foot on a B-spline (which only overestimates), so the
+  largest values are then made exact, worst first, until the maximum is certain: max (exact)
+  and RMS;
 - exact -> mesh: distance from area-uniform samples of every exact face (at least 8 per face,
   so a missing small face shows) to the nearest triangle: max and RMS;
 - surface area against OpenCASCADE's exact area, and for solids the enclosed volume against
@@ -58,6 +59,7 @@ from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.BRepTools import BRepTools
 from OCP.Bnd import Bnd_Box
 from OCP.GProp import GProp_GProps
+from OCP.Extrema import Extrema_ExtAlgo_Tree
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 from OCP.GeomLProp import GeomLProp_SLProps
 from OCP.IFSelect import IFSelect_RetDone
@@ -390,7 +392,10 @@ class ExactFaces:
             surface = BRep_Tool.Surface_s(f)
             u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
             proj = GeomAPI_ProjectPointOnSurf()
-            proj.Init(surface, u0, u1, v0, v1)
+            # The tree of surface samples, not the default gradient search from a grid: the
+            # same maxima at a third of the stress campaign's time (a swept B-spline face,
+            # 2000 points: 0.33 s against 2.9).
+            proj.Init(surface, u0, u1, v0, v1, Extrema_ExtAlgo_Tree)
             self._proj[i] = (proj, IntTools_FClass2d(f, 1e-7), surface)
         return self._proj[i]
 
