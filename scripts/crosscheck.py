@@ -750,7 +750,12 @@ def evaluate(ref, p, t, body=None):
     figures["area_bound"] = area_bound
     if facts["volume"] is not None:
         figures["volume"] = volume
-        figures["volume_error"] = volume - facts["volume"]
+        # A B-rep whose faces all face inwards has a negative volume (OpenCASCADE's smooth
+        # loft of twisted rectangles, stress 20261224:408: -1010 mm^3, valid by its checker);
+        # bubblemesh turns a closed body's faces outward (`flipped_faces`), so its mesh holds
+        # the same volume positive.
+        expected = abs(facts["volume"])
+        figures["volume_error"] = volume - expected
         figures["volume_bound"] = tolerance * facts["area"]
     failures = []
     closed = facts["free_edges"] == 0

@@ -73,7 +73,14 @@ KNOWN_CORPUS2 = {
 
 
 # The third corpus (issue 33), with `--corpus3`: the files OpenCASCADE finds valid.
-KNOWN_CORPUS3 = {}
+KNOWN_CORPUS3 = {
+    # Open (found 2026-12-24, failing on the builds before too): face F17 (#849), a quarter of a
+    # revolved B-spline between its two poles, bounded by two meridians and a closed B-spline
+    # edge of no length at each pole, no PCURVEs. The loop turns at a pole on both sides of
+    # each such edge, so the lune is not recognised and its complement is meshed (`ok` by its
+    # own measure, 27 E from the exact face). docs/validation.md, "Unseen files, third round".
+    "k1_ideas8": "a lune between two poles meshed as its complement (face #849, 27 E)",
+}
 
 
 def corpus2_files(folder):
