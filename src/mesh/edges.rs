@@ -494,16 +494,11 @@ fn relax(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) ->
             p.clear();
             d1.clear();
             at.clear();
-            for (k, t) in all.iter().enumerate() {
+            for t in &all {
                 let e = curve.eval2(*t);
                 p.push(e[0]);
+                d1.push(e[1]);
                 at.push(field.locate(*t));
-                // The ends' tangents are never used.
-                d1.push(if k == 0 || k + 1 == all.len() {
-                    DVec3::ZERO
-                } else {
-                    e[1]
-                });
             }
             // Spring g joins bubbles g and g + 1: its vector from g to g + 1 and its force
             // (None where the two coincide).

@@ -200,7 +200,7 @@ impl Builder<'_> {
             ts.reverse();
         }
         let [pu, pv] = surf.periods();
-        if let Some(uv) = pcurve
+        if let Some((first, last)) = pcurve
             .as_ref()
             .and_then(|pc| self.along_pole_line(curve, pc, &ts, hint))
         {
@@ -212,7 +212,7 @@ impl Builder<'_> {
                 kind: CoedgeKind::Pole {
                     vertex: if forward { e.start } else { e.end },
                 },
-                uv: vec![uv[0], uv[uv.len() - 1]],
+                uv: vec![first, last],
                 t: vec![],
             };
         }
@@ -298,22 +298,21 @@ impl Builder<'_> {
         }
     }
 
-    /// The (u, v) of an edge that lies along a pole line (a degenerate edge written with a
-    /// 3D curve of no length: a B-spline of coincident poles from I-DEAS, CATIA and others;
+    /// The (u, v) ends of an edge that lies along a pole line (a degenerate edge written with
+    /// a 3D curve of no length: a B-spline of coincident poles from I-DEAS, CATIA and others;
     /// stress 20261224:23 in the `poles` style) from its PCURVE as it is, shifted by whole
-    /// periods to start near `hint`. Projection cannot place them: at a pole one
-    /// coordinate is arbitrary, so every sample came out at one (u, v) and the loop turned
-    /// back along the pole line. None unless every sample is at a pole and the PCURVE maps
-    /// onto the curve there.
+    /// periods across the pole line to start near `hint`. Projection cannot place them: at a
+    /// pole one coordinate is arbitrary, so every sample came out at one (u, v) and the loop
+    /// turned back along the pole line. None unless every sample is at a pole and the PCURVE
+    /// maps onto the curve there.
     fn along_pole_line(
         &self,
         curve: &crate::geom::curve::Curve,
         pc: &crate::geom::curve::Curve,
         ts: &[f64],
         hint: Option<DVec2>,
-    ) -> Option<Vec<DVec2>> {
+    ) -> Option<(DVec2, DVec2)> {
         let surf = &*self.surface;
-        let mut uv = Vec::with_capacity(ts.len());
         for &t in ts {
             let q = pc.point2(t);
             if !q.is_finite()
@@ -322,29 +321,24 @@ impl Builder<'_> {
             {
                 return None;
             }
-            uv.push(q);
         }
-        if uv[0].distance(uv[uv.len() - 1]) <= 1e-9 {
+        let (mut first, mut last) = (pc.point2(ts[0]), pc.point2(ts[ts.len() - 1]));
+        if first.distance(last) <= 1e-9 {
             return None;
         }
         if let Some(h) = hint {
+            // Along the pole line the hint's coordinate says nothing: shift across it only.
+            let free = surf.degenerate_direction(first.x, first.y);
             let periods = surf.periods();
-            let shift = DVec2::new(
-                periods[0].map_or(0.0, |p| unwrap_near(uv[0].x, h.x, p) - uv[0].x),
-                periods[1].map_or(0.0, |p| unwrap_near(uv[0].y, h.y, p) - uv[0].y),
-            );
-            // Along the pole line the hint's coordinate there says nothing: shift across it
-            // only.
-            let free = surf.degenerate_direction(uv[0].x, uv[0].y);
-            let shift = DVec2::new(
-                if free == Some(0) { 0.0 } else { shift.x },
-                if free == Some(1) { 0.0 } else { shift.y },
-            );
-            for q in &mut uv {
-                *q += shift;
+            for d in 0..2 {
+                if let (Some(p), false) = (periods[d], free == Some(d)) {
+                    let shift = unwrap_near(first[d], h[d], p) - first[d];
+                    first[d] += shift;
+                    last[d] += shift;
+                }
             }
         }
-        Some(uv)
+        Some((first, last))
     }
 
     /// An edge through a pole (a sphere's meridian over its top) comes out on the other
