@@ -46,7 +46,7 @@ FIXTURES = ["holed_plate", "holed_plate_inch", "sphere", "torus", "cone", "fille
             # Failures scripts/stress_models.py found (see docs/validation.md, "Stress campaign").
             "sphere_pole_inside", "coinciding_chords", "pole_chords", "revolved_arc_poles",
             "hyperbola_edges", "whole_revolution", "revolved_arc_sheets", "pinched_loft",
-            "seam_vertex_twins", "fillet_vertex_gaps", "pole_seam_fin"]
+            "seam_vertex_twins", "fillet_vertex_gaps", "pole_seam_fin", "pole_lunes_sphere"]
 # A spread of CAD systems and surface kinds that fits CI's time (see docs/validation.md, "Cross-checks").
 # Not key_alias: its pcurves stray up to 2 mm from their edges, so OpenCASCADE's faces (bounded
 # by the pcurves) and the edges disagree; BRepMesh itself is 5 E off there.
@@ -73,14 +73,7 @@ KNOWN_CORPUS2 = {
 
 
 # The third corpus (issue 33), with `--corpus3`: the files OpenCASCADE finds valid.
-KNOWN_CORPUS3 = {
-    # Open (found 2026-12-24, failing on the builds before too): face F17 (#849), a quarter of a
-    # revolved B-spline between its two poles, bounded by two meridians and a closed B-spline
-    # edge of no length at each pole, no PCURVEs. The loop turns at a pole on both sides of
-    # each such edge, so the lune is not recognised and its complement is meshed (`ok` by its
-    # own measure, 27 E from the exact face). docs/validation.md, "Unseen files, third round".
-    "k1_ideas8": "a lune between two poles meshed as its complement (face #849, 27 E)",
-}
+KNOWN_CORPUS3 = {}
 
 
 def corpus2_files(folder):

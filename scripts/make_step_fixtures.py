@@ -36,6 +36,9 @@
   a closed edge of no length there (issue 33, class 3: I-DEAS 8's key).
 - fixtures/pole_line_wedges.step: closed sphere wedges whose sphere faces have an edge of no
   length along each pole, placed by its PCURVE alone (issue 33's `poles` writer style).
+- fixtures/pole_lunes_sphere.step: a rational B-spline sphere in four lunes, each with a
+  closed edge of no length at each pole and no PCURVEs (issue 33, k1_ideas8's face F17: the
+  lune's complement was meshed).
 
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
@@ -876,6 +879,63 @@ def pole_line_wedges():
     return s.text("pole_line_wedges.step")
 
 
+def pole_lunes_sphere():
+    """A closed sphere of radius 10 mm written as I-DEAS 8 writes one: a rational B-spline
+    surface (u a full turn in four quarters, v from the south pole to the north), cut into four
+    lunes along the meridians at its knots; each lune bounded by its two meridians (rational
+    B-spline arcs) and by a closed B-spline edge of no length at each pole, no PCURVEs, its
+    loop written clockwise under FACE_OUTER_BOUND .F.. Projected, the edges of no length land
+    at any u along their pole line, and the loop seemed to turn four times at the poles; the
+    lune was closed the other way round and its complement meshed (k1_ideas8's face F17, 27 E
+    off, `ok` by its own measure)."""
+    import math
+    s = Step()
+    ctx = s.context()
+    r, w = 10.0, math.sqrt(0.5)
+    c = (0.0, 0.0, 0.0)
+    # The u circle in the x-z plane, from +x towards -z; the v profile from y = -r to y = r.
+    ring = [(1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0)]
+    ring_w = [1, w, 1, w, 1, w, 1, w, 1]
+    prof = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1)]
+    prof_w = [1, w, 1, w, 1]
+    at = lambda x, y, z: (c[0] + r * x, c[1] + r * y, c[2] + r * z)
+    rows = ",".join("(" + ",".join(s.point(at(rx * px, py, rz * px)) for px, py in prof) + ")"
+                    for rx, rz in ring)
+    weights = ",".join("(" + ",".join(f"{a * b:.15f}" for b in prof_w) + ")" for a in ring_w)
+    sphere = s.add("( BOUNDED_SURFACE() B_SPLINE_SURFACE(2,2,(" + rows + "),.SPHERICAL_SURF.,.F.,.F.,.F.) "
+                   "B_SPLINE_SURFACE_WITH_KNOTS((3,2,2,2,3),(3,2,3),(0.,1.,2.,3.,4.),(0.,1.,2.),"
+                   ".UNSPECIFIED.) GEOMETRIC_REPRESENTATION_ITEM() RATIONAL_B_SPLINE_SURFACE(("
+                   + weights + ")) REPRESENTATION_ITEM('') SURFACE() )")
+    south, north = vertex(s, at(0, -1, 0)), vertex(s, at(0, 1, 0))
+    meridians = []
+    for k in range(4):
+        rx, rz = ring[2 * k]
+        pts = ",".join(s.point(at(rx * px, py, rz * px)) for px, py in prof)
+        arc = s.add(f"( BOUNDED_CURVE() B_SPLINE_CURVE(2,({pts}),.CIRCULAR_ARC.,.F.,.F.) "
+                    "B_SPLINE_CURVE_WITH_KNOTS((3,2,3),(0.,1.,2.),.UNSPECIFIED.) CURVE() "
+                    "GEOMETRIC_REPRESENTATION_ITEM() RATIONAL_B_SPLINE_CURVE(("
+                    + ",".join(f"{x:.15f}" for x in prof_w) + ")) REPRESENTATION_ITEM('') )")
+        meridians.append(s.add(f"EDGE_CURVE('',{south},{north},{arc},.T.)"))
+
+    def dot(vert, p):
+        spline = s.add(f"B_SPLINE_CURVE_WITH_KNOTS('',1,({s.point(p)},{s.point(p)}),.POLYLINE_FORM.,"
+                       ".F.,.F.,(2,2),(0.,1.),.UNSPECIFIED.)")
+        return s.add(f"EDGE_CURVE('',{vert},{vert},{spline},.T.)")
+    faces = []
+    for k in range(4):
+        # Counter-clockwise in (u, v) the lune [k, k+1] runs along the south pole, up the
+        # meridian k+1, along the north pole and down the meridian k; written the other way
+        # round, with its bound reversed, as I-DEAS did.
+        loop = [(dot(south, at(0, -1, 0)), ".T."), (meridians[k], ".T."),
+                (dot(north, at(0, 1, 0)), ".T."), (meridians[(k + 1) % 4], ".F.")]
+        oriented = ",".join(s.add(f"ORIENTED_EDGE('',*,*,{e},{o})") for e, o in loop)
+        bound = s.add(f"FACE_OUTER_BOUND('',{s.add(f'EDGE_LOOP({chr(39)}{chr(39)},({oriented}))')},.F.)")
+        faces.append(s.add(f"ADVANCED_FACE('',({bound}),{sphere},.T.)"))
+    brep = s.add(f"MANIFOLD_SOLID_BREP('sphere',{s.add(f'CLOSED_SHELL({chr(39)}{chr(39)},({chr(44).join(faces)}))')})")
+    s.product("pole_lunes_sphere", "ADVANCED_BREP_SHAPE_REPRESENTATION", [brep], ctx)
+    return s.text("pole_lunes_sphere.step")
+
+
 def main():
     out = {"trims_prism.step": trims_prism(), "split_edge_cube.step": split_edge_cube(),
            "swept_closed_profiles.step": swept_closed_profiles(), "cone_sectors.step": cone_sectors(),
@@ -892,7 +952,8 @@ def main():
            "far_nappe_frustum.step": far_nappe_frustum(),
            "apex_cone_metres.step": apex_cone_metres(),
            "pole_degenerate_edges.step": pole_degenerate_edges(),
-           "pole_line_wedges.step": pole_line_wedges()}
+           "pole_line_wedges.step": pole_line_wedges(),
+           "pole_lunes_sphere.step": pole_lunes_sphere()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

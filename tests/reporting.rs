@@ -759,6 +759,33 @@ fn class33_edges_along_a_pole_follow_their_pcurves() {
     );
 }
 
+/// Issue 33, k1_ideas8's face F17 (found by the cross-check, `ok` by bubblemesh's own
+/// measure): fixtures/pole_lunes_sphere.step is a rational B-spline sphere of radius 10 mm in
+/// four lunes, each bounded by two meridians and a closed edge of no length at each pole,
+/// no PCURVEs. Projected, those edges landed at any u on their pole line, the loop seemed to
+/// turn four times at the poles, and lunes were closed the other way round: their
+/// complements meshed, 1.49 times the sphere's area. The turns are counted between the edges
+/// that have a length; the four lunes make the sphere.
+#[test]
+fn class33_lunes_between_poles_with_edges_of_no_length() {
+    let dir = temp("pole_lunes_sphere");
+    let out = dir.join("out.obj");
+    let r = common::mesh_report(&fixture("pole_lunes_sphere.step"), &out, &["-t", "0.05"]);
+    assert_eq!(
+        (&r["status"], &r["watertight"]),
+        (&"ok".into(), &true.into())
+    );
+    let obj = common::read_obj(&out);
+    let triangles: Vec<[usize; 3]> = obj.objects.concat();
+    let area = common::area(&obj.positions, &triangles);
+    let sphere = 4.0 * std::f64::consts::PI * 100.0;
+    assert!(
+        (area / sphere - 1.0).abs() < 0.01,
+        "area {area} against {sphere}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
 /// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
 /// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes

@@ -1022,15 +1022,24 @@ impl Builder<'_> {
         let is_outer = |w: &Work| work_area(w) * self.sense > 0.0;
         if !works.iter().any(is_outer) {
             'flip: for w in works.iter_mut() {
-                let n = w.coedges.len();
+                // An edge of no length at a pole (I-DEAS 8 writes one at each end of a
+                // sphere's lune, with no PCURVE) sits at whatever u its projection gave:
+                // it would count two turns where the loop turns once. Junctions are taken
+                // between the edges that have a length; the collapsed ones in between move
+                // with the run they end, along the pole line, which changes no area.
+                let real: Vec<usize> = (0..w.coedges.len())
+                    .filter(|&i| !collapsed_at_pole(surface, &w.coedges[i], self.geo_tol))
+                    .collect();
+                let n = real.len();
                 let junctions: Vec<usize> = (0..n)
                     .filter(|&i| {
                         let (a, z) = (
-                            *w.coedges[i].uv.last().unwrap(),
-                            w.coedges[(i + 1) % n].uv[0],
+                            *w.coedges[real[i]].uv.last().unwrap(),
+                            w.coedges[real[(i + 1) % n]].uv[0],
                         );
                         a.distance(z) > 1e-9 && turns_at_pole(surface, a, z, self.geo_tol)
                     })
+                    .map(|i| real[i])
                     .collect();
                 if junctions.len() != 2 {
                     continue;
@@ -1247,6 +1256,16 @@ fn work_area(w: &Work) -> f64 {
         .flat_map(|c| c.uv[..c.uv.len() - 1].iter().copied())
         .collect();
     signed_area(&poly)
+}
+
+/// True when a coedge is an edge of no length at a pole or apex: every sample is the same
+/// point in 3D, where the surface degenerates.
+fn collapsed_at_pole(s: &Surface, c: &Coedge, tol: f64) -> bool {
+    let first = c.uv[0];
+    let p = s.point(first.x, first.y);
+    matches!(c.kind, CoedgeKind::Edge { .. })
+        && s.degenerate_direction(first.x, first.y).is_some()
+        && c.uv.iter().all(|q| s.point(q.x, q.y).distance(p) < tol)
 }
 
 /// True when the (u, v) segment a -> z maps to one point in 3D (a pole).
