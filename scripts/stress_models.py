@@ -674,14 +674,18 @@ def check(bd, crosscheck, model, binary, workdir, name, threads, slow=0.0, style
         if factor != 1.0:
             reread = scaled(reread, 1.0 / factor)
         again = crosscheck.Reference(reread, e, samples, 1)
-        if file_differs(ref.facts, again.facts):
+        # The file can differ from the model by less than `file_differs` sees and still by
+        # more than E (stress 20261224:775, an assembly: 2.36 E from the model as built, 0.93 E
+        # from the file as OpenCASCADE reads it): a mesh that matches the file is right.
+        as_read = crosscheck.evaluate(again, *mesh)
+        if file_differs(ref.facts, again.facts) or not as_read["failures"]:
             outcome["roundtrip"] = {"built_area": ref.facts["area"], "file_area": again.facts["area"]}
             # The file is then what is meshed: its faces, as OpenCASCADE reads them
             # (stress 4:733: the writer wrote 10 of the model's 11), unless that reading
             # splits a face the file holds whole.
             if recipe["family"] != "assembly":
                 faces = min(faces, again.facts["faces"])
-            figures = crosscheck.evaluate(again, *mesh)
+            figures = as_read
             if figures["failures"] and recipe["family"] == "assembly":
                 figures = judge_bodies(crosscheck, model.shape.wrapped, reread, mesh, e, samples, outcome)
     outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
