@@ -73,7 +73,13 @@ KNOWN_CORPUS2 = {
 
 
 # The third corpus (issue 33), with `--corpus3`: the files OpenCASCADE finds valid.
-KNOWN_CORPUS3 = {}
+KNOWN_CORPUS3 = {
+    # Not bubblemesh's: two solids of 4 faces each in shape representations that no product
+    # places; bubblemesh meshes them at the origin and warns, OpenCASCADE transfers neither
+    # (12 faces; tests/corpus.rs lists the count). Measured 2026-12-24: each of the 12 faces
+    # both read is within 1.05 E; the 8 others are far from every face of the reference.
+    "f1_catia4_debis": "two solids no product places (OpenCASCADE transfers neither)",
+}
 
 
 def corpus2_files(folder):

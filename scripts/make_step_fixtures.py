@@ -39,6 +39,8 @@
 - fixtures/pole_lunes_sphere.step: a rational B-spline sphere in four lunes, each with a
   closed edge of no length at each pole and no PCURVEs (issue 33, k1_ideas8's face F17: the
   lune's complement was meshed).
+- fixtures/tiny_edge_cube.step: a cube whose corner is two vertices 2e-7 mm apart, joined by
+  an edge of that length (b2_cascade4's 6e-7 mm edge: degenerate triangles in the GLB).
 
 Standard library only; `python3 scripts/make_step_fixtures.py [FOLDER]` rewrites them byte for
 byte (into fixtures/ by default).
@@ -879,6 +881,24 @@ def pole_line_wedges():
     return s.text("pole_line_wedges.step")
 
 
+def tiny_edge_cube():
+    """The 10 mm cube with its corner (10, 10, 10) written as two vertices 2e-7 mm apart,
+    joined by a line edge of that length on the two side faces that meet there, as CATIA
+    wrote b2_cascade4's edge of 6e-7 mm (under a declared uncertainty of 1e-2 mm). Its two
+    vertices, as two nodes, made the triangles on that edge slivers, degenerate once a GLB
+    holds them in 32-bit floats (non-manifold edges there)."""
+    corners = CORNERS + [(10.0, 10.0, 10.0 - 2e-7)]
+    faces = [(c, plane(nrm)) for c, nrm in FACES if 7 not in c or nrm[2] == 1]
+    faces.append(([2, 6, 7, 8, 3], plane((0, 1, 0))))
+    faces.append(([1, 3, 8, 7, 5], plane((1, 0, 0))))
+    text = solid("tiny_edge_cube", corners, faces)
+    # Points are written to 1e-6 mm: the ninth corner (#14, after the context's five
+    # entities) is written in full.
+    old = "#14=CARTESIAN_POINT('',(10.000000,10.000000,10.000000));"
+    assert old in text
+    return text.replace(old, "#14=CARTESIAN_POINT('',(10.,10.,9.9999998));")
+
+
 def pole_lunes_sphere():
     """A closed sphere of radius 10 mm written as I-DEAS 8 writes one: a rational B-spline
     surface (u a full turn in four quarters, v from the south pole to the north), cut into four
@@ -953,7 +973,8 @@ def main():
            "apex_cone_metres.step": apex_cone_metres(),
            "pole_degenerate_edges.step": pole_degenerate_edges(),
            "pole_line_wedges.step": pole_line_wedges(),
-           "pole_lunes_sphere.step": pole_lunes_sphere()}
+           "pole_lunes_sphere.step": pole_lunes_sphere(),
+           "tiny_edge_cube.step": tiny_edge_cube()}
     folder = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "fixtures"
     for name, text in out.items():
         (folder / name).write_text(text)

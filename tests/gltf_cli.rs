@@ -1138,3 +1138,28 @@ fn meshopt_decodes_to_the_plain_mesh() {
         .collect();
     assert_gltf_valid(&packed);
 }
+
+/// Issue 33 (b2_cascade4, found by the cross-check): fixtures/tiny_edge_cube.step is a cube
+/// whose corner is two vertices 2e-7 mm apart, joined by an edge of that length. As two
+/// nodes, the triangles on that edge were slivers that the GLB's 32-bit floats made
+/// degenerate, and three mesh edges non-manifold, although the report (in f64) said
+/// watertight. Vertices across an edge shorter than 1e-5 of the tolerance are one node: the
+/// GLB, read as stored, is closed with no degenerate triangle.
+#[test]
+fn vertices_across_an_edge_of_no_measurable_length_are_one_node() {
+    let glb = tmp("tiny_edge_cube.glb");
+    let r = mesh_report(
+        &fixture("tiny_edge_cube.step"),
+        &glb,
+        &["-t", "0.05", "--normals", "none"],
+    );
+    assert_eq!(
+        (&r["status"], &r["watertight"]),
+        (&"ok".into(), &true.into())
+    );
+    let (doc, bin) = read_glb(&glb);
+    let bodies = glb_bodies(&doc, &bin, false);
+    assert_eq!(bodies.len(), 1);
+    let (_, positions, tris, _) = &bodies[0];
+    assert_eq!(check_closed(positions, tris), (0, 0, 0));
+}

@@ -25,11 +25,17 @@ pub struct NodeTable {
     /// Per vertex, the largest distance from it to where its edges' curves end: the file's
     /// gap at the vertex (OpenCASCADE's tolerant vertices, up to 0.55 mm after a fillet).
     pub vertex_gap: Vec<f64>,
+    /// Per vertex, the node that stands for it: itself, or the lowest vertex it is joined to
+    /// by edges shorter than `merge_below` (see [`NodeTable::new`]).
+    vertex_node: Vec<u32>,
 }
 
 impl NodeTable {
-    /// Global ids for every vertex and edge node of `model`.
-    pub fn new(model: &Model, edges: &[EdgeNodes]) -> NodeTable {
+    /// Global ids for every vertex and edge node of `model`. The two vertices of an edge
+    /// shorter than `merge_below` (an edge of 6e-7 mm in b2_cascade4, under its declared
+    /// 1e-2 mm) are one node: as two, the triangles on that edge were slivers that a GLB's
+    /// 32-bit floats made degenerate, and its mesh edges non-manifold.
+    pub fn new(model: &Model, edges: &[EdgeNodes], merge_below: f64) -> NodeTable {
         let mut points: Vec<DVec3> = model.vertices.iter().map(|v| v.point).collect();
         let mut edge_base = Vec::with_capacity(edges.len());
         let mut edge_t = Vec::with_capacity(edges.len());
@@ -68,7 +74,13 @@ impl NodeTable {
             edge_base,
             edge_pins,
             vertex_gap,
+            vertex_node: short_edge_merges(model, edges, merge_below),
         }
+    }
+
+    /// The node of vertex `v`.
+    pub fn vertex(&self, v: crate::model::VertexId) -> u32 {
+        self.vertex_node[v.index()]
     }
 
     /// Global id of node k (0 = start vertex, last = end vertex) of edge `e`.
@@ -76,15 +88,44 @@ impl NodeTable {
         let last = self.edge_t[e.index()].len() - 1;
         let edge = &model.edges[e.index()];
         if k == 0 {
-            edge.start.0
+            self.vertex(edge.start)
         } else if k == last {
-            edge.end.0
+            self.vertex(edge.end)
         } else if let Some(&(_, v)) = self.edge_pins[e.index()].iter().find(|p| p.0 == k) {
-            v
+            self.vertex_node[v as usize]
         } else {
             self.edge_base[e.index()] + k as u32 - 1
         }
     }
+}
+
+/// Per vertex, its node: vertices joined by an edge whose ends are its only nodes and lie
+/// closer than `merge_below` are one node, the lowest vertex id of their group (union-find,
+/// so a chain of such edges is one node too).
+fn short_edge_merges(model: &Model, edges: &[EdgeNodes], merge_below: f64) -> Vec<u32> {
+    let mut root: Vec<u32> = (0..model.vertices.len() as u32).collect();
+    fn find(root: &mut [u32], mut v: u32) -> u32 {
+        while root[v as usize] != v {
+            root[v as usize] = root[root[v as usize] as usize];
+            v = root[v as usize];
+        }
+        v
+    }
+    for (e, en) in model.edges.iter().zip(edges) {
+        let (a, b) = (e.start, e.end);
+        if a == b || en.t.len() != 2 {
+            continue;
+        }
+        let (pa, pb) = (
+            model.vertices[a.index()].point,
+            model.vertices[b.index()].point,
+        );
+        if pa.distance(pb) < merge_below {
+            let (ra, rb) = (find(&mut root, a.0), find(&mut root, b.0));
+            root[ra.max(rb) as usize] = ra.min(rb);
+        }
+    }
+    (0..root.len() as u32).map(|v| find(&mut root, v)).collect()
 }
 
 /// A face's fixed nodes and constraints, ready for packing and triangulation.
@@ -142,10 +183,10 @@ fn coedge_nodes(
             let (a, b) = (c.uv[0], *c.uv.last().unwrap());
             let n = pole_spacing(a, b).max(1);
             let mut out: Vec<CoedgeNode> = (0..n)
-                .map(|k| (vertex.0, a.lerp(b, k as f64 / n as f64), None))
+                .map(|k| (nodes.vertex(vertex), a.lerp(b, k as f64 / n as f64), None))
                 .collect();
             if include_end {
-                out.push((vertex.0, b, None));
+                out.push((nodes.vertex(vertex), b, None));
             }
             out
         }
@@ -281,7 +322,7 @@ pub fn face_boundary(
         }
     }
     for (v, uv) in &f.inside_vertices {
-        b.node(v.0, *uv, tol);
+        b.node(nodes.vertex(*v), *uv, tol);
     }
     b.segment_source.extend(inner_sources);
     merge_synthetic_vertices(model, nodes, &mut b);

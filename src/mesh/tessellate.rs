@@ -961,8 +961,16 @@ pub fn conforming_stage(
             })
             .collect()
     };
+    // Vertices closer than this across an edge are one node: 1e-5 of the finest tolerance
+    // moves nothing measurably. (At 1e-3 a face of b2_cascade4, two arcs 1.2e-4 mm apart at
+    // one end, collapsed to nothing.)
+    let merge_below = settings
+        .opts
+        .iter()
+        .map(|o| 1e-5 * o.metric.tolerance)
+        .fold(f64::INFINITY, f64::min);
     for _round in 0..8 {
-        let nodes = NodeTable::new(model, &edges);
+        let nodes = NodeTable::new(model, &edges, merge_below);
         let faces = boundaries(&nodes);
         let mut splits: Vec<(EdgeId, usize)> = faces
             .par_iter()
@@ -1020,7 +1028,7 @@ pub fn conforming_stage(
             }
         }
     }
-    let nodes = NodeTable::new(model, &edges);
+    let nodes = NodeTable::new(model, &edges, merge_below);
     let boundaries = boundaries(&nodes);
     Conformed {
         edges,
