@@ -247,10 +247,12 @@ def read_mesh(path):
 
 
 def diagonal(shape):
-    """The bounding-box diagonal of a shape (mm), as OpenCASCADE measures it: what relative
-    tolerances are fractions of."""
+    """The bounding-box diagonal of a shape's faces (mm), as OpenCASCADE measures it: what
+    relative tolerances are fractions of. Faces only: key_catia5r5 also holds edges out to
+    1e6 mm (reference planes drawn as rectangles), which made E 2.8 m on a 120 mm part."""
     box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box)
+    for f in faces_of(shape):
+        BRepBndLib.Add_s(f, box)
     lo, hi = box.CornerMin(), box.CornerMax()
     return float(np.linalg.norm([hi.X() - lo.X(), hi.Y() - lo.Y(), hi.Z() - lo.Z()]))
 
