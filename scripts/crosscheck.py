@@ -506,19 +506,27 @@ class ExactFaces:
             s1 = np.sqrt(r1)
             w = np.c_[1 - s1, s1 * (1 - r2), s1 * r2]
             pts = np.einsum("nk,nkd->nd", w, tris[pick])
-            proj, _, surface = self._tools(i)
+            proj, classifier, surface = self._tools(i)
             kappa = []
-            for x in pts:
+            inside = np.ones(len(pts), bool)
+            for k, x in enumerate(pts):
                 q = gp_Pnt(*map(float, x))
                 proj.Perform(q)
                 if proj.NbPoints() > 0:
                     foot = proj.NearestPoint()
                     x[:] = (foot.X(), foot.Y(), foot.Z())
                     u, v = proj.LowerDistanceParameters()
+                    inside[k] = classifier.Perform(gp_Pnt2d(u, v)) != TopAbs_OUT
                     lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
                     if lp.IsCurvatureDefined():
                         kappa.append(min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())),
                                          1.0 / tolerance))
+            # A sample of BRepMesh's triangles can lie beyond the face (cylblock_inv2015:
+            # a torus face's triangle 0.87 mm past its trim, taken for 10 E of missing
+            # surface): its foot must be in the face, unless the classifier rejects most
+            # of them (then it is the classifier that is wrong).
+            if inside.sum() >= 0.5 * len(pts):
+                pts = pts[inside]
             points.append(pts)
             curvature.append((area, float(np.mean(kappa)) if kappa else 0.0))
         return np.concatenate(points), curvature
