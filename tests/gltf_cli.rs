@@ -914,11 +914,13 @@ fn meshopt_decodes_to_the_plain_mesh() {
     if let Some(d) = corpus() {
         cases.push((d.join("piattello_nx9.step"), vec!["-t", "0.204"]));
     }
-    // The same class in fixtures our scripts make: a loft pinched to 0.1 mm and a fin at a
-    // pole, whose nodes stand closer than a step (their chord ratios, 0.95, leave slack).
+    // The same class in a fixture our scripts make: a loft pinched to 0.1 mm, whose nodes
+    // stand closer than a step (its chord ratio, 0.95, leaves slack). A fin at a pole was
+    // one too until the edge field took the reader's samples (its nodes are now spaced
+    // wider than a step): it is quantized, and must decode to its plain mesh.
     cases.push((fixture("pinched_loft.step"), vec![]));
     cases.push((fixture("pole_seam_fin.step"), vec![]));
-    let collide = ["piattello_nx9", "pinched_loft", "pole_seam_fin"];
+    let collide = ["piattello_nx9", "pinched_loft"];
     if let Some(d) = corpus2() {
         cases.push((
             d.join("as1_asm_ug_theorem.step"),

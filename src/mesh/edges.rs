@@ -127,9 +127,28 @@ pub fn uses_of<'a>(model: &'a Model, metrics: &'a [FaceMetric], edge: EdgeId) ->
     uses_with_metrics(model, metrics, &all[edge.index()])
 }
 
-/// (u, v) on a face of the curve point at `t`, from the coedge's samples as a hint.
-fn uv_at(curve: &Curve, u: &EdgeUse, t: f64) -> DVec2 {
-    uv_on_coedge(curve, u.surface, u.coedge, t)
+/// (u, v) at curve parameter `t` linearly between the coedge's two samples around it (the
+/// nearest end outside them): no projection.
+fn uv_between_samples(coedge: &Coedge, t: f64) -> DVec2 {
+    let (ts, uvs) = (&coedge.t, &coedge.uv);
+    let n = ts.len();
+    if n < 2 {
+        return uvs[0];
+    }
+    let increasing = ts[n - 1] >= ts[0];
+    let k = if increasing {
+        ts.partition_point(|x| *x < t)
+    } else {
+        ts.partition_point(|x| *x > t)
+    }
+    .clamp(1, n - 1);
+    let (a, b) = (ts[k - 1], ts[k]);
+    let f = if b != a {
+        ((t - a) / (b - a)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    uvs[k - 1].lerp(uvs[k], f)
 }
 
 /// (u, v) on `surface` of the curve point at `t`, in the copy of a periodic domain the coedge
@@ -176,8 +195,14 @@ impl EdgeField {
         let mut curve_r = Vec::with_capacity(ts.len());
         let mut fallback = Vec::with_capacity(ts.len());
         let mut max_gap: f64 = 0.0;
+        // The file's gap where the reader projected the curve onto each face: the coedge's
+        // own samples, exact foot points.
+        for u in uses {
+            for (t, q) in u.coedge.t.iter().zip(&u.coedge.uv) {
+                max_gap = max_gap.max(curve.point(*t).distance(u.surface.point(q.x, q.y)));
+            }
+        }
         for &t in ts {
-            let p = curve.point(t);
             // The ellipsoid restricted to the tangent plane (no normal axis): a chord of a
             // curved edge leaves the tangent plane by half its turning angle, and eq. 12's
             // normal axis min(d1, d2) would then shrink its stable distance by up to the
@@ -186,8 +211,11 @@ impl EdgeField {
             m.push(
                 uses.iter()
                     .map(|u| {
-                        let uv = uv_at(curve, u, t);
-                        max_gap = max_gap.max(p.distance(u.surface.point(uv.x, uv.y)));
+                        // Where on the face, for its metric: between the reader's samples,
+                        // whose (u, v) polygon maps within 1/200 of a chord of the curve. A
+                        // projection per sample and face was a quarter of meshing
+                        // tough2nd_sw2016 and changed the sizes by nothing that shows.
+                        let uv = uv_between_samples(u.coedge, t);
                         let pm = u.metric.at(u.surface, uv);
                         let n = pm.dir[0].cross(pm.dir[1]);
                         let k = u.metric.boundary_stretch;
