@@ -512,19 +512,27 @@ class ExactFaces:
             for k, x in enumerate(pts):
                 q = gp_Pnt(*map(float, x))
                 proj.Perform(q)
-                if proj.NbPoints() > 0:
-                    foot = proj.NearestPoint()
+                found = proj
+                if proj.NbPoints() == 0:
+                    # The sample tree found no foot: the default search, else the sample is
+                    # not on the surface (bowden_fusion_atf126: BRepMesh triangles 1.4 mm off
+                    # their cylinder, whose samples stayed there, 9.3 E "missing").
+                    found = GeomAPI_ProjectPointOnSurf(q, surface)
+                if found.NbPoints() > 0:
+                    foot = found.NearestPoint()
                     x[:] = (foot.X(), foot.Y(), foot.Z())
-                    u, v = proj.LowerDistanceParameters()
+                    u, v = found.LowerDistanceParameters()
                     inside[k] = classifier.Perform(gp_Pnt2d(u, v)) != TopAbs_OUT
                     lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
                     if lp.IsCurvatureDefined():
                         kappa.append(min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())),
                                          1.0 / tolerance))
+                else:
+                    inside[k] = False
             # A sample of BRepMesh's triangles can lie beyond the face (cylblock_inv2015:
             # a torus face's triangle 0.87 mm past its trim, taken for 10 E of missing
-            # surface): its foot must be in the face, unless the classifier rejects most
-            # of them (then it is the classifier that is wrong).
+            # surface): its foot must be found and in the face, unless that rejects most of
+            # them (then it is the projection or the classifier that is wrong).
             if inside.sum() >= 0.5 * len(pts):
                 pts = pts[inside]
             points.append(pts)
