@@ -154,15 +154,7 @@ fn uv_between_samples(coedge: &Coedge, t: f64) -> DVec2 {
 /// (u, v) on `surface` of the curve point at `t`, in the copy of a periodic domain the coedge
 /// runs in, from the coedge's samples as a hint.
 pub fn uv_on_coedge(curve: &Curve, surface: &Surface, coedge: &Coedge, t: f64) -> DVec2 {
-    let (ts, uvs) = (&coedge.t, &coedge.uv);
-    let mut hint = uvs[0];
-    for k in 0..ts.len().saturating_sub(1) {
-        let (a, b) = (ts[k], ts[k + 1]);
-        if (t - a) * (t - b) <= 0.0 && a != b {
-            hint = uvs[k].lerp(uvs[k + 1], (t - a) / (b - a));
-            break;
-        }
-    }
+    let hint = uv_between_samples(coedge, t);
     let q = surface.project_boundary(curve.point(t), Some(hint));
     // Stay in the coedge's copy of a periodic domain.
     let [pu, pv] = surface.periods();
