@@ -66,7 +66,7 @@ from OCP.IFSelect import IFSelect_RetDone
 from OCP.IntTools import IntTools_FClass2d
 from OCP.Interface import Interface_Static
 from OCP.STEPControl import STEPControl_Controller, STEPControl_Reader
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, TopAbs_SOLID, TopAbs_VERTEX
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_OUT, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID, TopAbs_VERTEX
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
@@ -346,9 +346,13 @@ def topology(p, t, body=None):
     inverse = inverse.reshape(-1)
     fwd = np.bincount(inverse, weights=forward, minlength=len(uniq))
     boundary = int(np.sum(counts == 1))
-    nonmanifold = int(np.sum((counts > 2) | ((counts == 2) & (fwd != 1))))
+    opposed = (counts == 2) & (fwd != 1)
+    nonmanifold = int(np.sum((counts > 2) | opposed))
+    # opposed_edges: edges whose two triangles run them the same way (their faces disagree in
+    # sense), part of nonmanifold_edges.
     return {"vertices": int(weld.max() + 1) if len(weld) else 0, "triangles": int(len(t)),
             "boundary_edges": boundary, "nonmanifold_edges": nonmanifold,
+            "opposed_edges": int(np.sum(opposed)),
             "degenerate_triangles": degenerate}
 
 
@@ -686,6 +690,11 @@ def brep_facts(shape, arbitrate=False):
     while exp.More():
         solids += 1
         exp.Next()
+    shells = 0
+    exp = TopExp_Explorer(shape, TopAbs_SHELL)
+    while exp.More():
+        shells += 1
+        exp.Next()
     volume = None
     if solids:
         vp = GProp_GProps()
@@ -725,7 +734,8 @@ def brep_facts(shape, arbitrate=False):
     # an edge's 3D curve and its pcurves on its faces may disagree); far below E, or the
     # reference is not exact enough to judge a mesh against E. vertex_tolerance: the same for
     # vertices (how far the edges meeting at one may end from it).
-    return {"area": area, "volume": volume, "solids": solids, "faces": len(faces_of(shape)),
+    return {"area": area, "volume": volume, "solids": solids, "shells": shells,
+            "faces": len(faces_of(shape)),
             "face_areas": face_areas, "free_edges": free, "edge_length": length,
             "edge_tolerance": edge_tolerance, "vertex_tolerance": vertex_tolerance}
 
@@ -777,6 +787,11 @@ def evaluate(ref, p, t, body=None):
         figures["volume_bound"] = tolerance * facts["area"]
     failures = []
     closed = facts["free_edges"] == 0
+    if not closed and facts["shells"] > 1:
+        # Open shells are each oriented on their own (t4_proe1996: a surface model of seven
+        # OPEN_SHELLs, one face each, whose separate edges coincide): where two of them meet,
+        # positions weld their meshes with opposed senses, as the file has them.
+        figures["nonmanifold_edges"] -= figures["opposed_edges"]
     if figures["nonmanifold_edges"] or figures["degenerate_triangles"] or (closed and figures["boundary_edges"]):
         failures.append(f"not watertight: {figures['boundary_edges']} boundary, "
                         f"{figures['nonmanifold_edges']} non-manifold edges, "

@@ -79,6 +79,15 @@ KNOWN_CORPUS3 = {
     # (12 faces; tests/corpus.rs lists the count). Measured 2026-12-24: each of the 12 faces
     # both read is within 1.05 E; the 8 others are far from every face of the reference.
     "f1_catia4_debis": "two solids no product places (OpenCASCADE transfers neither)",
+    # Not bubblemesh's: face #1095 of head_back, a quarter of a sphere of 60 mm between two
+    # meridians (a pole segment at each end), less a half disc: its loop runs up the meridian
+    # at u = 0 with the face on its left, toward u = -pi/2, and bubblemesh meshes that quarter.
+    # OpenCASCADE takes the other three quarters (34,450 mm^2 against 11,310 less the disc):
+    # its head_back solid, a shell 1 mm thick like head_front (22,313 mm^3 there), holds
+    # 881,147 mm^3 and overlaps head_front; bubblemesh's holds 23,633. The mesh is 1 mm (1.75
+    # E) off the reference on that quarter, where the reference has only the inner wall, and
+    # 2.6e4 mm^2 short of its area. Measured 2026-12-24.
+    "s1_inventor4": "OpenCASCADE meshes a sphere face's complement (its solid 37 times its volume)",
 }
 
 

@@ -55,6 +55,14 @@ def main():
         per_body = crosscheck.topology(twice_p, twice_t, np.r_[body, body + 1])
         assert per_body["nonmanifold_edges"] == per_body["boundary_edges"] == 0, per_body
 
+        # Two triangles that run their shared edge the same way (faces of opposed senses):
+        # one opposed edge, counted as non-manifold, and the only one.
+        square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+        opposed = crosscheck.topology(square, np.array([[0, 1, 2], [0, 3, 2]]))
+        assert opposed["opposed_edges"] == opposed["nonmanifold_edges"] == 1, opposed
+        agreed = crosscheck.topology(square, np.array([[0, 1, 2], [0, 2, 3]]))
+        assert agreed["opposed_edges"] == 0, agreed
+
         holed = tmp / "holed.obj"
         write_obj(holed, p, np.delete(t, np.arange(0, len(t), 10), axis=0))
         top = crosscheck.topology(*crosscheck.read_obj(holed))
