@@ -195,6 +195,29 @@ STRESS_POLE_SEAM_FIN = {  # stress 4:218, its second part
              "at": [0.0, 13.585635915827053, -5.20189980437245], "turn": [0, 90, 90]}],
     "turn": [221.6398740040969, 180, 247.38431755494685]}
 
+STRESS_SEAM_CROSSING_SHELL = {  # stress 20261224:459
+    "family": "shell",
+    "solid": {"family": "boolean", "base": {"kind": "cylinder", "r": 12.70459072256931, "h": 13.795188495675324},
+              "ops": [{"op": "cut", "tool": {"kind": "apex_cone", "r": 7.2867243136237185, "h": 19.942318297202995},
+                       "at": [12.70459072256931, 0.022702702368866956, 5.376578589290059], "turn": [180, 0, 0]},
+                      {"op": "cut", "tool": {"kind": "torus", "R": 3.3087680439749736, "r": 0.6087256044813925},
+                       "at": [-0.8725692085785713, 0.0, 7.240601056260944],
+                       "turn": [213.55689141494946, 90, 142.80400534867658]},
+                      {"op": "fuse", "tool": {"kind": "apex_cone", "r": 3.5884668233092927, "h": 5.502063988900461},
+                       "at": [12.189137466373172, 0.0, 0.0], "turn": [0, 48.14409314039777, 90]}],
+              "turn": [0, 0, 0]},
+    "keep": 0.4791875396579694, "pick": 954140593}
+
+
+def seam_crossing_shell():
+    """Five faces of a cylinder cut by a cone through its wall and by a torus (stress
+    20261224:459): the cylinder's loops, intersection curves that end on its seam, do not close
+    in (u, v) and their segments cross at the seam; it was meshed leniently (degraded, a
+    chord error of 12.7 mm). Split at its seam into two halves (`model::split`), each half's
+    loops are consistent and it is meshed as usual."""
+    import stress_models
+    return stress_models.build(bd, STRESS_SEAM_CROSSING_SHELL)
+
 
 def pole_seam_fin():
     """A cone fused with two spheres and cut by a third (stress 4:218, meshed at 0.124 mm): on
@@ -315,6 +338,7 @@ FIXTURES = [
     ("seam_vertex_twins", seam_vertex_twins, bd.Unit.MM),
     ("fillet_vertex_gaps", fillet_vertex_gaps, bd.Unit.MM),
     ("pole_seam_fin", pole_seam_fin, bd.Unit.MM),
+    ("seam_crossing_shell", seam_crossing_shell, bd.Unit.MM),
 ]
 
 

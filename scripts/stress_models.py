@@ -689,8 +689,11 @@ def check(bd, crosscheck, model, binary, workdir, name, threads, slow=0.0, style
             if figures["failures"] and recipe["family"] == "assembly":
                 figures = judge_bodies(crosscheck, model.shape.wrapped, reread, mesh, e, samples, outcome)
     outcome["mesh_to_exact_ratio"] = round(figures["mesh_to_exact"]["max"] / e, 4)
-    if rep["faces"] != faces:
-        failures.append(f"faces: {rep['faces']} against the model's {faces}")
+    # A face split at its seam (`model::split`: its loops could not be used as they are) is
+    # reported as its pieces: the file's faces are those that are no other's piece.
+    read_faces = rep["faces"] - sum(1 for f in rep.get("face_reports", []) if "piece_of" in f)
+    if read_faces != faces:
+        failures.append(f"faces: {read_faces} against the model's {faces}")
     failures += excuse_file_gap(figures, gap, ref.facts, e, outcome)
     return outcome, failures
 

@@ -170,6 +170,12 @@ pub struct MeshArgs {
     /// With --max-size every face is packed instead (bounded elements).
     #[arg(long, value_name = "DEG", default_value_t = 20.0)]
     pub min_angle: f64,
+    /// Split every face on a periodic surface (cylinder, cone, torus, revolution...) at two
+    /// iso-lines half a period apart before meshing, as OpenCASCADE's
+    /// ShapeUpgrade_ShapeDivideClosed does: faces without seams. Faces whose loops cannot be
+    /// built are split either way.
+    #[arg(long)]
+    pub split_closed: bool,
     /// The tensor of the anisotropic Delaunay test (eq. 19): `barycentre` (M_uv at the
     /// barycentre of the four nodes, the paper's Section 6) or `average` (the mean of the
     /// four nodes' M_uv, the paper's footnote c).
@@ -351,6 +357,7 @@ impl MeshArgs {
             metric,
             relative: self.relative,
             min_angle_deg: self.min_angle,
+            split_closed: self.split_closed,
             ..MeshOptions::DEFAULT
         };
         if !(0.0..60.0).contains(&self.min_angle) {
@@ -495,6 +502,9 @@ impl MeshArgs {
         put("--compress", name(self.compress.to_possible_value()));
         if let Some(s) = self.split {
             put("--split", name(s.to_possible_value()));
+        }
+        if self.split_closed {
+            a.push("--split-closed".into());
         }
         if self.stl_ascii {
             a.push("--stl-ascii".into());

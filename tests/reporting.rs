@@ -786,6 +786,87 @@ fn class33_lunes_between_poles_with_edges_of_no_length() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Issue 33, no hole by construction (class 2, boundary segments crossing at the seam):
+/// fixtures/seam_crossing_shell.step (stress 20261224:459) has a cylinder face (#17) whose
+/// loops, intersection curves ending on its seam, do not close in (u, v); its segments
+/// crossed there, and it was meshed leniently from its boundary nodes, 12 mm off the
+/// tolerance. Split at its seam into two halves (`model::split`), each is meshed as usual and
+/// within the tolerance, its nodes the very ones its neighbours have. (The cone face #1624, a
+/// sliver 0.06 mm from the apex, is still meshed leniently: there the edges' projections jump
+/// round the axis, and the split is refused rather than guessed.)
+#[test]
+fn class33_a_face_whose_loops_cross_at_its_seam_is_split_there() {
+    let dir = temp("seam_crossing_shell");
+    let out = dir.join("out.obj");
+    let r = common::mesh_report(&fixture("seam_crossing_shell.step"), &out, &["-t", "0.05"]);
+    let faces = r["face_reports"].as_array().unwrap();
+    let cylinder: Vec<&serde_json::Value> = faces.iter().filter(|f| f["step_id"] == 17).collect();
+    assert_eq!(cylinder.len(), 2, "{faces:?}");
+    assert_eq!(cylinder[1]["piece_of"], cylinder[0]["face"]);
+    for piece in &cylinder {
+        assert_eq!(piece["status"], "ok", "{piece}");
+        assert!(
+            piece["max_chord_error"].as_f64().unwrap() <= 0.05,
+            "{piece}"
+        );
+    }
+    // Five faces in the file, six in the report; only the cone's sliver is degraded.
+    assert_eq!(r["faces"], 6);
+    let degraded: Vec<&serde_json::Value> = faces
+        .iter()
+        .filter(|f| f["status"] != "ok")
+        .map(|f| &f["step_id"])
+        .collect();
+    assert_eq!(degraded, [&serde_json::Value::from(1624)]);
+    // The halves meet along their cuts and their neighbours along the edges: no mesh edge is
+    // used more than twice where the cylinder is.
+    let obj = common::read_obj(&out);
+    let (_, nonmanifold, _) = common::check_closed(&obj.positions, &obj.objects.concat());
+    assert!(
+        nonmanifold <= 3,
+        "{nonmanifold} non-manifold edges (the cone's, 4 before)"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--split-closed` cuts every face on a surface closed in one direction at two iso-lines
+/// half a period apart (what OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does): the holed
+/// plate's two bores and the cone become two faces each, and the meshes keep their area
+/// and stay closed and within the tolerance.
+#[test]
+fn split_closed_cuts_each_closed_face_in_two() {
+    for (name, faces, split) in [("holed_plate.step", 8, 10), ("cone.step", 2, 3)] {
+        let dir = temp(&format!("split_closed_{name}"));
+        let whole = common::mesh_report(&fixture(name), &dir.join("whole.obj"), &["-t", "0.05"]);
+        let cut = common::mesh_report(
+            &fixture(name),
+            &dir.join("cut.obj"),
+            &["-t", "0.05", "--split-closed"],
+        );
+        assert_eq!(
+            (whole["faces"].as_u64(), cut["faces"].as_u64()),
+            (Some(faces), Some(split))
+        );
+        for r in [&whole, &cut] {
+            assert_eq!(
+                (&r["status"], &r["watertight"]),
+                (&"ok".into(), &true.into()),
+                "{name}"
+            );
+        }
+        let area = |file: &str| {
+            let obj = common::read_obj(&dir.join(file));
+            common::area(&obj.positions, &obj.objects.concat())
+        };
+        let (a, b) = (area("whole.obj"), area("cut.obj"));
+        assert!(
+            (b / a - 1.0).abs() < 2e-3,
+            "{name}: area {a} whole, {b} cut"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
 /// Issue 33, class 5 (an edge 12 mm off its face): fixtures/far_nappe_frustum.step is a closed
 /// frustum on the nappe of a cone beyond its apex (as Euclid wrote a screw's cone). Its
 /// circles projected to the apex, the near nappe's foot point; the nearer of the two nappes

@@ -15,7 +15,7 @@ use crate::mesh::assemble::{BodyMesh, assemble};
 use crate::mesh::budget::{Budget, Stop};
 use crate::mesh::quality::{Quality, combine};
 use crate::mesh::tessellate::{
-    FaceStatus, MeshOptions, StageSeconds, Tessellation, tessellate_within,
+    FaceStatus, LENIENT, MeshOptions, StageSeconds, Tessellation, tessellate_within,
 };
 use crate::metric::UserField;
 use crate::model::Model;
@@ -223,6 +223,9 @@ pub struct FaceReport {
     pub step_id: Option<u64>,
     /// Its surface kind.
     pub surface: String,
+    /// The face it is a piece of, split at its seam (the first piece is the face itself).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub piece_of: Option<usize>,
     /// The chord tolerance this face was meshed to, mm.
     pub tolerance: f64,
     /// Its outcome, and the reason where not ok.
@@ -571,10 +574,14 @@ pub fn mesh_file(
     debug_hook(input);
     let mut seconds = Seconds::default();
     let t0 = std::time::Instant::now();
-    let model = match read_model(input) {
+    let mut model = match read_model(input) {
         Ok(m) => m,
         Err(e) => return fail(tol, ErrorClass::Read, e.to_string()),
     };
+    if opts.mesh.split_closed {
+        // A face that cannot be split is meshed whole, as without the option.
+        crate::model::split::split_closed_faces(&mut model);
+    }
     seconds.read = t0.elapsed().as_secs_f64();
     progress.faces_started(input, model.faces.len());
     let budget = Budget::new(opts.timeout, opts.max_triangles);
@@ -614,9 +621,13 @@ pub fn mesh_file(
         return fail(tol, ErrorClass::NoFaceMeshed, why);
     }
     let t1 = std::time::Instant::now();
-    let bodies = assemble(&model, &tess);
+    let mut bodies = assemble(&model, &tess);
     degrade_faces_at_open_edges(&mut tess, &bodies);
     seconds.assembly = t1.elapsed().as_secs_f64();
+    if let Some((m, t, b)) = split_lenient_faces(&model, &tess, &bodies, opts, &budget, &face_done)
+    {
+        (model, tess, bodies) = (m, t, b);
+    }
     let t2 = std::time::Instant::now();
     let written = match export(&model, &tess, &bodies, input, output, opts) {
         Ok(w) => w,
@@ -627,6 +638,72 @@ pub fn mesh_file(
     r.output = written.first().map(|p| p.display().to_string());
     r.outputs = written.iter().map(|p| p.display().to_string()).collect();
     r
+}
+
+/// A face on a periodic surface whose boundary could not bound a triangulation (segments
+/// crossing where its loops meet the seam) was meshed leniently: split at its seam
+/// (`model::split`), its pieces' loops are consistent. The model with those faces split is
+/// meshed again, and kept if it comes out better: fewer faces not `ok`, no more open closed
+/// bodies. None: nothing to split, or the split did not help (or ran out of budget).
+fn split_lenient_faces(
+    model: &Model,
+    tess: &Tessellation,
+    bodies: &[BodyMesh],
+    opts: &BatchOptions,
+    budget: &Budget,
+    face_done: &(dyn Fn() + Sync),
+) -> Option<(Model, Tessellation, Vec<BodyMesh>)> {
+    let lenient: Vec<crate::model::FaceId> = tess
+        .faces
+        .iter()
+        .filter(|f| matches!(&f.status, FaceStatus::Degraded(r) if r.starts_with(LENIENT)))
+        .map(|f| f.face)
+        .filter(|&f| crate::model::split::on_periodic_surface(model, f))
+        .collect();
+    if lenient.is_empty() {
+        return None;
+    }
+    let mut split_model = model.clone();
+    let mut split_any = false;
+    for (face, r) in crate::model::split::split_faces(&mut split_model, &lenient) {
+        let Ok(split) = r else { continue };
+        split_any = true;
+        let why = match &tess.faces[face.index()].status {
+            FaceStatus::Degraded(r) => r.clone(),
+            _ => String::new(),
+        };
+        split_model.warnings.push(crate::model::Diagnostic {
+            entity: model.faces[face.index()].step_id,
+            entity_type: Some("face".into()),
+            message: format!("{why}: split at {} and meshed again", split.describe()),
+        });
+    }
+    if !split_any {
+        return None;
+    }
+    let mut again = tessellate_within(
+        &split_model,
+        &opts.mesh,
+        opts.user.as_ref(),
+        budget,
+        face_done,
+    )
+    .ok()?;
+    let again_bodies = assemble(&split_model, &again);
+    degrade_faces_at_open_edges(&mut again, &again_bodies);
+    let score = |t: &Tessellation, b: &[BodyMesh]| {
+        (
+            t.faces
+                .iter()
+                .filter(|f| f.status != FaceStatus::Ok)
+                .count(),
+            b.iter()
+                .filter(|b| b.closed && !b.edges.watertight())
+                .count(),
+        )
+    };
+    let (before, after) = (score(tess, bodies), score(&again, &again_bodies));
+    (after.0 < before.0 && after.1 <= before.1).then_some((split_model, again, again_bodies))
 }
 
 /// A body that should be closed and is not, though its faces are `ok`: the conformity between
@@ -864,6 +941,7 @@ impl FaceReport {
             face: f.face.index(),
             step_id: face.step_id,
             surface: model.surface(face).kind().name().to_string(),
+            piece_of: face.piece_of.map(|p| p.index()),
             tolerance: tess.tolerances[f.face.index()],
             status: f.status.clone(),
             nodes: f.uv().len(),

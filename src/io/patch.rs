@@ -481,6 +481,7 @@ impl PatchReader {
             color: None,
             error,
             metric: p.metric.clone(),
+            piece_of: None,
         });
         Ok(FaceId(self.m.faces.len() as u32 - 1))
     }

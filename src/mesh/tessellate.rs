@@ -47,6 +47,10 @@ pub struct MeshOptions {
     /// many degrees where the fixed boundary allows (`mesh::shape`). 0: no shape nodes. With
     /// a finite `metric.max_size` every face is packed (bounded elements). Default: 20.
     pub min_angle_deg: f64,
+    /// Split every face on a periodic surface at iso-lines into pieces half a period wide
+    /// (`model::split`), as OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does, before
+    /// meshing. Faces whose loops cannot be built are split either way. Default: false.
+    pub split_closed: bool,
 }
 
 impl MeshOptions {
@@ -58,6 +62,7 @@ impl MeshOptions {
         refine_rounds: 12,
         relative: None,
         min_angle_deg: 20.0,
+        split_closed: false,
     };
 
     /// The defaults with chord tolerance `tolerance` (mm).
@@ -309,7 +314,7 @@ fn mesh_face(
             let out = FaceMesh::empty(
                 face,
                 FaceStatus::Degraded(format!(
-                    "boundary: {e}; meshed leniently from its boundary nodes"
+                    "{LENIENT}{e}; meshed leniently from its boundary nodes"
                 )),
             );
             let points = b.global.iter().map(|&g| nodes.points[g as usize]).collect();
@@ -379,6 +384,10 @@ fn mesh_face(
         Some(&packing.clean),
     )
 }
+
+/// How the status of a face meshed leniently (its boundary could not bound a
+/// triangulation) begins.
+pub const LENIENT: &str = "boundary: ";
 
 /// What one face's packing and refinement work within.
 struct FaceJob<'a> {

@@ -954,6 +954,7 @@ mod tests {
             color: None,
             error: None,
             metric: None,
+            piece_of: None,
         });
         m
     }

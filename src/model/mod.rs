@@ -9,6 +9,7 @@
 pub mod field;
 pub mod heal;
 pub mod loops;
+pub mod split;
 
 use crate::geom::{Curve, Surface, SurfaceKind};
 use glam::{DAffine3, DVec2, DVec3};
@@ -138,6 +139,9 @@ pub struct Face {
     pub error: Option<String>,
     /// A metric field given with the face (patch files), for the metric stage.
     pub metric: Option<field::FieldSpec>,
+    /// The face this one is a piece of, split at its seam (`split`); None for a face as read
+    /// (the first piece keeps the face's own id and is None too).
+    pub piece_of: Option<FaceId>,
 }
 
 /// A shell: faces joined along their edges.
@@ -244,7 +248,7 @@ pub struct Provenance {
 }
 
 /// An arena B-rep; see the module contract.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 pub struct Model {
     /// Vertices.
     pub vertices: Vec<Vertex>,

@@ -126,6 +126,12 @@ struct Decoder<'f> {
     notes: std::cell::RefCell<Vec<Diagnostic>>,
     /// Bounded surfaces that stand as faces of their own (`bare_surface_items`).
     bare: HashSet<u64>,
+    /// The loops (as edge uses) and sense of the last face whose loop builder failed, taken
+    /// by `face` into `unbuilt`.
+    failed_loops: Option<(bool, Vec<RawLoop>)>,
+    /// Faces whose loops could not be built, with their loops as read: split at their seam
+    /// after reading (`model::split`).
+    unbuilt: Vec<(FaceId, bool, Vec<RawLoop>)>,
 }
 
 /// Holds one level of [`Decoder::nesting`] while alive.
@@ -1048,6 +1054,7 @@ impl<'f> Decoder<'f> {
                     .find_map(|p| p.as_str())
                     .unwrap_or("")
                     .to_string();
+                self.failed_loops = None;
                 (name, self.face_inner(e, flip, &mut surface))
             }
             Err(d) => (String::new(), Err(d)),
@@ -1072,6 +1079,7 @@ impl<'f> Decoder<'f> {
                     color,
                     error: None,
                     metric: None,
+                    piece_of: None,
                 }
             }
             Err(d) => {
@@ -1104,12 +1112,17 @@ impl<'f> Decoder<'f> {
                     color,
                     error: Some(msg),
                     metric: None,
+                    piece_of: None,
                 }
             }
         };
+        let failed = face.error.is_some();
         self.m.faces.push(face);
         let fid = FaceId(self.m.faces.len() as u32 - 1);
         self.faces.insert((id, flip), fid);
+        if let (true, Some((same_sense, raw))) = (failed, self.failed_loops.take()) {
+            self.unbuilt.push((fid, same_sense, raw));
+        }
         fid
     }
 
@@ -1142,8 +1155,13 @@ impl<'f> Decoder<'f> {
         for b in self.refs(e, a, 1)? {
             raw.push(self.bound(b, flip)?);
         }
-        let fl = build_face_loops(&mut self.m, sid, same_sense, &raw).map_err(|m| diag(e, m))?;
-        Ok((sid, fl))
+        match build_face_loops(&mut self.m, sid, same_sense, &raw) {
+            Ok(fl) => Ok((sid, fl)),
+            Err(m) => {
+                self.failed_loops = Some((same_sense, raw));
+                Err(diag(e, m))
+            }
+        }
     }
 
     /// A loose trimmed surface: each boundary curve's segments become edges of this face only.
@@ -1722,6 +1740,8 @@ fn decode_seated(f: &StepFile, seats: Seats, bare: HashSet<u64>) -> Result<Model
         nesting: std::cell::Cell::new(0),
         notes: Default::default(),
         bare,
+        failed_loops: None,
+        unbuilt: Vec::new(),
     };
     d.m.seats = seats;
     d.provenance();
@@ -1743,12 +1763,52 @@ fn decode_seated(f: &StepFile, seats: Seats, bare: HashSet<u64>) -> Result<Model
     };
     d.m.provenance.unit_mm = d.scale;
     d.unreached_faces();
+    split_unbuilt_faces(&mut d.m, std::mem::take(&mut d.unbuilt));
     for note in d.notes.take() {
         if !d.m.warnings.contains(&note) {
             d.m.warnings.push(note);
         }
     }
     Ok(d.m)
+}
+
+/// Faces on a periodic surface whose loops could not be built are split at their seam into
+/// pieces the loop builder can build (`model::split`): the face closes its body instead of
+/// leaving a hole. The error becomes a warning saying so; where the split fails too, the
+/// error stands, with why the split did not help.
+fn split_unbuilt_faces(m: &mut Model, unbuilt: Vec<(FaceId, bool, Vec<RawLoop>)>) {
+    for (face, same_sense, raw) in unbuilt {
+        let step_id = m.faces[face.index()].step_id;
+        if !crate::model::split::on_periodic_surface(m, face) {
+            continue;
+        }
+        let why = m.faces[face.index()].error.clone().unwrap_or_default();
+        let at = m
+            .errors
+            .iter()
+            .position(|d| d.entity == step_id && d.entity.is_some());
+        match crate::model::split::split_face(m, face, same_sense, &raw) {
+            Ok(split) => {
+                let entity_type = at.and_then(|i| m.errors.remove(i).entity_type);
+                m.warnings.push(Diagnostic {
+                    entity: step_id,
+                    entity_type,
+                    message: format!(
+                        "its loops could not be built ({why}); split at {}, each meshed as a face",
+                        split.describe()
+                    ),
+                });
+            }
+            Err(e) => {
+                if let Some(i) = at {
+                    m.errors[i].message = format!("{why}; splitting it at its seam: {e}");
+                }
+                if let Some(f) = m.faces.get_mut(face.index()) {
+                    f.error = Some(format!("{why}; splitting it at its seam: {e}"));
+                }
+            }
+        }
+    }
 }
 
 /// What placing products builds up: the parts made of each geometric item, the
