@@ -141,7 +141,7 @@ impl FileInfo {
                 BodyInfo {
                     name: b.name.clone(),
                     instance: b.instance.clone(),
-                    faces: m.part_faces(b.part).count(),
+                    faces: m.part_file_faces(b.part).count(),
                     shells: m.parts[b.part.index()].shells.len(),
                     placement: [
                         x.x_axis.x, x.y_axis.x, x.z_axis.x, t.x, x.x_axis.y, x.y_axis.y,
@@ -161,7 +161,11 @@ impl FileInfo {
                     .map(move |s| ShellInfo {
                         body: bi,
                         closed: m.shells[s.index()].closed,
-                        faces: m.shells[s.index()].faces.len(),
+                        faces: m.shells[s.index()]
+                            .faces
+                            .iter()
+                            .filter(|f| m.faces[f.index()].piece_of.is_none())
+                            .count(),
                     })
             })
             .collect();
@@ -179,11 +183,11 @@ impl FileInfo {
             .count();
         let mut warnings: Vec<String> = m.warnings.iter().map(|w| w.to_string()).collect();
         let faces = m.placed_face_count();
-        if m.provenance.format == "step" && m.faces.len() != m.provenance.faces_in_file {
+        if m.provenance.format == "step" && m.file_face_count() != m.provenance.faces_in_file {
             warnings.push(format!(
                 "the file has {} face entities and the model {} distinct faces",
                 m.provenance.faces_in_file,
-                m.faces.len()
+                m.file_face_count()
             ));
         }
         FileInfo {
@@ -205,7 +209,7 @@ impl FileInfo {
             bodies,
             shells,
             faces,
-            faces_unique: m.faces.len(),
+            faces_unique: m.file_face_count(),
             faces_in_file: m.provenance.faces_in_file,
             faces_by_type,
             faces_failed: m.faces.iter().filter(|f| f.error.is_some()).count(),

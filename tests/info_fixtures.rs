@@ -67,8 +67,10 @@ fn step_fixtures_read_as_opencascade_reads_them() {
     for (name, r) in names.iter().zip(&reports) {
         let occ = &manifest[*name];
         let n = |k: &str| occ[k].parse::<u64>().unwrap();
-        // seam_vertex_twins says that two of its vertices are one (its test).
-        let status = if name.as_str() == "seam_vertex_twins" {
+        // seam_vertex_twins says that two of its vertices are one (its test);
+        // seam_crossing_shell that its cylinder's loops do not close in (u, v) (the face the
+        // mesher splits at its seam, its test).
+        let status = if ["seam_vertex_twins", "seam_crossing_shell"].contains(&name.as_str()) {
             "warnings"
         } else {
             "ok"

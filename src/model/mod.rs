@@ -104,6 +104,22 @@ pub struct Loop {
 }
 
 impl Loop {
+    /// Whether each coedge ends where the next starts in (u, v) (within
+    /// [`loops::uv_tolerance`]), as [`Model::check`] requires.
+    pub fn closed_in_uv(&self) -> bool {
+        let tol = loops::uv_tolerance(&self.coedges);
+        let n = self.coedges.len();
+        (0..n).all(|i| {
+            match (
+                self.coedges[i].uv.last(),
+                self.coedges[(i + 1) % n].uv.first(),
+            ) {
+                (Some(a), Some(b)) => a.distance(*b) <= tol,
+                _ => true,
+            }
+        })
+    }
+
     /// The closed (u, v) polygon of the loop (each coedge's last sample dropped, as it is the
     /// next one's first).
     pub fn polygon(&self) -> Vec<DVec2> {
@@ -365,15 +381,27 @@ impl Model {
     pub fn placed_face_count(&self) -> usize {
         self.bodies
             .iter()
-            .map(|b| self.part_faces(b.part).count())
+            .map(|b| self.part_file_faces(b.part).count())
             .sum()
+    }
+
+    /// Faces of a part as the file has them: the pieces of a face split at its seam
+    /// (`split`) count as that one face.
+    pub fn part_file_faces(&self, part: PartId) -> impl Iterator<Item = FaceId> + '_ {
+        self.part_faces(part)
+            .filter(|f| self.faces[f.index()].piece_of.is_none())
+    }
+
+    /// How many faces the model has as the file has them (a split face counts once).
+    pub fn file_face_count(&self) -> usize {
+        self.faces.iter().filter(|f| f.piece_of.is_none()).count()
     }
 
     /// Placed faces by surface kind, every kind listed.
     pub fn faces_by_kind(&self) -> Vec<(SurfaceKind, usize)> {
         let mut counts = std::collections::BTreeMap::new();
         for b in &self.bodies {
-            for f in self.part_faces(b.part) {
+            for f in self.part_file_faces(b.part) {
                 *counts
                     .entry(self.surface(&self.faces[f.index()]).kind())
                     .or_insert(0) += 1;

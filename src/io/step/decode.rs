@@ -1116,11 +1116,10 @@ impl<'f> Decoder<'f> {
                 }
             }
         };
-        let failed = face.error.is_some();
         self.m.faces.push(face);
         let fid = FaceId(self.m.faces.len() as u32 - 1);
         self.faces.insert((id, flip), fid);
-        if let (true, Some((same_sense, raw))) = (failed, self.failed_loops.take()) {
+        if let Some((same_sense, raw)) = self.failed_loops.take() {
             self.unbuilt.push((fid, same_sense, raw));
         }
         fid
@@ -1156,7 +1155,15 @@ impl<'f> Decoder<'f> {
             raw.push(self.bound(b, flip)?);
         }
         match build_face_loops(&mut self.m, sid, same_sense, &raw) {
-            Ok(fl) => Ok((sid, fl)),
+            Ok(fl) => {
+                // Loops that do not close in (u, v) (intersection curves ending on a seam
+                // that the builder could not place: stress 20261224:459) are split at the
+                // seam after reading, as loops that fail are.
+                if fl.loops.iter().any(|l| !l.closed_in_uv()) {
+                    self.failed_loops = Some((same_sense, raw));
+                }
+                Ok((sid, fl))
+            }
             Err(m) => {
                 self.failed_loops = Some((same_sense, raw));
                 Err(diag(e, m))
@@ -1782,31 +1789,43 @@ fn split_unbuilt_faces(m: &mut Model, unbuilt: Vec<(FaceId, bool, Vec<RawLoop>)>
         if !crate::model::split::on_periodic_surface(m, face) {
             continue;
         }
-        let why = m.faces[face.index()].error.clone().unwrap_or_default();
+        let error = m.faces[face.index()].error.clone();
+        let why = error
+            .clone()
+            .unwrap_or_else(|| "its loops do not close in (u, v)".into());
         let at = m
             .errors
             .iter()
             .position(|d| d.entity == step_id && d.entity.is_some());
         match crate::model::split::split_face(m, face, same_sense, &raw) {
             Ok(split) => {
-                let entity_type = at.and_then(|i| m.errors.remove(i).entity_type);
+                // The pieces' loops close: what the builder said of the whole face's is moot.
+                m.warnings.retain(|w| {
+                    w.entity != step_id || !w.message.starts_with("loop does not close in (u,v)")
+                });
+                let entity_type = match (error.is_some(), at) {
+                    (true, Some(i)) => m.errors.remove(i).entity_type,
+                    _ => Some("face".into()),
+                };
                 m.warnings.push(Diagnostic {
                     entity: step_id,
                     entity_type,
                     message: format!(
-                        "its loops could not be built ({why}); split at {}, each meshed as a face",
+                        "{why}; split at {}, each meshed as a face",
                         split.describe()
                     ),
                 });
             }
-            Err(e) => {
+            // A face whose loops only failed to close keeps them (the mesher meshes it
+            // leniently); one whose loops failed keeps its error, with the split's.
+            Err(e) if error.is_some() => {
+                let message = format!("{why}; splitting it at its seam: {e}");
                 if let Some(i) = at {
-                    m.errors[i].message = format!("{why}; splitting it at its seam: {e}");
+                    m.errors[i].message = message.clone();
                 }
-                if let Some(f) = m.faces.get_mut(face.index()) {
-                    f.error = Some(format!("{why}; splitting it at its seam: {e}"));
-                }
+                m.faces[face.index()].error = Some(message);
             }
+            Err(_) => {}
         }
     }
 }
