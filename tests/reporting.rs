@@ -829,6 +829,38 @@ fn class33_a_face_whose_loops_cross_at_its_seam_is_split_there() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Issue 33: a degraded face is one whose own mesh misses the tolerance, not one whose
+/// neighbour failed. The holed plate with one bore's surface renamed to an unknown entity: that
+/// face fails (no triangles, named), the body has its hole, and the plate's faces around it,
+/// meshed to the tolerance on their own edges, stay ok (they were degraded "by conformity").
+#[test]
+fn the_neighbours_of_a_failed_face_are_not_degraded_by_its_hole() {
+    let dir = temp("failed_bore");
+    let text = std::fs::read_to_string(fixture("holed_plate.step")).unwrap();
+    let at = text.find("CYLINDRICAL_SURFACE(").unwrap();
+    let changed = format!("{}FANCY_SURFACE({}", &text[..at], &text[at + 20..]);
+    let input = dir.join("failed_bore.step");
+    std::fs::write(&input, changed).unwrap();
+    let r = common::mesh_report(&input, &dir.join("out.glb"), &["-t", "0.05"]);
+    assert_eq!(
+        (&r["status"], &r["watertight"]),
+        (&"degraded".into(), &false.into())
+    );
+    let faces = r["face_reports"].as_array().unwrap();
+    let not_ok: Vec<(&serde_json::Value, &serde_json::Value)> = faces
+        .iter()
+        .filter(|f| f["status"] != "ok")
+        .map(|f| (&f["status"], &f["reason"]))
+        .collect();
+    assert_eq!(not_ok.len(), 1, "{not_ok:?}");
+    assert_eq!(not_ok[0].0, "failed");
+    assert!(
+        not_ok[0].1.as_str().unwrap().contains("FANCY_SURFACE"),
+        "{not_ok:?}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `--split-closed` cuts every face on a surface closed in one direction at two iso-lines
 /// half a period apart (what OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does): the holed
 /// plate's two bores and the cone become two faces each, and the meshes keep their area

@@ -622,7 +622,7 @@ pub fn mesh_file(
     }
     let t1 = std::time::Instant::now();
     let mut bodies = assemble(&model, &tess);
-    degrade_faces_at_open_edges(&mut tess, &bodies);
+    degrade_faces_at_open_edges(&model, &mut tess, &bodies);
     seconds.assembly = t1.elapsed().as_secs_f64();
     if let Some((m, t, b)) = split_lenient_faces(&model, &tess, &bodies, opts, &budget, &face_done)
     {
@@ -690,7 +690,7 @@ fn split_lenient_faces(
     )
     .ok()?;
     let again_bodies = assemble(&split_model, &again);
-    degrade_faces_at_open_edges(&mut again, &again_bodies);
+    degrade_faces_at_open_edges(&split_model, &mut again, &again_bodies);
     let score = |t: &Tessellation, b: &[BodyMesh]| {
         (
             t.faces
@@ -708,10 +708,16 @@ fn split_lenient_faces(
 
 /// A body that should be closed and is not, though its faces are `ok`: the conformity between
 /// neighbouring faces failed somewhere. Each `ok` face at one of its boundary or non-manifold
-/// edges is degraded, with the counts, so the file says so instead of passing as ok.
-fn degrade_faces_at_open_edges(tess: &mut Tessellation, bodies: &[BodyMesh]) {
+/// edges is degraded, with the counts, so the file says so instead of passing as ok. Not at
+/// the hole a failed face leaves ([`failed_faces_edges`]): that face is reported failed, and
+/// its neighbours, meshed to the tolerance on their own edges, are what they are.
+fn degrade_faces_at_open_edges(model: &Model, tess: &mut Tessellation, bodies: &[BodyMesh]) {
     for b in bodies.iter().filter(|b| b.closed && !b.edges.watertight()) {
-        for (face, boundary, nonmanifold) in crate::mesh::assemble::faces_at_open_edges(b) {
+        let hole = failed_faces_edges(model, tess, b);
+        let explained = |pair: (u32, u32)| hole.contains(&pair);
+        for (face, boundary, nonmanifold) in
+            crate::mesh::assemble::faces_at_open_edges(b, &explained)
+        {
             let f = &mut tess.faces[face.index()];
             if f.status == FaceStatus::Ok {
                 f.status = FaceStatus::Degraded(format!(
@@ -722,6 +728,59 @@ fn degrade_faces_at_open_edges(tess: &mut Tessellation, bodies: &[BodyMesh]) {
             }
         }
     }
+}
+
+/// The mesh edges (body vertex pairs, low first) along the model edges of a body's failed
+/// faces: those their loops use, and, where a failed face has no loops (they could not be
+/// built), every edge only one face of the body uses, whose other use was that face's.
+fn failed_faces_edges(
+    model: &Model,
+    tess: &Tessellation,
+    b: &BodyMesh,
+) -> std::collections::HashSet<(u32, u32)> {
+    use crate::model::CoedgeKind;
+    let failed: Vec<crate::model::FaceId> = b
+        .faces
+        .iter()
+        .map(|f| f.face)
+        .filter(|f| matches!(tess.faces[f.index()].status, FaceStatus::Failed(_)))
+        .collect();
+    let mut out = std::collections::HashSet::new();
+    if failed.is_empty() {
+        return out;
+    }
+    let edges_of = |f: crate::model::FaceId| {
+        model.faces[f.index()]
+            .loops
+            .iter()
+            .flat_map(|l| &l.coedges)
+            .filter_map(|c| match c.kind {
+                CoedgeKind::Edge { edge, .. } => Some(edge),
+                CoedgeKind::Pole { .. } => None,
+            })
+    };
+    let mut hole: std::collections::HashSet<crate::model::EdgeId> =
+        failed.iter().flat_map(|&f| edges_of(f)).collect();
+    if failed
+        .iter()
+        .any(|f| model.faces[f.index()].loops.is_empty())
+    {
+        let mut uses: std::collections::HashMap<crate::model::EdgeId, usize> = Default::default();
+        for f in &b.faces {
+            for e in edges_of(f.face) {
+                *uses.entry(e).or_default() += 1;
+            }
+        }
+        hole.extend(uses.into_iter().filter(|(_, n)| *n == 1).map(|(e, _)| e));
+    }
+    for be in b.brep_edges.iter().filter(|e| hole.contains(&e.edge)) {
+        for run in &be.runs {
+            for w in run.windows(2) {
+                out.insert((w[0].min(w[1]), w[0].max(w[1])));
+            }
+        }
+    }
+    out
 }
 
 /// Why a file stopped, with the option that set the limit and what to do about it.

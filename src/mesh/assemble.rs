@@ -131,15 +131,19 @@ impl EdgeCheck {
 
 /// The faces of `body` whose triangles use one of its boundary or non-manifold edges, with
 /// how many of each they touch, in face order: where a body that should be closed is not.
-pub fn faces_at_open_edges(body: &BodyMesh) -> Vec<(FaceId, usize, usize)> {
+/// Boundary edges for which `explained` holds (body vertex pairs, low first) are not counted.
+pub fn faces_at_open_edges(
+    body: &BodyMesh,
+    explained: &dyn Fn((u32, u32)) -> bool,
+) -> Vec<(FaceId, usize, usize)> {
     let mut owner = vec![0usize; body.triangles.len()];
     for (k, f) in body.faces.iter().enumerate() {
         owner[f.triangles.clone()].fill(k);
     }
     let mut counts = vec![(0usize, 0usize); body.faces.len()];
     let mut faces = Vec::new();
-    for_each_edge(&body.triangles, |kind, uses| {
-        if kind == EdgeKind::Manifold {
+    for_each_edge(&body.triangles, |kind, uses, pair| {
+        if kind == EdgeKind::Manifold || (kind == EdgeKind::Boundary && explained(pair)) {
             return;
         }
         faces.clear();
@@ -176,7 +180,7 @@ enum EdgeKind {
 /// Calls `visit` once per undirected edge of `triangles` with how it is used and the
 /// triangles (indices) using it: every directed edge of a closed, consistently oriented
 /// 2-manifold is used once and its reverse once.
-fn for_each_edge(triangles: &[[u32; 3]], mut visit: impl FnMut(EdgeKind, &[u32])) {
+fn for_each_edge(triangles: &[[u32; 3]], mut visit: impl FnMut(EdgeKind, &[u32], (u32, u32))) {
     let mut half: Vec<(u32, u32, bool, u32)> = Vec::with_capacity(triangles.len() * 3);
     for (ti, t) in triangles.iter().enumerate() {
         for k in 0..3 {
@@ -199,7 +203,7 @@ fn for_each_edge(triangles: &[[u32; 3]], mut visit: impl FnMut(EdgeKind, &[u32])
         };
         uses.clear();
         uses.extend(half[i..j].iter().map(|h| h.3));
-        visit(kind, &uses);
+        visit(kind, &uses, (half[i].0, half[i].1));
         i = j;
     }
 }
@@ -219,7 +223,7 @@ pub fn edge_check(positions: &[DVec3], triangles: &[[u32; 3]]) -> EdgeCheck {
             out.degenerate_triangles += 1;
         }
     }
-    for_each_edge(triangles, |kind, _| match kind {
+    for_each_edge(triangles, |kind, _, _| match kind {
         EdgeKind::Manifold => {}
         EdgeKind::Boundary => out.boundary_edges += 1,
         EdgeKind::NonManifold => out.nonmanifold_edges += 1,
