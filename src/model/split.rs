@@ -15,11 +15,11 @@
 //! topology: below the face's lowest crossing a cut is outside, and from there the
 //! crossings must alternate, entering and leaving, as the loops' sense says (the face lies
 //! left of their travel, right for a reversed face); where they do not, or a piece's loops
-//! come out with a pole the cuts did not make, the split is refused. Nothing is changed when
+//! come out with a pole the cuts did not make or open in (u, v), the split is refused. Nothing is changed when
 //! it returns an error. Faces on surfaces closed both ways (tori) are not split.
 
 use super::loops::{RawLoop, build_face_loops};
-use super::{Coedge, CoedgeKind, Edge, EdgeId, Face, FaceId, Loop, Model, VertexId};
+use super::{Coedge, CoedgeKind, Edge, EdgeId, Face, FaceId, Loop, Model, SurfaceId, VertexId};
 use crate::geom::{Curve, Surface, unwrap_near, wrap};
 use glam::{DVec2, DVec3};
 use std::sync::Arc;
@@ -114,6 +114,110 @@ fn split_journalled(
     same_sense: bool,
     raw: &[RawLoop],
 ) -> Result<Split, String> {
+    let (cutting, uses, mut boundary) = prepare(model, face, same_sense, raw)?;
+    let stations = split_at_crossings(model, journal, &cutting, &mut boundary)?;
+    // The window each boundary use lies in, by its middle.
+    let use_window: Vec<usize> = boundary
+        .iter()
+        .map(|&(e, _)| {
+            let edge = &model.edges[e.index()];
+            let c = &model.curves[edge.curve.index()];
+            let p = c.point(0.5 * (edge.t_start + edge.t_end));
+            cutting.window(cutting.surface.project(p, None)[cutting.dir])
+        })
+        .collect();
+    let mut piece_uses: Vec<Vec<Use>> = vec![Vec::new(); CUTS];
+    for (u, &w) in boundary.iter().zip(&use_window) {
+        piece_uses[w].push(*u);
+    }
+    // The vertex at each end's pole, once found or made: (other coordinate, vertex).
+    let mut poles: Vec<(f64, VertexId)> = Vec::new();
+    for cut in 0..CUTS {
+        let along: Vec<(f64, VertexId)> = stations
+            .iter()
+            .filter(|s| s.0 == cut)
+            .map(|s| (s.1, s.2))
+            .collect();
+        let sides = (&boundary[..], &use_window[..]);
+        for e in cut_edges(model, &cutting, cut, along, sides, &uses, &mut poles)? {
+            // Run toward +other, the cut has on its left the window below it in dir for u
+            // cuts and the one above it for v cuts; a reversed face has them swapped.
+            let (right, left) = (cut, (cut + CUTS - 1) % CUTS);
+            let (forward, backward) = if cutting.sense * cutting.hand() > 0.0 {
+                (left, right)
+            } else {
+                (right, left)
+            };
+            piece_uses[forward].push((e, true));
+            piece_uses[backward].push((e, false));
+        }
+    }
+    let pieces = build_pieces(model, face, &cutting, same_sense, &piece_uses, &poles)?;
+    Ok(Split {
+        pieces: commit_pieces(model, face, pieces),
+        dir: cutting.dir,
+        cuts: cutting.cuts,
+    })
+}
+
+/// The direction a split cuts across and where.
+struct Cutting {
+    surface: Arc<Surface>,
+    sid: SurfaceId,
+    /// 0: the cuts are lines u = c; 1: v = c.
+    dir: usize,
+    /// The period of that direction.
+    per: f64,
+    /// The cuts, `CUTS` of them, half a period apart.
+    cuts: Vec<f64>,
+    /// +1 where the face lies left of its loops' travel, -1 where it lies right.
+    sense: f64,
+}
+
+impl Cutting {
+    /// The window (between cut k and cut k + 1) coordinate `x` lies in.
+    fn window(&self, x: f64) -> usize {
+        let width = self.per / CUTS as f64;
+        (((wrap(x, self.cuts[0], self.per) - self.cuts[0]) / width).floor() as usize).min(CUTS - 1)
+    }
+
+    /// The cut nearest coordinate `x`, modulo the period.
+    fn nearest_cut(&self, x: f64) -> usize {
+        let off = |k: usize| circular(x - self.cuts[k], self.per);
+        (0..CUTS)
+            .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+            .unwrap()
+    }
+
+    /// Left of travel along +dir lies +other for u cuts (+1), -other for v cuts (-1).
+    fn hand(&self) -> f64 {
+        if self.dir == 0 { 1.0 } else { -1.0 }
+    }
+
+    /// Cut `c` as a line in (u, v), its parameter the other coordinate.
+    fn iso_line(&self, c: f64) -> Curve {
+        if self.dir == 0 {
+            Curve::Line {
+                origin: DVec3::new(c, 0.0, 0.0),
+                dir: DVec3::Y,
+            }
+        } else {
+            Curve::Line {
+                origin: DVec3::new(0.0, c, 0.0),
+                dir: DVec3::X,
+            }
+        }
+    }
+}
+
+/// The cuts for face `face`, its edge uses and those that bound its region (seams and edges
+/// of no length left out), or why it is not split.
+fn prepare(
+    model: &Model,
+    face: FaceId,
+    same_sense: bool,
+    raw: &[RawLoop],
+) -> Result<(Cutting, Vec<Use>, Vec<Use>), String> {
     let sid = model.faces[face.index()].surface;
     let surface = model.surfaces[sid.index()].clone();
     let periods = surface.periods();
@@ -130,32 +234,29 @@ fn split_journalled(
         return Err("the surface is closed in both directions".into());
     }
     let mut uses: Vec<Use> = Vec::new();
-    let mut pole_loops: Vec<VertexId> = Vec::new();
     for l in raw {
         match l {
             RawLoop::Edges(list) => uses.extend(list.iter().copied()),
             // A pole the face holds: the cuts run to it (`pole_vertex`).
-            RawLoop::Vertex(v) => pole_loops.push(*v),
-        }
-    }
-    for &v in &pole_loops {
-        let q = surface.project(model.vertices[v.index()].point, None);
-        if surface.degenerate_direction(q.x, q.y).is_none() {
-            return Err("a vertex loop off any pole".into());
+            RawLoop::Vertex(v) => {
+                let q = surface.project(model.vertices[v.index()].point, None);
+                if surface.degenerate_direction(q.x, q.y).is_none() {
+                    return Err("a vertex loop off any pole".into());
+                }
+            }
         }
     }
     // A seam (an edge the face uses both ways) is no boundary of the region, and an edge of
     // no length (collapsed at a pole) bounds nothing either: the loop builder puts poles back.
     let seam = |e: EdgeId| uses.iter().filter(|u| u.0 == e).count() >= 2;
-    // A seam of the other direction (a torus face closed both ways) would need its cuts to
-    // pass through it: not split.
-    for &(e, _) in &uses {
-        if seam(e) && !along_iso_line(model, &surface, e, dir, per) {
-            return Err("it has a seam in its other direction too".into());
-        }
+    if uses
+        .iter()
+        .any(|&(e, _)| seam(e) && !along_iso_line(model, &surface, e, dir, per))
+    {
+        return Err("it has a seam in its other direction".into());
     }
     let size = model.size().max(1e-9);
-    let mut boundary: Vec<Use> = uses
+    let boundary: Vec<Use> = uses
         .iter()
         .copied()
         .filter(|u| !seam(u.0) && edge_length(model, u.0) > 1e-9 * size)
@@ -172,31 +273,45 @@ fn split_journalled(
         .collect();
     let width = per / CUTS as f64;
     let c0 = widest_gap_middle(&vertex_coords, width);
-    let cuts: Vec<f64> = (0..CUTS).map(|k| c0 + k as f64 * width).collect();
-    let window =
-        |x: f64| -> usize { (((wrap(x, c0, per) - c0) / width).floor() as usize).min(CUTS - 1) };
+    let cutting = Cutting {
+        surface,
+        sid,
+        dir,
+        per,
+        cuts: (0..CUTS).map(|k| c0 + k as f64 * width).collect(),
+        sense: if same_sense { 1.0 } else { -1.0 },
+    };
+    Ok((cutting, uses, boundary))
+}
 
-    // Where each boundary edge crosses a cut, in its own parameter, grouped by edge.
+/// Splits the boundary edges where they cross a cut (`boundary` follows); returns each
+/// crossing's vertex with the cut it lies on and its other coordinate.
+fn split_at_crossings(
+    model: &mut Model,
+    journal: &mut Journal,
+    cutting: &Cutting,
+    boundary: &mut Vec<Use>,
+) -> Result<Vec<(usize, f64, VertexId)>, String> {
+    let (surface, dir) = (&cutting.surface, cutting.dir);
     let mut edges: Vec<EdgeId> = boundary.iter().map(|u| u.0).collect();
     edges.sort();
     edges.dedup();
     let crossings: Vec<(EdgeId, Vec<f64>)> = edges
         .iter()
-        .map(|&e| (e, cut_crossings(model, &surface, e, dir, per, &cuts)))
+        .map(|&e| {
+            (
+                e,
+                cut_crossings(model, surface, e, dir, cutting.per, &cutting.cuts),
+            )
+        })
         .filter(|(_, ts)| !ts.is_empty())
         .collect();
     if crossings.is_empty() {
         return Err("no cut crosses the face's boundary".into());
     }
-    // The faces that use each split edge, found once.
-    let users: Vec<Vec<FaceId>> = crossings
-        .iter()
-        .map(|(e, _)| faces_using(model, *e))
-        .collect();
-    // Each crossing's vertex, with the cut it lies on and its other coordinate.
-    let mut stations: Vec<(usize, f64, VertexId)> = Vec::new();
-    for ((e, ts), users) in crossings.iter().zip(&users) {
-        let mut ts = ts.clone();
+    let mut stations = Vec::new();
+    for (e, mut ts) in crossings {
+        let users = faces_using(model, e);
         let edge = &model.edges[e.index()];
         // Split from the edge's end backwards, so that `e` keeps the crossings still to split.
         if edge.t_end < edge.t_start {
@@ -205,140 +320,100 @@ fn split_journalled(
             ts.sort_by(|a, b| b.total_cmp(a));
         }
         for t in ts {
-            let (v, second) = split_edge(model, journal, users, *e, t);
-            replace_use(&mut boundary, *e, second);
+            let (v, second) = split_edge(model, journal, &users, e, t);
+            replace_use(boundary, e, second);
             let q = surface.project(model.vertices[v.index()].point, None);
-            let cut = (0..CUTS)
-                .min_by(|&a, &b| {
-                    circular(q[dir] - cuts[a], per).total_cmp(&circular(q[dir] - cuts[b], per))
-                })
-                .unwrap();
-            stations.push((cut, q[1 - dir], v));
+            stations.push((cutting.nearest_cut(q[dir]), q[1 - dir], v));
         }
     }
+    Ok(stations)
+}
 
-    // The window each boundary use lies in, by its middle.
-    let use_window: Vec<usize> = boundary
+/// The new edges along cut `cut` inside the face, between its crossings `along` (other
+/// coordinate, vertex), and on to a pole the face holds; `sides` are the boundary uses with
+/// their windows, whose directions say which way each crossing goes.
+fn cut_edges(
+    model: &mut Model,
+    cutting: &Cutting,
+    cut: usize,
+    mut along: Vec<(f64, VertexId)>,
+    (boundary, use_window): (&[Use], &[usize]),
+    uses: &[Use],
+    poles: &mut Vec<(f64, VertexId)>,
+) -> Result<Vec<EdgeId>, String> {
+    along.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if along.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (surface, dir, c) = (&cutting.surface, cutting.dir, cutting.cuts[cut]);
+    // Above each crossing is inside when the boundary leaving it heads into the window on
+    // the side the face lies.
+    let mut above: Vec<bool> = along
         .iter()
-        .map(|&(e, _)| {
-            let edge = &model.edges[e.index()];
-            let c = &model.curves[edge.curve.index()];
-            let p = c.point(0.5 * (edge.t_start + edge.t_end));
-            window(surface.project(p, None)[dir])
+        .map(|&(_, v)| {
+            let out = boundary
+                .iter()
+                .zip(use_window)
+                .find(|(u, _)| start_of(model, u) == v)
+                .map(|(_, &w)| w);
+            let travel = if out == Some(cut) { 1.0 } else { -1.0 };
+            cutting.sense * cutting.hand() * travel > 0.0
         })
         .collect();
-    let sense = if same_sense { 1.0 } else { -1.0 };
-    // Left of travel along +dir lies +other for u cuts, -other for v cuts.
-    let hand = if dir == 0 { 1.0 } else { -1.0 };
-    let mut piece_uses: Vec<Vec<Use>> = vec![Vec::new(); CUTS];
-    // The vertex at each end's pole, once found or made: (other coordinate, vertex).
-    let mut poles: Vec<(f64, VertexId)> = Vec::new();
-    for (u, &w) in boundary.iter().zip(&use_window) {
-        piece_uses[w].push(*u);
+    // Where the other direction ends at a pole (a sphere, a cone's apex) the cut runs on to
+    // it when the face holds it: a crossing that leaves below it, or enters above it.
+    let (lo, hi) = surface.natural_range()[1 - dir];
+    if !above[0]
+        && let Some(v) = pole_vertex(model, surface, uses, poles, dir, c, lo)
+    {
+        along.insert(0, (lo, v));
+        above.insert(0, true);
     }
-    for (cut, &c) in cuts.iter().enumerate() {
-        let mut on: Vec<(f64, VertexId)> = stations
-            .iter()
-            .filter(|s| s.0 == cut)
-            .map(|s| (s.1, s.2))
-            .collect();
-        on.sort_by(|a, b| a.0.total_cmp(&b.0));
-        if on.is_empty() {
-            continue;
-        }
-        let right = cut;
-        let left = (cut + CUTS - 1) % CUTS;
-        // Above each crossing is inside when the boundary leaving it heads into the window on
-        // the side the face lies.
-        let above: Vec<bool> = on
-            .iter()
-            .map(|&(_, v)| {
-                let out = boundary
-                    .iter()
-                    .zip(&use_window)
-                    .find(|(u, _)| start_of(model, u) == v)
-                    .map(|(_, &w)| w);
-                let travel = if out == Some(right) { 1.0 } else { -1.0 };
-                sense * hand * travel > 0.0
-            })
-            .collect();
-        // Where the other direction ends at a pole (a sphere, a cone's apex) the cut runs on
-        // to it when the face holds it: a crossing that leaves below it, or enters above it.
-        let mut above = above;
-        if periods[1 - dir].is_none() {
-            let (lo, hi) = surface.natural_range()[1 - dir];
-            if !above[0]
-                && let Some(v) = pole_vertex(model, &surface, &uses, &mut poles, dir, c, lo)
-            {
-                on.insert(0, (lo, v));
-                above.insert(0, true);
-            }
-            if above[above.len() - 1]
-                && let Some(v) = pole_vertex(model, &surface, &uses, &mut poles, dir, c, hi)
-            {
-                on.push((hi, v));
-                above.push(false);
-            }
-        }
-        if !on.len().is_multiple_of(2) {
-            return Err(format!(
-                "an odd number of crossings ({}) on a cut",
-                on.len()
-            ));
-        }
-        let n = on.len();
-        let first = match (above[0], periods[1 - dir].is_some()) {
-            (true, _) => 0,
-            (false, true) => 1,
-            (false, false) => return Err("the crossings along a cut do not alternate".into()),
+    if above[above.len() - 1]
+        && let Some(v) = pole_vertex(model, surface, uses, poles, dir, c, hi)
+    {
+        along.push((hi, v));
+        above.push(false);
+    }
+    // Below the lowest crossing the cut is outside: from there they enter and leave in turn.
+    if !along.len().is_multiple_of(2) {
+        return Err(format!(
+            "an odd number of crossings ({}) on a cut",
+            along.len()
+        ));
+    }
+    let mut out = Vec::new();
+    for pair in along.chunks(2).zip(above.chunks(2)) {
+        let ([(wa, va), (wb, vb)], [true, false]) = pair else {
+            return Err("the crossings along a cut do not alternate".into());
         };
-        for pair in 0..n / 2 {
-            let (i, j) = ((first + 2 * pair) % n, (first + 2 * pair + 1) % n);
-            if !above[i] || above[j] {
-                return Err("the crossings along a cut do not alternate".into());
-            }
-            let (wa, va) = on[i];
-            let (mut wb, vb) = on[j];
-            if let (Some(p), true) = (periods[1 - dir], wb <= wa) {
-                wb += p;
-            }
-            let line = if dir == 0 {
-                Curve::Line {
-                    origin: DVec3::new(c, 0.0, 0.0),
-                    dir: DVec3::Y,
-                }
-            } else {
-                Curve::Line {
-                    origin: DVec3::new(0.0, c, 0.0),
-                    dir: DVec3::X,
-                }
-            };
-            let curve = model.add_curve(Curve::OnSurface {
-                surface: surface.clone(),
-                pcurve: Box::new(line.clone()),
-            });
-            let e = model.add_edge(Edge {
-                curve,
-                t_start: wa,
-                t_end: wb,
-                start: va,
-                end: vb,
-                step_id: None,
-                pcurves: vec![(sid, Arc::new(line))],
-            });
-            // Run toward +other, the cut has on its left the window below it in dir for u
-            // cuts and the one above it for v cuts; a reversed face has them swapped.
-            let (forward, backward) = if sense * hand > 0.0 {
-                (left, right)
-            } else {
-                (right, left)
-            };
-            piece_uses[forward].push((e, true));
-            piece_uses[backward].push((e, false));
-        }
+        let line = cutting.iso_line(c);
+        let curve = model.add_curve(Curve::OnSurface {
+            surface: surface.clone(),
+            pcurve: Box::new(line.clone()),
+        });
+        out.push(model.add_edge(Edge {
+            curve,
+            t_start: *wa,
+            t_end: *wb,
+            start: *va,
+            end: *vb,
+            step_id: None,
+            pcurves: vec![(cutting.sid, Arc::new(line))],
+        }));
     }
+    Ok(out)
+}
 
-    // Chain each piece's uses into loops by their vertices, and build them.
+/// Each piece's uses chained into loops and built, as faces like `face`.
+fn build_pieces(
+    model: &mut Model,
+    face: FaceId,
+    cutting: &Cutting,
+    same_sense: bool,
+    piece_uses: &[Vec<Use>],
+    poles: &[(f64, VertexId)],
+) -> Result<Vec<Face>, String> {
     let template = model.faces[face.index()].clone();
     let mut pieces: Vec<Face> = Vec::new();
     for list in piece_uses.iter().filter(|l| !l.is_empty()) {
@@ -346,16 +421,19 @@ fn split_journalled(
             .into_iter()
             .map(RawLoop::Edges)
             .collect();
-        let built =
-            build_face_loops(model, sid, same_sense, &raw).map_err(|e| format!("a piece: {e}"))?;
+        let built = build_face_loops(model, cutting.sid, same_sense, &raw)
+            .map_err(|e| format!("a piece: {e}"))?;
         // A pole the builder puts anywhere but where a cut ends at one (a spindle torus
-        // whose tube crosses the axis, stress 20261224:441) means the piece's region is not
-        // the one the cuts made: no split rather than a wrong face.
+        // whose tube crosses the axis) means the piece's region is not the one the cuts
+        // made: no split rather than a wrong face.
         let stray_pole = built.loops.iter().flat_map(|l| &l.coedges).any(|c| {
             matches!(c.kind, CoedgeKind::Pole { vertex } if poles.iter().all(|p| p.1 != vertex))
         });
         if stray_pole || !built.inside_curves.is_empty() {
             return Err("a piece's loops pass a pole the cuts did not end at".into());
+        }
+        if built.loops.iter().any(|l| !l.closed_in_uv()) {
+            return Err("a piece's loops do not close in (u, v)".into());
         }
         pieces.push(Face {
             same_sense: built.same_sense,
@@ -369,6 +447,12 @@ fn split_journalled(
     if pieces.len() < 2 {
         return Err("the cuts leave the face in one piece".into());
     }
+    Ok(pieces)
+}
+
+/// The pieces in place of `face`: the first in its slot, the others appended (their
+/// `piece_of` says whose), each after it in its shells. Returns their ids.
+fn commit_pieces(model: &mut Model, face: FaceId, pieces: Vec<Face>) -> Vec<FaceId> {
     let mut ids = vec![face];
     let mut pieces = pieces.into_iter();
     model.faces[face.index()] = pieces.next().unwrap();
@@ -386,11 +470,7 @@ fn split_journalled(
             }
         }
     }
-    Ok(Split {
-        pieces: ids,
-        dir,
-        cuts,
-    })
+    ids
 }
 
 /// Splits every face on a periodic surface (`--split-closed`): what OpenCASCADE's
