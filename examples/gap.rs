@@ -11,7 +11,7 @@ fn main() {
             let mut worst: f64 = 0.0;
             for k in 0..=200 {
                 let t = e.t_start + (e.t_end - e.t_start) * k as f64 / 200.0;
-                let uv = bubblemesh::mesh::edges::uv_on_coedge(curve, s, c, t);
+                let uv = c.uv_at(curve, s, t);
                 worst = worst.max(curve.point(t).distance(s.point(uv.x, uv.y)));
             }
             println!(

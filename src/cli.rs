@@ -170,10 +170,10 @@ pub struct MeshArgs {
     /// With --max-size every face is packed instead (bounded elements).
     #[arg(long, value_name = "DEG", default_value_t = 20.0)]
     pub min_angle: f64,
-    /// Split every face on a periodic surface (cylinder, cone, torus, revolution...) at two
-    /// iso-lines half a period apart before meshing, as OpenCASCADE's
-    /// ShapeUpgrade_ShapeDivideClosed does: faces without seams. Faces whose loops cannot be
-    /// built are split either way.
+    /// Split every face on a surface closed one way (cylinder, cone, sphere, revolution,
+    /// extrusion; not tori) at two iso-lines half a period apart before meshing, as
+    /// OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does: faces without seams. Faces whose
+    /// loops cannot be built are split either way.
     #[arg(long)]
     pub split_closed: bool,
     /// The tensor of the anisotropic Delaunay test (eq. 19): `barycentre` (M_uv at the

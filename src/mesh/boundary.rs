@@ -6,7 +6,7 @@
 //! the constraint segments between them. Both faces of an edge therefore reference the very
 //! same nodes: the mesh is watertight by construction, with no welding by distance.
 
-use super::edges::{EdgeNodes, uv_on_coedge};
+use super::edges::EdgeNodes;
 use crate::metric::FaceMetric;
 use crate::model::{CoedgeKind, EdgeId, FaceId, Model};
 use glam::{DVec2, DVec3};
@@ -217,7 +217,7 @@ fn coedge_nodes(
                         // has no copy of its own and is no guide for the next: the edge's
                         // samples place both (the next node after a pole keeps the copy
                         // the loop's samples have there: foot_sw2017).
-                        let mut q = uv_on_coedge(curve, surface, c, ts[k]);
+                        let mut q = c.uv_at(curve, surface, ts[k]);
                         let prev_free = surface.degenerate_direction(prev.x, prev.y);
                         for d in 0..2 {
                             if let (Some(p), false) = (periods[d], prev_free == Some(d)) {

@@ -12,7 +12,7 @@ use super::bubble::{Rk4Scratch, force, radius_along, rk4_step};
 use crate::geom::{Curve, Surface};
 use crate::metric::FaceMetric;
 use crate::model::{Coedge, CoedgeKind, EdgeId, FaceId, Model};
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DMat3, DVec3};
 
 /// One face's use of the edge: its metric, its surface and the coedge (for (u, v) hints).
 pub struct EdgeUse<'a> {
@@ -127,43 +127,6 @@ pub fn uses_of<'a>(model: &'a Model, metrics: &'a [FaceMetric], edge: EdgeId) ->
     uses_with_metrics(model, metrics, &all[edge.index()])
 }
 
-/// (u, v) at curve parameter `t` linearly between the coedge's two samples around it (the
-/// nearest end outside them): no projection.
-fn uv_between_samples(coedge: &Coedge, t: f64) -> DVec2 {
-    let (ts, uvs) = (&coedge.t, &coedge.uv);
-    let n = ts.len();
-    if n < 2 {
-        return uvs[0];
-    }
-    let increasing = ts[n - 1] >= ts[0];
-    let k = if increasing {
-        ts.partition_point(|x| *x < t)
-    } else {
-        ts.partition_point(|x| *x > t)
-    }
-    .clamp(1, n - 1);
-    let (a, b) = (ts[k - 1], ts[k]);
-    let f = if b != a {
-        ((t - a) / (b - a)).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    uvs[k - 1].lerp(uvs[k], f)
-}
-
-/// (u, v) on `surface` of the curve point at `t`, in the copy of a periodic domain the coedge
-/// runs in, from the coedge's samples as a hint.
-pub fn uv_on_coedge(curve: &Curve, surface: &Surface, coedge: &Coedge, t: f64) -> DVec2 {
-    let hint = uv_between_samples(coedge, t);
-    let q = surface.project_boundary(curve.point(t), Some(hint));
-    // Stay in the coedge's copy of a periodic domain.
-    let [pu, pv] = surface.periods();
-    DVec2::new(
-        pu.map_or(q.x, |p| crate::geom::unwrap_near(q.x, hint.x, p)),
-        pv.map_or(q.y, |p| crate::geom::unwrap_near(q.y, hint.y, p)),
-    )
-}
-
 /// The sizing along one edge, sampled once: at each sample parameter the ellipsoid of every
 /// face that uses the edge (linearly interpolated in between, which keeps it positive
 /// definite) and the curve's own chord radius. Packing then needs no surface projection.
@@ -207,7 +170,7 @@ impl EdgeField {
                         // whose (u, v) polygon maps within 1/200 of a chord of the curve. A
                         // projection per sample and face was a quarter of meshing
                         // tough2nd_sw2016 and changed the sizes by nothing that shows.
-                        let uv = uv_between_samples(u.coedge, t);
+                        let uv = u.coedge.uv_between_samples(t);
                         let pm = u.metric.at(u.surface, uv);
                         let n = pm.dir[0].cross(pm.dir[1]);
                         let k = u.metric.boundary_stretch;
@@ -451,7 +414,7 @@ fn refine_against_surfaces(
         let over = pa.distance(pb) >= 0.05 * tolerance
             && uses.iter().any(|u| {
                 let foot = |x: f64, p: DVec3| {
-                    let q = uv_on_coedge(curve, u.surface, u.coedge, x);
+                    let q = u.coedge.uv_at(curve, u.surface, x);
                     let s = u.surface.point(q.x, q.y);
                     if s.distance(p) > 1e-3 * tolerance && !u.surface.outside_range(q) {
                         s
@@ -462,7 +425,7 @@ fn refine_against_surfaces(
                 let (fa, fb) = (foot(a, pa), foot(b, pb));
                 [0.25, 0.5, 0.75].iter().any(|&f| {
                     let tf = a + (b - a) * f;
-                    let hint = uv_on_coedge(curve, u.surface, u.coedge, tf);
+                    let hint = u.coedge.uv_at(curve, u.surface, tf);
                     let deviation = |p| crate::mesh::refine::deviation(u.surface, p, hint);
                     (deviation(pa.lerp(pb, f)) > tolerance
                         && deviation(curve.point(tf)) <= 0.5 * tolerance)

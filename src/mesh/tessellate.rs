@@ -47,7 +47,8 @@ pub struct MeshOptions {
     /// many degrees where the fixed boundary allows (`mesh::shape`). 0: no shape nodes. With
     /// a finite `metric.max_size` every face is packed (bounded elements). Default: 20.
     pub min_angle_deg: f64,
-    /// Split every face on a periodic surface at iso-lines into pieces half a period wide
+    /// Split every face on a surface closed one way (not tori) at iso-lines into pieces half
+    /// a period wide
     /// (`model::split`), as OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does, before
     /// meshing. Faces whose loops cannot be built are split either way. Default: false.
     pub split_closed: bool,

@@ -77,6 +77,44 @@ pub struct Coedge {
     pub t: Vec<f64>,
 }
 
+impl Coedge {
+    /// (u, v) at curve parameter `t` linearly between the coedge's two samples around it (the
+    /// nearest end outside them): no projection.
+    pub fn uv_between_samples(&self, t: f64) -> DVec2 {
+        let (ts, uvs) = (&self.t, &self.uv);
+        let n = ts.len();
+        if n < 2 {
+            return uvs[0];
+        }
+        let increasing = ts[n - 1] >= ts[0];
+        let k = if increasing {
+            ts.partition_point(|x| *x < t)
+        } else {
+            ts.partition_point(|x| *x > t)
+        }
+        .clamp(1, n - 1);
+        let (a, b) = (ts[k - 1], ts[k]);
+        let f = if b != a {
+            ((t - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        uvs[k - 1].lerp(uvs[k], f)
+    }
+
+    /// (u, v) on `surface` of the point at `t` of the edge's `curve`, in the copy of a
+    /// periodic domain the coedge runs in, from its samples as a hint.
+    pub fn uv_at(&self, curve: &Curve, surface: &Surface, t: f64) -> DVec2 {
+        let hint = self.uv_between_samples(t);
+        let q = surface.project_boundary(curve.point(t), Some(hint));
+        let [pu, pv] = surface.periods();
+        DVec2::new(
+            pu.map_or(q.x, |p| crate::geom::unwrap_near(q.x, hint.x, p)),
+            pv.map_or(q.y, |p| crate::geom::unwrap_near(q.y, hint.y, p)),
+        )
+    }
+}
+
 /// What a coedge runs along.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CoedgeKind {
@@ -104,20 +142,25 @@ pub struct Loop {
 }
 
 impl Loop {
-    /// Whether each coedge ends where the next starts in (u, v) (within
-    /// [`loops::uv_tolerance`]), as [`Model::check`] requires.
-    pub fn closed_in_uv(&self) -> bool {
+    /// The coedges after which the loop is open in (u, v), with the gap: where one ends
+    /// farther from the next one's start than [`loops::uv_tolerance`].
+    pub fn uv_gaps(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         let tol = loops::uv_tolerance(&self.coedges);
         let n = self.coedges.len();
-        (0..n).all(|i| {
-            match (
-                self.coedges[i].uv.last(),
-                self.coedges[(i + 1) % n].uv.first(),
-            ) {
-                (Some(a), Some(b)) => a.distance(*b) <= tol,
-                _ => true,
-            }
+        (0..n).filter_map(move |i| {
+            let (a, b) = (
+                self.coedges[i].uv.last()?,
+                self.coedges[(i + 1) % n].uv.first()?,
+            );
+            let gap = a.distance(*b);
+            (gap > tol).then_some((i, gap))
         })
+    }
+
+    /// Whether each coedge ends where the next starts in (u, v), as [`Model::check`]
+    /// requires.
+    pub fn closed_in_uv(&self) -> bool {
+        self.uv_gaps().next().is_none()
     }
 
     /// The closed (u, v) polygon of the loop (each coedge's last sample dropped, as it is the
@@ -571,7 +614,11 @@ impl Model {
                 if !l.uv_area.is_finite() {
                     bad.push(format!("{name} loop {li} has a non-finite area"));
                 }
-                let uv_tol = loops::uv_tolerance(&l.coedges);
+                for (ci, gap) in l.uv_gaps() {
+                    bad.push(format!(
+                        "{name} loop {li} is open in (u,v) after coedge {ci}: gap {gap:.3e}"
+                    ));
+                }
                 for (ci, c) in l.coedges.iter().enumerate() {
                     if c.uv.is_empty() || c.uv.iter().any(|q| !q.is_finite()) {
                         bad.push(format!(
@@ -580,14 +627,6 @@ impl Model {
                         continue;
                     }
                     let next = &l.coedges[(ci + 1) % l.coedges.len()];
-                    if let (Some(a), Some(b)) = (c.uv.last(), next.uv.first()) {
-                        if a.distance(*b) > uv_tol {
-                            bad.push(format!(
-                                "{name} loop {li} is open in (u,v) after coedge {ci}: gap {:.3e}",
-                                a.distance(*b)
-                            ));
-                        }
-                    }
                     if let CoedgeKind::Edge { edge, forward } = c.kind {
                         if edge.index() >= self.edges.len() {
                             bad.push(format!("{name} refers to a missing edge"));

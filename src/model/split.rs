@@ -15,8 +15,8 @@
 //! topology: below the face's lowest crossing a cut is outside, and from there the
 //! crossings must alternate, entering and leaving, as the loops' sense says (the face lies
 //! left of their travel, right for a reversed face); where they do not, or a piece's loops
-//! come out with a pole the cuts did not make or open in (u, v), the split is refused. Nothing is changed when
-//! it returns an error. Faces on surfaces closed both ways (tori) are not split.
+//! come out with a pole the cuts did not make or open in (u, v), the split is refused.
+//! Nothing is changed when it returns an error. Faces on surfaces closed both ways (tori) are not split.
 
 use super::loops::{RawLoop, build_face_loops};
 use super::{Coedge, CoedgeKind, Edge, EdgeId, Face, FaceId, Loop, Model, SurfaceId, VertexId};
@@ -473,11 +473,11 @@ fn commit_pieces(model: &mut Model, face: FaceId, pieces: Vec<Face>) -> Vec<Face
     ids
 }
 
-/// Splits every face on a periodic surface (`--split-closed`): what OpenCASCADE's
+/// Splits every face on a surface closed one way (`--split-closed`): what OpenCASCADE's
 /// ShapeUpgrade_ShapeDivideClosed does, for a user who wants faces without seams, and the
 /// test of [`split_face`] on every such face of real files. A face that cannot be split
-/// (inside curves, loops the cuts leave in one piece) stays as it is; the reasons are
-/// returned per face.
+/// (on a torus, with inside curves, loops the cuts leave in one piece) stays as it is; the
+/// reasons are returned per face.
 pub fn split_closed_faces(model: &mut Model) -> Vec<(FaceId, Result<Split, String>)> {
     let periodic: Vec<FaceId> = (0..model.faces.len() as u32)
         .map(FaceId)
@@ -637,7 +637,7 @@ fn edge_length(model: &Model, e: EdgeId) -> f64 {
 
 /// |x| modulo `period`: the distance from 0 the short way round.
 fn circular(x: f64, period: f64) -> f64 {
-    (x - (x / period).round() * period).abs()
+    unwrap_near(x, 0.0, period).abs()
 }
 
 /// The offset in `[0, width)` farthest (modulo `width`) from every value of `xs`: where the
@@ -792,15 +792,7 @@ fn split_coedge(
             .unwrap_or(c.t.len())
             .max(1);
     let k = k.min(c.t.len() - 1);
-    let (ta, tb) = (c.t[k - 1], c.t[k]);
-    let s = if tb != ta { (t - ta) / (tb - ta) } else { 0.5 };
-    let hint = c.uv[k - 1].lerp(c.uv[k], s);
-    let q = surface.project_boundary(curve.point(t), Some(hint));
-    let [pu, pv] = surface.periods();
-    let q = DVec2::new(
-        pu.map_or(q.x, |p| unwrap_near(q.x, hint.x, p)),
-        pv.map_or(q.y, |p| unwrap_near(q.y, hint.y, p)),
-    );
+    let q = c.uv_at(curve, surface, t);
     let mut head = Coedge {
         kind: c.kind,
         uv: c.uv[..k].to_vec(),
