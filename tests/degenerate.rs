@@ -254,6 +254,12 @@ fn invalid_brep() {
     }
     let error = r["error"].as_str().unwrap();
     assert_eq!(error.matches("; face ").count() + 1, bad.len(), "{error}");
+    // Face #52's seam is one edge the file splits at the surface's pole into pieces, none
+    // used twice: its two sides are found as pieces along one iso-line run opposite ways.
+    // Chained by continuity instead, the piece after the pole took whichever copy of the
+    // seam its projection gave, and the face came out as a sliver 14.6 mm off.
+    let f52 = faces.iter().find(|f| f["step_id"] == 52).expect("face #52");
+    assert_eq!(f52["status"], "ok", "{f52}");
 }
 
 fn skip(what: &str) {

@@ -702,9 +702,14 @@ impl Surface {
                         Surface::Nurbs(b) => b.size,
                         _ => 1.0,
                     };
-                    let normal_residual = r.dot(d.su).abs() <= 1e-6 * dist * d.su.length()
-                        && r.dot(d.sv).abs() <= 1e-6 * dist * d.sv.length();
-                    let foot = dist <= 1e-9 * scale || (normal_residual && dist <= 1e-5 * scale);
+                    // A foot point within a thousandth of the surface's size is the one the
+                    // hint meant: CAD edges lie that far off their faces, and most past a
+                    // B-spline's range, held at its end (a test of the distance to 1e-5 of the
+                    // size and of the residual without the range's ends sent 42% of
+                    // ventilator_catia5's and 34% of tough2nd_sw2016's loop samples on to
+                    // the grid, whose answer was never nearer).
+                    let foot =
+                        dist <= 1e-9 * scale || (dist <= 1e-3 * scale && self.is_foot(p, uv, &d));
                     if !foot {
                         let alt = self.newton(p, self.grid_guess(p)).0;
                         if self.point(alt.x, alt.y).distance(p) < dist - 1e-9 * scale {
@@ -751,7 +756,7 @@ impl Surface {
         let d = at_uv.unwrap_or_else(|| self.derivs(uv.x, uv.y));
         let r = d.p - p;
         let dist = r.length();
-        let tol = (1e-6 * dist).max(1e-12 * (1.0 + p.length()));
+        let tol = (1e-6 * dist).max(rounding_residual(p, dist));
         let normal =
             r.dot(d.su).abs() <= tol * d.su.length() && r.dot(d.sv).abs() <= tol * d.sv.length();
         if !normal || Self::degenerate_from(&d).is_some() {
@@ -836,6 +841,26 @@ impl Surface {
         }
     }
 
+    /// True where `uv` (with its derivatives `d`) is a foot point of `p`: the residual is
+    /// normal to the surface, its tangential part a millionth of the distance or what rounding
+    /// leaves, except in a direction where `uv` is held at the end of a non-periodic range
+    /// (the answer there for a point past the end).
+    fn is_foot(&self, p: DVec3, uv: DVec2, d: &SurfaceDerivs) -> bool {
+        let r = d.p - p;
+        let rl = r.length();
+        let [ru, rv] = self.natural_range();
+        let [pu, pv] = self.periods();
+        let held = |x: f64, per: Option<f64>, r: (f64, f64)| {
+            per.is_none()
+                && ((x - r.0).abs() <= 1e-12 * (1.0 + r.0.abs())
+                    || (x - r.1).abs() <= 1e-12 * (1.0 + r.1.abs()))
+        };
+        let tol = (1e-6 * rl).max(rounding_residual(p, rl));
+        let ortho_u = held(uv.x, pu, ru) || r.dot(d.su).abs() <= tol * d.su.length();
+        let ortho_v = held(uv.y, pv, rv) || r.dot(d.sv).abs() <= tol * d.sv.length();
+        rl <= 1e-10 * (1.0 + p.length()) || (ortho_u && ortho_v)
+    }
+
     /// Newton from `start`; where it stalls off a foot point (at a C0 knot the one-sided
     /// derivatives can point nowhere useful), restarts a little way off in each direction and
     /// keeps the best. With the derivatives at the answer where they were evaluated there
@@ -844,26 +869,11 @@ impl Surface {
     fn newton(&self, p: DVec3, start: DVec2) -> (DVec2, Option<SurfaceDerivs>) {
         let (uv, at_uv) = self.newton_once(p, start);
         let d = at_uv.unwrap_or_else(|| self.derivs(uv.x, uv.y));
-        let r = d.p - p;
-        let rl = r.length();
-        let [ru, rv] = self.natural_range();
-        let [pu, pv] = self.periods();
-        // A foot point: the residual is normal to the surface, except in a direction where
-        // the point is held at the end of the parameter range (that is the answer there).
-        let held = |x: f64, per: Option<f64>, r: (f64, f64)| {
-            per.is_none()
-                && ((x - r.0).abs() <= 1e-12 * (1.0 + r.0.abs())
-                    || (x - r.1).abs() <= 1e-12 * (1.0 + r.1.abs()))
-        };
-        // The residual's tangential part must be negligible: a millionth of the distance, or
-        // what rounding leaves.
-        let tol = (1e-6 * rl).max(1e-12 * (1.0 + p.length()));
-        let ortho_u = held(uv.x, pu, ru) || r.dot(d.su).abs() <= tol * d.su.length();
-        let ortho_v = held(uv.y, pv, rv) || r.dot(d.sv).abs() <= tol * d.sv.length();
-        let foot = rl <= 1e-10 * (1.0 + p.length()) || (ortho_u && ortho_v);
+        let foot = self.is_foot(p, uv, &d);
         if !foot {
+            let [ru, rv] = self.natural_range();
             let (ru, rv) = (bounded(ru), bounded(rv));
-            let mut best = (rl, uv);
+            let mut best = ((d.p - p).length(), uv);
             for off in [
                 DVec2::new(1e-3 * (ru.1 - ru.0), 0.0),
                 DVec2::new(0.0, 1e-3 * (rv.1 - rv.0)),
@@ -938,7 +948,7 @@ impl Surface {
             // Converged: the residual is normal to the surface (or nil) to rounding, in each
             // direction not held at the end of the range.
             let rl = r.length();
-            let noise = 1e-10 * rl;
+            let noise = (1e-10 * rl).max(rounding_residual(p, rl));
             // A direction held at the end of the range, the descent pointing out of it: the
             // foot is on that side of the range (an edge a little past a B-spline face's end),
             // and only the other direction may move. Stepping in both, every iteration's line
@@ -1069,6 +1079,16 @@ impl Surface {
             None
         }
     }
+}
+
+/// The tangential residual rounding leaves at a foot point, a distance `rl` from `p`: that of
+/// the residual itself, and that below which a step removing it (it shortens the distance by
+/// t^2 / 2 rl) is lost in the rounding of the distance, about 1e-15 |p|. Newton that asks for
+/// less can only fail its line search: 36 point evaluations per projection, 1.7 of the 2.2
+/// million reading ventilator_catia5 took.
+fn rounding_residual(p: DVec3, rl: f64) -> f64 {
+    let scale = 1.0 + p.length();
+    (1e-12 * scale).max((1e-14 * scale * rl).sqrt())
 }
 
 /// Offset surface derivatives. First derivatives are exact (Weingarten: N_u from S_uu, S_uv);

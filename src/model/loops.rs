@@ -216,10 +216,13 @@ impl Builder<'_> {
                 t: vec![],
             };
         }
-        let project = |t: f64, prev: Option<DVec2>| -> DVec2 {
+        // Each sample's pole direction (a pole is no hint: one of its coordinates is
+        // arbitrary) is found once, when the sample is made: asked again of the previous
+        // sample and by `settle_pole_samples`, it was a third of the derivatives the loops
+        // evaluated.
+        let project = |t: f64, prev: Option<(DVec2, Option<usize>)>| -> (DVec2, Option<usize>) {
             let p = curve.point(t);
-            // A pole is no hint: one of its coordinates is arbitrary.
-            let mut start = prev.filter(|h| surf.degenerate_direction(h.x, h.y).is_none());
+            let mut start = prev.filter(|(_, free)| free.is_none()).map(|(h, _)| h);
             if let Some(pc) = &pcurve {
                 let q = pc.point2(t);
                 if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
@@ -227,9 +230,9 @@ impl Builder<'_> {
                 }
             }
             let mut q = surf.project_boundary(p, start);
-            if let Some(h) = prev {
+            let pole = surf.degenerate_direction(q.x, q.y);
+            if let Some((h, free)) = prev {
                 // Not near a pole's arbitrary coordinate: that would pick a copy at random.
-                let free = surf.degenerate_direction(h.x, h.y);
                 if let (Some(per), false) = (pu, free == Some(0)) {
                     q.x = unwrap_near(q.x, h.x, per);
                 }
@@ -237,59 +240,84 @@ impl Builder<'_> {
                     q.y = unwrap_near(q.y, h.y, per);
                 }
             }
-            q
+            (q, pole)
         };
         let mut uv = Vec::with_capacity(ts.len());
-        let mut prev = hint;
+        let mut poles = Vec::with_capacity(ts.len());
+        let mut prev = hint.map(|h| (h, surf.degenerate_direction(h.x, h.y)));
         for &t in &ts {
-            let q = project(t, prev);
+            let (q, pole) = project(t, prev);
             uv.push(q);
-            prev = Some(q);
+            poles.push(pole);
+            prev = Some((q, pole));
         }
-        settle_pole_samples(surf, &mut uv);
+        settle_pole_samples(&mut uv, &poles, hint);
         // Refine where the (u, v) polygon strays from the curve: the midpoint of a segment,
         // mapped to the surface, must lie within 1/200 of the chord of the curve's midpoint, so
         // that the polygon bounds the face's area to a few 1e-4 (containment tests and areas
-        // depend on it).
+        // depend on it). A segment that passed is not measured again; its halves are.
+        let mut points: Vec<DVec3> = ts.iter().map(|&t| curve.point(t)).collect();
+        let mut passed = vec![false; ts.len() - 1];
         for _ in 0..6 {
             let mut refined = false;
-            let (mut t2, mut uv2) = (vec![ts[0]], vec![uv[0]]);
+            let (mut t2, mut uv2, mut poles2, mut points2, mut passed2) = (
+                vec![ts[0]],
+                vec![uv[0]],
+                vec![poles[0]],
+                vec![points[0]],
+                Vec::with_capacity(passed.len()),
+            );
             for i in 0..ts.len() - 1 {
-                let tm = 0.5 * (ts[i] + ts[i + 1]);
-                let (a, b) = (curve.point(ts[i]), curve.point(ts[i + 1]));
-                let mid = uv[i].lerp(uv[i + 1], 0.5);
-                let dev = surf.point(mid.x, mid.y).distance(curve.point(tm));
-                if dev > 5e-3 * a.distance(b) + 1e-9 * self.geo_tol.max(1.0)
-                    && a.distance(b) > 1e-3 * self.geo_tol
-                {
-                    t2.push(tm);
-                    let hint = if surf.degenerate_direction(uv[i].x, uv[i].y).is_some() {
-                        uv[i + 1]
+                let (a, b) = (points[i], points[i + 1]);
+                if !passed[i] {
+                    let tm = 0.5 * (ts[i] + ts[i + 1]);
+                    let pm = curve.point(tm);
+                    let mid = uv[i].lerp(uv[i + 1], 0.5);
+                    let dev = surf.point(mid.x, mid.y).distance(pm);
+                    if dev > 5e-3 * a.distance(b) + 1e-9 * self.geo_tol.max(1.0)
+                        && a.distance(b) > 1e-3 * self.geo_tol
+                    {
+                        let hint = if poles[i].is_some() {
+                            (uv[i + 1], poles[i + 1])
+                        } else {
+                            (uv[i], poles[i])
+                        };
+                        let (mut q, _) = project(tm, Some(hint));
+                        // Keep the midpoint in the copy of the domain of its left neighbour
+                        // (its right one where the left is a pole).
+                        if let Some(per) = pu {
+                            q.x = unwrap_near(q.x, hint.0.x, per);
+                        }
+                        if let Some(per) = pv {
+                            q.y = unwrap_near(q.y, hint.0.y, per);
+                        }
+                        t2.push(tm);
+                        uv2.push(q);
+                        poles2.push(surf.degenerate_direction(q.x, q.y));
+                        points2.push(pm);
+                        passed2.extend([false, false]);
+                        refined = true;
                     } else {
-                        uv[i]
-                    };
-                    let mut q = project(tm, Some(hint));
-                    // Keep the midpoint in the copy of the domain of its left neighbour (its
-                    // right one where the left is a pole).
-                    if let Some(per) = pu {
-                        q.x = unwrap_near(q.x, hint.x, per);
+                        passed2.push(true);
                     }
-                    if let Some(per) = pv {
-                        q.y = unwrap_near(q.y, hint.y, per);
-                    }
-                    uv2.push(q);
-                    refined = true;
+                } else {
+                    passed2.push(true);
                 }
                 t2.push(ts[i + 1]);
                 uv2.push(uv[i + 1]);
+                poles2.push(poles[i + 1]);
+                points2.push(b);
             }
             ts = t2;
             uv = uv2;
+            poles = poles2;
+            points = points2;
+            passed = passed2;
             if !refined || ts.len() > 4096 {
                 break;
             }
         }
-        settle_pole_samples(surf, &mut uv);
+        settle_pole_samples(&mut uv, &poles, hint);
         self.pass_poles(&mut uv);
         Coedge {
             kind: CoedgeKind::Edge { edge, forward },
@@ -578,25 +606,22 @@ impl Builder<'_> {
 }
 
 /// At a pole the degenerate coordinate of a sample is arbitrary: it takes the limit along the
-/// edge (its neighbour's value), before refinement (whose midpoints would otherwise land
+/// edge (its neighbour's value, the loop's `hint` for the first of a run at the start), before
+/// refinement (whose midpoints would otherwise land
 /// between two copies of the domain) and after.
-fn settle_pole_samples(surf: &Surface, uv: &mut [DVec2]) {
+fn settle_pole_samples(uv: &mut [DVec2], poles: &[Option<usize>], hint: Option<DVec2>) {
     let m = uv.len();
     for i in 0..m {
-        if let Some(d) = surf.degenerate_direction(uv[i].x, uv[i].y) {
-            let nb = if i + 1 < m
-                && surf
-                    .degenerate_direction(uv[i + 1].x, uv[i + 1].y)
-                    .is_none()
-            {
-                Some(i + 1)
+        if let Some(d) = poles[i] {
+            if i + 1 < m && poles[i + 1].is_none() {
+                uv[i][d] = uv[i + 1][d];
             } else if i > 0 {
-                Some(i - 1)
-            } else {
-                None
-            };
-            if let Some(j) = nb {
-                uv[i][d] = uv[j][d];
+                uv[i][d] = uv[i - 1][d];
+            } else if let Some(h) = hint {
+                // The first of samples at a pole: the loop's, where it came from (an edge
+                // wholly at a pole kept where Newton stopped, and pole_lunes_sphere's lune
+                // folded when that moved 0.012 off its neighbours).
+                uv[i][d] = h[d];
             }
         }
     }
@@ -845,18 +870,50 @@ impl Builder<'_> {
                 }
             }
         }
+        // A coedge along an iso-line of `dir`: its value there, and the span and travel
+        // along the other direction.
+        let along = |c: &Coedge| -> Option<(f64, (f64, f64), f64)> {
+            let CoedgeKind::Edge { .. } = c.kind else {
+                return None;
+            };
+            let (lo, hi) =
+                c.uv.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), q| {
+                        (a.min(q[dir]), z.max(q[dir]))
+                    });
+            let (a, z) = (c.uv[0][other], c.uv.last().unwrap()[other]);
+            (hi - lo < seam_tol.max(1e-9)).then(|| {
+                (
+                    crate::geom::wrap(lo, range_start, per),
+                    (a.min(z), a.max(z)),
+                    z - a,
+                )
+            })
+        };
+        let isolines: Vec<(f64, (f64, f64), f64)> = works
+            .iter()
+            .flat_map(|w| w.coedges.iter().filter_map(along))
+            .collect();
+        // Two different edges along one iso-line, over a common span and run opposite ways,
+        // are the two sides of a seam as much as one edge used twice (an edge the file split
+        // at a pole: spaceship_alias's seam of #50 in four pieces; chained by continuity,
+        // which copy the piece after the pole took was chance).
+        let opposed = |(x, (lo, hi), travel): (f64, (f64, f64), f64)| {
+            isolines.iter().any(|&(y, (lo2, hi2), travel2)| {
+                let d = (x - y).rem_euclid(per);
+                (d < seam_tol.max(1e-9) || per - d < seam_tol.max(1e-9))
+                    && lo.max(lo2) < hi.min(hi2)
+                    && travel * travel2 < 0.0
+            })
+        };
         let mut seam: Option<f64> = None;
         for w in works.iter() {
             for c in &w.coedges {
-                if let CoedgeKind::Edge { edge, .. } = c.kind {
-                    let (lo, hi) =
-                        c.uv.iter()
-                            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), q| {
-                                (a.min(q[dir]), z.max(q[dir]))
-                            });
-                    if use_count[&edge] >= 2 && hi - lo < seam_tol.max(1e-9) && seam.is_none() {
-                        seam = Some(crate::geom::wrap(lo, range_start, per));
-                    }
+                if let (CoedgeKind::Edge { edge, .. }, Some(line)) = (c.kind, along(c))
+                    && seam.is_none()
+                    && (use_count[&edge] >= 2 || opposed(line))
+                {
+                    seam = Some(line.0);
                 }
             }
         }
@@ -1731,6 +1788,122 @@ fn close_to_boundary(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Frame;
+    use crate::model::Edge;
+
+    /// A cone's face from its base circle (radius 10 at z = 0) to its apex (z = -10), whose
+    /// seam is two different line edges, up to the apex and back down: the two sides of one
+    /// seam, whichever way the loop starts and whether the cone is analytic or a B-spline
+    /// (whose seam's copy a projection picks at random), bound the whole face (2 pi x 10 in
+    /// (u, v) on the first, 4 x 1 on the second), never a run up and down one side. (The case
+    /// that needed the iso-line test, a seam split at a pole with a piece of no length there,
+    /// is spaceship_alias's face #52: tests/degenerate.rs.)
+    #[test]
+    fn a_seam_of_two_edges_through_a_pole_bounds_the_whole_face() {
+        // The same cone as a rational B-spline: u from 0 to 4 round the axis (a quarter
+        // circle per span), v from the apex (0) to the base (1).
+        let spline_cone = || {
+            let h = std::f64::consts::FRAC_1_SQRT_2;
+            let ring = [
+                (1.0, 0.0, 1.0),
+                (1.0, 1.0, h),
+                (0.0, 1.0, 1.0),
+                (-1.0, 1.0, h),
+                (-1.0, 0.0, 1.0),
+                (-1.0, -1.0, h),
+                (0.0, -1.0, 1.0),
+                (1.0, -1.0, h),
+                (1.0, 0.0, 1.0),
+            ];
+            let points: Vec<Vec<DVec3>> = ring
+                .iter()
+                .map(|&(x, y, _)| {
+                    vec![
+                        DVec3::new(0.0, 0.0, -10.0),
+                        DVec3::new(10.0 * x, 10.0 * y, 0.0),
+                    ]
+                })
+                .collect();
+            let weights: Vec<Vec<f64>> = ring.iter().map(|&(_, _, w)| vec![w, w]).collect();
+            let knots_u = vec![0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0, 4.0, 4.0];
+            let nurbs = crate::geom::nurbs::NurbsSurface::new(
+                2,
+                1,
+                knots_u,
+                vec![0.0, 0.0, 1.0, 1.0],
+                &points,
+                &weights,
+            )
+            .expect("a valid cone");
+            Surface::Nurbs(crate::geom::surface::BSplineFace::new(nurbs))
+        };
+        let cone = |spline: bool| {
+            if spline {
+                spline_cone()
+            } else {
+                Surface::Cone {
+                    frame: Frame::WORLD,
+                    radius: 10.0,
+                    semi_angle: std::f64::consts::FRAC_PI_4,
+                }
+            }
+        };
+        for (spline, second_first) in [(false, false), (false, true), (true, false), (true, true)] {
+            let mut m = Model {
+                tolerance: 1e-6,
+                ..Model::default()
+            };
+            let whole = if spline {
+                4.0
+            } else {
+                std::f64::consts::TAU * 10.0
+            };
+            let s = m.add_surface(cone(spline));
+            let base = m.add_vertex(DVec3::new(10.0, 0.0, 0.0), None);
+            let apex = m.add_vertex(DVec3::new(0.0, 0.0, -10.0), None);
+            let circle = m.add_curve(Curve::Circle {
+                frame: Frame::WORLD,
+                radius: 10.0,
+            });
+            let edge = |m: &mut Model, curve, t_end: f64, start, end| {
+                m.add_edge(Edge {
+                    curve,
+                    t_start: 0.0,
+                    t_end,
+                    start,
+                    end,
+                    step_id: None,
+                    pcurves: vec![],
+                })
+            };
+            let rim = edge(&mut m, circle, std::f64::consts::TAU, base, base);
+            let len = 200f64.sqrt();
+            let down = m.add_curve(Curve::Line {
+                origin: DVec3::new(10.0, 0.0, 0.0),
+                dir: DVec3::new(-10.0, 0.0, -10.0) / len,
+            });
+            let up = m.add_curve(Curve::Line {
+                origin: DVec3::new(0.0, 0.0, -10.0),
+                dir: DVec3::new(10.0, 0.0, 10.0) / len,
+            });
+            let to_apex = edge(&mut m, down, len, base, apex);
+            let from_apex = edge(&mut m, up, len, apex, base);
+            // The face lies left of the rim run clockwise seen from +z (outward normal).
+            let mut uses = vec![(rim, false), (to_apex, true), (from_apex, true)];
+            if second_first {
+                uses.rotate_left(2);
+            }
+            let fl = build_face_loops(&mut m, s, true, &[RawLoop::Edges(uses)])
+                .expect("the face's loop builds");
+            assert_eq!(fl.loops.len(), 1);
+            let area = fl.loops[0].uv_area.abs();
+            assert!(
+                (area - whole).abs() < 1e-6 * whole,
+                "uv area {area}, the whole face is {whole} (B-spline: {spline}, second edge first: \
+                 {second_first})"
+            );
+        }
+    }
 
     /// Out and back along a line encloses nothing; a 20 x 0.01 sliver encloses something.
     #[test]
