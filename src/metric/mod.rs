@@ -373,6 +373,9 @@ pub struct FaceMetric {
     pub boundary_stretch: f64,
 }
 
+/// A background grid node: log M_uv, and the surface's point there (for the gradation).
+type GridNode = ([f64; 3], DVec3);
+
 /// Largest grid resolution per direction.
 const MAX_GRID: usize = 128;
 
@@ -398,15 +401,15 @@ impl FaceMetric {
         let pad = (hi - lo).max(DVec2::splat(1e-9)) * 1e-6;
         let (lo, hi) = (lo - pad, hi + pad);
         let speed = parameter_speeds(s, lo, hi);
-        let sample = |q: DVec2| -> Result<[f64; 3], String> {
-            // One surface evaluation serves the rule and the pull-back.
+        let sample = |q: DVec2| -> Result<GridNode, String> {
+            // One surface evaluation serves the rule, the pull-back and the gradation.
             let d = s.derivs(q.x, q.y);
             let n = s.normal_from(&d, q.x, q.y);
             let (d1, d2, e1) = raw_tangent(s, q, &d, n, opts, bounds, user)?;
             let m = uv_tensor(&d, n, d1, d2, e1);
             let r = log2(floor_collapsed(m, speed));
             if r.iter().all(|x| x.is_finite()) {
-                Ok(r)
+                Ok((r, d.p))
             } else {
                 Err(format!(
                     "the metric is not finite at (u, v) = ({:.6}, {:.6})",
@@ -430,8 +433,8 @@ impl FaceMetric {
         // it has as they are (node(n, 2i, j) is node(n / 2, i, j) exactly: the factor 2 is
         // exact).
         let grid = |n: [usize; 2],
-                    coarser: Option<(&[[f64; 3]], [usize; 2])>|
-         -> Result<Vec<[f64; 3]>, String> {
+                    coarser: Option<(&[GridNode], [usize; 2])>|
+         -> Result<Vec<GridNode>, String> {
             let mut g = Vec::with_capacity((n[0] + 1) * (n[1] + 1));
             for i in 0..=n[0] {
                 for j in 0..=n[1] {
@@ -445,14 +448,14 @@ impl FaceMetric {
             }
             Ok(g)
         };
-        let mut logm = grid(n, None)?;
+        let mut nodes = grid(n, None)?;
         loop {
             // Interpolation error (in log) at a sample of cell centres, and of the midpoints
             // of u and of v grid steps: the first decides whether to refine, as the grid
             // was refined before; the others which way.
             let (mut centre, mut along_u, mut along_v): (f64, f64, f64) = (0.0, 0.0, 0.0);
             let stride = [(n[0] / 8).max(1), (n[1] / 8).max(1)];
-            let at = |a: usize, b: usize| logm[a * (n[1] + 1) + b];
+            let at = |a: usize, b: usize| nodes[a * (n[1] + 1) + b].0;
             let off = |mean: [f64; 3], c: [f64; 3]| {
                 (0..3).map(|k| (mean[k] - c[k]).abs()).fold(0.0, f64::max)
             };
@@ -463,11 +466,11 @@ impl FaceMetric {
             for i in (0..n[0]).step_by(stride[0]) {
                 for j in (0..n[1]).step_by(stride[1]) {
                     let (p, q, r, t) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
-                    let c = sample(node(n, i as f64 + 0.5, j as f64 + 0.5))?;
+                    let c = sample(node(n, i as f64 + 0.5, j as f64 + 0.5))?.0;
                     centre = centre.max(off(avg(&[p, q, r, t]), c));
-                    let cu = sample(node(n, i as f64 + 0.5, j as f64))?;
+                    let cu = sample(node(n, i as f64 + 0.5, j as f64))?.0;
                     along_u = along_u.max(off(avg(&[p, q]), cu));
-                    let cv = sample(node(n, i as f64, j as f64 + 0.5))?;
+                    let cv = sample(node(n, i as f64, j as f64 + 0.5))?.0;
                     along_v = along_v.max(off(avg(&[p, r]), cv));
                 }
             }
@@ -492,7 +495,7 @@ impl FaceMetric {
                 }
             }
             refinements += 1;
-            logm = grid(n, Some((&logm, before)))?;
+            nodes = grid(n, Some((&nodes, before)))?;
         }
         let stretch = user.is_none()
             && opts.kind == MetricKind::Curvature
@@ -503,7 +506,7 @@ impl FaceMetric {
             lo,
             hi,
             n,
-            logm,
+            logm: nodes.iter().map(|(l, _)| *l).collect(),
             refinements,
             graded_nodes: 0,
             boundary_stretch: if stretch {
@@ -512,15 +515,18 @@ impl FaceMetric {
                 1.0
             },
         };
-        fm.grade(s, opts.gradation);
+        let points: Vec<DVec3> = nodes.iter().map(|(_, p)| *p).collect();
+        fm.grade(&points, opts.gradation);
         Ok(fm)
     }
 
     /// Size gradation: between neighbouring grid nodes the smaller diameter may grow by at most
     /// (gradation - 1) per unit of 3D distance (h_i <= h_j + (beta - 1) |x_i - x_j|); where a
     /// node's size must shrink, its whole tensor is scaled (anisotropy kept). Sweeps until
-    /// nothing changes.
-    fn grade(&mut self, s: &Surface, beta: f64) {
+    /// nothing changes. `pos` holds the nodes' points, row-major as the log-metric (the grid's
+    /// samples made them: evaluating them again was a tenth of the metric stage on B-spline
+    /// faces).
+    fn grade(&mut self, pos: &[DVec3], beta: f64) {
         // A size within this fraction over its limit is left: sizes are known to a few
         // percent (the grid interpolates within 0.05 in log), and the corrections under it
         // crept on, sweep after sweep; 140 of the corpora's 128-grids ran all 64 sweeps at
@@ -529,13 +535,6 @@ impl FaceMetric {
         let [nu, nv] = self.n;
         let idx = |i: usize, j: usize| i * (nv + 1) + j;
         let cell = (self.hi - self.lo) / DVec2::new(nu as f64, nv as f64);
-        let pos: Vec<DVec3> = (0..=nu)
-            .flat_map(|i| (0..=nv).map(move |j| (i, j)))
-            .map(|(i, j)| {
-                let q = self.lo + cell * DVec2::new(i as f64, j as f64);
-                s.point(q.x, q.y)
-            })
-            .collect();
         // Each node's size along the u and v grid lines (3D step over its metric length); a
         // node scaled by k (M -> k M) has its sizes divided by sqrt(k).
         let mut h: Vec<[f64; 2]> = self
