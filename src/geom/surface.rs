@@ -1192,6 +1192,51 @@ pub(crate) mod tests {
     /// A curved patch (a quadratic bump over 10 x 10 mm): points past its u = 1 side, above
     /// and below it, project onto that side, at the v a dense scan of the side finds, in a
     /// step or two once there (the held direction does not stop the other from moving).
+    /// Edge samples lie off their faces (up to the file's tolerance) and past a B-spline's
+    /// range: from a hint a sample's foot point comes back as from the sample grid, and
+    /// Newton stops there. Its stop and foot test allow what rounding leaves of the residual;
+    /// asked for less, the line search failed through 36 evaluations per projection, and the
+    /// hint was dropped for the grid whenever the point lay 1e-5 of the size off the surface.
+    #[test]
+    fn off_surface_points_project_from_a_hint_as_from_scratch() {
+        let s = Surface::Nurbs(BSplineFace::new(crate::geom::nurbs::tests::test_surface(
+            true, 3,
+        )));
+        let [(u0, u1), (v0, v1)] = s.natural_range();
+        let size = match &s {
+            Surface::Nurbs(b) => b.size,
+            _ => unreachable!(),
+        };
+        for (fu, fv) in [
+            (0.3, 0.4),
+            (0.71, 0.18),
+            (0.5, 0.93),
+            (1.0, 0.6),
+            (0.25, 0.0),
+        ] {
+            let uv = DVec2::new(u0 + fu * (u1 - u0), v0 + fv * (v1 - v0));
+            let d = s.derivs(uv.x, uv.y);
+            let normal = d.su.cross(d.sv).normalize();
+            for off in [0.0, 1e-7, 1e-5, 1e-4] {
+                let p = d.p + normal * (off * size);
+                let hint = uv + DVec2::new(0.01 * (u1 - u0), -0.01 * (v1 - v0));
+                let from_hint = s.project(p, Some(hint));
+                let fresh = s.project(p, None);
+                let at = |q: DVec2| s.point(q.x, q.y);
+                assert!(
+                    at(from_hint).distance(at(fresh)) < 1e-9 * size,
+                    "({fu}, {fv}) {off}: {from_hint} from the hint, {fresh} from the grid"
+                );
+                assert!(
+                    at(from_hint).distance(p) <= off * size * (1.0 + 1e-6) + 1e-12 * size,
+                    "({fu}, {fv}) {off}: not the foot point"
+                );
+                let dq = s.derivs(from_hint.x, from_hint.y);
+                assert!(s.is_foot(p, from_hint, &dq), "({fu}, {fv}) {off}");
+            }
+        }
+    }
+
     #[test]
     fn points_past_a_curved_patch_project_onto_its_side() {
         let pts: Vec<Vec<DVec3>> = (0..3)
