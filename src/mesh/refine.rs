@@ -94,6 +94,21 @@ const EDGE_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 /// peak of the quadratic they describe ([`quadratic_peak`]) where it promises more than they
 /// found.
 fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec2) {
+    triangle_worst_above(surface, p, q, 0.0)
+}
+
+/// [`triangle_worst`], or where that is clearly at most `enough`, the same figure from no
+/// projection: the distance from each sample to the surface's point at the sample's own
+/// (u, v) bounds its distance to the surface from above, and where those distances and the
+/// peak their signed parts predict between the samples are all within `enough`, the larger
+/// of the two answers. Refinement asks `enough` = half its target: projections were most of
+/// its time (50% of key_catia4_theorem's samples).
+fn triangle_worst_above(
+    surface: &Surface,
+    p: [DVec3; 3],
+    q: [DVec2; 3],
+    enough: f64,
+) -> (f64, DVec2) {
     let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
     let at = |w: [f64; 3]| {
         (
@@ -101,6 +116,24 @@ fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec
             q[0] * w[0] + q[1] * w[1] + q[2] * w[2],
         )
     };
+    if enough > 0.0 {
+        let mut bound = (0.0, q[0]);
+        let mut signed = [0.0; 3];
+        for (k, w) in TRIANGLE_SAMPLES.iter().enumerate() {
+            let (x, uv) = at(*w);
+            let off = x - surface.point(uv.x, uv.y);
+            if k > 0 {
+                signed[k - 1] = off.dot(normal);
+            }
+            if off.length() > bound.0 {
+                bound = (off.length(), uv);
+            }
+        }
+        let peak = quadratic_peak(signed).map_or(0.0, |(d, _)| d);
+        if bound.0 <= enough && peak <= enough {
+            return (bound.0.max(peak), bound.1);
+        }
+    }
     let mut worst = (0.0, q[0]);
     let mut signed = [0.0; 3];
     for (k, w) in TRIANGLE_SAMPLES.iter().enumerate() {
@@ -438,7 +471,7 @@ pub fn out_of_tolerance(
             ask = Some((uc, OTHER_EXCESS));
         } else {
             let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
-            let (worst, at) = triangle_worst(surface, [pa, pb, pc], q);
+            let (worst, at) = triangle_worst_above(surface, [pa, pb, pc], q, 0.5 * target);
             measured = worst;
             if worst > target {
                 ask = Some((at, worst / target));
@@ -718,6 +751,45 @@ mod tests {
         let found = triangle_worst(&sphere, p, q).0.max(edges);
         assert!(fixed < 0.97 * grid, "fixed samples {fixed} of {grid}");
         assert!(found >= 0.995 * grid, "{found} of {grid}");
+    }
+
+    /// The cheap figure refinement takes first: where a triangle's deviation is well within
+    /// `enough` it answers within 1% of the measured worst (the samples' bound, the peak
+    /// between them predicted) and within `enough`; where it is not, the measured worst
+    /// itself. The same triangle as
+    /// above, and that triangle grown fivefold (deviation 25 times).
+    #[test]
+    fn triangle_worst_above_bounds_what_it_does_not_measure() {
+        use crate::geom::Frame;
+        let sphere = Surface::Sphere {
+            frame: Frame::WORLD,
+            radius: 10.0,
+        };
+        let q0 = [
+            DVec2::new(0.0106, 0.637),
+            DVec2::new(0.96, -0.483),
+            DVec2::new(-0.491, -0.0723),
+        ];
+        let mut branches = [false; 2];
+        for scale in [0.02, 0.1] {
+            let q = q0.map(|x| x * scale);
+            let p = q.map(|uv| sphere.point(uv.x, uv.y));
+            let measured = triangle_worst(&sphere, p, q).0;
+            let enough = 0.01;
+            let (answer, _) = triangle_worst_above(&sphere, p, q, enough);
+            if measured < 0.5 * enough {
+                assert!(answer <= enough, "{answer} for {measured}");
+                assert!(
+                    (answer - measured).abs() < 0.01 * measured,
+                    "{answer} for {measured}"
+                );
+                branches[0] = true;
+            } else {
+                assert_eq!(answer, measured, "scale {scale}");
+                branches[1] = true;
+            }
+        }
+        assert_eq!(branches, [true, true], "both cases met");
     }
 
     /// The size test on spheres at a 0.01 target: a triangle of 0.004 on a sphere of radius 1
