@@ -1189,9 +1189,6 @@ pub(crate) mod tests {
         );
     }
 
-    /// A curved patch (a quadratic bump over 10 x 10 mm): points past its u = 1 side, above
-    /// and below it, project onto that side, at the v a dense scan of the side finds, in a
-    /// step or two once there (the held direction does not stop the other from moving).
     /// Edge samples lie off their faces (up to the file's tolerance) and past a B-spline's
     /// range: from a hint a sample's foot point comes back as from the sample grid, and
     /// Newton stops there. Its stop and foot test allow what rounding leaves of the residual;
@@ -1237,6 +1234,9 @@ pub(crate) mod tests {
         }
     }
 
+    /// A curved patch (a quadratic bump over 10 x 10 mm): points past its u = 1 side, above
+    /// and below it, project onto that side, at the v a dense scan of the side finds, in a
+    /// step or two once there (the held direction does not stop the other from moving).
     #[test]
     fn points_past_a_curved_patch_project_onto_its_side() {
         let pts: Vec<Vec<DVec3>> = (0..3)

@@ -116,38 +116,38 @@ fn triangle_worst_above(
             q[0] * w[0] + q[1] * w[1] + q[2] * w[2],
         )
     };
-    if enough > 0.0 {
-        let mut bound = (0.0, q[0]);
+    // The worst of the fixed samples and their signed deviations along the triangle's
+    // normal, each measured from its foot point (`project`) or from the surface's point at
+    // its own (u, v), an upper bound.
+    let samples = |project: bool| {
+        let mut worst = (0.0, q[0]);
         let mut signed = [0.0; 3];
         for (k, w) in TRIANGLE_SAMPLES.iter().enumerate() {
             let (x, uv) = at(*w);
-            let off = x - surface.point(uv.x, uv.y);
+            let foot = if project {
+                surface.project_near(x, uv)
+            } else {
+                uv
+            };
+            let off = x - surface.point(foot.x, foot.y);
+            let d = off.length();
             if k > 0 {
                 signed[k - 1] = off.dot(normal);
             }
-            if off.length() > bound.0 {
-                bound = (off.length(), uv);
+            if d > worst.0 {
+                worst = (d, uv);
             }
         }
+        (worst, signed)
+    };
+    if enough > 0.0 {
+        let (bound, signed) = samples(false);
         let peak = quadratic_peak(signed).map_or(0.0, |(d, _)| d);
         if bound.0 <= enough && peak <= enough {
             return (bound.0.max(peak), bound.1);
         }
     }
-    let mut worst = (0.0, q[0]);
-    let mut signed = [0.0; 3];
-    for (k, w) in TRIANGLE_SAMPLES.iter().enumerate() {
-        let (x, uv) = at(*w);
-        let foot = surface.project_near(x, uv);
-        let off = x - surface.point(foot.x, foot.y);
-        let d = off.length();
-        if k > 0 {
-            signed[k - 1] = off.dot(normal);
-        }
-        if d > worst.0 {
-            worst = (d, uv);
-        }
-    }
+    let (mut worst, signed) = samples(true);
     if let Some((predicted, l)) = quadratic_peak(signed)
         && predicted > 1.01 * worst.0
     {
@@ -709,24 +709,29 @@ mod tests {
         }
     }
 
-    /// On a sphere, a triangle whose circumcentre is far from its centroid and inside it: the
-    /// fixed samples (inner and edge) find under 0.97 of the deviation measured on a dense
-    /// grid, `triangle_worst` with the edge samples all of it.
-    #[test]
-    fn triangle_worst_finds_the_peak_off_the_samples() {
-        use crate::geom::Frame;
+    /// A sphere of radius 10 and, near its equator where (u, v) is nearly isometric, an acute
+    /// (u, v) triangle `scale` across whose circumcentre the fixed samples miss by 6% on a
+    /// paraboloid.
+    fn off_centre_triangle(scale: f64) -> (Surface, [DVec2; 3]) {
         let sphere = Surface::Sphere {
-            frame: Frame::WORLD,
+            frame: crate::geom::Frame::WORLD,
             radius: 10.0,
         };
-        // Near the equator, where (u, v) is nearly isometric: an acute triangle whose
-        // circumcentre the fixed samples miss by 6% on a paraboloid.
         let q = [
             DVec2::new(0.0106, 0.637),
             DVec2::new(0.96, -0.483),
             DVec2::new(-0.491, -0.0723),
         ]
-        .map(|x| x * 0.2);
+        .map(|x| x * scale);
+        (sphere, q)
+    }
+
+    /// On a sphere, a triangle whose circumcentre is far from its centroid and inside it: the
+    /// fixed samples (inner and edge) find under 0.97 of the deviation measured on a dense
+    /// grid, `triangle_worst` with the edge samples all of it.
+    #[test]
+    fn triangle_worst_finds_the_peak_off_the_samples() {
+        let (sphere, q) = off_centre_triangle(0.2);
         let p = q.map(|uv| sphere.point(uv.x, uv.y));
         let grid = barycentric_grid(60)
             .map(|w| {
@@ -756,23 +761,13 @@ mod tests {
     /// The cheap figure refinement takes first: where a triangle's deviation is well within
     /// `enough` it answers within 1% of the measured worst (the samples' bound, the peak
     /// between them predicted) and within `enough`; where it is not, the measured worst
-    /// itself. The same triangle as
-    /// above, and that triangle grown fivefold (deviation 25 times).
+    /// itself. The off-centre triangle, and that triangle grown fivefold (deviation 25
+    /// times).
     #[test]
     fn triangle_worst_above_bounds_what_it_does_not_measure() {
-        use crate::geom::Frame;
-        let sphere = Surface::Sphere {
-            frame: Frame::WORLD,
-            radius: 10.0,
-        };
-        let q0 = [
-            DVec2::new(0.0106, 0.637),
-            DVec2::new(0.96, -0.483),
-            DVec2::new(-0.491, -0.0723),
-        ];
         let mut branches = [false; 2];
         for scale in [0.02, 0.1] {
-            let q = q0.map(|x| x * scale);
+            let (sphere, q) = off_centre_triangle(scale);
             let p = q.map(|uv| sphere.point(uv.x, uv.y));
             let measured = triangle_worst(&sphere, p, q).0;
             let enough = 0.01;

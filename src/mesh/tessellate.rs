@@ -48,9 +48,8 @@ pub struct MeshOptions {
     /// a finite `metric.max_size` every face is packed (bounded elements). Default: 20.
     pub min_angle_deg: f64,
     /// Split every face on a surface closed one way (not tori) at iso-lines into pieces half
-    /// a period wide
-    /// (`model::split`), as OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does, before
-    /// meshing. Faces whose loops cannot be built are split either way. Default: false.
+    /// a period wide (`model::split`), as OpenCASCADE's ShapeUpgrade_ShapeDivideClosed does,
+    /// before meshing. Faces whose loops cannot be built are split either way. Default: false.
     pub split_closed: bool,
 }
 

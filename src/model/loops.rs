@@ -282,7 +282,7 @@ impl Builder<'_> {
                         } else {
                             (uv[i], poles[i])
                         };
-                        let (mut q, _) = project(tm, Some(hint));
+                        let (mut q, pole) = project(tm, Some(hint));
                         // Keep the midpoint in the copy of the domain of its left neighbour
                         // (its right one where the left is a pole).
                         if let Some(per) = pu {
@@ -293,7 +293,7 @@ impl Builder<'_> {
                         }
                         t2.push(tm);
                         uv2.push(q);
-                        poles2.push(surf.degenerate_direction(q.x, q.y));
+                        poles2.push(pole);
                         points2.push(pm);
                         passed2.extend([false, false]);
                         refined = true;
@@ -607,8 +607,8 @@ impl Builder<'_> {
 
 /// At a pole the degenerate coordinate of a sample is arbitrary: it takes the limit along the
 /// edge (its neighbour's value, the loop's `hint` for the first of a run at the start), before
-/// refinement (whose midpoints would otherwise land
-/// between two copies of the domain) and after.
+/// refinement (whose midpoints would otherwise land between two copies of the domain) and
+/// after.
 fn settle_pole_samples(uv: &mut [DVec2], poles: &[Option<usize>], hint: Option<DVec2>) {
     let m = uv.len();
     for i in 0..m {
