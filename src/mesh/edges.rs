@@ -1,7 +1,8 @@
 //! Edge packing (paper Section 3.1 step 2, Section 5): bubbles on a model edge between its
 //! two fixed end bubbles, sized by the metric of every face that uses the edge (the finest
-//! wins), moved along the curve by the proximity force (eq. 14) with the stable distance of
-//! eq. 16 and the damped motion of eq. 18.
+//! wins), brought to the equilibrium of the proximity force (eq. 14) with the stable distance
+//! of eq. 16: by default solved directly ([`EdgeRelaxation::Respacing`]: in one dimension it
+//! is every spring at one ratio l / l0), or by the paper's damped motion of eq. 18.
 //!
 //! Contract: `pack_edge` returns the curve parameters of the edge's nodes in the edge's own
 //! direction, first and last at the edge's end vertices, strictly monotone; the same list
@@ -73,6 +74,19 @@ pub struct EdgePacking {
     pub chord: f64,
     /// Largest angle (radians) the curve's tangent turns over one element. Default: infinity.
     pub angle: f64,
+    /// How the bubbles reach their equilibrium. Default: [`EdgeRelaxation::Respacing`].
+    pub relaxation: EdgeRelaxation,
+}
+
+/// How an edge's bubbles reach their packing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EdgeRelaxation {
+    /// The chain's equilibrium solved directly: the nodes re-spaced at equal steps of the
+    /// summed l / l0 of their springs until every spring has the same ratio, where eq. 14's
+    /// forces balance up to the count's rounding (see [`respace`]).
+    Respacing,
+    /// The paper's damped motion (eq. 18, RK4), spring by spring.
+    Dynamics,
 }
 
 impl EdgePacking {
@@ -83,6 +97,7 @@ impl EdgePacking {
         damping: 0.7,
         chord: 0.0,
         angle: f64::INFINITY,
+        relaxation: EdgeRelaxation::Respacing,
     };
 }
 
@@ -324,7 +339,10 @@ pub fn pack_edge(
         pins: pins.to_vec(),
     };
     for _round in 0..3 {
-        result.iterations += relax(curve, &field, &mut t, opts);
+        result.iterations += match opts.relaxation {
+            EdgeRelaxation::Respacing => respace(curve, &field, &mut t, opts),
+            EdgeRelaxation::Dynamics => relax(curve, &field, &mut t, opts),
+        };
         if !control_population(curve, &field, &mut t, &mut result) {
             break;
         }
@@ -440,6 +458,114 @@ fn refine_against_surfaces(
         }
     }
     added
+}
+
+/// Re-spaces the interior bubbles of `t` (the ends are fixed) until every spring between
+/// neighbours has the same ratio w = l / l0 of its length to its stable distance (eq. 16),
+/// or no bubble would move more than `opts.tolerance` of its spacing; keeps their order.
+/// Returns the iterations run.
+///
+/// Why: on a curve the packing's forces act along one line, and a chain whose springs all
+/// stand at one ratio is the minimum of sum w^2 for its metric length (Cauchy-Schwarz). With
+/// as many bubbles as the metric length rounds to, that ratio is within half a bubble's share
+/// of 1, where eq. 14's force vanishes. Dynamics (eq. 18) carries a change along the chain
+/// one spring per step, so a long edge needs steps in proportion to its bubbles squared: of
+/// mve100_sw2012's edges, those of about 2,000 bubbles ran all 3 x 40 RK4 steps unsettled.
+/// Here every step moves all bubbles at once: each lands where the summed w reaches its
+/// share, linear within the spring it falls in; each step costs one curve point per bubble
+/// against the four force sums of an RK4 step.
+fn respace(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) -> usize {
+    let m = t.len();
+    if m <= 2 {
+        return 0;
+    }
+    let mut p: Vec<DVec3> = Vec::with_capacity(m);
+    let mut at: Vec<(usize, f64)> = Vec::with_capacity(m);
+    let mut summed = vec![0.0; m];
+    let mut next = t.to_vec();
+    let mut iterations = 0;
+    // The step taken towards the re-spaced places: whole at first, halved whenever the
+    // largest move fails to shrink by a tenth. The field is interpolated between samples
+    // about two per bubble apart on a long edge, and a whole step then swings about the
+    // equilibrium by a percent of a spacing (mve100_sw2012).
+    const MIN_STEP: f64 = 1.0 / 16.0;
+    let mut step = 1.0;
+    let mut last_moved = f64::INFINITY;
+    for _ in 0..opts.max_iterations {
+        p.clear();
+        at.clear();
+        for &x in t.iter() {
+            p.push(curve.point(x));
+            at.push(field.locate(x));
+        }
+        for g in 0..m - 1 {
+            let d = p[g + 1] - p[g];
+            let l = d.length();
+            let w = if l > 0.0 {
+                let u = d / l;
+                let l0 = field.radius_at(at[g + 1], -u) + field.radius_at(at[g], u);
+                if l0 > 0.0 && (l / l0).is_finite() {
+                    l / l0
+                } else {
+                    0.0
+                }
+            } else {
+                0.0
+            };
+            summed[g + 1] = summed[g] + w;
+        }
+        let total = summed[m - 1];
+        if !(total > 0.0 && total.is_finite()) {
+            break;
+        }
+        iterations += 1;
+        let mut g = 0;
+        let mut moved: f64 = 0.0;
+        for k in 1..m - 1 {
+            let share = total * k as f64 / (m - 1) as f64;
+            while summed[g + 1] < share {
+                g += 1;
+            }
+            let w = summed[g + 1] - summed[g];
+            let f = if w > 0.0 {
+                ((share - summed[g]) / w).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let target = t[g] + (t[g + 1] - t[g]) * f;
+            next[k] = t[k] + step * (target - t[k]);
+            // Against the bubble's own spacing (its stable distance in the parameter): a
+            // curve's parameter can run 70 times faster in one place than on average.
+            let local = 0.5 * (t[k + 1] - t[k - 1]).abs();
+            if local > 0.0 {
+                moved = moved.max((target - t[k]).abs() / local);
+            }
+        }
+        // Settled: left as they are, not moved by less than the tolerance (a circle's even
+        // spacing would take the ripple of the field's interpolation, and a disc its fan).
+        if moved < opts.tolerance {
+            break;
+        }
+        // Strictly between its neighbours, as the contract asks (a share that lands on an
+        // old node exactly can repeat it where a spring had no length).
+        if next
+            .windows(2)
+            .all(|w| (w[1] - w[0]) * (t[m - 1] - t[0]) > 0.0)
+        {
+            t[1..m - 1].copy_from_slice(&next[1..m - 1]);
+        } else {
+            break;
+        }
+        if moved > 0.9 * last_moved {
+            if step <= MIN_STEP {
+                // As near as this field's interpolation lets it come.
+                break;
+            }
+            step = (0.5 * step).max(MIN_STEP);
+        }
+        last_moved = moved;
+    }
+    iterations
 }
 
 /// Moves the interior bubbles of `t` (the ends are fixed) by eq. 14 forces between
@@ -712,7 +838,7 @@ mod tests {
         let len = curve.point(a).distance(curve.point(b));
         // A straight edge of length L with k interior bubbles: at equilibrium all gaps equal.
         let k = 3usize;
-        let mut t = vec![
+        let t = vec![
             a,
             a + 0.05 * (b - a),
             a + 0.1 * (b - a),
@@ -721,18 +847,50 @@ mod tests {
         ];
         let ts: Vec<f64> = (0..=64).map(|i| a + (b - a) * i as f64 / 64.0).collect();
         let field = EdgeField::new(curve, &uses, 0.0, f64::INFINITY, &ts);
-        let iters = relax(curve, &field, &mut t, &EdgePacking::DEFAULT);
-        let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]) / (b - a)).collect();
         // The outer gaps exceed the force's reach only if L / (k+1) > 1.5 l0; else all equal.
         let d = opts.bounds(m.extent()).1;
         assert!(
             len / (k + 1) as f64 <= 1.5 * d,
             "gaps within the force's reach"
         );
+        let start = t.clone();
+        for relaxation in [EdgeRelaxation::Respacing, EdgeRelaxation::Dynamics] {
+            let mut t = start.clone();
+            let opts = EdgePacking {
+                relaxation,
+                ..EdgePacking::DEFAULT
+            };
+            let iters = match relaxation {
+                EdgeRelaxation::Respacing => respace(curve, &field, &mut t, &opts),
+                EdgeRelaxation::Dynamics => relax(curve, &field, &mut t, &opts),
+            };
+            let gaps: Vec<f64> = t.windows(2).map(|w| (w[1] - w[0]) / (b - a)).collect();
+            assert!(
+                gaps.iter().all(|g| (g - 0.25).abs() < 0.02),
+                "{relaxation:?}: {gaps:?} after {iters} iterations"
+            );
+        }
+        // A long chain, crowded towards one end: re-spacing settles it in a few steps, where
+        // dynamics moves a change one spring per step and is still uneven after its 40.
+        let n = 60;
+        let crowded: Vec<f64> = (0..=n)
+            .map(|i| a + (b - a) * (i as f64 / n as f64).powi(2))
+            .collect();
+        let unevenness = |t: &[f64]| {
+            t.windows(2)
+                .map(|w| ((w[1] - w[0]) / (b - a) * n as f64 - 1.0).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut respaced = crowded.clone();
+        let steps = respace(curve, &field, &mut respaced, &EdgePacking::DEFAULT);
         assert!(
-            gaps.iter().all(|g| (g - 0.25).abs() < 0.02),
-            "{gaps:?} after {iters} iterations"
+            unevenness(&respaced) < 0.01 && steps <= 5,
+            "{} after {steps} steps",
+            unevenness(&respaced)
         );
+        let mut moved = crowded.clone();
+        relax(curve, &field, &mut moved, &EdgePacking::DEFAULT);
+        assert!(unevenness(&moved) > 0.1, "{}", unevenness(&moved));
         // Population control on a deliberately bad set.
         let mut result = EdgeNodes {
             edge: id,
