@@ -4,6 +4,8 @@
 use bubblemesh::batch::{BatchOptions, Format};
 use bubblemesh::mesh::MeshOptions;
 use bubblemesh::mesh::delaunay::FlipTensor;
+use bubblemesh::mesh::edges::EdgeRelaxation;
+use bubblemesh::mesh::faces::Relaxation;
 use bubblemesh::metric::{ChordRule, FieldChoice, MetricOptions, UserField};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -181,6 +183,11 @@ pub struct MeshArgs {
     /// four nodes' M_uv, the paper's footnote c).
     #[arg(long, value_enum, default_value = "barycentre")]
     pub flip_tensor: FlipTensor,
+    /// How bubbles move to their packing, both by eq. 18: `euler` (semi-implicit Euler
+    /// steps, one force sum a step, settled bubbles frozen; edges brought straight to their
+    /// equilibrium) or `dynamics` (the paper's RK4 steps on edges and faces).
+    #[arg(long, value_enum, default_value = "euler")]
+    pub relaxation: Relaxation,
     /// Give up on a file after this many seconds of meshing (it fails with a message,
     /// nothing written; the batch goes on). Default: no limit.
     #[arg(long, value_name = "SECS")]
@@ -370,6 +377,11 @@ impl MeshArgs {
             mesh.faces.max_iterations = n;
         }
         mesh.faces.flip_tensor = self.flip_tensor;
+        mesh.faces.relaxation = self.relaxation;
+        mesh.edges.relaxation = match self.relaxation {
+            Relaxation::Euler => EdgeRelaxation::Respacing,
+            Relaxation::Dynamics => EdgeRelaxation::Dynamics,
+        };
         if self.jobs == 0 {
             return Err("--jobs must be at least 1".into());
         }
@@ -486,6 +498,14 @@ impl MeshArgs {
                 .get_name()
                 .into(),
         );
+        put(
+            "--relaxation",
+            self.relaxation
+                .to_possible_value()
+                .expect("a value")
+                .get_name()
+                .into(),
+        );
         if let Some(v) = self.timeout {
             put("--timeout", v.to_string());
         }
@@ -559,6 +579,8 @@ mod tests {
             "12.5",
             "--flip-tensor",
             "average",
+            "--relaxation",
+            "dynamics",
             "--timeout",
             "30",
             "--max-triangles",

@@ -47,6 +47,13 @@ impl PlaneMap {
     pub fn apply(&self, uv: DVec2) -> DVec2 {
         self.to_plane * (uv - self.origin)
     }
+    /// The bits of `uv`'s point in the plane: two nodes with the same key are one node to the
+    /// triangulation, which refuses them.
+    pub fn key(&self, uv: DVec2) -> (u64, u64) {
+        let p = self.point(uv);
+        (p.x.to_bits(), p.y.to_bits())
+    }
+
     fn point(&self, uv: DVec2) -> Point2<f64> {
         // spade refuses subnormal coordinates; such values are zero for any purpose here.
         let q = self.apply(uv);

@@ -1,8 +1,10 @@
 //! Face packing (paper Section 3.1 step 3, Sections 2.3 and 5): mobile bubbles inside a
 //! trimmed face, between the fixed bubbles of its boundary, moved in (u, v) by the proximity
 //! force of eq. 14 with the stable distance of eq. 16, under m x'' + c x' = f (eq. 18)
-//! integrated by fourth-order Runge-Kutta, with adjacency from a Delaunay triangulation
-//! refreshed every few iterations and population control by metric edge length.
+//! integrated by semi-implicit Euler steps with settled bubbles frozen ([`Relaxation::Euler`])
+//! or by the paper's fourth-order Runge-Kutta ([`Relaxation::Dynamics`]), with adjacency from
+//! a Delaunay triangulation refreshed every few iterations and population control by metric
+//! edge length.
 //!
 //! Forces in the tangent plane. For bubbles i, j at (u, v) offset D = x_i - x_j, the 3D
 //! ellipsoid of eq. 12 met along the line of centres S_u D_u + S_v D_v has centre-to-boundary
@@ -55,6 +57,22 @@ pub struct FacePacking {
     /// The tensor of eq. 19's circumcircle test, for the packing's adjacency and the face's
     /// final triangulation. Default: [`FlipTensor::Barycentre`].
     pub flip_tensor: FlipTensor,
+    /// How bubbles move to the packing. Default: [`Relaxation::Euler`].
+    pub relaxation: Relaxation,
+}
+
+/// How bubbles move towards the close packing: both integrate eq. 18.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Relaxation {
+    /// Faces: semi-implicit Euler steps, one force sum per step, settled bubbles frozen
+    /// (see `EulerSteps`); edges: the chain's equilibrium by re-spacing
+    /// ([`super::edges::EdgeRelaxation::Respacing`]).
+    #[default]
+    Euler,
+    /// The paper's fourth-order Runge-Kutta steps, four force sums per step, every bubble,
+    /// on faces and on edges.
+    Dynamics,
 }
 
 impl FacePacking {
@@ -69,6 +87,7 @@ impl FacePacking {
         merge_below: 0.55,
         max_bubbles: 20_000_000,
         flip_tensor: FlipTensor::Barycentre,
+        relaxation: Relaxation::Euler,
     };
 }
 
@@ -93,6 +112,9 @@ pub struct PackedFace {
     pub removed: usize,
     /// Largest motion in the last iteration, in bubble diameters.
     pub last_motion: f64,
+    /// Force evaluations: one per bubble and force sum (a bubble's forces from all its
+    /// neighbours), frozen bubbles not counted.
+    pub force_sums: usize,
 }
 
 /// Mobile bubbles from which a face's forces, metric lookups and containment checks run on
@@ -266,7 +288,21 @@ pub fn pack_face(
     let mut hints: Vec<u32> = Vec::new();
     // The last adjacency, while the population is unchanged since it was made.
     let mut previous: Option<super::delaunay::TriMesh> = None;
+    // Euler steps' per-bubble state, begun again whenever population control changes the
+    // bubbles (their indices shift).
+    let mut euler = EulerSteps::new(0);
+    let mut just_changed = true;
     loop {
+        // A mobile bubble on another node stops the triangulation: it goes, as population
+        // control would remove it. Where the metric collapses along a pole's line, nothing
+        // keeps two bubbles apart (cornetta_stdev: two met after 45 steps).
+        let before_dropping = mobile.len();
+        drop_coincident(&boundary.uv, &mut mobile, &mut vel, map);
+        if mobile.len() < before_dropping {
+            result.removed += before_dropping - mobile.len();
+            previous = None;
+            just_changed = true;
+        }
         // Adjacency: the Delaunay triangulation of all bubbles; pairs with a mobile end.
         let all: Vec<DVec2> = boundary.uv.iter().chain(&mobile).copied().collect();
         // Flipped to the local metric (eq. 19): the face-wide transform alone leaves edges
@@ -318,6 +354,7 @@ pub fn pack_face(
                 &mut result,
             );
             if changed {
+                just_changed = true;
                 // Bubbles only added (at edge middles): inserted into this adjacency
                 // (`mesh::insertion`) instead of a new triangulation of all; with removals,
                 // or where an insertion is refused, the next round triangulates anew.
@@ -356,7 +393,33 @@ pub fn pack_face(
             v.extend([q.x, q.y]);
         }
         let parallel = n >= PARALLEL_BUBBLES;
+        if opts.relaxation == Relaxation::Euler {
+            if euler.quiet.len() != n || just_changed {
+                euler = EulerSteps::new(n);
+            }
+            just_changed = false;
+            let (steps, motion) = euler.relax(
+                &pairs,
+                nf,
+                &boundary.uv,
+                &fixed_m,
+                (&mut x, &mut v),
+                &mut hints,
+                |q| metric.m_uv(q),
+                |p, hint| domain.contains_near(p, hint),
+                opts,
+                max_iterations - result.iterations,
+                parallel,
+                stop,
+            );
+            result.iterations += steps;
+            result.last_motion = motion;
+            result.force_sums += std::mem::take(&mut euler.force_sums);
+        }
         for _ in 0..opts.adjacency_every {
+            if opts.relaxation == Relaxation::Euler {
+                break;
+            }
             before.clear();
             before.extend_from_slice(&x);
             // The metric at each bubble, held for the step's four stages: a bubble moves a
@@ -369,6 +432,7 @@ pub fn pack_face(
             } else {
                 mob_m.extend((0..n).map(metric_at));
             }
+            result.force_sums += 4 * n;
             rk4_step(&mut x, &mut v, opts.dt, &mut scratch, |x, v, acc| {
                 for i in 0..2 * n {
                     acc[i] = -opts.damping * v[i];
@@ -458,6 +522,224 @@ pub fn pack_face(
     Ok(result)
 }
 
+/// Steps a bubble, and each of its neighbours, must have moved less than [`QUIET_MOTION`]
+/// of the settle measure to be frozen.
+const QUIET_STEPS: u8 = 2;
+
+/// A quiet bubble's step, as a fraction of the settle measure. A bubble at its terminal
+/// speed moves dt / c of its force a step, and near the packing the force is the spring's
+/// strain |w - 1| (l0 units): freezing below the settle measure itself left strains up to
+/// 3% (a chain stopped at 1.017, 2.023, 3.018; a sphere's worst triangle 4 degrees instead of
+/// 22); a quarter of it leaves under 1%.
+const QUIET_MOTION: f64 = 0.25;
+
+/// Relaxation by eq. 18 with one force sum per step (issue 34): semi-implicit Euler,
+/// v += dt (f - c v), x += dt v, on unit masses. The same motion as RK4 integrates, so the
+/// same equilibria, at a quarter of the force sums per step; symplectic, so the damping, not
+/// the integrator, takes the energy out (explicit Euler would add it).
+///
+/// A bubble that moved less than [`QUIET_MOTION`] of the settle measure for [`QUIET_STEPS`]
+/// steps, as did each of its neighbours, is frozen: its forces are not summed and it is not moved or looked up,
+/// until a neighbour moves again. Most of a face settles long before its last bubbles do.
+struct EulerSteps {
+    /// Consecutive steps each bubble moved less than [`QUIET_MOTION`] of the settle measure.
+    quiet: Vec<u8>,
+    /// The metric at each bubble's place.
+    m: Vec<DMat2>,
+    /// Force evaluations (bubbles moved times steps) since the caller last took them.
+    force_sums: usize,
+}
+
+impl EulerSteps {
+    fn new(n: usize) -> EulerSteps {
+        EulerSteps {
+            quiet: vec![0; n],
+            m: vec![],
+            force_sums: 0,
+        }
+    }
+
+    /// Up to `opts.adjacency_every` steps (at most `budget`) on one adjacency. `x` and `v`
+    /// hold the mobile bubbles' (u, v) and velocities as pairs; a bubble whose step would
+    /// leave the face (`inside`) stays, its velocity zeroed. Returns the steps taken and the
+    /// largest motion (bubble diameters) in the last.
+    #[allow(clippy::too_many_arguments)]
+    fn relax(
+        &mut self,
+        pairs: &[(u32, u32)],
+        nf: usize,
+        fixed_uv: &[DVec2],
+        fixed_m: &[DMat2],
+        (x, v): (&mut [f64], &mut [f64]),
+        hints: &mut [u32],
+        metric: impl Fn(DVec2) -> DMat2 + Sync,
+        inside: impl Fn(DVec2, &mut u32) -> bool + Sync,
+        opts: &FacePacking,
+        budget: usize,
+        parallel: bool,
+        stop: &dyn Fn() -> bool,
+    ) -> (usize, f64) {
+        let n = self.quiet.len();
+        let at = |x: &[f64], i: usize| DVec2::new(x[2 * i], x[2 * i + 1]);
+        self.m.clear();
+        if parallel {
+            let x = &*x;
+            self.m
+                .par_extend((0..n).into_par_iter().map(|i| metric(at(x, i))));
+        } else {
+            self.m.extend((0..n).map(|i| metric(at(x, i))));
+        }
+        let mut force = vec![DVec2::ZERO; n];
+        let mut pushes: Vec<DVec2> = Vec::new();
+        let mut proposal: Vec<Option<DVec2>> = vec![None; n];
+        let (mut steps, mut motion) = (0, 0.0);
+        for _ in 0..opts.adjacency_every.min(budget) {
+            // Frozen: quiet itself and every mobile neighbour quiet.
+            let mut frozen: Vec<bool> = self.quiet.iter().map(|q| *q >= QUIET_STEPS).collect();
+            for &(a, b) in pairs {
+                let (a, b) = (a as usize, b as usize);
+                if a >= nf && b >= nf {
+                    if self.quiet[a - nf] < QUIET_STEPS {
+                        frozen[b - nf] = false;
+                    }
+                    if self.quiet[b - nf] < QUIET_STEPS {
+                        frozen[a - nf] = false;
+                    }
+                }
+            }
+            if frozen.iter().all(|f| *f) {
+                motion = 0.0;
+                break;
+            }
+            let moving = |k: u32| k as usize >= nf && !frozen[k as usize - nf];
+            let active: Vec<(u32, u32)> = pairs
+                .iter()
+                .filter(|(a, b)| moving(*a) || moving(*b))
+                .copied()
+                .collect();
+            force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+            {
+                let (m, x) = (&self.m, &*x);
+                let pos = |k: usize| -> (DVec2, &DMat2) {
+                    if k < nf {
+                        (fixed_uv[k], &fixed_m[k])
+                    } else {
+                        (at(x, k - nf), &m[k - nf])
+                    }
+                };
+                let push_of = |&(a, b): &(u32, u32)| -> DVec2 {
+                    let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
+                    pair_push(pa - pb, ma, mb)
+                };
+                // Summed in pair order whatever the threads: the same sums to the bit.
+                if parallel {
+                    pushes.clear();
+                    pushes.par_extend(active.par_iter().map(push_of));
+                }
+                for (e, pair) in active.iter().enumerate() {
+                    let push = if parallel { pushes[e] } else { push_of(pair) };
+                    let (a, b) = (pair.0 as usize, pair.1 as usize);
+                    if a >= nf {
+                        force[a - nf] += push;
+                    }
+                    if b >= nf {
+                        force[b - nf] -= push;
+                    }
+                }
+            }
+            for i in 0..n {
+                proposal[i] = None;
+                if frozen[i] {
+                    continue;
+                }
+                self.force_sums += 1;
+                let vi = at(v, i);
+                let vi = vi + (force[i] - vi * opts.damping) * opts.dt;
+                v[2 * i] = vi.x;
+                v[2 * i + 1] = vi.y;
+                proposal[i] = Some(at(x, i) + vi * opts.dt);
+            }
+            // Kept inside the trimmed region; the motion measured in the metric the step
+            // began with, the metric then looked up at the new place.
+            type Move<'b> = (
+                ((&'b mut [f64], &'b mut u32), &'b mut DMat2),
+                &'b Option<DVec2>,
+            );
+            let keep = |(((xi, hint), m), p): Move| -> Option<f64> {
+                let p = (*p)?;
+                let old = DVec2::new(xi[0], xi[1]);
+                if !inside(p, hint) {
+                    return Some(-1.0);
+                }
+                let moved = metric_length(*m, p - old);
+                xi.copy_from_slice(&[p.x, p.y]);
+                *m = metric(p);
+                Some(moved)
+            };
+            let moves: Vec<Option<f64>> = if parallel {
+                x.par_chunks_mut(2)
+                    .zip(hints.par_iter_mut())
+                    .zip(self.m.par_iter_mut())
+                    .zip(proposal.par_iter())
+                    .map(keep)
+                    .collect()
+            } else {
+                x.chunks_mut(2)
+                    .zip(hints.iter_mut())
+                    .zip(self.m.iter_mut())
+                    .zip(proposal.iter())
+                    .map(keep)
+                    .collect()
+            };
+            motion = 0.0;
+            for (i, moved) in moves.into_iter().enumerate() {
+                let Some(d) = moved else { continue };
+                if d < 0.0 {
+                    // Against the boundary: stays, at rest (as RK4's bubbles do).
+                    v[2 * i] = 0.0;
+                    v[2 * i + 1] = 0.0;
+                }
+                motion = f64::max(motion, d);
+                self.quiet[i] = if d < QUIET_MOTION * opts.settle {
+                    self.quiet[i].saturating_add(1)
+                } else {
+                    0
+                };
+            }
+            steps += 1;
+            if stop() {
+                break;
+            }
+        }
+        (steps, motion)
+    }
+}
+
+/// Eq. 14's push between two bubbles `d` apart in (u, v) (on the first, against the second)
+/// with the metrics `ma`, `mb` at them: with k0 = l0^2, f = l0 shape(w), along d.
+fn pair_push(d: DVec2, ma: &DMat2, mb: &DMat2) -> DVec2 {
+    let (ra, rb) = (d.dot(*ma * d).sqrt(), d.dot(*mb * d).sqrt());
+    if !(ra > 0.0 && rb > 0.0) {
+        return DVec2::ZERO;
+    }
+    let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
+    d * (force_shape(1.0 / s) * s)
+}
+
+/// Removes each mobile bubble (with its velocity) that the triangulation would take for a
+/// node before it, fixed or mobile.
+fn drop_coincident(fixed: &[DVec2], mobile: &mut Vec<DVec2>, vel: &mut Vec<DVec2>, map: &PlaneMap) {
+    let mut seen: rustc_hash::FxHashSet<(u64, u64)> = fixed.iter().map(|q| map.key(*q)).collect();
+    let keep: Vec<bool> = mobile.iter().map(|q| seen.insert(map.key(*q))).collect();
+    if keep.iter().all(|k| *k) {
+        return;
+    }
+    let mut k = keep.iter();
+    mobile.retain(|_| *k.next().unwrap());
+    let mut k = keep.iter();
+    vel.retain(|_| *k.next().unwrap());
+}
+
 /// Population control (paper Section 5.2): on the triangulation's edges, a bubble at the
 /// middle of an edge longer than `split_above` diameters, and the removal of a mobile end of
 /// an edge shorter than `merge_below`; each bubble takes part in at most one change per pass.
@@ -527,6 +809,102 @@ fn control_population(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A chain of bubbles between two fixed ones, in a metric of diameter 1: `relax` called
+    /// round after round, as the packer calls it between adjacency refreshes. Returns the
+    /// mobile bubbles' x and the force sums taken.
+    fn chain(start: &[f64], rounds: usize) -> (Vec<f64>, usize) {
+        let m = DMat2::from_diagonal(DVec2::splat(4.0));
+        let n = start.len();
+        let fixed = [DVec2::ZERO, DVec2::new((n + 1) as f64, 0.0)];
+        // Fixed 0 - mobile 2 - ... - mobile n + 1 - fixed 1.
+        let mut pairs = vec![(0u32, 2u32), (1, (n + 1) as u32)];
+        pairs.extend((2..n + 1).map(|k| (k as u32, k as u32 + 1)));
+        let mut x: Vec<f64> = start.iter().flat_map(|&a| [a, 0.0]).collect();
+        let mut v = vec![0.0; 2 * n];
+        let mut hints = vec![0; n];
+        let mut euler = EulerSteps::new(n);
+        let mut sums = 0;
+        for _ in 0..rounds {
+            euler.relax(
+                &pairs,
+                2,
+                &fixed,
+                &[m, m],
+                (&mut x, &mut v),
+                &mut hints,
+                |_| m,
+                |_, _| true,
+                &FacePacking::DEFAULT,
+                usize::MAX,
+                false,
+                &|| false,
+            );
+            sums += std::mem::take(&mut euler.force_sums);
+        }
+        (x.chunks(2).map(|p| p[0]).collect(), sums)
+    }
+
+    /// Euler steps move bubbles to where eq. 14's forces balance, as RK4 does: on a chain
+    /// between fixed ends that is every spring at its stable distance.
+    #[test]
+    fn euler_steps_reach_the_forces_balance() {
+        let (x, _) = chain(&[0.7, 2.3, 3.1], 40);
+        for (k, a) in x.iter().enumerate() {
+            assert!((a - (k + 1) as f64).abs() < 0.01, "{x:?}");
+        }
+    }
+
+    /// Settled bubbles leave the work: a long chain at rest but for its first bubble sums
+    /// the forces of the bubbles near the disturbance, not of all, and still settles (every
+    /// spring within 2% of its stable distance); a chain at rest takes no force sums after
+    /// its first steps.
+    #[test]
+    fn settled_bubbles_are_frozen_until_a_neighbour_moves() {
+        let n = 40;
+        let at_rest: Vec<f64> = (1..=n).map(|k| k as f64).collect();
+        let (x, sums) = chain(&at_rest, 8);
+        assert_eq!(x, at_rest, "nothing moves a packing at rest");
+        assert_eq!(
+            sums,
+            QUIET_STEPS as usize * n,
+            "every bubble, until it is quiet"
+        );
+        let mut disturbed = at_rest.clone();
+        disturbed[0] = 1.4;
+        let (x, sums) = chain(&disturbed, 40);
+        // Every spring within 2% of its stable distance: a frozen bubble holds the strain
+        // whose force moves it less than the quiet measure, and against frozen neighbours a
+        // strain shared by the springs on both sides pushes nothing (1.3% here).
+        let ends: Vec<f64> = [0.0].into_iter().chain(x.clone()).chain([41.0]).collect();
+        assert!(
+            ends.windows(2).all(|w| (w[1] - w[0] - 1.0).abs() < 0.02),
+            "{x:?}"
+        );
+        let all = 40 * FacePacking::DEFAULT.adjacency_every * n;
+        assert!(sums < all / 4, "{sums} force sums of {all}");
+    }
+
+    /// A mobile bubble the triangulation would take for an earlier node goes, with its
+    /// velocity; the rest keep their order.
+    #[test]
+    fn coinciding_bubbles_are_dropped_before_triangulating() {
+        let map = PlaneMap {
+            origin: DVec2::ZERO,
+            to_plane: DMat2::IDENTITY,
+        };
+        let fixed = [DVec2::ZERO, DVec2::X];
+        let mut mobile = vec![
+            DVec2::new(0.5, 0.5),
+            DVec2::X,
+            DVec2::new(0.5, 0.5),
+            DVec2::new(0.2, 0.1),
+        ];
+        let mut vel: Vec<DVec2> = (0..4).map(|k| DVec2::splat(k as f64)).collect();
+        drop_coincident(&fixed, &mut mobile, &mut vel, &map);
+        assert_eq!(mobile, vec![DVec2::new(0.5, 0.5), DVec2::new(0.2, 0.1)]);
+        assert_eq!(vel, vec![DVec2::ZERO, DVec2::splat(3.0)]);
+    }
 
     /// Population control adds a bubble in the middle of an edge far longer than its metric
     /// length, never on a boundary segment, and removes the mobile end of an edge far

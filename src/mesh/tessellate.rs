@@ -103,6 +103,11 @@ pub struct FaceStats {
     pub seeded: usize,
     /// Relaxation iterations run (over all packings).
     pub iterations: usize,
+    /// Force sums over all packings, one per bubble whose forces from all its neighbours
+    /// were summed (RK4: four per step; Euler steps: one, none while the bubble is frozen).
+    pub force_evaluations: usize,
+    /// `force_evaluations` over the bubbles of the last packing.
+    pub force_evaluations_per_bubble: f64,
     /// Bubbles added by population control.
     pub added: usize,
     /// Bubbles removed by population control and the boundary filter.
@@ -659,6 +664,9 @@ impl FaceJob<'_> {
         };
         out.stats.seeded = packed.seeded;
         out.stats.iterations += packed.iterations;
+        out.stats.force_evaluations += packed.force_sums;
+        out.stats.force_evaluations_per_bubble =
+            out.stats.force_evaluations as f64 / packed.uv.len().max(1) as f64;
         out.stats.added += packed.added;
         out.stats.removed += packed.removed;
         // A bubble that ended within a tenth of the tolerance (in 3D) of a fixed node adds a
