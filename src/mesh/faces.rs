@@ -416,10 +416,12 @@ pub fn pack_face(
             result.last_motion = motion;
             result.force_sums += std::mem::take(&mut euler.force_sums);
         }
-        for _ in 0..opts.adjacency_every {
-            if opts.relaxation == Relaxation::Euler {
-                break;
-            }
+        // The paper's RK4 steps (Euler steps ran above).
+        let rk4_steps = match opts.relaxation {
+            Relaxation::Dynamics => opts.adjacency_every,
+            Relaxation::Euler => 0,
+        };
+        for _ in 0..rk4_steps {
             before.clear();
             before.extend_from_slice(&x);
             // The metric at each bubble, held for the step's four stages: a bubble moves a
