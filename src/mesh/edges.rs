@@ -499,19 +499,10 @@ fn respace(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) 
             at.push(field.locate(x));
         }
         for g in 0..m - 1 {
-            let d = p[g + 1] - p[g];
-            let l = d.length();
-            let w = if l > 0.0 {
-                let u = d / l;
-                let l0 = field.radius_at(at[g + 1], -u) + field.radius_at(at[g], u);
-                if l0 > 0.0 && (l / l0).is_finite() {
-                    l / l0
-                } else {
-                    0.0
-                }
-            } else {
-                0.0
-            };
+            // A spring of no length, or of no finite positive ratio, adds nothing.
+            let w = spring_ratio(field, (p[g], at[g]), (p[g + 1], at[g + 1]))
+                .filter(|w| *w > 0.0 && w.is_finite())
+                .unwrap_or(0.0);
             summed[g + 1] = summed[g] + w;
         }
         let total = summed[m - 1];
@@ -675,13 +666,25 @@ fn relax(curve: &Curve, field: &EdgeField, t: &mut [f64], opts: &EdgePacking) ->
 
 /// l / l0 between the bubbles at parameters a and b.
 fn gap_ratio(curve: &Curve, field: &EdgeField, a: f64, b: f64) -> f64 {
-    let d = curve.point(b) - curve.point(a);
+    let ends = |t: f64| (curve.point(t), field.locate(t));
+    spring_ratio(field, ends(a), ends(b)).unwrap_or(0.0)
+}
+
+/// l / l0 of the spring between bubbles at points `pa`, `pb` with their places in the field
+/// (`EdgeField::locate`): the chord over the two radii along it (eq. 16). None where the two
+/// points coincide.
+fn spring_ratio(
+    field: &EdgeField,
+    (pa, at_a): (DVec3, (usize, f64)),
+    (pb, at_b): (DVec3, (usize, f64)),
+) -> Option<f64> {
+    let d = pb - pa;
     let l = d.length();
     if l <= 0.0 {
-        return 0.0;
+        return None;
     }
     let u = d / l;
-    l / (field.radius(a, u) + field.radius(b, -u))
+    Some(l / (field.radius_at(at_a, u) + field.radius_at(at_b, -u)))
 }
 
 /// Population control: a gap much longer than its stable distance (w > 1.5, where the force
@@ -703,12 +706,8 @@ fn control_population(
             k += 1;
             continue;
         }
-        let (a, b) = (curve.point(t[k]), curve.point(t[k + 1]));
-        let d = b - a;
-        let l = d.length();
-        if l > 0.0 {
-            let u = d / l;
-            let w = l / (field.radius(t[k], u) + field.radius(t[k + 1], -u));
+        let ends = |t: f64| (curve.point(t), field.locate(t));
+        if let Some(w) = spring_ratio(field, ends(t[k]), ends(t[k + 1])) {
             if w > 1.5 {
                 // Split, and look at the left half again (halving until within reach).
                 t.insert(k + 1, 0.5 * (t[k] + t[k + 1]));

@@ -449,33 +449,12 @@ pub fn pack_face(
                 };
                 let push_of = |&(a, b): &(u32, u32)| -> DVec2 {
                     let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
-                    let d = pa - pb;
-                    let (ra, rb) = (d.dot(*ma * d).sqrt(), d.dot(*mb * d).sqrt());
-                    if !(ra > 0.0 && rb > 0.0) {
-                        return DVec2::ZERO;
-                    }
-                    let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
-                    // Eq. 14 with k0 = l0^2: f = l0 shape(w), in (u, v) along D.
-                    d * (force_shape(1.0 / s) * s)
+                    pair_push(pa - pb, ma, mb)
                 };
-                // A large face's forces on both cores, summed in pair order afterwards: the
-                // same sums as one thread's, to the bit.
-                if parallel {
-                    pushes.clear();
-                    pushes.par_extend(pairs.par_iter().map(push_of));
-                }
-                for (e, pair) in pairs.iter().enumerate() {
-                    let push = if parallel { pushes[e] } else { push_of(pair) };
-                    let (a, b) = (pair.0 as usize, pair.1 as usize);
-                    if a >= nf {
-                        acc[2 * (a - nf)] += push.x;
-                        acc[2 * (a - nf) + 1] += push.y;
-                    }
-                    if b >= nf {
-                        acc[2 * (b - nf)] -= push.x;
-                        acc[2 * (b - nf) + 1] -= push.y;
-                    }
-                }
+                sum_pushes(&pairs, nf, parallel, &mut pushes, push_of, |i, push| {
+                    acc[2 * i] += push.x;
+                    acc[2 * i + 1] += push.y;
+                });
             });
             // Keep every bubble inside the trimmed region; the largest motion (a maximum: the
             // same in any order).
@@ -583,13 +562,18 @@ impl EulerSteps {
     ) -> (usize, f64) {
         let n = self.quiet.len();
         let at = |x: &[f64], i: usize| DVec2::new(x[2 * i], x[2 * i + 1]);
-        self.m.clear();
-        if parallel {
+        // Each move looks the metric up at the bubble's new place, so from the second round
+        // on a population's metrics are where its bubbles are; a new population (or the
+        // first) looks them up here.
+        if self.m.len() != n {
+            self.m.clear();
             let x = &*x;
-            self.m
-                .par_extend((0..n).into_par_iter().map(|i| metric(at(x, i))));
-        } else {
-            self.m.extend((0..n).map(|i| metric(at(x, i))));
+            if parallel {
+                self.m
+                    .par_extend((0..n).into_par_iter().map(|i| metric(at(x, i))));
+            } else {
+                self.m.extend((0..n).map(|i| metric(at(x, i))));
+            }
         }
         let mut force = vec![DVec2::ZERO; n];
         let mut pushes: Vec<DVec2> = Vec::new();
@@ -633,21 +617,9 @@ impl EulerSteps {
                     let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
                     pair_push(pa - pb, ma, mb)
                 };
-                // Summed in pair order whatever the threads: the same sums to the bit.
-                if parallel {
-                    pushes.clear();
-                    pushes.par_extend(active.par_iter().map(push_of));
-                }
-                for (e, pair) in active.iter().enumerate() {
-                    let push = if parallel { pushes[e] } else { push_of(pair) };
-                    let (a, b) = (pair.0 as usize, pair.1 as usize);
-                    if a >= nf {
-                        force[a - nf] += push;
-                    }
-                    if b >= nf {
-                        force[b - nf] -= push;
-                    }
-                }
+                sum_pushes(&active, nf, parallel, &mut pushes, push_of, |i, push| {
+                    force[i] += push
+                });
             }
             for i in 0..n {
                 proposal[i] = None;
@@ -726,6 +698,34 @@ fn pair_push(d: DVec2, ma: &DMat2, mb: &DMat2) -> DVec2 {
     }
     let s = 1.0 / ra + 1.0 / rb; // l0 / |D|
     d * (force_shape(1.0 / s) * s)
+}
+
+/// Adds each pair's push (`push_of`, on its first bubble) to its mobile bubbles through
+/// `add(mobile index, push)`, the second taking the push negated (x + -p is x - p, to the bit).
+/// A large face's pushes are computed on all cores and summed in pair order afterwards: the
+/// same sums as one thread's, to the bit.
+fn sum_pushes(
+    pairs: &[(u32, u32)],
+    nf: usize,
+    parallel: bool,
+    pushes: &mut Vec<DVec2>,
+    push_of: impl Fn(&(u32, u32)) -> DVec2 + Sync,
+    mut add: impl FnMut(usize, DVec2),
+) {
+    if parallel {
+        pushes.clear();
+        pushes.par_extend(pairs.par_iter().map(&push_of));
+    }
+    for (e, pair) in pairs.iter().enumerate() {
+        let push = if parallel { pushes[e] } else { push_of(pair) };
+        let (a, b) = (pair.0 as usize, pair.1 as usize);
+        if a >= nf {
+            add(a - nf, push);
+        }
+        if b >= nf {
+            add(b - nf, -push);
+        }
+    }
 }
 
 /// Removes each mobile bubble (with its velocity) that the triangulation would take for a
