@@ -364,7 +364,8 @@ fn corpus_closed_solids_mesh_watertight() {
 /// patch with an inside curve and vertex under a constant anisotropic field, about 430 nodes),
 /// where the paper reached eps_t 0.269 and 0.247, and Mesh 5 (a graded anisotropic 2D domain
 /// with three sources, sized for the paper's 1,454 nodes): eps_t <= 0.25 and eps_g <= 0.02
-/// on each, as the issue asks.
+/// on each, as the issue asks, with the default Euler steps and with the paper's RK4
+/// (`--relaxation dynamics`).
 #[test]
 fn paper_quality_measures() {
     let cases: [(&str, &[&str], f64, f64); 3] = [
@@ -377,10 +378,18 @@ fn paper_quality_measures() {
         ("mesh3_trimmed.json", &["-t", "0.1"], 0.25, 0.02),
         ("mesh5_domain.json", &["-t", "0.1"], 0.25, 0.02),
     ];
-    for (name, extra, max_t, max_g) in cases {
-        let r = mesh_report(&fixture(name), &tmp(&format!("q-{name}.obj")), extra);
+    for ((name, extra, max_t, max_g), relaxation) in cases
+        .into_iter()
+        .flat_map(|c| ["euler", "dynamics"].map(|r| (c, r)))
+    {
+        let extra = [extra, &["--relaxation", relaxation]].concat();
+        let out = tmp(&format!("q-{relaxation}-{name}.obj"));
+        let r = mesh_report(&fixture(name), &out, &extra);
         let (et, eg) = (r["eps_t"].as_f64().unwrap(), r["eps_g"].as_f64().unwrap());
-        assert!(et <= max_t && eg <= max_g, "{name}: eps_t {et}, eps_g {eg}");
+        assert!(
+            et <= max_t && eg <= max_g,
+            "{name}, {relaxation}: eps_t {et}, eps_g {eg}"
+        );
         let nodes = r["vertices"].as_u64().unwrap();
         assert!(nodes > 300, "{name}: a mesh of the paper's size");
         if name == "mesh5_domain.json" {
@@ -472,6 +481,56 @@ fn touching_loops_pinch_at_one_node() {
         let around = tris.iter().filter(|t| t.contains(&ids[0])).count();
         assert!(around >= 2, "pinch {pinch}: {around} triangles");
     }
+}
+
+/// `--relaxation dynamics` (the paper's RK4) against the default Euler steps, through the
+/// binary: on the torus and the bicubic patch both meshes are watertight with every face ok
+/// and within the tolerance, they differ, and every packed face reports its force sums per
+/// bubble, RK4's over twice Euler's (four sums a step for every bubble, against one for
+/// those not frozen: 305 and 52 on the torus at 0.05 mm). An unknown value is a usage error.
+#[test]
+fn relaxation_dynamics_through_the_cli() {
+    for name in ["torus.step", "bicubic.json"] {
+        let input = fixture(name);
+        let euler_out = tmp(&format!("relax-euler-{name}.glb"));
+        let rk4_out = tmp(&format!("relax-dynamics-{name}.glb"));
+        let euler = mesh_report(&input, &euler_out, &[]);
+        let rk4 = mesh_report(&input, &rk4_out, &["--relaxation", "dynamics"]);
+        assert_ne!(
+            std::fs::read(&euler_out).unwrap(),
+            std::fs::read(&rk4_out).unwrap(),
+            "{name}: the integrator changes the mesh"
+        );
+        for r in [&euler, &rk4] {
+            assert_eq!(r["watertight"], true, "{name}");
+            assert_eq!(r["faces_degraded"], 0, "{name}");
+            assert_eq!(r["faces_failed"], 0, "{name}");
+            assert!(
+                r["chord_ratio"].as_f64().unwrap() <= 1.0 + 1e-6,
+                "{name}: {r}"
+            );
+        }
+        let per_bubble = |r: &serde_json::Value| -> Vec<f64> {
+            r["face_reports"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|f| f["from_boundary"] == false)
+                .map(|f| f["force_evaluations_per_bubble"].as_f64().unwrap())
+                .collect()
+        };
+        let (e, d) = (per_bubble(&euler), per_bubble(&rk4));
+        assert!(!e.is_empty() && e.len() == d.len(), "{name}: {e:?} {d:?}");
+        for (e, d) in e.iter().zip(&d) {
+            assert!(*e > 0.0 && *d > 2.0 * e, "{name}: Euler {e}, RK4 {d}");
+        }
+    }
+    let o = bubblemesh!("mesh", "--relaxation", "verlet", "x.step");
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "an unknown relaxation is a usage error"
+    );
 }
 
 /// Footnote c's tensor through the CLI (`--flip-tensor average`): on the torus and the bicubic
