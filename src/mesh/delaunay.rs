@@ -479,6 +479,11 @@ impl TriMesh {
         mesh
     }
 
+    /// Whether triangle t was removed (`mesh::removal`) and waits to be compacted away.
+    pub fn is_dead(&self, t: usize) -> bool {
+        self.tri[t][0] == NONE
+    }
+
     /// The edge of triangle t opposite its vertex k.
     pub fn edge(&self, t: usize, k: usize) -> (u32, u32) {
         (self.tri[t][(k + 1) % 3], self.tri[t][(k + 2) % 3])
@@ -685,22 +690,64 @@ impl FlipTensor {
 /// taken for each quadrilateral. Returns the flips made.
 pub fn anisotropic_flips(
     mesh: &mut TriMesh,
-    metric: impl Fn(DVec2) -> DMat2,
+    metric: impl Fn(DVec2) -> DMat2 + Sync,
     tensor: FlipTensor,
+) -> usize {
+    anisotropic_flips_after(mesh, metric, tensor, None)
+}
+
+/// Edges a mesh must have for their first tests to run on all cores.
+const PARALLEL_FLIP_EDGES: usize = 8192;
+
+/// [`anisotropic_flips`] of a mesh whose every edge passed eq. 19's test before the nodes
+/// flagged in `moved` moved (its last flips ran to their end; a packing between two of its
+/// steps): an edge whose quadrilateral has none of them passes again and is not tested.
+/// Every edge is first tested against the mesh as it is (on all cores for a large mesh, the
+/// metric lookups being most of the work), and Lawson's flips start from those that fail,
+/// in their order; each flip queues the four edges it changes, so when the queue is empty
+/// every edge passes (unless the flip budget ran out).
+pub fn anisotropic_flips_after(
+    mesh: &mut TriMesh,
+    metric: impl Fn(DVec2) -> DMat2 + Sync,
+    tensor: FlipTensor,
+    moved: Option<&[bool]>,
 ) -> usize {
     // Each flippable edge once, from its lower-numbered triangle: checked from the other
     // side too, it gave the same answer unless a flip nearby changed it, and a flip queues
     // the edges it changes (the metric lookups were a third of a packing's flip time).
-    let mut queue: Vec<(u32, u8)> = Vec::new();
-    for t in 0..mesh.tri.len() {
-        for k in 0..3 {
+    let (metric_ref, mesh_ref) = (&metric, &*mesh);
+    let failing = |t: usize| {
+        let (mesh, metric) = (mesh_ref, metric_ref);
+        (0..3).filter_map(move |k| {
             let o = mesh.nbr[t][k];
-            if o != NONE && (o as usize) > t && mesh.fixed[t] & (1 << k) == 0 {
-                queue.push((t as u32, k as u8));
+            if o == NONE || (o as usize) <= t || mesh.fixed[t] & (1 << k) != 0 {
+                return None;
             }
-        }
-    }
+            let quad_moved = moved.is_none_or(|moved| {
+                let far = mesh.tri[o as usize]
+                    .iter()
+                    .find(|i| !mesh.tri[t].contains(i));
+                mesh.tri[t].iter().chain(far).any(|&i| moved[i as usize])
+            });
+            (quad_moved && flip_test(mesh, t, k, metric, tensor).is_some())
+                .then_some((t as u32, k as u8))
+        })
+    };
+    let queue: Vec<(u32, u8)> = if 3 * mesh.tri.len() >= PARALLEL_FLIP_EDGES {
+        use rayon::prelude::*;
+        (0..mesh.tri.len())
+            .into_par_iter()
+            .flat_map_iter(failing)
+            .collect()
+    } else {
+        (0..mesh.tri.len()).flat_map(failing).collect()
+    };
     flip_from(mesh, &metric, tensor, queue)
+}
+
+/// Flips of a varying metric need not reach a fixed point in theory: the work is bounded.
+fn flip_budget(mesh: &TriMesh) -> usize {
+    20 * mesh.tri.len() + 100
 }
 
 /// [`anisotropic_flips`] from the edges in `queue` (triangle, corner opposite) alone: where
@@ -712,8 +759,7 @@ pub fn flip_from(
     mut queue: Vec<(u32, u8)>,
 ) -> usize {
     let mut flips = 0;
-    // Flips of a varying metric need not reach a fixed point in theory; bound the work.
-    let budget = 20 * mesh.tri.len() + 100;
+    let budget = flip_budget(mesh);
     while let Some((t, k)) = queue.pop() {
         if flips >= budget {
             break;
@@ -728,19 +774,19 @@ pub fn flip_from(
     flips
 }
 
-/// Flips the edge of t opposite k when eq. 19 asks; returns the four outer edges to recheck.
-fn try_flip(
-    mesh: &mut TriMesh,
+/// The quadrilateral of edge k of t when eq. 19 asks for its flip: (o, ko) across it and its
+/// nodes [c, a, b, d] with t = (c, a, b), o = (d, b, a).
+fn flip_test(
+    mesh: &TriMesh,
     t: usize,
     k: usize,
     metric: &impl Fn(DVec2) -> DMat2,
     tensor: FlipTensor,
-) -> Option<[(u32, u8); 4]> {
+) -> Option<(usize, usize, [u32; 4])> {
     if mesh.fixed[t] & (1 << k) != 0 {
         return None;
     }
     let (o, ko) = mesh.across(t, k)?;
-    // t = (c, a, b) with c = tri[t][k]; o = (d, b, a).
     let c = mesh.tri[t][k];
     let a = mesh.tri[t][(k + 1) % 3];
     let b = mesh.tri[t][(k + 2) % 3];
@@ -756,9 +802,19 @@ fn try_flip(
         return None;
     }
     let l = metric_root(tensor.of(metric, [pa, pb, pc, pd]));
-    if !(incircle(l, pc, pa, pb, pd) > 1e-10) {
-        return None;
-    }
+    (incircle(l, pc, pa, pb, pd) > 1e-10).then_some((o, ko, [c, a, b, d]))
+}
+
+/// Flips the edge of t opposite k when eq. 19 asks; returns the four outer edges to recheck
+/// (the first two of the new t, the last two of the new o).
+fn try_flip(
+    mesh: &mut TriMesh,
+    t: usize,
+    k: usize,
+    metric: &impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
+) -> Option<[(u32, u8); 4]> {
+    let (o, ko, [c, a, b, d]) = flip_test(mesh, t, k, metric, tensor)?;
     // Outer neighbours and constraint bits before the flip.
     let t_ca = (mesh.nbr[t][(k + 2) % 3], mesh.fixed[t] >> ((k + 2) % 3) & 1); // edge c-a
     let t_bc = (mesh.nbr[t][(k + 1) % 3], mesh.fixed[t] >> ((k + 1) % 3) & 1); // edge b-c

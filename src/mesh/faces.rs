@@ -24,7 +24,7 @@
 
 use super::boundary::FaceBoundary;
 use super::bubble::{Rk4Scratch, force_shape, rk4_step};
-use super::delaunay::{Cdt, FlipTensor, PlaneMap};
+use super::delaunay::{Cdt, FlipTensor, PlaneMap, anisotropic_flips_after};
 use super::insertion::insert;
 use crate::metric::{FaceMetric, metric_length};
 use glam::{DMat2, DVec2};
@@ -115,6 +115,9 @@ pub struct PackedFace {
     /// Force evaluations: one per bubble and force sum (a bubble's forces from all its
     /// neighbours), frozen bubbles not counted.
     pub force_sums: usize,
+    /// The last adjacency: the triangulation of the boundary nodes and `uv` (in that order),
+    /// flipped to eq. 19 where the bubbles ended (None when packing stopped early).
+    pub mesh: Option<super::delaunay::TriMesh>,
 }
 
 /// Mobile bubbles from which a face's forces, metric lookups and containment checks run on
@@ -288,6 +291,8 @@ pub fn pack_face(
     let mut hints: Vec<u32> = Vec::new();
     // The last adjacency, while the population is unchanged since it was made.
     let mut previous: Option<super::delaunay::TriMesh> = None;
+    // The nodes where the last flips left them: every edge among them passed eq. 19 then.
+    let mut flipped_at: Vec<DVec2> = Vec::new();
     // Euler steps' per-bubble state, begun again whenever population control changes the
     // bubbles (their indices shift).
     let mut euler = EulerSteps::new(0);
@@ -308,24 +313,38 @@ pub fn pack_face(
         // Flipped to the local metric (eq. 19): the face-wide transform alone leaves edges
         // that are long in a rotating or growing field, which population control would split.
         // Bubbles move little between refreshes, so the last triangulation with the bubbles
-        // moved is usually still valid: then flips alone restore the metric Delaunay property
-        // (Lawson's flip algorithm), and only where a triangle turned over is it rebuilt.
+        // moved is valid (those that crossed an edge were relocated, below): flips alone
+        // restore the metric Delaunay property (Lawson's flip algorithm), and only around the
+        // nodes moved or inserted since the last flips can an edge have lost eq. 19.
         let moved = previous.take().and_then(|mut m| {
+            let shifted: Vec<bool> = (0..all.len())
+                .map(|i| {
+                    flipped_at
+                        .get(i)
+                        .is_none_or(|a| a.to_array() != all[i].to_array())
+                })
+                .collect();
             m.uv.copy_from_slice(&all);
             let valid = m.tri.iter().all(|t| {
                 let [a, b, c] = t.map(|i| m.uv[i as usize]);
                 let scale = (b - a).length_squared().max((c - a).length_squared());
                 (b - a).perp_dot(c - a) > 1e-12 * scale
             });
-            valid.then_some(m)
+            valid.then_some((m, shifted))
         });
-        let mut tri = match moved {
-            Some(m) => m,
-            None => Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?.mesh,
+        let (mut tri, shifted) = match moved {
+            Some((m, shifted)) => (m, Some(shifted)),
+            None => {
+                let cdt = Cdt::new(&all, &boundary.loop_segments, &boundary.inner_segments, map)?;
+                (cdt.mesh, None)
+            }
         };
-        super::delaunay::anisotropic_flips(&mut tri, |q| metric.m_uv(q), opts.flip_tensor);
+        let m_uv = |q| metric.m_uv(q);
+        anisotropic_flips_after(&mut tri, m_uv, opts.flip_tensor, shifted.as_deref());
+        flipped_at.clone_from(&tri.uv);
         let edges = tri.edges();
         if result.iterations >= max_iterations || stop() {
+            result.mesh = Some(tri);
             break;
         }
         let settled = result.last_motion < 0.1 || since_population >= 4;
@@ -341,7 +360,6 @@ pub fn pack_face(
                 }
                 _ => false,
             };
-            let (kept, removed) = (mobile.len(), result.removed);
             let changed = control_population(
                 &all,
                 nf,
@@ -353,23 +371,34 @@ pub fn pack_face(
                 &mut vel,
                 &mut result,
             );
-            if changed {
+            if let Some((removed, added)) = changed {
                 just_changed = true;
-                // Bubbles only added (at edge middles): inserted into this adjacency
-                // (`mesh::insertion`) instead of a new triangulation of all; with removals,
-                // or where an insertion is refused, the next round triangulates anew.
-                if result.removed == removed {
-                    let mut hint = 0;
-                    let m_uv = |q: DVec2| metric.m_uv(q);
-                    let tensor = opts.flip_tensor;
-                    let inserted = mobile[kept..]
-                        .iter()
-                        .all(|&q| insert(&mut tri, q, &mut hint, &m_uv, tensor).is_ok());
-                    previous = inserted.then_some(tri);
+                // Bubbles removed and added (at edge middles) in this adjacency
+                // (`mesh::removal`, `mesh::insertion`) instead of a new triangulation of all;
+                // where one is refused, the next round triangulates anew.
+                let m_uv = |q: DVec2| metric.m_uv(q);
+                let tensor = opts.flip_tensor;
+                let mut hint = 0;
+                let changed_in_place =
+                    super::removal::remove_nodes(&mut tri, &removed, &m_uv, tensor)
+                        && mobile[mobile.len() - added..]
+                            .iter()
+                            .all(|&q| insert(&mut tri, q, &mut hint, &m_uv, tensor).is_ok());
+                if changed_in_place {
+                    // The nodes where the flips left them, renumbered as the mesh was.
+                    let mut gone = removed.iter().peekable();
+                    let mut i = 0;
+                    flipped_at.retain(|_| {
+                        let keep = gone.next_if_eq(&&i).is_none();
+                        i += 1;
+                        keep
+                    });
+                    previous = Some(tri);
                 }
                 continue;
             }
             if result.last_motion < opts.settle {
+                result.mesh = Some(tri);
                 break;
             }
         }
@@ -382,6 +411,7 @@ pub fn pack_face(
             .collect();
         let n = mobile.len();
         if n == 0 {
+            result.mesh = Some(tri);
             break;
         }
         // After population control indices shift; a stale hint only makes a longer walk.
@@ -497,7 +527,12 @@ pub fn pack_face(
             mobile[i] = DVec2::new(x[2 * i], x[2 * i + 1]);
             vel[i] = DVec2::new(v[2 * i], v[2 * i + 1]);
         }
-        previous = Some(tri);
+        // The adjacency carried to the next round; a bubble that crossed an edge is taken out
+        // and put in again (`mesh::removal`), the face triangulated anew only where that fails.
+        let to: Vec<DVec2> = boundary.uv.iter().chain(&mobile).copied().collect();
+        let m_uv = |q| metric.m_uv(q);
+        previous =
+            super::removal::move_nodes(&mut tri, &to, nf, &m_uv, opts.flip_tensor).then_some(tri);
     }
     result.uv = mobile;
     Ok(result)
@@ -575,37 +610,42 @@ impl EulerSteps {
                 self.m.extend((0..n).map(|i| metric(at(x, i))));
             }
         }
-        let mut force = vec![DVec2::ZERO; n];
-        let mut pushes: Vec<DVec2> = Vec::new();
+        // Each bubble's pairs, in pair order: its force is their pushes summed in that order,
+        // as one pass over the pairs would add them, so the sums are the same to the bit
+        // whichever bubble's sum a thread takes.
+        let (start, incident) = incidence(pairs, nf, n);
+        let incident_to = |i: usize| &incident[start[i] as usize..start[i + 1] as usize];
+        let other_end = |e: u32, i: usize| {
+            let (a, b) = pairs[e as usize];
+            if a as usize == i + nf { b } else { a }
+        };
+        let mut frozen: Vec<bool> = vec![false; n];
+        let mut pushes: Vec<DVec2> = vec![DVec2::ZERO; pairs.len()];
         let mut proposal: Vec<Option<DVec2>> = vec![None; n];
+        let mut moves: Vec<Option<f64>> = vec![None; n];
         let (mut steps, mut motion) = (0, 0.0);
         for _ in 0..opts.adjacency_every.min(budget) {
             // Frozen: quiet itself and every mobile neighbour quiet.
-            let mut frozen: Vec<bool> = self.quiet.iter().map(|q| *q >= QUIET_STEPS).collect();
-            for &(a, b) in pairs {
-                let (a, b) = (a as usize, b as usize);
-                if a >= nf && b >= nf {
-                    if self.quiet[a - nf] < QUIET_STEPS {
-                        frozen[b - nf] = false;
-                    }
-                    if self.quiet[b - nf] < QUIET_STEPS {
-                        frozen[a - nf] = false;
-                    }
-                }
+            let quiet = &self.quiet;
+            let is_frozen = |(i, f): (usize, &mut bool)| {
+                *f = quiet[i] >= QUIET_STEPS
+                    && incident_to(i).iter().all(|&e| {
+                        let j = other_end(e, i) as usize;
+                        j < nf || quiet[j - nf] >= QUIET_STEPS
+                    });
+            };
+            if parallel {
+                frozen.par_iter_mut().enumerate().for_each(is_frozen);
+            } else {
+                frozen.iter_mut().enumerate().for_each(is_frozen);
             }
             if frozen.iter().all(|f| *f) {
                 motion = 0.0;
                 break;
             }
-            let moving = |k: u32| k as usize >= nf && !frozen[k as usize - nf];
-            let active: Vec<(u32, u32)> = pairs
-                .iter()
-                .filter(|(a, b)| moving(*a) || moving(*b))
-                .copied()
-                .collect();
-            force.iter_mut().for_each(|f| *f = DVec2::ZERO);
             {
-                let (m, x) = (&self.m, &*x);
+                let (m, x, frozen) = (&self.m, &*x, &frozen);
+                let moving = |k: u32| k as usize >= nf && !frozen[k as usize - nf];
                 let pos = |k: usize| -> (DVec2, &DMat2) {
                     if k < nf {
                         (fixed_uv[k], &fixed_m[k])
@@ -613,73 +653,115 @@ impl EulerSteps {
                         (at(x, k - nf), &m[k - nf])
                     }
                 };
-                let push_of = |&(a, b): &(u32, u32)| -> DVec2 {
-                    let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
-                    pair_push(pa - pb, ma, mb)
+                // Only pairs with a moving end are needed.
+                let push_of = |(&(a, b), push): (&(u32, u32), &mut DVec2)| {
+                    if moving(a) || moving(b) {
+                        let ((pa, ma), (pb, mb)) = (pos(a as usize), pos(b as usize));
+                        *push = pair_push(pa - pb, ma, mb);
+                    }
                 };
-                sum_pushes(&active, nf, parallel, &mut pushes, push_of, |i, push| {
-                    force[i] += push
-                });
-            }
-            for i in 0..n {
-                proposal[i] = None;
-                if frozen[i] {
-                    continue;
+                if parallel {
+                    pairs
+                        .par_iter()
+                        .zip(pushes.par_iter_mut())
+                        .for_each(push_of);
+                } else {
+                    pairs.iter().zip(pushes.iter_mut()).for_each(push_of);
                 }
-                self.force_sums += 1;
-                let vi = at(v, i);
-                let vi = vi + (force[i] - vi * opts.damping) * opts.dt;
-                v[2 * i] = vi.x;
-                v[2 * i + 1] = vi.y;
-                proposal[i] = Some(at(x, i) + vi * opts.dt);
             }
+            // Eq. 18's step for each bubble that is not frozen.
+            let step = |((i, p), vi): ((usize, &mut Option<DVec2>), &mut [f64])| {
+                *p = None;
+                if frozen[i] {
+                    return;
+                }
+                let mut force = DVec2::ZERO;
+                for &e in incident_to(i) {
+                    let push = pushes[e as usize];
+                    force += if pairs[e as usize].0 as usize == i + nf {
+                        push
+                    } else {
+                        -push
+                    };
+                }
+                let vel = DVec2::new(vi[0], vi[1]);
+                let vel = vel + (force - vel * opts.damping) * opts.dt;
+                vi.copy_from_slice(&[vel.x, vel.y]);
+                *p = Some(at(x, i) + vel * opts.dt);
+            };
+            if parallel {
+                (proposal.par_iter_mut().enumerate())
+                    .zip(v.par_chunks_mut(2))
+                    .for_each(step);
+            } else {
+                (proposal.iter_mut().enumerate())
+                    .zip(v.chunks_mut(2))
+                    .for_each(step);
+            }
+            self.force_sums += frozen.iter().filter(|f| !**f).count();
             // Kept inside the trimmed region; the motion measured in the metric the step
             // began with, the metric then looked up at the new place.
             type Move<'b> = (
-                ((&'b mut [f64], &'b mut u32), &'b mut DMat2),
-                &'b Option<DVec2>,
+                (
+                    ((&'b mut [f64], &'b mut u32), &'b mut DMat2),
+                    &'b Option<DVec2>,
+                ),
+                &'b mut Option<f64>,
             );
-            let keep = |(((xi, hint), m), p): Move| -> Option<f64> {
-                let p = (*p)?;
-                let old = DVec2::new(xi[0], xi[1]);
-                if !inside(p, hint) {
-                    return Some(-1.0);
-                }
-                let moved = metric_length(*m, p - old);
-                xi.copy_from_slice(&[p.x, p.y]);
-                *m = metric(p);
-                Some(moved)
+            let keep = |((((xi, hint), m), p), out): Move| {
+                *out = (|| {
+                    let p = (*p)?;
+                    let old = DVec2::new(xi[0], xi[1]);
+                    if !inside(p, hint) {
+                        return Some(-1.0);
+                    }
+                    let moved = metric_length(*m, p - old);
+                    xi.copy_from_slice(&[p.x, p.y]);
+                    *m = metric(p);
+                    Some(moved)
+                })();
             };
-            let moves: Vec<Option<f64>> = if parallel {
+            if parallel {
                 x.par_chunks_mut(2)
                     .zip(hints.par_iter_mut())
                     .zip(self.m.par_iter_mut())
                     .zip(proposal.par_iter())
-                    .map(keep)
-                    .collect()
+                    .zip(moves.par_iter_mut())
+                    .for_each(keep);
             } else {
                 x.chunks_mut(2)
                     .zip(hints.iter_mut())
                     .zip(self.m.iter_mut())
                     .zip(proposal.iter())
-                    .map(keep)
-                    .collect()
-            };
-            motion = 0.0;
-            for (i, moved) in moves.into_iter().enumerate() {
-                let Some(d) = moved else { continue };
+                    .zip(moves.iter_mut())
+                    .for_each(keep);
+            }
+            // The largest motion: a maximum, the same in any order.
+            let settle = QUIET_MOTION * opts.settle;
+            let count = |((vi, quiet), moved): ((&mut [f64], &mut u8), &Option<f64>)| {
+                let Some(d) = *moved else { return 0.0 };
                 if d < 0.0 {
                     // Against the boundary: stays, at rest (as RK4's bubbles do).
-                    v[2 * i] = 0.0;
-                    v[2 * i + 1] = 0.0;
+                    vi.copy_from_slice(&[0.0, 0.0]);
                 }
-                motion = f64::max(motion, d);
-                self.quiet[i] = if d < QUIET_MOTION * opts.settle {
-                    self.quiet[i].saturating_add(1)
+                *quiet = if d < settle {
+                    quiet.saturating_add(1)
                 } else {
                     0
                 };
-            }
+                f64::max(d, 0.0)
+            };
+            motion = if parallel {
+                (v.par_chunks_mut(2).zip(self.quiet.par_iter_mut()))
+                    .zip(moves.par_iter())
+                    .map(count)
+                    .reduce(|| 0.0, f64::max)
+            } else {
+                (v.chunks_mut(2).zip(self.quiet.iter_mut()))
+                    .zip(moves.iter())
+                    .map(count)
+                    .fold(0.0, f64::max)
+            };
             steps += 1;
             if stop() {
                 break;
@@ -687,6 +769,33 @@ impl EulerSteps {
         }
         (steps, motion)
     }
+}
+
+/// Each mobile bubble's pairs (indices into `pairs`, in order) as compressed rows: bubble i's
+/// are `incident[start[i]..start[i + 1]]`.
+fn incidence(pairs: &[(u32, u32)], nf: usize, n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for &(a, b) in pairs {
+        for k in [a as usize, b as usize] {
+            if k >= nf {
+                start[k - nf + 1] += 1;
+            }
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut next = start.clone();
+    let mut incident = vec![0u32; start[n] as usize];
+    for (e, &(a, b)) in pairs.iter().enumerate() {
+        for k in [a as usize, b as usize] {
+            if k >= nf {
+                incident[next[k - nf] as usize] = e as u32;
+                next[k - nf] += 1;
+            }
+        }
+    }
+    (start, incident)
 }
 
 /// Eq. 14's push between two bubbles `d` apart in (u, v) (on the first, against the second)
@@ -751,24 +860,34 @@ fn control_population(
     all: &[DVec2],
     nf: usize,
     edges: &[(u32, u32, bool)],
-    metric: impl Fn(DVec2) -> DMat2,
+    metric: impl Fn(DVec2) -> DMat2 + Sync,
     split_shorter: impl Fn(DVec2, DVec2, f64) -> bool,
     opts: &FacePacking,
     mobile: &mut Vec<DVec2>,
     vel: &mut Vec<DVec2>,
     result: &mut PackedFace,
-) -> bool {
+) -> Option<(Vec<u32>, usize)> {
     let mut touched = vec![false; all.len()];
     let mut remove = vec![false; all.len()];
     let mut add = Vec::new();
-    for &(a, b, constrained) in edges {
+    // Every edge's length in the metric at its middle, on all cores for a large face: the
+    // lookups are most of the work, and the pass below takes them in edge order.
+    let length = |&(a, b, _): &(u32, u32, bool)| {
+        let (pa, pb) = (all[a as usize], all[b as usize]);
+        metric_length(metric((pa + pb) * 0.5), pb - pa)
+    };
+    let lengths: Vec<f64> = if edges.len() >= 3 * PARALLEL_BUBBLES {
+        edges.par_iter().map(length).collect()
+    } else {
+        edges.iter().map(length).collect()
+    };
+    for (&(a, b, constrained), &len) in edges.iter().zip(&lengths) {
         let (a, b) = (a as usize, b as usize);
         if touched[a] || touched[b] {
             continue;
         }
         let mid = (all[a] + all[b]) * 0.5;
         let d = all[b] - all[a];
-        let len = metric_length(metric(mid), d);
         // A boundary segment is the edges' business: its middle is not inside the face.
         if (len > opts.split_above || split_shorter(mid, d, len)) && !constrained {
             add.push(mid);
@@ -788,8 +907,11 @@ fn control_population(
         }
     }
     if add.is_empty() && !remove.iter().any(|r| *r) {
-        return false;
+        return None;
     }
+    let removed: Vec<u32> = (0..all.len() as u32)
+        .filter(|&i| remove[i as usize])
+        .collect();
     let mut kept = Vec::with_capacity(mobile.len() + add.len());
     let mut kept_v = Vec::with_capacity(mobile.len() + add.len());
     for i in 0..mobile.len() {
@@ -801,11 +923,12 @@ fn control_population(
         }
     }
     result.added += add.len();
+    let added = add.len();
     kept_v.extend(std::iter::repeat_n(DVec2::ZERO, add.len()));
     kept.extend(add);
     *mobile = kept;
     *vel = kept_v;
-    true
+    Some((removed, added))
 }
 
 #[cfg(test)]
@@ -933,7 +1056,7 @@ mod tests {
         let mut vel = vec![DVec2::ZERO; mobile.len()];
         let mut r = PackedFace::default();
         let opts = FacePacking::DEFAULT;
-        assert!(control_population(
+        let changed = control_population(
             &all,
             nf,
             &edges,
@@ -942,8 +1065,13 @@ mod tests {
             &opts,
             &mut mobile,
             &mut vel,
-            &mut r
-        ));
+            &mut r,
+        );
+        assert_eq!(
+            changed,
+            Some((vec![3], 1)),
+            "node 3 removed, one bubble added"
+        );
         assert_eq!((r.added, r.removed), (1, 1));
         assert_eq!(
             mobile,
@@ -959,17 +1087,20 @@ mod tests {
         let mut mob = calm[2..].to_vec();
         let mut v = vec![DVec2::ZERO];
         let e = vec![(0, 1, true), (1, 2, false), (2, 0, false)];
-        assert!(!control_population(
-            &calm,
-            2,
-            &e,
-            m,
-            |_, _, _| false,
-            &opts,
-            &mut mob,
-            &mut v,
-            &mut r
-        ));
+        assert!(
+            control_population(
+                &calm,
+                2,
+                &e,
+                m,
+                |_, _, _| false,
+                &opts,
+                &mut mob,
+                &mut v,
+                &mut r
+            )
+            .is_none()
+        );
     }
 
     /// The tangent-plane force of this module against eq. 16 evaluated in 3D on a cylinder

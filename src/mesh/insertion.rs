@@ -49,8 +49,20 @@ pub fn insert(
     metric: &impl Fn(DVec2) -> DMat2,
     tensor: FlipTensor,
 ) -> Result<usize, Refused> {
+    insert_node(mesh, mesh.uv.len() as u32, uv, hint, metric, tensor)
+}
+
+/// [`insert`] of node `p`: a new one (`mesh.uv.len()`) or one in no triangle, which a
+/// removal left (`mesh::removal`), given its new place `uv`.
+pub fn insert_node(
+    mesh: &mut TriMesh,
+    p: u32,
+    uv: DVec2,
+    hint: &mut u32,
+    metric: &impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
+) -> Result<usize, Refused> {
     let place = locate(mesh, uv, *hint as usize).ok_or(Refused::Outside)?;
-    let p = mesh.uv.len() as u32;
     let queue = match place {
         Place::Inside(t) => split_triangle(mesh, t, p, uv)?,
         Place::OnEdge(t, k) => split_edge(mesh, t, k, p, uv)?,
@@ -67,6 +79,9 @@ fn locate(mesh: &TriMesh, p: DVec2, start: usize) -> Option<Place> {
         return None;
     }
     let mut t = start.min(mesh.tri.len() - 1);
+    if mesh.is_dead(t) {
+        t = (0..mesh.tri.len()).find(|&t| !mesh.is_dead(t))?;
+    }
     let limit = 64 + 4 * (mesh.tri.len() as f64).sqrt() as usize;
     for step in 0..limit {
         let mut next = None;
@@ -88,11 +103,12 @@ fn locate(mesh: &TriMesh, p: DVec2, start: usize) -> Option<Place> {
     // Across a boundary or a long walk: any triangle that holds it (a face may have holes).
     (0..mesh.tri.len())
         .find(|&t| {
-            (0..3).all(|k| {
-                let (a, b) = mesh.edge(t, k);
-                let (a, b) = (mesh.uv[a as usize], mesh.uv[b as usize]);
-                orient(a, b, p) >= -ON_EDGE * a.distance_squared(b)
-            })
+            !mesh.is_dead(t)
+                && (0..3).all(|k| {
+                    let (a, b) = mesh.edge(t, k);
+                    let (a, b) = (mesh.uv[a as usize], mesh.uv[b as usize]);
+                    orient(a, b, p) >= -ON_EDGE * a.distance_squared(b)
+                })
         })
         .map(|t| place_in(mesh, t, p))
 }
@@ -107,6 +123,15 @@ fn place_in(mesh: &TriMesh, t: usize, p: DVec2) -> Place {
         }
     }
     Place::Inside(t)
+}
+
+/// Node p at `uv`: a new node pushed, or a removed one given its new place.
+fn set_node(mesh: &mut TriMesh, p: u32, uv: DVec2) {
+    if p as usize == mesh.uv.len() {
+        mesh.uv.push(uv);
+    } else {
+        mesh.uv[p as usize] = uv;
+    }
 }
 
 /// Counter-clockwise by more than rounding.
@@ -130,7 +155,7 @@ fn split_triangle(
     let n = mesh.nbr[t];
     let f = mesh.fixed[t];
     let (s1, s2) = (mesh.tri.len(), mesh.tri.len() + 1);
-    mesh.uv.push(uv);
+    set_node(mesh, p, uv);
     mesh.tri[t] = [p, a1, a2];
     mesh.nbr[t] = [n[0], s1 as u32, s2 as u32];
     mesh.fixed[t] = f & 1;
@@ -178,7 +203,7 @@ fn split_edge(
     let (n_ad, f_ad) = side(o, (ko + 1) % 3);
     let (n_db, f_db) = side(o, (ko + 2) % 3);
     let (t2, t4) = (mesh.tri.len(), mesh.tri.len() + 1);
-    mesh.uv.push(uv);
+    set_node(mesh, p, uv);
     mesh.tri[t] = [p, c, a];
     mesh.nbr[t] = [n_ca, t4 as u32, t2 as u32];
     mesh.fixed[t] = f_ca;

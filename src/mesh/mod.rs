@@ -18,6 +18,7 @@ pub mod pinches;
 pub mod pins;
 pub mod quality;
 pub mod refine;
+pub mod removal;
 pub mod shape;
 pub mod tessellate;
 

@@ -12,7 +12,7 @@
 //! the mesh to the exact surface on samples of every triangle, by projecting each mesh point
 //! onto the surface (not only at the vertices).
 
-use super::delaunay::{TriMesh, undirected};
+use super::delaunay::{NONE, TriMesh, undirected};
 use crate::geom::{Surface, point_segment_distance};
 use glam::{DVec2, DVec3};
 
@@ -93,6 +93,7 @@ const EDGE_SAMPLES: [f64; 3] = [0.25, 0.5, 0.75];
 /// The worst sample of a triangle: (deviation, its (u, v)). The fixed samples, then the
 /// peak of the quadratic they describe ([`quadratic_peak`]) where it promises more than they
 /// found.
+#[cfg(test)]
 fn triangle_worst(surface: &Surface, p: [DVec3; 3], q: [DVec2; 3]) -> (f64, DVec2) {
     triangle_worst_above(surface, p, q, 0.0)
 }
@@ -308,38 +309,77 @@ fn within_by_size(surface: &Surface, uc: DVec2, longest: f64, target: f64) -> bo
 /// turns): as if 1.56 times over, a size shrink of 0.8.
 pub const OTHER_EXCESS: f64 = 1.5625;
 
-/// Triangles (sorted node triples) and interior edges found within tolerance by an earlier
-/// round over the same nodes, with the deviation their samples measured (NaN where none was
-/// measured: too small to need it). What a triangle or edge asks for is a function of its
-/// corners alone, so a later round skips them and measures only what the new nodes changed;
-/// the result is the same as measuring everything, and [`chord_error`] takes the deviations
-/// from here instead of measuring the final mesh again (it was a sixth of meshing both
-/// corpora). Valid while node indices keep their (u, v): refinement only appends nodes; a
-/// new packing needs a new `Clean`.
+/// Triangles and interior edges found within tolerance by an earlier round over the same
+/// nodes, with the deviation their samples measured (NaN where none was measured: too small
+/// to need it), per triangle slot: what a triangle or edge asks for is a function of its
+/// corners alone, so a later round skips the slots whose corners are those it judged and
+/// measures only what the new nodes changed; the result is the same as measuring everything,
+/// and [`chord_error`] takes the deviations from here instead of measuring the final mesh
+/// again (it was a sixth of meshing both corpora). Kept by slot, not in a map keyed by the
+/// corners: the lookups of a million-triangle face missed the cache at every triangle and
+/// edge in each of its rounds. Valid while node indices keep their (u, v): refinement only
+/// appends nodes; a new packing needs a new `Clean`.
 #[derive(Debug, Default)]
 pub struct Clean {
-    triangles: rustc_hash::FxHashMap<[u32; 3], f64>,
-    edges: rustc_hash::FxHashMap<(u32, u32), f64>,
+    /// Per triangle slot, its corners when it was judged ([`NONE`] when never).
+    judged: Vec<[u32; 3]>,
+    /// Per slot, the triangle's deviation when it was clean ([`NOT_CLEAN`] when it was not).
+    triangle: Vec<f64>,
+    /// Per slot and edge k, the same for the interior edges the slot owns (those whose other
+    /// triangle is higher-numbered).
+    edges: Vec<[f64; 3]>,
 }
+
+/// The mark of a triangle or edge that was not found clean.
+const NOT_CLEAN: f64 = f64::NEG_INFINITY;
 
 impl Clean {
-    fn triangle(&self, t: [u32; 3]) -> Option<f64> {
-        self.triangles
-            .get(&sorted3(t))
-            .copied()
-            .filter(|d| !d.is_nan())
+    /// Whether slot t holds the triangle it held when judged.
+    fn current(&self, mesh: &TriMesh, t: usize) -> bool {
+        self.judged.get(t) == Some(&mesh.tri[t])
     }
-    fn edge(&self, i: u32, j: u32) -> Option<f64> {
-        self.edges
-            .get(&undirected(i, j))
-            .copied()
-            .filter(|d| !d.is_nan())
+    /// Whether triangle t was found clean.
+    fn triangle_clean(&self, mesh: &TriMesh, t: usize) -> bool {
+        self.current(mesh, t) && self.triangle[t] != NOT_CLEAN
     }
-}
-
-fn sorted3(mut t: [u32; 3]) -> [u32; 3] {
-    t.sort_unstable();
-    t
+    /// Whether edge k of t was found clean.
+    fn edge_clean(&self, mesh: &TriMesh, t: usize, k: usize) -> bool {
+        self.current(mesh, t) && self.edges[t][k] != NOT_CLEAN
+    }
+    /// The deviation measured on clean triangle t.
+    fn triangle(&self, mesh: &TriMesh, t: usize) -> Option<f64> {
+        let d = self.triangle_clean(mesh, t).then(|| self.triangle[t])?;
+        (!d.is_nan()).then_some(d)
+    }
+    /// The deviation measured on clean edge k of t.
+    fn edge(&self, mesh: &TriMesh, t: usize, k: usize) -> Option<f64> {
+        let d = self.edge_clean(mesh, t, k).then(|| self.edges[t][k])?;
+        (!d.is_nan()).then_some(d)
+    }
+    /// Slot t about to take what its judgement found: reset where it holds another triangle.
+    fn judging(&mut self, mesh: &TriMesh, t: usize) {
+        if self.judged.len() < mesh.tri.len() {
+            self.judged.resize(mesh.tri.len(), [NONE; 3]);
+            self.triangle.resize(mesh.tri.len(), NOT_CLEAN);
+            self.edges.resize(mesh.tri.len(), [NOT_CLEAN; 3]);
+        }
+        if !self.current(mesh, t) {
+            self.judged[t] = mesh.tri[t];
+            self.triangle[t] = NOT_CLEAN;
+            self.edges[t] = [NOT_CLEAN; 3];
+        }
+    }
+    /// How many triangles and edges are recorded clean (a test's measure).
+    #[cfg(test)]
+    fn recorded(&self, mesh: &TriMesh) -> (usize, usize) {
+        let t = 0..mesh.tri.len().min(self.judged.len());
+        (
+            t.clone().filter(|&t| self.triangle_clean(mesh, t)).count(),
+            t.flat_map(|t| (0..3).map(move |k| (t, k)))
+                .filter(|&(t, k)| self.edge_clean(mesh, t, k))
+                .count(),
+        )
+    }
 }
 
 /// An interior edge of triangle t that spans more than a third of a period of the surface
@@ -440,8 +480,7 @@ pub fn out_of_tolerance(
     // Each triangle and its edges judged on their own (on all cores for a large face), then
     // the requests taken in triangle order: the same requests as one pass in that order.
     let judge = |t: usize| -> Verdict {
-        let key = sorted3(mesh.tri[t]);
-        let skip_triangle = clean.triangles.contains_key(&key);
+        let skip_triangle = clean.triangle_clean(mesh, t);
         let [a, b, c] = mesh.tri[t].map(|i| i as usize);
         let (pa, pb, pc) = (points[a], points[b], points[c]);
         let uc = (mesh.uv[a] + mesh.uv[b] + mesh.uv[c]) / 3.0;
@@ -481,7 +520,7 @@ pub fn out_of_tolerance(
                 ask = Some((at, OTHER_EXCESS));
             }
         }
-        let clean_triangle = (ask.is_none() && !skip_triangle).then_some((key, measured));
+        let clean_triangle = (ask.is_none() && !skip_triangle).then_some(measured);
         let mut edges = [EdgeVerdict::Skip; 3];
         for (k, verdict) in edges.iter_mut().enumerate() {
             let o = mesh.nbr[t][k];
@@ -490,11 +529,10 @@ pub fn out_of_tolerance(
             if mesh.fixed[t] & (1 << k) != 0 || o == super::delaunay::NONE || (o as usize) < t {
                 continue;
             }
-            let (i, j) = mesh.edge(t, k);
-            let edge_key = undirected(i, j);
-            if clean.edges.contains_key(&edge_key) {
+            if clean.edge_clean(mesh, t, k) {
                 continue;
             }
+            let (i, j) = mesh.edge(t, k);
             let mut measured = f64::NAN;
             let (i, j) = (i as usize, j as usize);
             let um = (mesh.uv[i] + mesh.uv[j]) * 0.5;
@@ -519,7 +557,7 @@ pub fn out_of_tolerance(
                 *verdict = EdgeVerdict::Ask(um, OTHER_EXCESS, [i as u32, j as u32]);
                 continue;
             }
-            *verdict = EdgeVerdict::Clean(edge_key, measured);
+            *verdict = EdgeVerdict::Clean(measured);
         }
         Verdict::Judged {
             ask,
@@ -552,19 +590,18 @@ pub fn out_of_tolerance(
                     let corners = mesh.tri[t].map(|i| points[i as usize]);
                     push(q, excess, &corners, &mut out);
                 }
-                if let Some((key, measured)) = clean_triangle {
-                    clean.triangles.insert(key, measured);
+                clean.judging(mesh, t);
+                if let Some(measured) = clean_triangle {
+                    clean.triangle[t] = measured;
                 }
-                for edge in edges {
+                for (k, edge) in edges.into_iter().enumerate() {
                     match edge {
                         EdgeVerdict::Skip => {}
                         EdgeVerdict::Ask(q, excess, [i, j]) => {
                             let corners = [points[i as usize], points[j as usize]];
                             push(q, excess, &corners, &mut out);
                         }
-                        EdgeVerdict::Clean(key, measured) => {
-                            clean.edges.insert(key, measured);
-                        }
+                        EdgeVerdict::Clean(measured) => clean.edges[t][k] = measured,
                     }
                 }
             }
@@ -587,7 +624,7 @@ enum Verdict {
     /// deviation; per edge the same.
     Judged {
         ask: Option<(DVec2, f64)>,
-        clean_triangle: Option<([u32; 3], f64)>,
+        clean_triangle: Option<f64>,
         edges: [EdgeVerdict; 3],
     },
 }
@@ -596,7 +633,7 @@ enum Verdict {
 enum EdgeVerdict {
     Skip,
     Ask(DVec2, f64, [u32; 2]),
-    Clean((u32, u32), f64),
+    Clean(f64),
 }
 
 /// `points` with the first `fixed.len()` (a face's boundary nodes) replaced by `fixed`: the
@@ -623,8 +660,10 @@ pub fn chord_error(
         let [a, b, c] = tri.map(|i| i as usize);
         let p = [points[a], points[b], points[c]];
         let q = [mesh.uv[a], mesh.uv[b], mesh.uv[c]];
-        let known = clean.and_then(|c| c.triangle(*tri));
-        worst = worst.max(known.unwrap_or_else(|| triangle_worst(surface, p, q).0));
+        // What is not known is measured where its upper bound (no projection) could raise
+        // the worst so far: the same maximum, from a fraction of the projections.
+        let known = clean.and_then(|c| c.triangle(mesh, t));
+        worst = worst.max(known.unwrap_or_else(|| triangle_worst_above(surface, p, q, worst).0));
         for k in 0..3 {
             let o = mesh.nbr[t][k];
             if o != super::delaunay::NONE && (o as usize) < t {
@@ -632,9 +671,19 @@ pub fn chord_error(
             }
             let (i, j) = ((k + 1) % 3, (k + 2) % 3);
             // Boundary segments are never in `clean`: measured here.
-            let known = clean.and_then(|c| c.edge(tri[i], tri[j]));
-            worst = worst
-                .max(known.unwrap_or_else(|| edge_worst(surface, [p[i], p[j]], [q[i], q[j]]).0));
+            let known = clean.and_then(|c| c.edge(mesh, t, k));
+            let (p, q) = ([p[i], p[j]], [q[i], q[j]]);
+            worst = worst.max(known.unwrap_or_else(|| {
+                let bound = EDGE_SAMPLES.iter().fold(0.0, |d: f64, &f| {
+                    let uv = q[0].lerp(q[1], f);
+                    d.max(p[0].lerp(p[1], f).distance(surface.point(uv.x, uv.y)))
+                });
+                if bound <= worst {
+                    bound
+                } else {
+                    edge_worst(surface, p, q).0
+                }
+            }));
         }
     }
     worst
@@ -876,18 +925,13 @@ mod tests {
                 let mut clean = Clean::default();
                 let asked =
                     out_of_tolerance(&mesh, &points, &surface, (4e-4, 3.8e-4), 0.3, &mut clean);
-                let mut tris: Vec<_> = clean
-                    .triangles
-                    .into_iter()
-                    .map(|(k, v)| (k, v.to_bits()))
+                let tris: Vec<_> = (clean.judged.iter().zip(&clean.triangle))
+                    .filter(|(_, d)| **d != NOT_CLEAN)
+                    .map(|(k, d)| (*k, d.to_bits()))
                     .collect();
-                let mut edges: Vec<_> = clean
-                    .edges
-                    .into_iter()
-                    .map(|(k, v)| (k, v.to_bits()))
+                let edges: Vec<_> = (clean.judged.iter().zip(&clean.edges))
+                    .map(|(k, d)| (*k, d.map(f64::to_bits)))
                     .collect();
-                tris.sort_unstable();
-                edges.sort_unstable();
                 (asked, tris, edges)
             })
         };
@@ -902,7 +946,8 @@ mod tests {
     /// A round that skips what the last round found clean asks for exactly the nodes a round
     /// measuring everything asks for, and the chord error it recorded is the one measured
     /// afresh: a grid on a cylinder of radius 2, fine then coarse across it (a 0.01
-    /// tolerance), then the same grid with its first requests inserted.
+    /// tolerance), then the same mesh with half its first requests inserted (as refinement
+    /// inserts them: the slots the insertions left alone keep what was recorded).
     #[test]
     fn clean_rounds_ask_what_full_rounds_ask() {
         use crate::geom::Frame;
@@ -932,10 +977,22 @@ mod tests {
             out_of_tolerance(mesh, points, &surface, (0.01, 0.0098), f64::INFINITY, clean)
         };
         let mut clean = Clean::default();
-        let first = ask(&mesh_of(&uv), &mut clean);
-        assert!(!first.is_empty() && !clean.triangles.is_empty());
-        uv.extend(first.iter().take(first.len() / 2).map(|m| m.0));
-        let refined = mesh_of(&uv);
+        let (mut mesh, mut points) = mesh_of(&uv);
+        let first = ask(&(mesh.clone(), points.clone()), &mut clean);
+        assert!(!first.is_empty() && clean.recorded(&mesh).0 > 0);
+        let mut hint = 0;
+        let iso = |_: DVec2| glam::DMat2::IDENTITY;
+        let tensor = crate::mesh::delaunay::FlipTensor::Barycentre;
+        for &(q, _) in first.iter().take(first.len() / 2) {
+            crate::mesh::insertion::insert(&mut mesh, q, &mut hint, &iso, tensor).unwrap();
+            points.push(surface.point(q.x, q.y));
+        }
+        let kept = clean.recorded(&mesh);
+        assert!(
+            kept.0 > 0 && kept.1 > 0,
+            "some triangles and edges untouched: {kept:?}"
+        );
+        let refined = (mesh, points);
         let with_clean = ask(&refined, &mut clean);
         let full = ask(&refined, &mut Clean::default());
         assert_eq!(with_clean, full);

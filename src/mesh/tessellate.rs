@@ -655,7 +655,7 @@ impl FaceJob<'_> {
         if budget.exhausted() {
             return None;
         }
-        let packed = match packed {
+        let mut packed = match packed {
             Ok(p) => p,
             Err(e) => {
                 out.status = FaceStatus::Degraded(format!("packing: {e}"));
@@ -709,15 +709,15 @@ impl FaceJob<'_> {
             clear,
             (b.uv.len() + packed.uv.len()) as u32,
         );
-        let mobile: Vec<DVec2> = packed
-            .uv
-            .iter()
-            .copied()
-            .filter(|&q| {
+        let keep: Vec<bool> = (packed.uv.iter())
+            .map(|&q| {
                 clear(q)
                     && (crease_uv.is_empty()
                         || !super::creases::near_crease(&self.creases, q, local.m_uv(q)))
             })
+            .collect();
+        let mobile: Vec<DVec2> = (packed.uv.iter().zip(&keep))
+            .filter_map(|(q, keep)| keep.then_some(*q))
             .collect();
         out.stats.removed += packed.uv.len() - mobile.len();
         // The chain's indices were counted from all packed bubbles: renumber past the kept.
@@ -732,13 +732,29 @@ impl FaceJob<'_> {
                 .copied()
                 .collect();
         let tensor = opts.faces.flip_tensor;
-        let triangulated = triangulate_flipped(&uv, &bc, self.map, &local, tensor).or_else(|e| {
-            if crease_uv.is_empty() {
-                return Err(e);
-            }
-            // A chain that meets the boundary badly costs the face its chain, not its packing.
-            uv.truncate(b.uv.len() + mobile.len());
-            triangulate_flipped(&uv, b, self.map, &local, tensor)
+        // The packing's last adjacency is the triangulation of these nodes, flipped, but for
+        // the bubbles dropped here: they are taken out of it (`mesh::removal`) rather than
+        // the face triangulated and flipped anew (a twelfth of meshing the 1M torus).
+        let gone: Vec<u32> = (keep.iter().enumerate())
+            .filter(|(_, keep)| !**keep)
+            .map(|(i, _)| (b.uv.len() + i) as u32)
+            .collect();
+        let reused = (packed.mesh.take())
+            .filter(|_| crease_uv.is_empty())
+            .and_then(|mut m| {
+                let m_uv = |q: DVec2| local.m_uv(q);
+                super::removal::remove_nodes(&mut m, &gone, &m_uv, tensor).then_some((m, 0))
+            });
+        let triangulated = reused.map(Ok).unwrap_or_else(|| {
+            triangulate_flipped(&uv, &bc, self.map, &local, tensor).or_else(|e| {
+                if crease_uv.is_empty() {
+                    return Err(e);
+                }
+                // A chain that meets the boundary badly costs the face its chain, not its
+                // packing.
+                uv.truncate(b.uv.len() + mobile.len());
+                triangulate_flipped(&uv, b, self.map, &local, tensor)
+            })
         });
         let (mesh, flips) = match triangulated {
             Ok(m) => m,
