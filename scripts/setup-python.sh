@@ -9,4 +9,4 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r scripts/requirements.txt
-.venv/bin/python -c "import build123d, OCP, trimesh, gmsh, distributed, lib3mf, networkx, lxml; print('build123d', build123d.__version__, 'and trimesh', trimesh.__version__, 'ready in .venv')"
+.venv/bin/python -c "import build123d, OCP, trimesh, gmsh, distributed, lib3mf, networkx, lxml, cascadio; print('build123d', build123d.__version__, 'and trimesh', trimesh.__version__, 'ready in .venv')"
