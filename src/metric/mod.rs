@@ -728,13 +728,20 @@ impl FaceMetric {
         }
         let k = 24;
         let cell = (self.hi - self.lo) / k as f64;
+        // Each row's crossings with the loops once, not a pass over every loop per cell.
+        use crate::model::loops::{inside_by_crossings, row_crossings};
+        let rows: Vec<Vec<Vec<f64>>> = (0..k)
+            .map(|j| {
+                let y = (self.lo + cell * DVec2::new(0.5, j as f64 + 0.5)).y;
+                polys.iter().map(|poly| row_crossings(poly, y)).collect()
+            })
+            .collect();
         for i in 0..k {
             for j in 0..k {
                 let q = self.lo + cell * DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
-                let inside = crate::model::loops::point_in_polygon(q, &polys[0])
-                    && !polys[1..]
-                        .iter()
-                        .any(|h| crate::model::loops::point_in_polygon(q, h));
+                let row = &rows[j];
+                let inside = inside_by_crossings(&row[0], q.x)
+                    && !row[1..].iter().any(|h| inside_by_crossings(h, q.x));
                 if inside {
                     let dd = s.derivs(q.x, q.y);
                     let area = dd.su.cross(dd.sv).length() * cell.x * cell.y;

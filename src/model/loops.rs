@@ -68,6 +68,28 @@ fn signed_area(poly: &[DVec2]) -> f64 {
         * 0.5
 }
 
+/// Where the horizontal line at `y` crosses `poly`'s edges, sorted: for every point on that
+/// line, [`inside_by_crossings`] answers [`point_in_polygon`] to the bit (the same crossings by
+/// the same arithmetic, counted instead of walked), at a binary search a point instead of a
+/// pass over the polygon.
+pub fn row_crossings(poly: &[DVec2], y: f64) -> Vec<f64> {
+    let n = poly.len();
+    let mut xs: Vec<f64> = (0..n)
+        .filter_map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            ((a.y > y) != (b.y > y)).then(|| a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x))
+        })
+        .collect();
+    xs.sort_unstable_by(f64::total_cmp);
+    xs
+}
+
+/// [`point_in_polygon`] of the point (x, y) from the polygon's [`row_crossings`] at y: inside
+/// when an odd number of crossings lie right of it.
+pub fn inside_by_crossings(crossings: &[f64], x: f64) -> bool {
+    (crossings.len() - crossings.partition_point(|&c| c <= x)) % 2 == 1
+}
+
 /// Even-odd point-in-polygon test.
 pub fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
     let mut inside = false;
@@ -1790,6 +1812,46 @@ mod tests {
     use super::*;
     use crate::geom::Frame;
     use crate::model::Edge;
+
+    /// A comb (non-convex, with horizontal edges and vertices at the rows asked) answers the
+    /// same by its row crossings as by the walk over its edges, at every point of a grid that
+    /// passes through its vertices' heights and x positions.
+    #[test]
+    fn row_crossings_answer_as_point_in_polygon() {
+        let comb: Vec<DVec2> = [
+            (0.0, 0.0),
+            (5.0, 0.0),
+            (5.0, 3.0),
+            (4.0, 3.0),
+            (4.0, 1.0),
+            (3.0, 1.0),
+            (3.0, 3.0),
+            (2.0, 3.0),
+            (1.5, 1.0),
+            (1.0, 3.0),
+            (0.0, 3.0),
+        ]
+        .map(DVec2::from)
+        .to_vec();
+        let mut inside = 0;
+        for j in 0..=12 {
+            let y = -0.5 + 0.333 * j as f64;
+            let ys = [y, 1.0, 3.0, 0.0];
+            for y in ys {
+                let crossings = row_crossings(&comb, y);
+                for i in 0..=40 {
+                    let x = -0.5 + 0.15 * i as f64;
+                    let walked = point_in_polygon(DVec2::new(x, y), &comb);
+                    assert_eq!(inside_by_crossings(&crossings, x), walked, "({x}, {y})");
+                    inside += walked as usize;
+                }
+            }
+        }
+        assert!(
+            inside > 100,
+            "the grid must reach inside the comb to test anything"
+        );
+    }
 
     /// A cone's face from its base circle (radius 10 at z = 0) to its apex (z = -10), whose
     /// seam is two different line edges, up to the apex and back down: the two sides of one
