@@ -7,8 +7,9 @@
 //! removed a few, rebuilt the whole face's triangulation: a sixth of packing the 100k torus.
 //!
 //! Contract: [`remove`] takes an interior node (every triangle around it present, none of its
-//! edges a constraint) out of the triangles; they are left dead (`tri` of [`NONE`]), for
-//! [`compact`] to drop, and the node keeps its index and its (u, v), in no triangle. Anything
+//! edges a constraint) out of the triangles: its d triangles become the polygon's d - 2 in
+//! their first slots, the last two are left dead (`tri` of [`NONE`]) for [`compact`] to drop,
+//! and the node keeps its index and its (u, v), in no triangle. Anything
 //! else (a node on the region's boundary or a constraint, a polygon no ear can be cut from)
 //! leaves the mesh as it was and says why. Adjacency stays symmetric, every live triangle
 //! counter-clockwise. Deterministic: the ears are taken in the polygon's order.
