@@ -3,7 +3,8 @@
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET...]
 #
-# Targets (fuzz/fuzz_targets/): step_parse (Part 21 parser), step_read (parser + decoder +
+# Targets (fuzz/fuzz_targets/): step_parse (Part 21 parser), iges_parse (IGES records),
+# step_read (parser + decoder +
 # topology check), patch_read (patch JSON), mesh (read, mesh within a small budget, GLB).
 # Default: 60 s each, all targets. Seeds: the project's fixtures and, when the checkout sits
 # beside it, the corpus files of ../shared/step-corpus under 250 kB (60 kB for mesh; copied to a temporary
@@ -18,7 +19,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(step_parse step_read patch_read mesh)
+[ ${#targets[@]} -gt 0 ] || targets=(step_parse iges_parse step_read patch_read mesh)
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --version 0.13.2
 export RUSTC_BOOTSTRAP=1
@@ -33,13 +34,20 @@ for t in "${targets[@]}"; do
     case "$t" in
         patch_read) globs=(fixtures/*.json) ;;
         mesh) globs=(fixtures/*.json fixtures/*.step) ;;
+        iges_parse) globs=() ;;
         *) globs=(fixtures/*.step) ;;
     esac
-    cp "${globs[@]}" "$seeds/"
+    [ ${#globs[@]} -eq 0 ] || cp "${globs[@]}" "$seeds/"
     # The whole pipeline is slow on large files (seconds each under AddressSanitizer).
     limit=250k
     [ "$t" = mesh ] && limit=60k
-    if [ "$t" != patch_read ] && [ -d ../shared/step-corpus ]; then
+    if [ "$t" = iges_parse ]; then
+        # The shared IGES corpus' smaller files, else a hand-made record set.
+        if [ -d ../shared/iges-corpus ]; then
+            find ../shared/iges-corpus -name '*.igs' -size -250k -exec cp {} "$seeds/" \;
+        fi
+        printf '%-72sS%7d\n' "seed" 1 > "$seeds/minimal.igs"
+    elif [ "$t" != patch_read ] && [ -d ../shared/step-corpus ]; then
         find ../shared/step-corpus -name '*.step' -size -"$limit" -exec cp {} "$seeds/" \;
     fi
     # Crashes, leaks, timeouts and out-of-memory inputs; not libFuzzer's slow-unit notes.

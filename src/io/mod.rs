@@ -1,5 +1,7 @@
-//! Readers: STEP files and native trimmed-patch JSON files, both into a [`Model`].
+//! Readers: STEP files and native trimmed-patch JSON files, both into a [`Model`]; IGES
+//! files' records (`iges`, the first stage of issue 35's reader).
 
+pub mod iges;
 pub mod patch;
 pub mod step;
 
