@@ -83,7 +83,7 @@ pub struct EdgePacking {
 pub enum EdgeRelaxation {
     /// The chain's equilibrium solved directly: the nodes re-spaced at equal steps of the
     /// summed l / l0 of their springs until every spring has the same ratio, where eq. 14's
-    /// forces balance up to the count's rounding (see [`respace`]).
+    /// forces balance up to the count's rounding (see `respace`).
     Respacing,
     /// The paper's damped motion (eq. 18, RK4), spring by spring.
     Dynamics,

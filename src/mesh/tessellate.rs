@@ -152,7 +152,7 @@ pub struct FaceMesh {
     /// The face's (u, v) triangulation before orientation (for quality and pictures).
     pub uv_mesh: TriMesh,
     /// The boundary nodes as the chord error measures them: on the surface at their (u, v)
-    /// where the file's edges stand off it (see [`fixed_on_surface`]), else their points.
+    /// where the file's edges stand off it (see `fixed_on_surface`), else their points.
     pub fixed_on_surface: Vec<DVec3>,
     /// Packing and refinement figures.
     pub stats: FaceStats,
