@@ -75,6 +75,13 @@ pub(crate) fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     (b - a).perp_dot(c - a)
 }
 
+/// Counter-clockwise by more than rounding: twice the area over 1e-12 of the longer side
+/// from `a`, squared.
+pub(crate) fn proper(a: DVec2, b: DVec2, c: DVec2) -> bool {
+    let scale = (b - a).length_squared().max((c - a).length_squared());
+    orient(a, b, c) > 1e-12 * scale
+}
+
 /// An edge's key whatever its direction: (lower node, higher node).
 pub(crate) fn undirected(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
@@ -724,10 +731,12 @@ pub fn anisotropic_flips_after(
                 return None;
             }
             let quad_moved = moved.is_none_or(|moved| {
-                let far = mesh.tri[o as usize]
+                let far = mesh.across(t, k).map(|(o, ko)| mesh.tri[o][ko]);
+                mesh.tri[t]
                     .iter()
-                    .find(|i| !mesh.tri[t].contains(i));
-                mesh.tri[t].iter().chain(far).any(|&i| moved[i as usize])
+                    .copied()
+                    .chain(far)
+                    .any(|i| moved[i as usize])
             });
             (quad_moved && flip_test(mesh, t, k, metric, tensor).is_some())
                 .then_some((t as u32, k as u8))

@@ -325,10 +325,9 @@ pub fn pack_face(
                 })
                 .collect();
             m.uv.copy_from_slice(&all);
-            let valid = m.tri.iter().all(|t| {
+            let valid = (m.tri.iter()).all(|t| {
                 let [a, b, c] = t.map(|i| m.uv[i as usize]);
-                let scale = (b - a).length_squared().max((c - a).length_squared());
-                (b - a).perp_dot(c - a) > 1e-12 * scale
+                super::delaunay::proper(a, b, c)
             });
             valid.then_some((m, shifted))
         });
@@ -386,13 +385,7 @@ pub fn pack_face(
                             .all(|&q| insert(&mut tri, q, &mut hint, &m_uv, tensor).is_ok());
                 if changed_in_place {
                     // The nodes where the flips left them, renumbered as the mesh was.
-                    let mut gone = removed.iter().peekable();
-                    let mut i = 0;
-                    flipped_at.retain(|_| {
-                        let keep = gone.next_if_eq(&&i).is_none();
-                        i += 1;
-                        keep
-                    });
+                    super::removal::drop_listed(&mut flipped_at, &removed);
                     previous = Some(tri);
                 }
                 continue;
@@ -622,7 +615,7 @@ impl EulerSteps {
         let mut frozen: Vec<bool> = vec![false; n];
         let mut pushes: Vec<DVec2> = vec![DVec2::ZERO; pairs.len()];
         let mut proposal: Vec<Option<DVec2>> = vec![None; n];
-        let mut moves: Vec<Option<f64>> = vec![None; n];
+        let mut moves: Vec<Option<f64>> = Vec::with_capacity(n);
         let (mut steps, mut motion) = (0, 0.0);
         for _ in 0..opts.adjacency_every.min(budget) {
             // Frozen: quiet itself and every mobile neighbour quiet.
@@ -702,39 +695,36 @@ impl EulerSteps {
             // Kept inside the trimmed region; the motion measured in the metric the step
             // began with, the metric then looked up at the new place.
             type Move<'b> = (
-                (
-                    ((&'b mut [f64], &'b mut u32), &'b mut DMat2),
-                    &'b Option<DVec2>,
-                ),
-                &'b mut Option<f64>,
+                ((&'b mut [f64], &'b mut u32), &'b mut DMat2),
+                &'b Option<DVec2>,
             );
-            let keep = |((((xi, hint), m), p), out): Move| {
-                *out = (|| {
-                    let p = (*p)?;
-                    let old = DVec2::new(xi[0], xi[1]);
-                    if !inside(p, hint) {
-                        return Some(-1.0);
-                    }
-                    let moved = metric_length(*m, p - old);
-                    xi.copy_from_slice(&[p.x, p.y]);
-                    *m = metric(p);
-                    Some(moved)
-                })();
+            let keep = |(((xi, hint), m), p): Move| -> Option<f64> {
+                let p = (*p)?;
+                let old = DVec2::new(xi[0], xi[1]);
+                if !inside(p, hint) {
+                    return Some(-1.0);
+                }
+                let moved = metric_length(*m, p - old);
+                xi.copy_from_slice(&[p.x, p.y]);
+                *m = metric(p);
+                Some(moved)
             };
             if parallel {
                 x.par_chunks_mut(2)
                     .zip(hints.par_iter_mut())
                     .zip(self.m.par_iter_mut())
                     .zip(proposal.par_iter())
-                    .zip(moves.par_iter_mut())
-                    .for_each(keep);
+                    .map(keep)
+                    .collect_into_vec(&mut moves);
             } else {
-                x.chunks_mut(2)
-                    .zip(hints.iter_mut())
-                    .zip(self.m.iter_mut())
-                    .zip(proposal.iter())
-                    .zip(moves.iter_mut())
-                    .for_each(keep);
+                moves.clear();
+                moves.extend(
+                    x.chunks_mut(2)
+                        .zip(hints.iter_mut())
+                        .zip(self.m.iter_mut())
+                        .zip(proposal.iter())
+                        .map(keep),
+                );
             }
             // The largest motion: a maximum, the same in any order.
             let settle = QUIET_MOTION * opts.settle;

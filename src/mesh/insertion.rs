@@ -15,7 +15,7 @@
 //!
 //! [`delaunay::flip_from`]: super::delaunay::flip_from
 
-use super::delaunay::{FlipTensor, NONE, TriMesh, flip_from, orient};
+use super::delaunay::{FlipTensor, NONE, TriMesh, flip_from, orient, proper};
 use glam::{DMat2, DVec2};
 
 /// Why a node was not inserted.
@@ -132,12 +132,6 @@ fn set_node(mesh: &mut TriMesh, p: u32, uv: DVec2) {
     } else {
         mesh.uv[p as usize] = uv;
     }
-}
-
-/// Counter-clockwise by more than rounding.
-fn proper(a: DVec2, b: DVec2, c: DVec2) -> bool {
-    let scale = (b - a).length_squared().max((c - a).length_squared());
-    orient(a, b, c) > ON_EDGE * scale
 }
 
 /// t = (a0, a1, a2) into (p, a1, a2), (p, a2, a0), (p, a0, a1): the first in t's slot.

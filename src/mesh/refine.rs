@@ -217,6 +217,21 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
         .fold((0.0, q[0]), |a, b| if b.0 > a.0 { b } else { a })
 }
 
+/// [`edge_worst`]'s deviation, or where that is at most `enough`, the same figure from no
+/// projection: the distance from each sample to the surface's point at its own (u, v), an
+/// upper bound (as [`triangle_worst_above`] bounds a triangle's).
+fn edge_worst_above(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2], enough: f64) -> f64 {
+    let bound = EDGE_SAMPLES.iter().fold(0.0, |d: f64, &f| {
+        let uv = q[0].lerp(q[1], f);
+        d.max(p[0].lerp(p[1], f).distance(surface.point(uv.x, uv.y)))
+    });
+    if bound <= enough {
+        bound
+    } else {
+        edge_worst(surface, p, q).0
+    }
+}
+
 /// The samples see a triangle's deviation to within a few percent on smooth surfaces but up
 /// to 10% low on strongly cubic ones (random bicubic patches of tests/properties.rs against a
 /// 231-point grid per triangle), so refinement holds them to this fraction of the tolerance;
@@ -673,17 +688,7 @@ pub fn chord_error(
             // Boundary segments are never in `clean`: measured here.
             let known = clean.and_then(|c| c.edge(mesh, t, k));
             let (p, q) = ([p[i], p[j]], [q[i], q[j]]);
-            worst = worst.max(known.unwrap_or_else(|| {
-                let bound = EDGE_SAMPLES.iter().fold(0.0, |d: f64, &f| {
-                    let uv = q[0].lerp(q[1], f);
-                    d.max(p[0].lerp(p[1], f).distance(surface.point(uv.x, uv.y)))
-                });
-                if bound <= worst {
-                    bound
-                } else {
-                    edge_worst(surface, p, q).0
-                }
-            }));
+            worst = worst.max(known.unwrap_or_else(|| edge_worst_above(surface, p, q, worst)));
         }
     }
     worst

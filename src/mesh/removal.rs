@@ -14,7 +14,7 @@
 //! leaves the mesh as it was and says why. Adjacency stays symmetric, every live triangle
 //! counter-clockwise. Deterministic: the ears are taken in the polygon's order.
 
-use super::delaunay::{FlipTensor, NONE, TriMesh, flip_from, orient};
+use super::delaunay::{FlipTensor, NONE, TriMesh, flip_from, orient, proper};
 use super::insertion::Refused;
 use glam::{DMat2, DVec2};
 
@@ -174,8 +174,7 @@ fn cut_ears(mesh: &TriMesh, sides: &[Side]) -> Option<Vec<usize>> {
         let ear = (0..n).find(|&i| {
             let (a, b, c) = (polygon[(i + n - 1) % n], polygon[i], polygon[(i + 1) % n]);
             let (pa, pb, pc) = (uv(a), uv(b), uv(c));
-            let scale = (pb - pa).length_squared().max((pc - pa).length_squared());
-            orient(pa, pb, pc) > 1e-12 * scale
+            proper(pa, pb, pc)
                 && polygon.iter().all(|&v| {
                     v == a
                         || v == b
@@ -188,9 +187,7 @@ fn cut_ears(mesh: &TriMesh, sides: &[Side]) -> Option<Vec<usize>> {
         ears.push(ear);
         polygon.remove(ear);
     }
-    let (pa, pb, pc) = (uv(polygon[0]), uv(polygon[1]), uv(polygon[2]));
-    let scale = (pb - pa).length_squared().max((pc - pa).length_squared());
-    if orient(pa, pb, pc) <= 1e-12 * scale {
+    if !proper(uv(polygon[0]), uv(polygon[1]), uv(polygon[2])) {
         return None;
     }
     // The last triangle: its corner 1 is the polygon's second vertex.
@@ -247,15 +244,8 @@ pub fn remove_nodes(
     if nodes.len() > MAX_RELOCATIONS {
         return false;
     }
-    let mut corners = corner_triangles(mesh);
-    for &p in nodes {
-        let near = corners[p as usize];
-        if near == NONE || !mesh.tri[near as usize].contains(&p) {
-            corners = corner_triangles(mesh);
-        }
-        if remove(mesh, p, corners[p as usize], metric, tensor).is_err() {
-            return false;
-        }
+    if !remove_each(mesh, nodes, metric, tensor) {
+        return false;
     }
     compact(mesh);
     let mut new_index = vec![NONE; mesh.uv.len()];
@@ -270,12 +260,41 @@ pub fn remove_nodes(
     for t in &mut mesh.tri {
         *t = t.map(|i| new_index[i as usize]);
     }
-    let mut i = 0;
-    mesh.uv.retain(|_| {
-        i += 1;
-        new_index[i - 1] != NONE
-    });
+    drop_listed(&mut mesh.uv, nodes);
     true
+}
+
+/// Removes each of `nodes` in turn (the triangles around each found from a table of
+/// corners, made again where a removal changed them); false at the first refused.
+fn remove_each(
+    mesh: &mut TriMesh,
+    nodes: &[u32],
+    metric: &impl Fn(DVec2) -> DMat2,
+    tensor: FlipTensor,
+) -> bool {
+    let mut corners = corner_triangles(mesh);
+    for &p in nodes {
+        let near = corners[p as usize];
+        if near == NONE || !mesh.tri[near as usize].contains(&p) {
+            corners = corner_triangles(mesh);
+        }
+        if remove(mesh, p, corners[p as usize], metric, tensor).is_err() {
+            return false;
+        }
+    }
+    true
+}
+
+/// Drops the items at `listed` (ascending indices) from `items`, the others kept in order:
+/// per-node data renumbered as [`remove_nodes`] renumbers the nodes.
+pub fn drop_listed<T>(items: &mut Vec<T>, listed: &[u32]) {
+    let mut gone = listed.iter().peekable();
+    let mut i = 0u32;
+    items.retain(|_| {
+        let keep = gone.next_if_eq(&&i).is_none();
+        i += 1;
+        keep
+    });
 }
 
 /// Bubbles at most that [`move_nodes`] relocates one by one: beyond, a new triangulation.
@@ -299,8 +318,7 @@ pub fn move_nodes(
             return false;
         }
         let [a, b, c] = mesh.tri[t].map(at);
-        let scale = (b - a).length_squared().max((c - a).length_squared());
-        (b - a).perp_dot(c - a) <= 1e-12 * scale
+        !proper(a, b, c)
     };
     let moved = |i: u32| mesh.uv[i as usize] != to[i as usize];
     let mut crossing: Vec<u32> = (0..mesh.tri.len())
@@ -313,15 +331,8 @@ pub fn move_nodes(
     if crossing.len() > MAX_RELOCATIONS {
         return false;
     }
-    let mut corners = corner_triangles(mesh);
-    for &p in &crossing {
-        let near = corners[p as usize];
-        if near == NONE || !mesh.tri[near as usize].contains(&p) {
-            corners = corner_triangles(mesh);
-        }
-        if remove(mesh, p, corners[p as usize], metric, tensor).is_err() {
-            return false;
-        }
+    if !remove_each(mesh, &crossing, metric, tensor) {
+        return false;
     }
     let mut placed = vec![true; mesh.uv.len()];
     for &p in &crossing {
