@@ -235,7 +235,11 @@ pub fn parse(bytes: &[u8]) -> Result<IgesFile, IgesError> {
             ));
         }
         current = section;
-        let digits = line[73..].chars().skip(1).take(7).collect::<String>();
+        // Columns 74-80, after the letter (whatever its width in bytes).
+        let digits = line[72 + letter.len_utf8()..]
+            .chars()
+            .take(7)
+            .collect::<String>();
         let sequence: u32 = digits.trim().parse().map_err(|_| {
             at(
                 n + 1,
@@ -260,21 +264,15 @@ pub fn parse(bytes: &[u8]) -> Result<IgesFile, IgesError> {
         let line = global.last().or(start.last()).map_or(1, |r| r.line + 1);
         return Err(at(line, "no Directory Entry section".into()));
     }
+    let counts = [start.len(), global.len(), directory.len(), parameters.len()];
     let global = parse_global(&global)?;
     let entities = parse_entities(&directory, &parameters, &global)?;
     if let Some(t) = terminate.first() {
-        let counts = [
-            start.len(),
-            global_count(t),
-            directory.len(),
-            parameters.len(),
-        ];
         let field = |k: usize| t.text.get(8 * k..8 * k + 8).unwrap_or("");
         for (k, (letter, count)) in ['S', 'G', 'D', 'P'].iter().zip(counts).enumerate() {
             let f = field(k);
             if f.starts_with(*letter)
                 && let Ok(said) = f[1..].trim().parse::<usize>()
-                && k != 1
                 && said != count
             {
                 return Err(at(
@@ -295,15 +293,6 @@ pub fn parse(bytes: &[u8]) -> Result<IgesFile, IgesError> {
         global,
         entities,
     })
-}
-
-/// The Terminate record's own G count (not checked against the lines: writers differ in
-/// whether they count a Global section split mid-string).
-fn global_count(t: &Record) -> usize {
-    t.text
-        .get(8..16)
-        .and_then(|f| f[1..].trim().parse().ok())
-        .unwrap_or(0)
 }
 
 /// The Global section: delimiters first (their own defaults), then the fields.
@@ -655,6 +644,19 @@ mod tests {
         assert_eq!(f.entity(2), None, "pointers name an entry's first line");
     }
 
+    /// The sequence number is all of columns 74-80: a number that starts in column 74 (as a
+    /// seven-digit one must) is read whole.
+    #[test]
+    fn sequence_numbers_fill_columns_74_to_80() {
+        let text = small().replacen(
+            &record("a test file", 'S', 1),
+            &format!("{:<72}S{:<7}\n", "a test file", 1),
+            1,
+        );
+        assert!(text.starts_with(&format!("{:<72}S1 ", "a test file")));
+        assert_eq!(parse(text.as_bytes()).unwrap().start, "a test file");
+    }
+
     /// Each kind of damage is an error naming its line (and, past the directory, the
     /// entity), never a panic.
     #[test]
@@ -721,6 +723,9 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("Terminate"), "{e}");
+        let wide = format!("{:<72}\u{e9}{:>7}\n", "", 1);
+        let e = parse(wide.as_bytes()).unwrap_err();
+        assert!(e.to_string().contains("section letter"), "{e}");
         assert!(parse(b"\xff\xfe garbage").is_err());
         assert!(parse(b"").is_err());
     }
