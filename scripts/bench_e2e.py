@@ -135,16 +135,17 @@ def bubblemesh_run(binary, step, repeat, tmp):
 
 
 def cascadio_run(worker, step, tolerance, repeat, tmp):
-    """(best call seconds, triangles, note) of cascadio.step_to_glb at tol_linear = E."""
+    """(best call seconds, triangles, why it failed or None) of cascadio.step_to_glb at
+    tol_linear = E."""
     out = tmp / "cascadio.glb"
-    best, note = None, ""
+    best = None
     for _ in range(repeat):
         out.unlink(missing_ok=True)
         took, code = worker.convert(step, out, tolerance)
         if took is None or code != "0" or not out.exists():
             return None, None, f"cascadio failed: {code}"
         best = took if best is None else min(best, took)
-    return best, glb_triangles(out), note
+    return best, glb_triangles(out), None
 
 
 def main(argv=None):
@@ -180,10 +181,10 @@ def main(argv=None):
                     print(f"{step.stem:32s} {status}", flush=True)
                     continue
                 bm_tri = glb_triangles(tmp / "bubblemesh.glb")
-                cas_s, cas_tri, note = cascadio_run(worker, step, tolerance, args.repeat, tmp)
+                cas_s, cas_tri, failed = cascadio_run(worker, step, tolerance, args.repeat, tmp)
                 rows.append(dict(file=step.stem, tolerance=tolerance, bm_s=bm_s,
                                  tri=bm_tri if bm_tri is not None else tri, cas_s=cas_s,
-                                 cas_tri=cas_tri, status=note or status))
+                                 cas_tri=cas_tri, status=failed or status))
                 r = rows[-1]
                 ratio = f"{bm_s / cas_s:.2f}" if cas_s else "-"
                 print(f"{step.stem:32s} E {tolerance:.4g}  bubblemesh {bm_s:.3f} s  cascadio "
