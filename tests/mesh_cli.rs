@@ -483,6 +483,37 @@ fn touching_loops_pinch_at_one_node() {
     }
 }
 
+/// Meshes fixture `name` with the default options and with `option` added (files tagged
+/// `tag`), through the binary: the two GLBs differ (the option changes the mesh, `what`) and
+/// both are watertight, every face ok and within the tolerance. Returns both reports.
+fn default_and_with(
+    name: &str,
+    tag: &str,
+    option: &[&str],
+    what: &str,
+) -> (serde_json::Value, serde_json::Value) {
+    let input = fixture(name);
+    let base_out = tmp(&format!("{tag}-default-{name}.glb"));
+    let with_out = tmp(&format!("{tag}-option-{name}.glb"));
+    let base = mesh_report(&input, &base_out, &[]);
+    let with = mesh_report(&input, &with_out, option);
+    assert_ne!(
+        std::fs::read(&base_out).unwrap(),
+        std::fs::read(&with_out).unwrap(),
+        "{name}: {what}"
+    );
+    for r in [&base, &with] {
+        assert_eq!(r["watertight"], true, "{name}");
+        assert_eq!(r["faces_degraded"], 0, "{name}");
+        assert_eq!(r["faces_failed"], 0, "{name}");
+        assert!(
+            r["chord_ratio"].as_f64().unwrap() <= 1.0 + 1e-6,
+            "{name}: {r}"
+        );
+    }
+    (base, with)
+}
+
 /// `--relaxation dynamics` (the paper's RK4) against the default Euler steps, through the
 /// binary: on the torus and the bicubic patch both meshes are watertight with every face ok
 /// and within the tolerance, they differ, and every packed face reports its force sums per
@@ -491,25 +522,12 @@ fn touching_loops_pinch_at_one_node() {
 #[test]
 fn relaxation_dynamics_through_the_cli() {
     for name in ["torus.step", "bicubic.json"] {
-        let input = fixture(name);
-        let euler_out = tmp(&format!("relax-euler-{name}.glb"));
-        let rk4_out = tmp(&format!("relax-dynamics-{name}.glb"));
-        let euler = mesh_report(&input, &euler_out, &[]);
-        let rk4 = mesh_report(&input, &rk4_out, &["--relaxation", "dynamics"]);
-        assert_ne!(
-            std::fs::read(&euler_out).unwrap(),
-            std::fs::read(&rk4_out).unwrap(),
-            "{name}: the integrator changes the mesh"
+        let (euler, rk4) = default_and_with(
+            name,
+            "relax",
+            &["--relaxation", "dynamics"],
+            "the integrator changes the mesh",
         );
-        for r in [&euler, &rk4] {
-            assert_eq!(r["watertight"], true, "{name}");
-            assert_eq!(r["faces_degraded"], 0, "{name}");
-            assert_eq!(r["faces_failed"], 0, "{name}");
-            assert!(
-                r["chord_ratio"].as_f64().unwrap() <= 1.0 + 1e-6,
-                "{name}: {r}"
-            );
-        }
         let per_bubble = |r: &serde_json::Value| -> Vec<f64> {
             r["face_reports"]
                 .as_array()
@@ -542,24 +560,12 @@ fn relaxation_dynamics_through_the_cli() {
 fn flip_tensor_average_through_the_cli() {
     for name in ["torus.step", "bicubic.json"] {
         let input = fixture(name);
-        let base_out = tmp(&format!("flip-barycentre-{name}.glb"));
-        let avg_out = tmp(&format!("flip-average-{name}.glb"));
-        let base = mesh_report(&input, &base_out, &[]);
-        let avg = mesh_report(&input, &avg_out, &["--flip-tensor", "average"]);
-        assert_ne!(
-            std::fs::read(&base_out).unwrap(),
-            std::fs::read(&avg_out).unwrap(),
-            "{name}: the averaged tensor changes the mesh"
+        default_and_with(
+            name,
+            "flip",
+            &["--flip-tensor", "average"],
+            "the averaged tensor changes the mesh",
         );
-        for r in [&base, &avg] {
-            assert_eq!(r["watertight"], true, "{name}");
-            assert_eq!(r["faces_degraded"], 0, "{name}");
-            assert_eq!(r["faces_failed"], 0, "{name}");
-            assert!(
-                r["chord_ratio"].as_f64().unwrap() <= 1.0 + 1e-6,
-                "{name}: {r}"
-            );
-        }
         let model = bubblemesh::io::read_model(&input).unwrap();
         let mut opts = MeshOptions::with_tolerance(0.05);
         opts.faces.flip_tensor = bubblemesh::mesh::delaunay::FlipTensor::Average;
