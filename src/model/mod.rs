@@ -9,6 +9,7 @@
 pub mod field;
 pub mod heal;
 pub mod loops;
+pub mod sew;
 pub mod split;
 
 use crate::geom::{Curve, Surface, SurfaceKind};
@@ -304,6 +305,9 @@ pub struct Provenance {
     pub unit_mm: f64,
     /// Faces the file declares (ADVANCED_FACE and friends, counted in the text).
     pub faces_in_file: usize,
+    /// Entities of the file by type, where the reader counts them (IGES: "144 trimmed
+    /// surface" -> 73).
+    pub entities: std::collections::BTreeMap<String, usize>,
 }
 
 /// An arena B-rep; see the module contract.
@@ -338,6 +342,8 @@ pub struct Model {
     /// Closed edges the loop builder may re-seat, and where it asked for them (the reader's
     /// second pass applies them).
     pub seats: Seats,
+    /// What sewing did, where the reader sewed faces that share no edge (IGES).
+    pub sewing: Option<sew::SewReport>,
 }
 
 /// Where the one vertex of a closed edge sits is the writer's choice, and a face on a
