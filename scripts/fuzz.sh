@@ -4,7 +4,7 @@
 #   scripts/fuzz.sh [SECONDS] [TARGET...]
 #
 # Targets (fuzz/fuzz_targets/): step_parse (Part 21 parser), iges_parse (IGES records),
-# step_read (parser + decoder +
+# iges_read (the IGES reader whole: entities, sewing, loops, topology check), step_read (parser + decoder +
 # topology check), patch_read (patch JSON), mesh (read, mesh within a small budget, GLB).
 # Default: 60 s each, all targets. Seeds: the project's fixtures and, when the checkout sits
 # beside it, the corpus files of ../shared/step-corpus under 250 kB (60 kB for mesh; copied to a temporary
@@ -19,7 +19,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(step_parse iges_parse step_read patch_read mesh)
+[ ${#targets[@]} -gt 0 ] || targets=(step_parse iges_parse iges_read step_read patch_read mesh)
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --version 0.13.2
 export RUSTC_BOOTSTRAP=1
@@ -34,14 +34,14 @@ for t in "${targets[@]}"; do
     case "$t" in
         patch_read) globs=(fixtures/*.json) ;;
         mesh) globs=(fixtures/*.json fixtures/*.step) ;;
-        iges_parse) globs=() ;;
+        iges_parse | iges_read) globs=(fixtures/*.igs) ;;
         *) globs=(fixtures/*.step) ;;
     esac
     [ ${#globs[@]} -eq 0 ] || cp "${globs[@]}" "$seeds/"
     # The whole pipeline is slow on large files (seconds each under AddressSanitizer).
     limit=250k
     [ "$t" = mesh ] && limit=60k
-    if [ "$t" = iges_parse ]; then
+    if [ "$t" = iges_parse ] || [ "$t" = iges_read ]; then
         # The shared IGES corpus' smaller files, else a hand-made record set.
         if [ -d ../shared/iges-corpus ]; then
             find ../shared/iges-corpus -name '*.igs' -size -250k -exec cp {} "$seeds/" \;

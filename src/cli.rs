@@ -46,12 +46,37 @@ pub struct Inputs {
     /// given), so N machines given the same list split it without talking to each other.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<bubblemesh::batch::Shard>,
-    /// STEP (.step, .stp) or patch (.json) files, or directories to search for them.
+    /// Sew faces that share no edge (IGES trimmed surfaces) where their boundaries coincide
+    /// within a distance from the file's resolution and the model's size: `auto` (wherever
+    /// faces share no edge) or `off`.
+    #[arg(long, value_enum, default_value_t = SewArg::Auto)]
+    pub sew: SewArg,
+    /// STEP (.step, .stp), IGES (.igs, .iges) or patch (.json) files, or directories to
+    /// search for them.
     #[arg(required_unless_present = "files_from")]
     pub inputs: Vec<PathBuf>,
 }
 
+/// `--sew`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SewArg {
+    /// Wherever faces share no edge.
+    Auto,
+    /// Never.
+    Off,
+}
+
 impl Inputs {
+    /// How the inputs are read.
+    pub fn read_options(&self) -> bubblemesh::io::ReadOptions {
+        bubblemesh::io::ReadOptions {
+            sew: match self.sew {
+                SewArg::Auto => bubblemesh::io::iges::Sew::Auto,
+                SewArg::Off => bubblemesh::io::iges::Sew::Off,
+            },
+        }
+    }
+
     /// The input files: the arguments and the listed paths, directories walked, then the
     /// shard's part; an error when there is no input file at all (an empty shard is not one).
     /// Also whether the inputs are a batch (a directory, a list, a shard or several files),
@@ -63,7 +88,7 @@ impl Inputs {
         }
         let files = bubblemesh::batch::inputs::expand(&given);
         if files.is_empty() {
-            return Err("no .step, .stp or .json file among the inputs".into());
+            return Err("no .step, .stp, .igs, .iges or .json file among the inputs".into());
         }
         let batch = files.len() > 1
             || self.files_from.is_some()
@@ -402,7 +427,9 @@ impl MeshArgs {
             stl_ascii: self.stl_ascii,
             split_bodies: self.split.is_some(),
         };
-        let options_hash = bubblemesh::batch::options_hash(&mesh, &form, user_bytes.as_deref());
+        let read = self.inputs.read_options();
+        let options_hash =
+            bubblemesh::batch::options_hash(&mesh, &form, user_bytes.as_deref(), &read);
         let isolate = if self.isolate {
             let max_memory = self
                 .max_memory
@@ -422,6 +449,7 @@ impl MeshArgs {
         };
         Ok(BatchOptions {
             mesh,
+            read,
             user,
             form,
             output: self.output.clone(),
@@ -448,6 +476,9 @@ impl MeshArgs {
         };
         if let Some(f) = self.format {
             put("--format", f.extension().into());
+        }
+        if self.inputs.sew == SewArg::Off {
+            put("--sew", "off".into());
         }
         if let Some(n) = self.normals {
             put(

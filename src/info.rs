@@ -5,7 +5,7 @@
 //! are still reported.
 
 use crate::geom::SurfaceKind;
-use crate::io::read_model;
+use crate::io::{ReadOptions, read_model_with};
 use crate::model::{CoedgeKind, Model};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -95,6 +95,12 @@ pub struct FileInfo {
     pub vertices: usize,
     /// Pole coedges (loops through a pole or apex).
     pub poles: usize,
+    /// What sewing did, for files whose faces share no edge (IGES).
+    pub sewing: Option<crate::model::sew::SewReport>,
+    /// The file's entities by type, where the reader counts them (IGES).
+    pub entities: BTreeMap<String, usize>,
+    /// Distinct face colours.
+    pub colours: usize,
     /// What reading found worth saying, naming the entity.
     pub warnings: Vec<String>,
     /// Faces that could not be built, naming the entity.
@@ -125,6 +131,9 @@ impl FileInfo {
             edges_synthetic: 0,
             vertices: 0,
             poles: 0,
+            sewing: None,
+            entities: BTreeMap::new(),
+            colours: 0,
             warnings: vec![],
             errors: vec![error],
         }
@@ -217,6 +226,18 @@ impl FileInfo {
             edges_synthetic: m.edges.iter().filter(|e| e.step_id.is_none()).count(),
             vertices: m.vertices.len(),
             poles,
+            sewing: m.sewing.clone(),
+            entities: m.provenance.entities.clone(),
+            colours: {
+                let mut c: Vec<[u32; 4]> = m
+                    .faces
+                    .iter()
+                    .filter_map(|f| f.color.map(|c| c.map(f32::to_bits)))
+                    .collect();
+                c.sort_unstable();
+                c.dedup();
+                c.len()
+            },
             warnings,
             errors: m.errors.iter().map(|e| e.to_string()).collect(),
         }
@@ -290,6 +311,33 @@ impl FileInfo {
             "  edges: {} ({} synthetic)  vertices: {}  poles: {}",
             self.edges, self.edges_synthetic, self.vertices, self.poles
         );
+        if !self.entities.is_empty() {
+            let list: Vec<String> = self
+                .entities
+                .iter()
+                .map(|(k, n)| format!("{n} x {k}"))
+                .collect();
+            let _ = writeln!(s, "  entities: {}", list.join(", "));
+        }
+        if self.colours > 0 {
+            let _ = writeln!(s, "  face colours: {}", self.colours);
+        }
+        if let Some(r) = &self.sewing {
+            let _ = writeln!(
+                s,
+                "  sewn within {:.3e} mm{}: {} free edges -> {} ({:.3} mm), {} vertices and {} edge pairs joined, {} edges split; {} shells, {} closed",
+                r.distance,
+                if r.capped { " (capped)" } else { "" },
+                r.free_edges_before,
+                r.free_edges,
+                r.free_length,
+                r.vertices_joined,
+                r.edges_joined,
+                r.edges_split,
+                r.shells,
+                r.closed_shells
+            );
+        }
         for w in self.warnings.iter().take(20) {
             let _ = writeln!(s, "  warning: {w}");
         }
@@ -312,17 +360,17 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Vec<PathBuf> {
 }
 
 /// Reads one file; a panic while reading (a bug) fails that file with its message.
-pub fn read_caught(p: &Path) -> Result<Model, String> {
-    crate::error::catch_bug(|| read_model(p))
+pub fn read_caught(p: &Path, read: &ReadOptions) -> Result<Model, String> {
+    crate::error::catch_bug(|| read_model_with(p, read))
         .map_err(|bug| format!("{}: {bug}", p.display()))?
         .map_err(|e| e.to_string())
 }
 
 /// Reads every input (in parallel) and reports in input order.
-pub fn info(inputs: &[PathBuf]) -> Vec<FileInfo> {
+pub fn info(inputs: &[PathBuf], read: &ReadOptions) -> Vec<FileInfo> {
     inputs
         .par_iter()
-        .map(|p| match read_caught(p) {
+        .map(|p| match read_caught(p, read) {
             Ok(m) => FileInfo::of_model(p, &m),
             Err(e) => FileInfo::failed(p, e),
         })
@@ -415,10 +463,11 @@ pub fn metric(
     inputs: &[PathBuf],
     opts: &crate::metric::MetricOptions,
     user: Option<&crate::metric::UserField>,
+    read: &ReadOptions,
 ) -> Vec<MetricReport> {
     inputs
         .par_iter()
-        .map(|p| match read_caught(p) {
+        .map(|p| match read_caught(p, read) {
             Ok(m) => {
                 // D_max is each face's own (`MetricOptions::bounds_for`): the range of them.
                 let size = m.extent();

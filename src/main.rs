@@ -32,7 +32,7 @@ fn run(cli: cli::Cli) -> ExitCode {
 /// fails.
 fn info(args: cli::InfoArgs) -> Result<ExitCode, String> {
     let files = paths(&prepare(&args.inputs)?.0);
-    let reports = bubblemesh::info::info(&files);
+    let reports = bubblemesh::info::info(&files, &args.inputs.read_options());
     Ok(finish(
         &reports,
         args.json,
@@ -45,7 +45,8 @@ fn info(args: cli::InfoArgs) -> Result<ExitCode, String> {
 fn metric(args: cli::MetricArgs) -> Result<ExitCode, String> {
     let files = paths(&prepare(&args.inputs)?.0);
     let (opts, user) = args.sizing.resolve()?;
-    let reports = bubblemesh::info::metric(&files, &opts, user.as_ref());
+    let reports =
+        bubblemesh::info::metric(&files, &opts, user.as_ref(), &args.inputs.read_options());
     Ok(finish(
         &reports,
         args.json,

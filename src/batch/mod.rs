@@ -10,7 +10,7 @@ pub mod manifest;
 pub mod memory;
 
 use crate::export::write_atomic;
-use crate::io::read_model;
+use crate::io::read_model_with;
 use crate::mesh::assemble::{BodyMesh, assemble};
 use crate::mesh::budget::{Budget, Stop};
 use crate::mesh::quality::{Quality, combine};
@@ -86,6 +86,8 @@ impl Format {
 pub struct BatchOptions {
     /// The mesher's options.
     pub mesh: MeshOptions,
+    /// How inputs are read (`--sew`).
+    pub read: crate::io::ReadOptions,
     /// A user metric field for every face without its own (`--metric FILE`).
     pub user: Option<UserField>,
     /// The output format and how it is written.
@@ -137,10 +139,22 @@ pub struct OutputForm {
 
 /// The SHA-256 of what shapes the output: bubblemesh's version, the mesher's options, the
 /// output's form and the bytes of a user metric file (`user_field`).
-pub fn options_hash(mesh: &MeshOptions, form: &OutputForm, user_field: Option<&[u8]>) -> String {
+pub fn options_hash(
+    mesh: &MeshOptions,
+    form: &OutputForm,
+    user_field: Option<&[u8]>,
+    read: &crate::io::ReadOptions,
+) -> String {
     let user = user_field.map(manifest::hash_bytes);
+    // Only a reading option that is not the default adds a line (the hashes of earlier
+    // manifests stay as they were).
+    let sew = if read.sew == crate::io::iges::Sew::Off {
+        "sew off\n"
+    } else {
+        ""
+    };
     manifest::hash_text(&format!(
-        "bubblemesh {}\n{mesh:?}\n{form:?}\nuser field {user:?}\n",
+        "bubblemesh {}\n{mesh:?}\n{form:?}\nuser field {user:?}\n{sew}",
         env!("CARGO_PKG_VERSION")
     ))
 }
@@ -574,7 +588,7 @@ pub fn mesh_file(
     debug_hook(input);
     let mut seconds = Seconds::default();
     let t0 = std::time::Instant::now();
-    let mut model = match read_model(input) {
+    let mut model = match read_model_with(input, &opts.read) {
         Ok(m) => m,
         Err(e) => return fail(tol, ErrorClass::Read, e.to_string()),
     };

@@ -1,5 +1,4 @@
-//! Readers: STEP files and native trimmed-patch JSON files, both into a [`Model`]; IGES
-//! files' records (`iges`, the first stage of issue 35's reader).
+//! Readers: STEP, IGES and native trimmed-patch JSON files, each into a [`Model`].
 
 pub mod iges;
 pub mod patch;
@@ -16,6 +15,8 @@ pub enum InputFormat {
     Step,
     /// A patch file (.json).
     Patch,
+    /// IGES (.igs, .iges).
+    Iges,
 }
 
 impl InputFormat {
@@ -25,6 +26,7 @@ impl InputFormat {
         match ext.as_str() {
             "step" | "stp" | "p21" => Some(InputFormat::Step),
             "json" => Some(InputFormat::Patch),
+            "igs" | "iges" => Some(InputFormat::Iges),
             _ => None,
         }
     }
@@ -34,16 +36,30 @@ impl InputFormat {
 /// become warnings (the model is still usable face by face); a file that cannot be read at
 /// all is an error.
 pub fn read_model(path: &Path) -> Result<Model, ImportError> {
+    read_model_with(path, &ReadOptions::default())
+}
+
+/// How files are read.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Sew loose faces (IGES) where they share no edge (default: auto).
+    pub sew: iges::Sew,
+}
+
+/// [`read_model`] with options.
+pub fn read_model_with(path: &Path, options: &ReadOptions) -> Result<Model, ImportError> {
     let err = |message: String| ImportError {
         file: path.display().to_string(),
         message,
     };
-    let format = InputFormat::of(path)
-        .ok_or_else(|| err("unknown input format (expected .step, .stp or .json)".into()))?;
+    let format = InputFormat::of(path).ok_or_else(|| {
+        err("unknown input format (expected .step, .stp, .igs, .iges or .json)".into())
+    })?;
     let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
     let mut model = match format {
         InputFormat::Step => step::read(&bytes),
         InputFormat::Patch => patch::read(&bytes),
+        InputFormat::Iges => iges::read(&bytes, options.sew),
     }
     .map_err(err)?;
     if model.bodies.is_empty() && model.errors.is_empty() {

@@ -75,7 +75,14 @@ pub fn merge_joint_vertices(model: &mut Model) -> usize {
             };
             model.warnings.push(super::Diagnostic {
                 entity: model.vertices[gone as usize].step_id,
-                entity_type: Some("VERTEX_POINT".into()),
+                entity_type: Some(
+                    if model.provenance.format == "step" {
+                        "VERTEX_POINT"
+                    } else {
+                        "vertex"
+                    }
+                    .into(),
+                ),
                 message: format!(
                     "{} and {} are one point where a loop's edges meet: merged",
                     name(keep),

@@ -41,6 +41,12 @@ pub fn corpus3() -> Option<PathBuf> {
     p.join("MANIFEST.tsv").exists().then_some(p)
 }
 
+/// The shared IGES corpus, when present.
+pub fn iges_corpus() -> Option<PathBuf> {
+    let p = root().join("../shared/iges-corpus");
+    p.join("MANIFEST.tsv").exists().then_some(p)
+}
+
 /// Runs the real binary with these arguments.
 pub fn bubblemesh<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bubblemesh"))
