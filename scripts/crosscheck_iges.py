@@ -57,10 +57,6 @@ KNOWN = {
     # the surfaces agree point for point, but OpenCASCADE's face comes back 1.6% smaller and
     # its sewing leaves 47 free edges where the file has 8 boundary curves.
     "l1_catia4": "OpenCASCADE's face is 1.6% smaller than its trimming curves bound (47 free edges of 8 curves)",
-    # Each face is written as a solid of its own inside two subfigures placed together:
-    # OpenCASCADE sews the placed copies into 4 closed shells, bubblemesh sews within each
-    # subfigure (keeping the instancing) and leaves 16 free edges.
-    "part33327_c3d": "one-face solids in two subfigures placed together: sewn within each subfigure, not across",
     # OpenCASCADE's checker calls this solid invalid (MANIFEST: KEEP-MARKED): its helical
     # tube's two B-spline faces have boundaries that cross in (u, v).
     "spring_inventor2011": "invalid in the file (OpenCASCADE's checker agrees): crossing boundaries",

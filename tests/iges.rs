@@ -26,13 +26,9 @@ const OCC_SEWN: [(&str, u64, u64); 13] = [
     ("vz387_rhino2001", 7, 0),
 ];
 
-/// Where bubblemesh does not match OpenCASCADE's sewing, and why.
-const EXPLAINED: [(&str, &str); 1] = [(
-    "part33327_c3d",
-    "each face is a solid of its own inside two subfigures that are placed together: \
-     OpenCASCADE sews the placed copies into closed shells, bubblemesh sews within each \
-     subfigure (keeping the instancing) and leaves 16 free edges",
-)];
+/// Where bubblemesh does not match OpenCASCADE's sewing, and why (none since C3D's one-face
+/// solids in subfigures placed together are sewn across their placements).
+const EXPLAINED: [(&str, &str); 0] = [];
 
 /// Files whose mesh is degraded, and why (the file's, as far as we know).
 const DEGRADED: [(&str, &str); 3] = [

@@ -32,6 +32,7 @@ pub enum Sew {
 }
 
 /// A face before its loops are built.
+#[derive(Clone)]
 struct Pending {
     de: u32,
     surface: SurfaceId,
@@ -50,7 +51,7 @@ struct Pending {
 }
 
 /// What one definition (the file's top level, or a subfigure) holds.
-#[derive(Default)]
+#[derive(Default, Clone)]
 struct Group {
     name: String,
     /// Loose faces, to be sewn together.
@@ -67,6 +68,14 @@ struct Group {
 /// the entity states.
 type ReadSurface = (SurfaceId, UvMap, Option<[(f64, f64); 2]>);
 
+/// What one placement of a definition has copied: old id -> new id.
+#[derive(Default)]
+struct Copies {
+    surfaces: HashMap<SurfaceId, SurfaceId>,
+    edges: HashMap<EdgeId, EdgeId>,
+    vertices: HashMap<VertexId, VertexId>,
+}
+
 /// A part shown by a group: where, and under which instance name.
 type Placed = (PartId, DAffine3, Option<String>);
 
@@ -80,6 +89,8 @@ struct Reader<'f> {
     brep_edges: HashMap<(u32, usize), (EdgeId, Option<String>)>,
     names: HashMap<u32, String>,
     sew: Sew,
+    /// Subfigure definitions read, before they are finished.
+    def_groups: HashMap<u32, Group>,
 }
 
 /// Reads a parsed IGES file into a model.
@@ -102,6 +113,7 @@ pub fn decode(file: &IgesFile, sew: Sew) -> Result<Model, String> {
         brep_edges: HashMap::new(),
         names: names(file),
         sew,
+        def_groups: HashMap::new(),
     };
     r.provenance();
     let mut top = Group {
@@ -926,6 +938,21 @@ impl<'f> Reader<'f> {
         let mut parts = Vec::new();
         let at_origin = |p: PartId| (p, DAffine3::IDENTITY, None);
         let mut g = g;
+        // Instances of definitions whose B-rep is not closed by itself (C3D writes each face
+        // as a solid, in two subfigures placed together) are copied into this group, placed,
+        // to be sewn with its faces; every other definition stays instanced.
+        if self.sew == Sew::Auto {
+            let instances = std::mem::take(&mut g.instances);
+            for (def, placement, name) in instances {
+                let dg = self.def_group(def);
+                let mut flat = Vec::new();
+                if self.is_open(&dg, 0) && self.flatten(&dg, placement, 0, &mut flat).is_ok() {
+                    g.loose.append(&mut flat);
+                } else {
+                    g.instances.push((def, placement, name));
+                }
+            }
+        }
         // B-rep whose shells have free edges (C3D writes each face as a solid of its own) is
         // sewn with the loose faces: its faces may close only together with others.
         if self.sew == Sew::Auto {
@@ -1013,8 +1040,7 @@ impl<'f> Reader<'f> {
             let placed = match defs.get(&def) {
                 Some(p) => p.clone(),
                 None => {
-                    let d = self.g.file.entity(def as i64).expect("checked when read");
-                    let group = self.definition(d);
+                    let group = self.def_group(def);
                     // A definition that holds an instance of itself shows nothing the second
                     // time (no endless nesting).
                     defs.insert(def, Vec::new());
@@ -1034,6 +1060,134 @@ impl<'f> Reader<'f> {
             }
         }
         parts
+    }
+
+    /// A subfigure definition's entities, read once.
+    fn def_group(&mut self, def: u32) -> Group {
+        if let Some(g) = self.def_groups.get(&def) {
+            return g.clone();
+        }
+        let d = self.g.file.entity(def as i64).expect("checked when read");
+        // Marked first: a definition that holds an instance of itself reads as empty there.
+        self.def_groups.insert(def, Group::default());
+        let g = self.definition(d);
+        self.def_groups.insert(def, g.clone());
+        g
+    }
+
+    /// Whether a definition holds B-rep shells that leave free edges by themselves (solids
+    /// written in pieces), or an instance of such a definition. Loose faces are sewn within
+    /// their definition and stay instanced (a part of trimmed surfaces placed many times).
+    fn is_open(&mut self, g: &Group, depth: u32) -> bool {
+        if depth > 16 {
+            return false;
+        }
+        for (faces, _, _) in &g.shells {
+            let loops: Vec<Vec<RawLoop>> = faces.iter().map(|f| f.loops.clone()).collect();
+            if has_free_edges(&self.m, &loops) {
+                return true;
+            }
+        }
+        for (def, _, _) in &g.instances {
+            let dg = self.def_group(*def);
+            if self.is_open(&dg, depth + 1) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// A definition's faces (and its instances', placed), copied into model space by `t`.
+    fn flatten(
+        &mut self,
+        g: &Group,
+        t: DAffine3,
+        depth: u32,
+        out: &mut Vec<Pending>,
+    ) -> Result<(), String> {
+        if depth > 16 {
+            return Err("subfigures nest too deeply".into());
+        }
+        let mut copies = Copies::default();
+        for p in g
+            .loose
+            .iter()
+            .chain(g.shells.iter().flat_map(|s| s.0.iter()))
+        {
+            out.push(self.moved_pending(p, &t, &mut copies)?);
+        }
+        for (def, placement, _) in &g.instances {
+            let dg = self.def_group(*def);
+            self.flatten(&dg, t * *placement, depth + 1, out)?;
+        }
+        Ok(())
+    }
+
+    /// A pending face with its surface, edges and vertices copied, moved by `t` (each copied
+    /// once per placement: `copies`).
+    fn moved_pending(
+        &mut self,
+        p: &Pending,
+        t: &DAffine3,
+        copies: &mut Copies,
+    ) -> Result<Pending, String> {
+        let surface = match copies.surfaces.get(&p.surface) {
+            Some(s) => *s,
+            None => {
+                let s = super::geometry::moved_surface(
+                    super::geometry::clone_surface(&self.m.surfaces[p.surface.index()]),
+                    t,
+                )?;
+                let id = self.m.add_surface(s);
+                copies.surfaces.insert(p.surface, id);
+                id
+            }
+        };
+        let mut vertex = |m: &mut Model, v: VertexId| {
+            *copies.vertices.entry(v).or_insert_with(|| {
+                m.add_vertex(t.transform_point3(m.vertices[v.index()].point), None)
+            })
+        };
+        let mut loops = Vec::with_capacity(p.loops.len());
+        for l in &p.loops {
+            loops.push(match l {
+                RawLoop::Vertex(v) => RawLoop::Vertex(vertex(&mut self.m, *v)),
+                RawLoop::Edges(list) => {
+                    let mut uses = Vec::with_capacity(list.len());
+                    for (e, fwd) in list {
+                        let id = match copies.edges.get(e) {
+                            Some(id) => *id,
+                            None => {
+                                let old = self.m.edges[e.index()].clone();
+                                let c = super::geometry::moved_curve(
+                                    (*self.m.curves[old.curve.index()]).clone(),
+                                    t,
+                                )?;
+                                let curve = self.m.add_curve(c);
+                                let (start, end) =
+                                    (vertex(&mut self.m, old.start), vertex(&mut self.m, old.end));
+                                let id = self.m.add_edge(Edge {
+                                    curve,
+                                    start,
+                                    end,
+                                    pcurves: vec![],
+                                    ..old
+                                });
+                                copies.edges.insert(*e, id);
+                                id
+                            }
+                        };
+                        uses.push((id, *fwd));
+                    }
+                    RawLoop::Edges(uses)
+                }
+            });
+        }
+        Ok(Pending {
+            surface,
+            loops,
+            ..p.clone()
+        })
     }
 
     fn add_shell(&mut self, faces: Vec<FaceId>, closed: bool, de: u32) -> ShellId {

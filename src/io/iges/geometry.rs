@@ -890,7 +890,7 @@ pub fn moved_curve(c: Curve, t: &DAffine3) -> Result<Curve, String> {
 }
 
 /// A copy of a surface (surfaces hold lazily built grids, so they are not `Clone`).
-fn clone_surface(s: &Surface) -> Surface {
+pub fn clone_surface(s: &Surface) -> Surface {
     match s {
         Surface::Plane { frame } => Surface::Plane { frame: *frame },
         Surface::Cylinder { frame, radius } => Surface::Cylinder {
