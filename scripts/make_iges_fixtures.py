@@ -8,8 +8,8 @@
   cylinder with a sphere on top);
 - hand-written files for entities OpenCASCADE's writer does not write: iges_splines.igs (a
   parametric spline surface, 114, trimmed by a parametric spline curve, 112, in its
-  parameter space), iges_swept.igs (a surface of revolution, 120, and a tabulated cylinder,
-  122, of arcs and lines), iges_subfigures.igs (a bounded surface, 143 with 141, bounded by
+  parameter space), iges_swept.igs (a surface of revolution, 120, a tabulated cylinder,
+  122, of arcs and lines, and a ruled surface, 118, between a line and a B-spline), iges_subfigures.igs (a bounded surface, 143 with 141, bounded by
   copious data, 106, in a subfigure definition, 308, placed twice by 408, with a name, 406
   form 15, and a colour, 314);
 - damaged files for the error paths: bad_iges_short_line.igs, bad_iges_section.igs,
@@ -161,14 +161,20 @@ def splines():
 
 def swept():
     """A surface of revolution (120): a line parallel to the axis turned all the way round (a
-    cylinder of radius 5, height 10); and a tabulated cylinder (122): a half circle of radius 4
-    drawn along z by 6 mm, beside it."""
+    cylinder of radius 5, height 10); a tabulated cylinder (122): a half circle of radius 4
+    drawn along z by 6 mm, beside it; and a ruled surface (118) between a line and a
+    B-spline."""
     w = Writer()
     axis = w.sub(110, num(0, 0, 0, 0, 0, 1))
     gen = w.sub(110, num(5, 0, 0, 5, 0, 10))
     w.add(120, f"{axis},{gen},0.,6.283185307179586")
     arc = w.sub(100, num(0, 20, 0, 24, 0, 16, 0))
     w.add(122, f"{arc}," + num(24, 0, 6))
+    # A ruled surface (118, form 1) between a line and a quadratic B-spline run the other way.
+    line = w.sub(110, num(30, 0, 0, 30, 10, 0))
+    spline = w.sub(126, "2,2,0,0,1,0," + num(0, 0, 0, 1, 1, 1, 1, 1, 1) + ","
+                   + num(34, 10, 3, 36, 5, 5, 34, 0, 3, 0, 1, 0, 0, 0))
+    w.add(118, f"{line},{spline},1,0", form=1)
     return w.text()
 
 

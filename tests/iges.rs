@@ -204,7 +204,7 @@ fn damaged_iges_is_an_error_naming_the_line_and_writes_nothing() {
     let out = tmp("bad_iges");
     std::fs::create_dir_all(&out).unwrap();
     for (file, says) in [
-        ("bad_iges_short_line.igs", "line 15: a record of 60 columns"),
+        ("bad_iges_short_line.igs", "line 21: a record of 60 columns"),
         ("bad_iges_section.igs", "line 7: section letter 'X'"),
         (
             "bad_iges_pointer.igs",

@@ -254,7 +254,7 @@ impl<'f> Reader<'f> {
                 let f = self.loose_face(e);
                 group.loose.push(f);
             }
-            128 | 114 | 120 | 122 | 140 => {
+            128 | 114 | 118 | 120 | 122 | 140 => {
                 let f = self.bare_face(e);
                 group.loose.push(f);
             }
@@ -280,13 +280,6 @@ impl<'f> Reader<'f> {
                     self.m.errors.push(diag(e, m));
                 }
             }
-            118 => self.m.errors.push(diag(
-                e,
-                about(
-                    e,
-                    "ruled surfaces (118) are not read yet; the face is left out",
-                ),
-            )),
             _ => {}
         }
     }

@@ -540,6 +540,15 @@ impl<'f> Geometry<'f> {
                     bounds: Some([(a0, a1), v]),
                 });
             }
+            118 => {
+                let c1 = self.curve(p.int(0).map_err(|m| about(e, m))?, Space::Model)?;
+                let c2 = self.curve(p.int(1).map_err(|m| about(e, m))?, Space::Model)?;
+                let reversed = p.int_or(2, 0).map_err(|m| about(e, m))? == 1;
+                let s = ruled_surface(&c1, &c2, reversed).map_err(|m| about(e, m))?;
+                let s = moved_surface(s, &self.members_placement(e, Space::Model)?)
+                    .map_err(|m| about(e, m))?;
+                return Ok(def(s, UvMap::Direct));
+            }
             122 => {
                 let d = self.curve(p.int(0).map_err(|m| about(e, m))?, Space::Model)?;
                 let end = p.vec3(1).map_err(|m| about(e, m))? * self.unit;
@@ -802,6 +811,92 @@ fn canonical_revolution(o: DVec3, a: DVec3, g: &Piece) -> Option<(Surface, (f64,
         }
         _ => None,
     }
+}
+
+/// A B-spline over [0, 1]: degree, knots, control points (cartesian), weights.
+type UnitSpline = (usize, Vec<f64>, Vec<DVec3>, Vec<f64>);
+
+/// A curve piece as a B-spline over [0, 1]. Lines and whole B-splines only.
+fn spline_over_unit(c: &Piece) -> Result<UnitSpline, String> {
+    match &c.curve {
+        Curve::Line { .. } => Ok((
+            1,
+            vec![0.0, 0.0, 1.0, 1.0],
+            vec![c.curve.point(c.t0), c.curve.point(c.t1)],
+            vec![1.0, 1.0],
+        )),
+        Curve::Nurbs(n) => {
+            let (a, b) = n.range();
+            let (lo, hi) = (c.t0.min(c.t1), c.t0.max(c.t1));
+            if (lo - a).abs() > 1e-9 * (b - a) || (hi - b).abs() > 1e-9 * (b - a) {
+                return Err("a ruling curve used on part of its range is not read yet".into());
+            }
+            let mut knots: Vec<f64> = n.knots.iter().map(|k| (k - a) / (b - a)).collect();
+            let mut pts: Vec<DVec3> = n.ctrl.iter().map(|q| q.truncate() / q.w).collect();
+            let mut w: Vec<f64> = n.ctrl.iter().map(|q| q.w).collect();
+            if c.t1 < c.t0 {
+                knots = knots.iter().rev().map(|k| 1.0 - k).collect();
+                pts.reverse();
+                w.reverse();
+            }
+            Ok((n.degree, knots, pts, w))
+        }
+        other => Err(format!(
+            "a ruled surface between {} curves is not read yet (lines and B-splines are)",
+            other.kind()
+        )),
+    }
+}
+
+/// A ruled surface (118, form 1: points of equal parameter joined; form 0's equal arc
+/// length is the same for lines and for splines of one structure) as the B-spline
+/// S(u, v) = (1 - v) C1(u) + v C2(u), u and v in [0, 1], C2 run backwards when `reversed`.
+/// A line against a spline is raised to the spline's degree and knots (exact: a line lies
+/// in every spline space, its control points at the Greville abscissae).
+fn ruled_surface(c1: &Piece, c2: &Piece, reversed: bool) -> Result<Surface, String> {
+    let mut c2 = c2.clone();
+    if reversed {
+        std::mem::swap(&mut c2.t0, &mut c2.t1);
+    }
+    let mut a = spline_over_unit(c1)?;
+    let mut b = spline_over_unit(&c2)?;
+    let raise = |line: &mut UnitSpline, like: &UnitSpline| {
+        let (p0, p1) = (line.2[0], line.2[1]);
+        let p = like.0;
+        let n = like.2.len();
+        line.2 = (0..n)
+            .map(|i| {
+                let g = like.1[i + 1..=i + p].iter().sum::<f64>() / p as f64;
+                p0.lerp(p1, g)
+            })
+            .collect();
+        line.3 = vec![1.0; n];
+        line.0 = p;
+        line.1 = like.1.clone();
+    };
+    if a.0 == 1 && a.2.len() == 2 && (b.0 != 1 || b.2.len() != 2) {
+        raise(&mut a, &b);
+    } else if b.0 == 1 && b.2.len() == 2 && (a.0 != 1 || a.2.len() != 2) {
+        raise(&mut b, &a);
+    }
+    if a.0 != b.0
+        || a.1.len() != b.1.len()
+        || a.1.iter().zip(&b.1).any(|(x, y)| (x - y).abs() > 1e-9)
+    {
+        return Err("a ruled surface between splines of different knots is not read yet".into());
+    }
+    let points: Vec<Vec<DVec3>> = a.2.iter().zip(&b.2).map(|(p, q)| vec![*p, *q]).collect();
+    let weights: Vec<Vec<f64>> = a.3.iter().zip(&b.3).map(|(p, q)| vec![*p, *q]).collect();
+    let rational = weights.iter().flatten().any(|w| (w - 1.0).abs() > 0.0);
+    let s = NurbsSurface::new(
+        a.0,
+        1,
+        a.1,
+        vec![0.0, 0.0, 1.0, 1.0],
+        &points,
+        if rational { &weights } else { &[] },
+    )?;
+    Ok(Surface::Nurbs(BSplineFace::new(s)))
 }
 
 /// The similarity ratio of a linear map (Some(s) when M^T M = s^2 I, a rotation or
@@ -1463,6 +1558,42 @@ mod tests {
                 let want = DVec3::new(u, v, u * u * v);
                 assert!(def.surface.point(u, v).distance(want) < 1e-12, "({u}, {v})");
             }
+        }
+    }
+
+    #[test]
+    fn ruled_surface_joins_points_of_equal_parameter() {
+        // Between a line and a quadratic B-spline run the other way (DIRFLG 1): S(u, 0) is
+        // the line, S(u, 1) the spline from its end, S(u, 1/2) their mean.
+        let mut w = Writer::default();
+        let l = w.add_sub(110, 0, "0.,0.,0.,2.,0.,0.");
+        let c = w.add_sub(
+            126,
+            0,
+            "2,2,1,0,1,0,0.,0.,0.,1.,1.,1.,1.,1.,1.,0.,1.,0.,1.,2.,0.,2.,1.,0.,0.,1.,0.,0.,1.",
+        );
+        let r = w.add(118, 1, &format!("{l},{c},1,0"));
+        let f = read(&w);
+        let g = Geometry {
+            file: &f,
+            unit: 1.0,
+        };
+        let def = g.surface(r, 0).unwrap();
+        let spline = g.curve(c, Space::Model).unwrap();
+        for k in 0..=8 {
+            let u = k as f64 / 8.0;
+            let on_line = DVec3::new(2.0 * u, 0.0, 0.0);
+            let on_spline = spline.curve.point(1.0 - u);
+            assert!(
+                def.surface.point(u, 0.0).distance(on_line) < 1e-12,
+                "u = {u}"
+            );
+            assert!(
+                def.surface.point(u, 1.0).distance(on_spline) < 1e-12,
+                "u = {u}"
+            );
+            let mid = def.surface.point(u, 0.5);
+            assert!(mid.distance((on_line + on_spline) * 0.5) < 1e-12, "u = {u}");
         }
     }
 
