@@ -82,7 +82,7 @@ impl SurfaceKind {
 }
 
 /// Every surface kind the model holds, with its parametrisation (ISO 10303-42's).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub enum Surface {
     /// S = o + u x + v y.
     Plane {
@@ -155,7 +155,7 @@ pub enum Surface {
 /// A NURBS surface plus what the loop builder needs: closure (a closed direction is treated as
 /// periodic with the period of its parameter range) and a lazily built sample grid for
 /// point inversion without a hint.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct BSplineFace {
     /// The surface.
     pub nurbs: NurbsSurface,
@@ -168,7 +168,7 @@ pub struct BSplineFace {
     grid: OnceLock<SampleGrid>,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct SampleGrid {
     uv: Vec<DVec2>,
     p: Vec<DVec3>,

@@ -243,6 +243,11 @@ fn polyline_length(pts: &[DVec3]) -> f64 {
     pts.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 
+/// Whether some edge is used by only one use of these loops.
+pub fn has_free_edges(model: &Model, faces: &[Vec<RawLoop>]) -> bool {
+    uses(model, faces).iter().any(|u| u.len() == 1)
+}
+
 /// Points along an edge, from its start to its end.
 fn samples(model: &Model, e: &Edge, n: usize) -> Vec<DVec3> {
     let c = &model.curves[e.curve.index()];

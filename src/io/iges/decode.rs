@@ -39,12 +39,10 @@ struct Pending {
     same_sense: bool,
     loops: Vec<RawLoop>,
     /// Loose faces' loops are oriented by area (outer counter-clockwise), as IGES 144 and
-    /// 143 do not orient them; B-rep faces follow their loops' flags.
+    /// 143 do not orient them. B-rep faces (false) follow their loops' flags, but a face
+    /// turned over by its shell may have them about its surface's normal (writers differ),
+    /// so the face's flag, not its loops, says which way it faces.
     by_area: bool,
-    /// The loops may run about the surface's normal whatever the face's sense (IGES 510 in a
-    /// 514 whose flag turns the face over: writers differ), so the face's flag, not its
-    /// loops, says which way it faces.
-    loops_about_surface: bool,
     name: String,
     color: Option<[f32; 4]>,
     error: Option<String>,
@@ -307,7 +305,6 @@ impl<'f> Reader<'f> {
             same_sense: true,
             loops: vec![],
             by_area: true,
-            loops_about_surface: false,
             name: self.name(e),
             color: self.colour(e),
             error: None,
@@ -563,8 +560,9 @@ impl<'f> Reader<'f> {
             .collect()
     }
 
-    /// A boundary entity (141) of a bounded surface as one loop (its model-space curves,
-    /// each run the way its sense says).
+    /// A boundary entity (141) of a bounded surface as one loop, each curve run the way its
+    /// sense says (its parameter-space curves where those are preferred and map onto the
+    /// surface, else its model-space curves).
     fn boundary(
         &mut self,
         face: &Entity,
@@ -802,7 +800,6 @@ impl<'f> Reader<'f> {
         let mut f = self.pending(e, surface.0);
         f.same_sense = agrees;
         f.by_area = false;
-        f.loops_about_surface = true;
         let n = match p.count(1, p.len()) {
             Ok(n) => n,
             Err(m) => return self.failed(e, Some(surface.0), about(e, m)),
@@ -954,7 +951,7 @@ impl<'f> Reader<'f> {
                 .iter()
                 .map(|(faces, _, _)| {
                     let loops: Vec<Vec<RawLoop>> = faces.iter().map(|f| f.loops.clone()).collect();
-                    has_free_edges(&self.m, &loops)
+                    sew::has_free_edges(&self.m, &loops)
                 })
                 .collect();
             let solids = std::mem::take(&mut g.solids);
@@ -1077,7 +1074,7 @@ impl<'f> Reader<'f> {
         }
         for (faces, _, _) in &g.shells {
             let loops: Vec<Vec<RawLoop>> = faces.iter().map(|f| f.loops.clone()).collect();
-            if has_free_edges(&self.m, &loops) {
+            if sew::has_free_edges(&self.m, &loops) {
                 return true;
             }
         }
@@ -1128,7 +1125,7 @@ impl<'f> Reader<'f> {
             Some(s) => *s,
             None => {
                 let s = super::geometry::moved_surface(
-                    super::geometry::clone_surface(&self.m.surfaces[p.surface.index()]),
+                    (*self.m.surfaces[p.surface.index()]).clone(),
                     t,
                 )?;
                 let id = self.m.add_surface(s);
@@ -1268,10 +1265,10 @@ impl<'f> Reader<'f> {
             .iter_mut()
             .map(|f| std::mem::take(&mut f.loops))
             .collect();
-        if self.sew == Sew::Auto && has_free_edges(&self.m, &loops) {
+        if self.sew == Sew::Auto && sew::has_free_edges(&self.m, &loops) {
             self.sew_raw(&mut loops);
         }
-        let tight = !has_free_edges(&self.m, &loops);
+        let tight = !sew::has_free_edges(&self.m, &loops);
         let ids = faces
             .into_iter()
             .zip(loops)
@@ -1363,7 +1360,7 @@ impl<'f> Reader<'f> {
             self.m.edges.len(),
         );
         let first = build_face_loops(&mut self.m, f.surface, f.same_sense, &f.loops);
-        let retry = f.loops_about_surface && !f.same_sense;
+        let retry = !f.by_area && !f.same_sense;
         match first {
             Ok(fl) if !(retry && odd(&fl)) => {
                 let sense = fl.same_sense;
@@ -1421,10 +1418,10 @@ fn vertex_params(piece: &Piece, ps: DVec3, pe: DVec3, closed: bool) -> (f64, f64
             (piece.t1, piece.t0)
         };
     }
-    let (ends, (p0, p1)) = if forward {
-        ((piece.t0, piece.t1), (ps, pe))
+    let ends = if forward {
+        (piece.t0, piece.t1)
     } else {
-        ((piece.t1, piece.t0), (ps, pe))
+        (piece.t1, piece.t0)
     };
     let range = (piece.t0.min(piece.t1), piece.t0.max(piece.t1));
     let at = |p: DVec3, end: f64| {
@@ -1437,20 +1434,7 @@ fn vertex_params(piece: &Piece, ps: DVec3, pe: DVec3, closed: bool) -> (f64, f64
             None => t,
         }
     };
-    (at(p0, ends.0), at(p1, ends.1))
-}
-
-/// Whether some edge is used by only one of these loops' uses.
-fn has_free_edges(m: &Model, loops: &[Vec<RawLoop>]) -> bool {
-    let mut count = vec![0u32; m.edges.len()];
-    for raw in loops.iter().flatten() {
-        if let RawLoop::Edges(list) = raw {
-            for (e, _) in list {
-                count[e.index()] += 1;
-            }
-        }
-    }
-    count.contains(&1)
+    (at(ps, ends.0), at(pe, ends.1))
 }
 
 fn diag(e: &Entity, message: String) -> Diagnostic {

@@ -334,7 +334,6 @@ impl<'f> Geometry<'f> {
         if depth > MAX_DEPTH {
             return Err(about(e, "curves nest too deeply (a reference cycle?)"));
         }
-        let place = self.placement(e, space)?;
         if e.kind == 102 {
             // The members are in model space already: only this entity's own transformation.
             let place = self.members_placement(e, space)?;
@@ -354,7 +353,7 @@ impl<'f> Geometry<'f> {
             return Ok(out);
         }
         let (curve, t0, t1) = self.simple_curve(e, space).map_err(|m| about(e, m))?;
-        let curve = moved_curve(curve, &place).map_err(|m| about(e, m))?;
+        let curve = moved_curve(curve, &self.placement(e, space)?).map_err(|m| about(e, m))?;
         Ok(vec![Piece { curve, t0, t1 }])
     }
 
@@ -498,7 +497,6 @@ impl<'f> Geometry<'f> {
             uv,
             bounds: None,
         };
-        let local = |v: DVec3| v; // definition space, moved below
         let mut out = match e.kind {
             108 => {
                 let n = DVec3::new(p.real(0)?, p.real(1)?, p.real(2)?);
@@ -508,7 +506,7 @@ impl<'f> Geometry<'f> {
                 }
                 let at = DVec3::new(p.real_or(5, 0.0)?, p.real_or(6, 0.0)?, p.real_or(7, 0.0)?);
                 let origin = at - n * ((n.dot(at) - d) / n.length_squared());
-                let frame = Frame::from_axis_ref(local(origin), Some(n), None);
+                let frame = Frame::from_axis_ref(origin, Some(n), None);
                 def(Surface::Plane { frame }, UvMap::Unknown)
             }
             114 => def(spline_surface(&p).map_err(|m| about(e, m))?, UvMap::Direct),
@@ -972,70 +970,13 @@ pub fn moved_curve(c: Curve, t: &DAffine3) -> Result<Curve, String> {
                 .collect::<Result<_, String>>()?,
         ),
         Curve::OnSurface { surface, pcurve } => {
-            let moved = moved_surface(
-                std::sync::Arc::try_unwrap(surface).unwrap_or_else(|a| clone_surface(&a)),
-                t,
-            )?;
+            let moved = moved_surface(std::sync::Arc::unwrap_or_clone(surface), t)?;
             Curve::OnSurface {
                 surface: std::sync::Arc::new(moved),
                 pcurve,
             }
         }
     })
-}
-
-/// A copy of a surface (surfaces hold lazily built grids, so they are not `Clone`).
-pub fn clone_surface(s: &Surface) -> Surface {
-    match s {
-        Surface::Plane { frame } => Surface::Plane { frame: *frame },
-        Surface::Cylinder { frame, radius } => Surface::Cylinder {
-            frame: *frame,
-            radius: *radius,
-        },
-        Surface::Cone {
-            frame,
-            radius,
-            semi_angle,
-        } => Surface::Cone {
-            frame: *frame,
-            radius: *radius,
-            semi_angle: *semi_angle,
-        },
-        Surface::Sphere { frame, radius } => Surface::Sphere {
-            frame: *frame,
-            radius: *radius,
-        },
-        Surface::Torus {
-            frame,
-            major,
-            minor,
-        } => Surface::Torus {
-            frame: *frame,
-            major: *major,
-            minor: *minor,
-        },
-        Surface::Nurbs(b) => Surface::Nurbs(BSplineFace::new(b.nurbs.clone())),
-        Surface::Revolution {
-            curve,
-            origin,
-            axis,
-            period,
-        } => Surface::Revolution {
-            curve: curve.clone(),
-            origin: *origin,
-            axis: *axis,
-            period: *period,
-        },
-        Surface::Extrusion { curve, dir, period } => Surface::Extrusion {
-            curve: curve.clone(),
-            dir: *dir,
-            period: *period,
-        },
-        Surface::Offset { basis, distance } => Surface::Offset {
-            basis: Box::new(clone_surface(basis)),
-            distance: *distance,
-        },
-    }
 }
 
 /// `s` moved by `t`.
