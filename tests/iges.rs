@@ -196,6 +196,10 @@ fn iges_fixtures_mesh_watertight_in_both_of_opencascades_modes() {
     assert_eq!(info[0]["faces_by_type"]["sphere"], 1);
     let (_, info, _) = info_json(&[&fixture("iges_subfigures.igs")]);
     assert_eq!(info[0]["bodies"][0]["instance"], "L-part");
+    // info lists the entities by type and the face colours (one 314, on the L).
+    assert_eq!(info[0]["entities"]["408 singular subfigure instance"], 2);
+    assert_eq!(info[0]["entities"]["143 bounded surface"], 1);
+    assert_eq!(info[0]["colours"], 1);
     std::fs::remove_dir_all(&out).ok();
 }
 
