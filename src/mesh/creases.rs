@@ -6,22 +6,24 @@
 //!
 //! Contract: [`crease_chain`] returns nodes exactly on the crease lines (one coordinate equal
 //! to the knot), inside the face's region and kept clear of its boundary by `keep`, and
-//! segments joining consecutive nodes whose whole segment lies inside the region; nothing for
-//! a surface without creases. [`near_crease`] tells the packed bubbles to drop because they
+//! segments joining consecutive nodes whose whole segment lies inside the region and whose
+//! chord `chord_within` accepts (down to a millionth of the line); nothing for a surface
+//! without creases. [`near_crease`] tells the packed bubbles to drop because they
 //! would make slivers against the chain.
 
 use glam::{DMat2, DVec2};
 use std::collections::HashMap;
 
 /// Nodes along the creases `lines` (`Surface::crease_lines`) and the segments joining them,
-/// as indices from `first`.
+/// as indices from `first`; `chord_within(p, q)` tells whether the chord between the
+/// surface's points at two (u, v) of a line lies within the chord target.
 pub fn crease_chain(
     lines: &[Vec<f64>; 2],
-    lo: DVec2,
-    hi: DVec2,
+    (lo, hi): (DVec2, DVec2),
     m_uv: impl Fn(DVec2) -> DMat2,
     inside: impl Fn(DVec2) -> bool,
     keep: impl Fn(DVec2) -> bool,
+    chord_within: impl Fn(DVec2, DVec2) -> bool,
     first: u32,
 ) -> (Vec<DVec2>, Vec<[u32; 2]>) {
     let mut nodes: Vec<DVec2> = Vec::new();
@@ -71,13 +73,21 @@ pub fn crease_chain(
                 } else {
                     previous = None;
                 }
-                // One bubble diameter of the metric along the line, stopping at crossings.
+                // One bubble diameter of the metric along the line, stopping at crossings,
+                // halved until the chord to the next node is within the target: the chain's
+                // segments are constraints refinement cannot split, and on a line whose
+                // kink is slight (surf114_unknown's fitted patches: 0.01 degrees) the
+                // metric's diameter left them 12% over the tolerance.
                 let unit = crate::metric::metric_length(m_uv(q), along);
-                let step = if unit > 0.0 && unit.is_finite() {
-                    (1.0 / unit).clamp((b - a) * 1e-6, (b - a) / 4.0)
+                let least = (b - a) * 1e-6;
+                let mut step = if unit > 0.0 && unit.is_finite() {
+                    (1.0 / unit).clamp(least, (b - a) / 4.0)
                 } else {
                     (b - a) / 4.0
                 };
+                while step > least && !chord_within(q, at((t + step).min(b))) {
+                    step = (0.5 * step).max(least);
+                }
                 let next = crossings
                     .iter()
                     .copied()
@@ -85,7 +95,7 @@ pub fn crease_chain(
                     .fold(t + step, f64::min);
                 // A regular stop just short of a crossing would make a sliver: skip to it.
                 t = match crossings.iter().copied().find(|&x| x > next) {
-                    Some(x) if x - next < 0.3 * step => x,
+                    Some(x) if x - next < 0.3 * step && chord_within(q, at(x)) => x,
                     _ => next,
                 };
                 if t >= b {
@@ -142,13 +152,14 @@ mod tests {
         let s = creased().crease_lines();
         let m = |_q: DVec2| DMat2::from_diagonal(DVec2::splat(400.0));
         let (lo, hi) = (DVec2::ZERO, DVec2::ONE);
-        let (nodes, segs) = crease_chain(&s, lo, hi, m, |_| true, |_| true, 7);
+        let any = |_: DVec2, _: DVec2| true;
+        let (nodes, segs) = crease_chain(&s, (lo, hi), m, |_| true, |_| true, any, 7);
         assert!(nodes.iter().all(|q| q.x == 0.5));
         assert!((10..=12).contains(&nodes.len()), "{}", nodes.len());
         assert_eq!(segs.len(), nodes.len() - 1);
         assert_eq!(segs[0], [7, 8]);
         let hole = |q: DVec2| !(q.y > 0.4 && q.y < 0.6);
-        let (nodes, segs) = crease_chain(&s, lo, hi, m, hole, |_| true, 0);
+        let (nodes, segs) = crease_chain(&s, (lo, hi), m, hole, |_| true, any, 0);
         assert!(nodes.iter().all(|q| hole(*q)));
         assert_eq!(segs.len(), nodes.len() - 2, "one gap");
         assert!(near_crease(&s, DVec2::new(0.51, 0.3), m(DVec2::ZERO)));
@@ -157,9 +168,43 @@ mod tests {
             frame: crate::geom::Frame::from_axis_ref(glam::DVec3::ZERO, None, None),
         };
         assert!(
-            crease_chain(&plane.crease_lines(), lo, hi, m, |_| true, |_| true, 0)
-                .0
-                .is_empty()
+            crease_chain(
+                &plane.crease_lines(),
+                (lo, hi),
+                m,
+                |_| true,
+                |_| true,
+                any,
+                0
+            )
+            .0
+            .is_empty()
         );
+    }
+
+    /// The metric asks 11 nodes along the crease, but where the chord test accepts only
+    /// steps under 0.04 in v (a line curved more than the metric saw) the chain is spaced by
+    /// the test: every segment passes it, about 26 of them; each step is at least half the
+    /// longest accepted one.
+    #[test]
+    fn chain_segments_pass_the_chord_test() {
+        let s = creased().crease_lines();
+        let m = |_q: DVec2| DMat2::from_diagonal(DVec2::splat(400.0));
+        let short = |p: DVec2, q: DVec2| p.distance(q) < 0.04;
+        let (nodes, segs) = crease_chain(
+            &s,
+            (DVec2::ZERO, DVec2::ONE),
+            m,
+            |_| true,
+            |_| true,
+            short,
+            0,
+        );
+        assert_eq!(segs.len(), nodes.len() - 1);
+        assert!(
+            segs.iter()
+                .all(|[i, j]| short(nodes[*i as usize], nodes[*j as usize]))
+        );
+        assert!((26..=52).contains(&segs.len()), "{}", segs.len());
     }
 }

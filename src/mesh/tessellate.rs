@@ -702,11 +702,17 @@ impl FaceJob<'_> {
         let (lo, hi) = crate::geom::uv_bounds(&b.uv).unwrap_or_default();
         let (crease_uv, crease_segments) = super::creases::crease_chain(
             &self.creases,
-            lo,
-            hi,
+            (lo, hi),
             |q| local.m_uv(q),
             |q| domain.contains(q),
             clear,
+            |p, q| {
+                let (pp, pq) = (surface.point(p.x, p.y), surface.point(q.x, q.y));
+                [0.25, 0.5, 0.75].iter().all(|&f| {
+                    let r = p.lerp(q, f);
+                    pp.lerp(pq, f).distance(surface.point(r.x, r.y)) <= self.target
+                })
+            },
             (b.uv.len() + packed.uv.len()) as u32,
         );
         let keep: Vec<bool> = (packed.uv.iter())

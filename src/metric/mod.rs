@@ -373,8 +373,9 @@ pub struct FaceMetric {
     pub boundary_stretch: f64,
 }
 
-/// A background grid node: log M_uv, and the surface's point there (for the gradation).
-type GridNode = ([f64; 3], DVec3);
+/// A background grid node: log M_uv, and the surface's point and speeds |S_u|, |S_v| there
+/// (for the gradation).
+type GridNode = ([f64; 3], DVec3, DVec2);
 
 /// Largest grid resolution per direction.
 const MAX_GRID: usize = 128;
@@ -409,7 +410,7 @@ impl FaceMetric {
             let m = uv_tensor(&d, n, d1, d2, e1);
             let r = log2(floor_collapsed(m, speed));
             if r.iter().all(|x| x.is_finite()) {
-                Ok((r, d.p))
+                Ok((r, d.p, DVec2::new(d.su.length(), d.sv.length())))
             } else {
                 Err(format!(
                     "the metric is not finite at (u, v) = ({:.6}, {:.6})",
@@ -506,7 +507,7 @@ impl FaceMetric {
             lo,
             hi,
             n,
-            logm: nodes.iter().map(|(l, _)| *l).collect(),
+            logm: nodes.iter().map(|(l, _, _)| *l).collect(),
             refinements,
             graded_nodes: 0,
             boundary_stretch: if stretch {
@@ -515,7 +516,7 @@ impl FaceMetric {
                 1.0
             },
         };
-        let points: Vec<DVec3> = nodes.iter().map(|(_, p)| *p).collect();
+        let points: Vec<(DVec3, DVec2)> = nodes.iter().map(|(_, p, v)| (*p, *v)).collect();
         fm.grade(&points, opts.gradation);
         Ok(fm)
     }
@@ -523,10 +524,18 @@ impl FaceMetric {
     /// Size gradation: between neighbouring grid nodes the smaller diameter may grow by at most
     /// (gradation - 1) per unit of 3D distance (h_i <= h_j + (beta - 1) |x_i - x_j|); where a
     /// node's size must shrink, its whole tensor is scaled (anisotropy kept). Sweeps until
-    /// nothing changes. `pos` holds the nodes' points, row-major as the log-metric (the grid's
-    /// samples made them: evaluating them again was a tenth of the metric stage on B-spline
-    /// faces).
-    fn grade(&mut self, pos: &[DVec3], beta: f64) {
+    /// nothing changes. `pos` holds the nodes' points and parameter speeds, row-major as the
+    /// log-metric (the grid's samples made them: evaluating them again was a tenth of the
+    /// metric stage on B-spline faces).
+    ///
+    /// A node's size along a grid step is the step's 3D length over its metric length, which
+    /// the tangent map at the node measures: where the node's speed along the step is under a
+    /// tenth of what the step covers, the map has collapsed across the step (a side where
+    /// that derivative vanishes and the other does not, as fitted patches have), the size is
+    /// the floor's (`floor_collapsed`), and that step grades nothing at the node. Grading
+    /// by it scaled surf114_unknown's tip nodes by 1e6, sizes 0.1 um on a 0.06 mm tolerance.
+    /// (At a pole the step along the collapsed direction has no length and is skipped too.)
+    fn grade(&mut self, pos: &[(DVec3, DVec2)], beta: f64) {
         // A size within this fraction over its limit is left: sizes are known to a few
         // percent (the grid interpolates within 0.05 in log), and the corrections under it
         // crept on, sweep after sweep; 140 of the corpora's 128-grids ran all 64 sweeps at
@@ -561,7 +570,12 @@ impl FaceMetric {
                         return (usize::MAX, 0.0);
                     }
                     let q = idx(a as usize, b as usize);
-                    (q, pos[p].distance(pos[q]))
+                    let dist = pos[p].0.distance(pos[q].0);
+                    let dir = (di == 0) as usize;
+                    if pos[p].1[dir] * cell[dir] < 0.1 * dist {
+                        return (usize::MAX, 0.0);
+                    }
+                    (q, dist)
                 })
             })
             .collect();
@@ -1240,6 +1254,44 @@ mod tests {
         let pm = fm.at(m.surface(&m.faces[0]), DVec2::new(20.0, 10.0));
         assert!((pm.d[0] - 7.0).abs() < 1e-9 && (pm.d[1] - 7.0).abs() < 1e-9);
         assert_eq!(fm.refinements, 0, "a constant field needs no refinement");
+    }
+
+    /// A cubic sheet whose first two control rows coincide: S_u vanishes along the whole side
+    /// u = 0, which is a 10 mm line, not a point (fitted patches end so: surf114_unknown).
+    /// Along that side the face's diameter in 3D stays at least the tolerance, the smallest
+    /// the rule gives: the collapsed direction's floored size once graded every node near
+    /// the side, anisotropy kept, down to a thousandth of it.
+    #[test]
+    fn a_side_where_one_derivative_vanishes_grades_nothing() {
+        use crate::geom::{NurbsSurface, surface::BSplineFace};
+        let rows = [(0.0, 0.0), (0.0, 0.0), (5.0, 2.0), (10.0, 0.0)];
+        let pts: Vec<Vec<DVec3>> = rows
+            .iter()
+            .map(|&(x, z)| vec![DVec3::new(x, 0.0, z), DVec3::new(x, 10.0, z)])
+            .collect();
+        let knots_u = vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0];
+        let knots_v = vec![0.0, 0.0, 1.0, 1.0];
+        let n = NurbsSurface::new(3, 1, knots_u, knots_v, &pts, &[]).unwrap();
+        let s = Surface::Nurbs(BSplineFace::new(n));
+        assert!(s.derivs(0.0, 0.5).su.length() < 1e-12);
+        let m = one_face_model(s, DVec2::ZERO, DVec2::ONE);
+        let tolerance = 0.01;
+        let fm = FaceMetric::new(
+            &m,
+            FaceId(0),
+            &opts(tolerance, 5.0),
+            opts(tolerance, 5.0).bounds(10.0),
+            None,
+        )
+        .unwrap();
+        for v in [0.1, 0.5, 0.9] {
+            for u in [0.0, 1e-3, 1e-2] {
+                let q = DVec2::new(u, v);
+                let sv = m.surface(&m.faces[0]).derivs(u, v).sv.length();
+                let along_v = sv / metric_length(fm.m_uv(q), DVec2::Y);
+                assert!(along_v > 0.9 * tolerance, "at {q}: {along_v} mm");
+            }
+        }
     }
 
     /// Poles: at a sphere pole and a cone apex every value is finite.
