@@ -128,6 +128,15 @@ pub fn point_segment_distance2(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     point_segment_distance(p.extend(0.0), a.extend(0.0), b.extend(0.0))
 }
 
+/// True when the segments a-b and c-d (in the plane) cross at a point inside both: touching
+/// at an end or running along each other is not crossing.
+pub fn segments_cross(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
+    let side = |p: DVec2, q: DVec2, r: DVec2| (q - p).perp_dot(r - p);
+    let (d1, d2) = (side(a, b, c), side(a, b, d));
+    let (d3, d4) = (side(c, d, a), side(c, d, b));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
 /// Wraps `x` into `[lo, lo + period)`.
 pub fn wrap(x: f64, lo: f64, period: f64) -> f64 {
     let r = (x - lo).rem_euclid(period);

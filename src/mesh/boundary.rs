@@ -292,6 +292,7 @@ pub fn face_boundary(
             .flat_map(|l| l.coedges.iter().cloned())
             .collect::<Vec<_>>(),
     );
+    let face_left = f.loops.first().is_none_or(|l| l.uv_area >= 0.0);
     for l in &f.loops {
         // A node met again at the same (u, v) (a loop touching another, or itself, at a
         // vertex: `mesh::pins`) is the same local node, so the pinch is one point.
@@ -304,6 +305,7 @@ pub fn face_boundary(
                 sources.push(source);
             }
         }
+        unfold_crossed_lobes(&mut b.uv, &ids, &sources, face_left);
         let (ids, sources) = without_spikes(ids, sources);
         let n = ids.len();
         for k in 0..n {
@@ -326,9 +328,145 @@ pub fn face_boundary(
     }
     b.segment_source.extend(inner_sources);
     merge_synthetic_vertices(model, nodes, &mut b);
-    let face_left = f.loops.first().is_none_or(|l| l.uv_area >= 0.0);
     separate_slit_nodes(&mut b, face_left);
     b
+}
+
+/// Where two coedges of a loop leave their common vertex nearly tangent to each other, the
+/// file's rounding can put one's (u, v) curve a hair past the other's, once or back and forth:
+/// the loop then crosses itself next to the vertex, and no triangulation takes it
+/// (spring_inventor2011: a helical tube's end cut leaves its seam line tangentially, 7e-4 rad
+/// (1.4 um) past it for 0.2 of v at one end, and wanders 4e-5 rad either side of the other
+/// line for 2.4 of v at the other end; both faces were meshed leniently, 12 mm off).
+/// The incoming coedge's nodes from its farthest crossing to the vertex are laid along the
+/// outgoing one's polyline, in their order, a thousandth of its shortest segment there inside
+/// the face: the two run side by side from the vertex, a sliver inside the face. Only the
+/// (u, v) the triangulation sees moves; the nodes' 3D positions are their edges'. A lobe is
+/// taken only when it is thin (its width under a tenth of its length) and within 256 segments
+/// of the vertex on each side; anything else is left to the checks after this.
+/// `face_left`: the face lies left of the loops' travel.
+fn unfold_crossed_lobes(
+    uv: &mut [DVec2],
+    ids: &[u32],
+    sources: &[Option<(EdgeId, usize)>],
+    face_left: bool,
+) {
+    let n = ids.len();
+    if n < 4 {
+        return;
+    }
+    const REACH: usize = 256;
+    let edge_of = |k: usize| sources[k % n].map(|s| s.0);
+    let at = |uv: &[DVec2], k: usize| uv[ids[k % n] as usize];
+    for p in 0..n {
+        // p: a vertex between two coedges (segment p - 1 on one edge, segment p on another).
+        let before = (p + n - 1) % n;
+        if edge_of(before).is_none() || edge_of(p).is_none() || edge_of(before) == edge_of(p) {
+            continue;
+        }
+        let v = at(uv, p);
+        let (into, out) = (at(uv, before) - v, at(uv, p + 1) - v);
+        let (li, lo) = (into.length(), out.length());
+        if !(li > 0.0 && lo > 0.0) || into.dot(out) < 0.985 * li * lo {
+            continue;
+        }
+        // Segments back along the incoming coedge (i: from node p - i - 1 to p - i, the one
+        // into the vertex first) and on along the outgoing one (j: from node p + j to
+        // p + j + 1, the one out of it first).
+        let reach = REACH.min(n / 2);
+        let incoming = (0..reach)
+            .take_while(|&i| edge_of(p + n - i - 1) == edge_of(before))
+            .count();
+        let outgoing = (0..reach)
+            .take_while(|&j| edge_of(p + j) == edge_of(p))
+            .count();
+        let mut far: Option<(usize, usize)> = None;
+        for i in 0..incoming {
+            let (a, b) = (at(uv, p + n - i - 1), at(uv, p + n - i));
+            for j in 0..outgoing {
+                let (c, d) = (at(uv, p + j), at(uv, p + j + 1));
+                if crate::geom::segments_cross(a, b, c, d) {
+                    let (fi, fj) = far.unwrap_or((0, 0));
+                    far = Some((fi.max(i), fj.max(j)));
+                }
+            }
+        }
+        // A crossing on the segment into the vertex leaves no node between it and the vertex.
+        let Some((far_i, far_j)) = far.filter(|f| f.0 > 0) else {
+            continue;
+        };
+        // The outgoing side: the vertex, then its nodes to past the farthest crossing.
+        let side: Vec<DVec2> = (0..=far_j + 1).map(|k| at(uv, p + k)).collect();
+        let length: f64 = side.windows(2).map(|w| w[0].distance(w[1])).sum();
+        let shortest = (side.windows(2))
+            .map(|w| w[0].distance(w[1]))
+            .fold(f64::INFINITY, f64::min);
+        // The incoming nodes from the vertex back to the farthest crossing's inner end.
+        let lobe: Vec<usize> = (1..=far_i).map(|k| (p + n - k) % n).collect();
+        let placed: Vec<(f64, DVec2)> = lobe
+            .iter()
+            .map(|&k| along_polyline(&side, at(uv, k)))
+            .collect();
+        let width = (lobe.iter().zip(&placed))
+            .map(|(&k, (_, f))| at(uv, k).distance(*f))
+            .fold(0.0, f64::max);
+        if !(width < 0.1 * length) || !(shortest > 0.0) {
+            continue;
+        }
+        // Nearest the vertex first: each node at least as far along as the one before.
+        let inset = 1e-3 * shortest;
+        let mut s_prev = 0.0;
+        for (&k, &(s, _)) in lobe.iter().zip(&placed) {
+            let s = s.max(s_prev + 1e-3 * inset).min(length);
+            s_prev = s;
+            let (q, dir) = point_along(&side, s);
+            let left = DVec2::new(-dir.y, dir.x);
+            uv[ids[k] as usize] = q + left * if face_left { inset } else { -inset };
+        }
+    }
+}
+
+/// The arc length along the polyline `line` of its point nearest `q`, and that point.
+fn along_polyline(line: &[DVec2], q: DVec2) -> (f64, DVec2) {
+    let mut best = (f64::INFINITY, 0.0, line[0]);
+    let mut start = 0.0;
+    for w in line.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let ab = b - a;
+        let len = ab.length();
+        let t = if len > 0.0 {
+            ((q - a).dot(ab) / (len * len)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let f = a + ab * t;
+        let d = f.distance_squared(q);
+        if d < best.0 {
+            best = (d, start + t * len, f);
+        }
+        start += len;
+    }
+    (best.1, best.2)
+}
+
+/// The point at arc length `s` along the polyline `line`, and the unit direction there.
+fn point_along(line: &[DVec2], s: f64) -> (DVec2, DVec2) {
+    let mut start = 0.0;
+    let mut last = (line[0], DVec2::X);
+    for w in line.windows(2) {
+        let ab = w[1] - w[0];
+        let len = ab.length();
+        if len == 0.0 {
+            continue;
+        }
+        let dir = ab / len;
+        if s <= start + len {
+            return (w[0] + dir * (s - start).max(0.0), dir);
+        }
+        start += len;
+        last = (w[1], dir);
+    }
+    last
 }
 
 /// A loop's nodes (local ids) with what encloses nothing taken out: a segment from a node to
@@ -449,5 +587,81 @@ fn merge_synthetic_vertices(model: &Model, nodes: &NodeTable, b: &mut FaceBounda
                 *x = other;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every pair of segments of the closed polygon `ids` that are not neighbours and cross.
+    fn crossings(uv: &[DVec2], ids: &[u32]) -> usize {
+        let n = ids.len();
+        let seg = |k: usize| (uv[ids[k] as usize], uv[ids[(k + 1) % n] as usize]);
+        let mut count = 0;
+        for a in 0..n {
+            for b in a + 2..n {
+                if (b + 1) % n == a {
+                    continue;
+                }
+                let ((p, q), (r, t)) = (seg(a), seg(b));
+                count += usize::from(crate::geom::segments_cross(p, q, r, t));
+            }
+        }
+        count
+    }
+
+    /// A counter-clockwise loop of three edges: B along y = 0 from the vertex V, C up at
+    /// x = 3, and A back to V nearly along B, but on the wrong side of it and wandering
+    /// across it (spring_inventor2011's end cut against its tube's line). A's nodes past the
+    /// crossing are laid along B just inside the face, in their order; nothing else moves,
+    /// and the loop no longer crosses itself.
+    #[test]
+    fn a_lobe_past_a_tangent_neighbour_is_laid_inside() {
+        let edge = |e: u32, k: usize| Some((EdgeId(e), k));
+        let mut uv = vec![
+            DVec2::new(0.0, 0.0),   // V: B starts
+            DVec2::new(1.0, 0.0),   // B
+            DVec2::new(2.0, 0.0),   // B
+            DVec2::new(3.0, 0.0),   // C starts
+            DVec2::new(3.0, 1.0),   // A starts
+            DVec2::new(2.0, -0.01), // A, past B
+            DVec2::new(1.5, 0.002), // A, back inside
+            DVec2::new(1.0, -0.01), // A, past B again
+        ];
+        let ids: Vec<u32> = (0..uv.len() as u32).collect();
+        let sources = vec![
+            edge(1, 0),
+            edge(1, 1),
+            edge(1, 2),
+            edge(2, 0),
+            edge(0, 0),
+            edge(0, 1),
+            edge(0, 2),
+            edge(0, 3),
+        ];
+        assert!(crossings(&uv, &ids) > 0);
+        let before = uv.clone();
+        unfold_crossed_lobes(&mut uv, &ids, &sources, true);
+        assert_eq!(crossings(&uv, &ids), 0, "{uv:?}");
+        assert_eq!(uv[..5], before[..5]);
+        for k in 5..8 {
+            assert!(uv[k].y > 0.0 && uv[k].y <= 1.001e-3, "node {k}: {}", uv[k]);
+        }
+        assert!(uv[5].x > uv[6].x && uv[6].x > uv[7].x);
+        // A loop that crosses itself away from any vertex is left alone.
+        let mut far = vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        let (ids, sources) = (
+            (0..4).collect::<Vec<u32>>(),
+            vec![edge(0, 0), edge(1, 0), edge(2, 0), edge(3, 0)],
+        );
+        let kept = far.clone();
+        unfold_crossed_lobes(&mut far, &ids, &sources, true);
+        assert_eq!(far, kept);
     }
 }
