@@ -236,7 +236,20 @@ impl Curve {
 
     /// C(t).
     pub fn point(&self, t: f64) -> DVec3 {
-        self.eval2(t)[0]
+        match self {
+            Curve::Nurbs(n) => n.point(t),
+            Curve::Composite(segs) if !segs.is_empty() => {
+                let t = t.clamp(0.0, segs.len() as f64);
+                let i = (t.floor() as usize).min(segs.len() - 1);
+                let seg = &segs[i];
+                seg.curve.point(seg.local(t - i as f64).0)
+            }
+            Curve::OnSurface { surface, pcurve } => {
+                let q = pcurve.point(t);
+                surface.point(q.x, q.y)
+            }
+            _ => self.eval2(t)[0],
+        }
     }
 
     /// Uniform samples of the parameter interval used to seed point inversion and to draw
@@ -374,7 +387,13 @@ mod tests {
     fn fd_check(c: &Curve, ts: &[f64]) {
         let h = 1e-6;
         for &t in ts {
-            let [_, d1, d2] = c.eval2(t);
+            let [p, d1, d2] = c.eval2(t);
+            // `point`'s own path (no derivatives) gives eval2's point.
+            assert!(
+                (c.point(t) - p).length() < 1e-12 * (1.0 + p.length()),
+                "{} point",
+                c.kind()
+            );
             let [p1, e1, _] = c.eval2(t + h);
             let [p0, e0, _] = c.eval2(t - h);
             assert!(
@@ -429,7 +448,7 @@ mod tests {
     #[test]
     fn every_curve_kind_has_consistent_derivatives_and_inverse() {
         let f = skew_frame();
-        let curves = vec![
+        let curves = [
             Curve::Line {
                 origin: DVec3::ONE,
                 dir: DVec3::new(2.0, -1.0, 0.5),
@@ -468,6 +487,46 @@ mod tests {
                 .unwrap(),
             ),
         ];
+        // A curve on a sphere (its pcurve the last one, flattened) and a composite of three
+        // (the samples, at eighths of its range of 3, miss its joints).
+        let flat = |c: &Curve| match c {
+            Curve::Nurbs(n) => {
+                let mut n = n.clone();
+                for p in n.ctrl.iter_mut() {
+                    *p = glam::DVec4::new(0.3 * p.x, 0.2 * p.y, 0.0, p.w);
+                }
+                Curve::Nurbs(n)
+            }
+            _ => unreachable!(),
+        };
+        let on_sphere = Curve::OnSurface {
+            surface: std::sync::Arc::new(crate::geom::Surface::Sphere {
+                frame: f,
+                radius: 2.0,
+            }),
+            pcurve: Box::new(flat(&curves[5])),
+        };
+        let composite = Curve::Composite(vec![
+            CompositeSegment {
+                curve: curves[1].clone(),
+                t0: 0.0,
+                t1: 1.0,
+                forward: true,
+            },
+            CompositeSegment {
+                curve: curves[5].clone(),
+                t0: 0.2,
+                t1: 0.9,
+                forward: false,
+            },
+            CompositeSegment {
+                curve: curves[0].clone(),
+                t0: -1.0,
+                t1: 2.0,
+                forward: true,
+            },
+        ]);
+        let curves = [curves.to_vec(), vec![on_sphere, composite]].concat();
         for c in &curves {
             let ts: Vec<f64> = match c.range() {
                 (a, b) if a.is_finite() => (1..8).map(|i| a + (b - a) * i as f64 / 8.0).collect(),

@@ -341,9 +341,30 @@ impl NurbsCurve {
         rational_curve(h)
     }
 
-    /// C(t).
+    /// C(t), from the basis functions alone (A4.1): a point asked for its own sake needs no
+    /// derivatives (points were most of reading an IGES file's sewing and loops).
     pub fn point(&self, t: f64) -> DVec3 {
-        self.eval2(t)[0]
+        if self.degree < NB_SMALL {
+            self.point_n::<NB_SMALL>(t)
+        } else if self.degree < NB_MID {
+            self.point_n::<NB_MID>(t)
+        } else {
+            self.point_n::<NB>(t)
+        }
+    }
+
+    fn point_n<const N: usize>(&self, t: f64) -> DVec3 {
+        let (a, b) = self.range();
+        let t = t.clamp(a, b);
+        let p = self.degree;
+        let span = find_span(p, self.ctrl.len(), t, &self.knots);
+        let mut n = [0.0; N];
+        basis_funs(span, t, p, &self.knots, &mut n);
+        let mut h = DVec4::ZERO;
+        for (j, bj) in n.iter().enumerate().take(p + 1) {
+            h += self.ctrl[span - p + j] * *bj;
+        }
+        h.truncate() / h.w
     }
 }
 
