@@ -1,12 +1,12 @@
 //! Command-line interface: clap's derive (the low-level arguments, as typed values) and their
 //! one conversion to the library's options (ripgrep's low-level -> high-level arguments).
 
-use bubblemesh::batch::{BatchOptions, Format};
-use bubblemesh::mesh::MeshOptions;
-use bubblemesh::mesh::delaunay::FlipTensor;
-use bubblemesh::mesh::edges::EdgeRelaxation;
-use bubblemesh::mesh::faces::Relaxation;
-use bubblemesh::metric::{ChordRule, FieldChoice, MetricOptions, UserField};
+use crate::batch::{BatchOptions, Format};
+use crate::mesh::MeshOptions;
+use crate::mesh::delaunay::FlipTensor;
+use crate::mesh::edges::EdgeRelaxation;
+use crate::mesh::faces::Relaxation;
+use crate::metric::{ChordRule, FieldChoice, MetricOptions, UserField};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -45,7 +45,7 @@ pub struct Inputs {
     /// key hashes to (its path below the directory it was found under, or its path as
     /// given), so N machines given the same list split it without talking to each other.
     #[arg(long, value_name = "K/N")]
-    pub shard: Option<bubblemesh::batch::Shard>,
+    pub shard: Option<crate::batch::Shard>,
     /// Sew faces that share no edge (IGES trimmed surfaces) where their boundaries coincide
     /// within a distance from the file's resolution and the model's size: `auto` (wherever
     /// faces share no edge) or `off`.
@@ -68,11 +68,11 @@ pub enum SewArg {
 
 impl Inputs {
     /// How the inputs are read.
-    pub fn read_options(&self) -> bubblemesh::io::ReadOptions {
-        bubblemesh::io::ReadOptions {
+    pub fn read_options(&self) -> crate::io::ReadOptions {
+        crate::io::ReadOptions {
             sew: match self.sew {
-                SewArg::Auto => bubblemesh::io::iges::Sew::Auto,
-                SewArg::Off => bubblemesh::io::iges::Sew::Off,
+                SewArg::Auto => crate::io::iges::Sew::Auto,
+                SewArg::Off => crate::io::iges::Sew::Off,
             },
         }
     }
@@ -81,12 +81,12 @@ impl Inputs {
     /// shard's part; an error when there is no input file at all (an empty shard is not one).
     /// Also whether the inputs are a batch (a directory, a list, a shard or several files),
     /// whose `-o` is a directory however few files are left in it.
-    pub fn files(&self) -> Result<(Vec<bubblemesh::batch::InputFile>, bool), String> {
+    pub fn files(&self) -> Result<(Vec<crate::batch::InputFile>, bool), String> {
         let mut given = self.inputs.clone();
         if let Some(list) = &self.files_from {
-            given.extend(bubblemesh::batch::inputs::files_from(list)?);
+            given.extend(crate::batch::inputs::files_from(list)?);
         }
-        let files = bubblemesh::batch::inputs::expand(&given);
+        let files = crate::batch::inputs::expand(&given);
         if files.is_empty() {
             return Err("no .step, .stp, .igs, .iges or .json file among the inputs".into());
         }
@@ -151,14 +151,14 @@ pub struct MeshArgs {
     pub format: Option<Format>,
     /// glTF/GLB: the up axis of the file (y: glTF's convention; z: the CAD axes).
     #[arg(long, value_enum, default_value = "y")]
-    pub up: bubblemesh::export::gltf::Up,
+    pub up: crate::export::gltf::Up,
     /// glTF/GLB: the unit of the file's positions (m: glTF's convention; mm: the CAD unit).
     #[arg(long, value_enum, default_value = "m")]
-    pub units: bubblemesh::export::gltf::Units,
+    pub units: crate::export::gltf::Units,
     /// glTF/GLB: one primitive per body and material, each vertex with its B-rep face as a
     /// feature id (EXT_mesh_features), or one primitive per B-rep face.
     #[arg(long, value_enum, default_value = "material")]
-    pub primitives: bubblemesh::export::gltf::Primitives,
+    pub primitives: crate::export::gltf::Primitives,
     /// glTF/GLB: add a LINES primitive per body with its B-rep edges, on the very nodes the
     /// faces share, each vertex with its edge as a feature id (edge index and STEP id in the
     /// mesh's extras).
@@ -167,13 +167,13 @@ pub struct MeshArgs {
     /// glTF/GLB: each product's mesh is written once; its occurrences are nodes (`nodes`), or
     /// sibling occurrences of one product one node with EXT_mesh_gpu_instancing (`gpu`).
     #[arg(long, value_enum, default_value = "nodes")]
-    pub instancing: bubblemesh::export::gltf::Instancing,
+    pub instancing: crate::export::gltf::Instancing,
     /// glTF/GLB: `meshopt` quantizes (KHR_mesh_quantization: positions on a 16-bit grid whose
     /// step keeps every face within its tolerance, else f32; normals in 8 bits) and
     /// compresses every buffer view (EXT_meshopt_compression); readers need both extensions
     /// (three.js with its MeshoptDecoder, Babylon.js, gltf-transform, gltfpack).
     #[arg(long, value_enum, default_value = "none")]
-    pub compress: bubblemesh::export::gltf::Compress,
+    pub compress: crate::export::gltf::Compress,
     /// STL: write ASCII instead of binary.
     #[arg(long)]
     pub stl_ascii: bool,
@@ -322,10 +322,7 @@ impl MeshArgs {
             batch || files.len() > 1 || o.is_dir() || o.as_os_str().to_string_lossy().ends_with('/')
         });
         for (what, path) in [("report", &self.report), ("manifest", &self.manifest)] {
-            if let Some(path) = path
-                .as_deref()
-                .filter(|p| bubblemesh::batch::is_input(p, files))
-            {
+            if let Some(path) = path.as_deref().filter(|p| crate::batch::is_input(p, files)) {
                 return Err(format!(
                     "the {what} {} would overwrite an input",
                     path.display()
@@ -367,7 +364,7 @@ impl MeshArgs {
                 format.extension()
             ));
         }
-        if self.compress != bubblemesh::export::gltf::Compress::None
+        if self.compress != crate::export::gltf::Compress::None
             && !matches!(format, Format::Glb | Format::Gltf)
         {
             return Err(format!(
@@ -381,7 +378,7 @@ impl MeshArgs {
                 format.extension()
             ));
         }
-        let axes = bubblemesh::export::gltf::Axes {
+        let axes = crate::export::gltf::Axes {
             up: self.up,
             units: self.units,
         };
@@ -416,7 +413,7 @@ impl MeshArgs {
             }
             _ => None,
         };
-        let form = bubblemesh::batch::OutputForm {
+        let form = crate::batch::OutputForm {
             format,
             normals,
             axes,
@@ -428,18 +425,17 @@ impl MeshArgs {
             split_bodies: self.split.is_some(),
         };
         let read = self.inputs.read_options();
-        let options_hash =
-            bubblemesh::batch::options_hash(&mesh, &form, user_bytes.as_deref(), &read);
+        let options_hash = crate::batch::options_hash(&mesh, &form, user_bytes.as_deref(), &read);
         let isolate = if self.isolate {
             let max_memory = self
                 .max_memory
                 .as_deref()
-                .map(bubblemesh::batch::memory::parse_size)
+                .map(crate::batch::memory::parse_size)
                 .transpose()
                 .map_err(|e| format!("--max-memory: {e}"))?;
             let program = std::env::current_exe()
                 .map_err(|e| format!("--isolate: cannot find this program: {e}"))?;
-            Some(bubblemesh::batch::isolate::Isolation {
+            Some(crate::batch::isolate::Isolation {
                 program,
                 args: self.child_args(),
                 max_memory,
@@ -462,6 +458,7 @@ impl MeshArgs {
             manifest: self.manifest.clone(),
             resume: self.resume,
             options_hash,
+            cancel: None,
         })
     }
 

@@ -32,6 +32,11 @@
 #![warn(missing_docs)]
 
 pub mod batch;
+// The command line's arguments and their one conversion to the library's options: the binary
+// parses them, and the Python module parses its keyword arguments with the very same parser,
+// so both take the same options with the same defaults. clap's doc comments are the help.
+#[allow(missing_docs)]
+pub mod cli;
 pub mod error;
 pub mod export;
 pub mod geom;

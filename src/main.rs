@@ -1,7 +1,7 @@
 //! Thin entry point: parse the command line, run the command, map the outcome to an exit code
 //! (0 every file ok, 1 some file failed, 2 usage error, 3 some file degraded and none failed).
 
-mod cli;
+use bubblemesh::cli;
 
 use bubblemesh::batch::FileStatus;
 use bubblemesh::info::ReadStatus;

@@ -112,6 +112,8 @@ pub struct BatchOptions {
     pub resume: bool,
     /// The hash of the options that shape the output ([`options_hash`]).
     pub options_hash: String,
+    /// Set from outside to stop meshing (the Python module's Ctrl-C); None: never.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// The output's form: the format and how it is written (all of it in the options hash).
@@ -181,6 +183,8 @@ pub enum ErrorClass {
     Output,
     /// Written, with degraded or failed faces.
     Degraded,
+    /// Stopped by its caller (the Python module's Ctrl-C).
+    Cancelled,
 }
 
 /// Seconds per stage of one file.
@@ -570,27 +574,53 @@ impl<F: Fn(&MeshReport) + Sync> Progress for F {
     }
 }
 
-/// Meshes one file and writes its output: read, the meshing stages, assembly, export, and
-/// the report.
-pub fn mesh_file(
+/// One file read and meshed in memory: what [`mesh_file`] writes, and what the Python
+/// module hands over as arrays.
+pub struct Meshed {
+    /// The model read (faces split where a lenient face was split at its seam).
+    pub model: Model,
+    /// Its tessellation.
+    pub tess: Tessellation,
+    /// One watertight vertex array per placed body.
+    pub bodies: Vec<BodyMesh>,
+    /// The largest tolerance its faces were meshed to, mm.
+    pub tolerance: f64,
+    /// Seconds per stage (export not yet counted).
+    pub seconds: Seconds,
+}
+
+impl Meshed {
+    /// The file's report, as [`mesh_file`] gives it (`output`: what was written, if anything).
+    pub fn report(&self, input: &Path, output: Option<&Path>, opts: &BatchOptions) -> MeshReport {
+        MeshReport::of(
+            input,
+            output,
+            opts,
+            &self.model,
+            &self.tess,
+            &self.bodies,
+            self.tolerance,
+            self.seconds.clone(),
+        )
+    }
+}
+
+/// Reads and meshes one file, writing nothing: read, the meshing stages and assembly. `Err`
+/// is the failed file's report (read error, a limit, no face meshed).
+pub fn mesh_model(
     input: &Path,
-    output: &Path,
     opts: &BatchOptions,
     progress: &dyn Progress,
-) -> MeshReport {
-    let fail = |tol: f64, class, why: String| MeshReport::failed(input, tol, class, why);
+) -> Result<Meshed, Box<MeshReport>> {
+    let fail = |tol: f64, class, why: String| Box::new(MeshReport::failed(input, tol, class, why));
     let tol = opts.mesh.metric.tolerance;
-    if is_input(output, &[input]) {
-        let why = format!("{}: the output would overwrite the input", input.display());
-        return fail(tol, ErrorClass::Output, why);
-    }
     #[cfg(debug_assertions)]
     debug_hook(input);
     let mut seconds = Seconds::default();
     let t0 = std::time::Instant::now();
     let mut model = match read_model_with(input, &opts.read) {
         Ok(m) => m,
-        Err(e) => return fail(tol, ErrorClass::Read, e.to_string()),
+        Err(e) => return Err(fail(tol, ErrorClass::Read, e.to_string())),
     };
     if opts.mesh.split_closed {
         // A face that cannot be split is meshed whole, as without the option.
@@ -598,7 +628,7 @@ pub fn mesh_file(
     }
     seconds.read = t0.elapsed().as_secs_f64();
     progress.faces_started(input, model.faces.len());
-    let budget = Budget::new(opts.timeout, opts.max_triangles);
+    let budget = Budget::new(opts.timeout, opts.max_triangles).cancelled_by(opts.cancel.clone());
     let face_done = || progress.face_done();
     let mut tess =
         match tessellate_within(&model, &opts.mesh, opts.user.as_ref(), &budget, &face_done) {
@@ -607,9 +637,10 @@ pub fn mesh_file(
                 let class = match why {
                     Stop::Timeout { .. } => ErrorClass::Timeout,
                     Stop::TooManyTriangles { .. } => ErrorClass::TooManyTriangles,
+                    Stop::Cancelled => ErrorClass::Cancelled,
                 };
                 let why = format!("{}: {}", input.display(), stop_message(&why));
-                return fail(tol, class, why);
+                return Err(fail(tol, class, why));
             }
         };
     seconds.stages = tess.seconds;
@@ -632,7 +663,7 @@ pub fn mesh_file(
             tess.faces.len(),
             first.unwrap_or("no triangles")
         );
-        return fail(tol, ErrorClass::NoFaceMeshed, why);
+        return Err(fail(tol, ErrorClass::NoFaceMeshed, why));
     }
     let t1 = std::time::Instant::now();
     let mut bodies = assemble(&model, &tess);
@@ -642,13 +673,38 @@ pub fn mesh_file(
     {
         (model, tess, bodies) = (m, t, b);
     }
-    let t2 = std::time::Instant::now();
-    let written = match export(&model, &tess, &bodies, input, output, opts) {
-        Ok(w) => w,
-        Err(e) => return fail(tol, ErrorClass::Output, e),
+    Ok(Meshed {
+        model,
+        tess,
+        bodies,
+        tolerance: tol,
+        seconds,
+    })
+}
+
+/// Meshes one file and writes its output: [`mesh_model`], export, and the report.
+pub fn mesh_file(
+    input: &Path,
+    output: &Path,
+    opts: &BatchOptions,
+    progress: &dyn Progress,
+) -> MeshReport {
+    let tol = opts.mesh.metric.tolerance;
+    if is_input(output, &[input]) {
+        let why = format!("{}: the output would overwrite the input", input.display());
+        return MeshReport::failed(input, tol, ErrorClass::Output, why);
+    }
+    let mut m = match mesh_model(input, opts, progress) {
+        Ok(m) => m,
+        Err(report) => return *report,
     };
-    seconds.export = t2.elapsed().as_secs_f64();
-    let mut r = MeshReport::of(input, output, opts, &model, &tess, &bodies, tol, seconds);
+    let t2 = std::time::Instant::now();
+    let written = match export(&m.model, &m.tess, &m.bodies, input, output, opts) {
+        Ok(w) => w,
+        Err(e) => return MeshReport::failed(input, m.tolerance, ErrorClass::Output, e),
+    };
+    m.seconds.export = t2.elapsed().as_secs_f64();
+    let mut r = m.report(input, Some(output), opts);
     r.output = written.first().map(|p| p.display().to_string());
     r.outputs = written.iter().map(|p| p.display().to_string()).collect();
     r
@@ -804,6 +860,7 @@ fn stop_message(stop: &Stop) -> String {
         Stop::TooManyTriangles { .. } => {
             format!("{stop} (--max-triangles); nothing written (raise the tolerance or the limit)")
         }
+        Stop::Cancelled => format!("{stop}; nothing written"),
     }
 }
 
@@ -920,7 +977,7 @@ impl MeshReport {
     #[allow(clippy::too_many_arguments)]
     fn of(
         input: &Path,
-        output: &Path,
+        output: Option<&Path>,
         opts: &BatchOptions,
         model: &Model,
         tess: &Tessellation,
@@ -950,8 +1007,8 @@ impl MeshReport {
             .collect();
         MeshReport {
             input: input.display().to_string(),
-            output: Some(output.display().to_string()),
-            outputs: vec![output.display().to_string()],
+            output: output.map(|o| o.display().to_string()),
+            outputs: output.iter().map(|o| o.display().to_string()).collect(),
             status: if degraded + failed > 0 {
                 FileStatus::Degraded
             } else {

@@ -29,6 +29,8 @@ pub enum Stop {
         /// Whether `triangles` is the metric's estimate.
         estimated: bool,
     },
+    /// The caller asked it to stop (the Python module's Ctrl-C).
+    Cancelled,
 }
 
 impl std::fmt::Display for Stop {
@@ -51,6 +53,7 @@ impl std::fmt::Display for Stop {
                 f,
                 "the mesh reached {triangles} triangles, more than the limit of {limit}"
             ),
+            Stop::Cancelled => write!(f, "cancelled"),
         }
     }
 }
@@ -63,6 +66,8 @@ pub struct Budget {
     triangles: AtomicUsize,
     spent: AtomicBool,
     reason: Mutex<Option<Stop>>,
+    /// Set from outside to stop the meshing ([`Budget::cancelled_by`]).
+    cancel: Option<std::sync::Arc<AtomicBool>>,
 }
 
 impl Budget {
@@ -74,7 +79,14 @@ impl Budget {
             triangles: AtomicUsize::new(0),
             spent: AtomicBool::new(false),
             reason: Mutex::new(None),
+            cancel: None,
         }
+    }
+
+    /// This budget, also spent (as [`Stop::Cancelled`]) once `flag` is set.
+    pub fn cancelled_by(mut self, flag: Option<std::sync::Arc<AtomicBool>>) -> Budget {
+        self.cancel = flag;
+        self
     }
 
     /// No limits.
@@ -90,6 +102,14 @@ impl Budget {
     /// True once a limit has been hit (the deadline is read here).
     pub fn exhausted(&self) -> bool {
         if self.spent.load(Ordering::Relaxed) {
+            return true;
+        }
+        if self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            self.stop(Stop::Cancelled);
             return true;
         }
         match self.deadline {
