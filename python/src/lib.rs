@@ -138,8 +138,8 @@ fn handle_join_quietly<T>(handle: &std::thread::JoinHandle<T>) {
     }
 }
 
-/// The exception for a failed file's report.
-fn failure(report: &MeshReport) -> PyErr {
+/// The exception for a failed file's report, with `file` and `report_json` set on it.
+fn failure(py: Python<'_>, report: &MeshReport) -> PyErr {
     let message = report.error.clone().unwrap_or_else(|| "failed".into());
     let json = bubblemesh::batch::reports_json(std::slice::from_ref(report));
     let err = match report.error_class {
@@ -150,11 +150,9 @@ fn failure(report: &MeshReport) -> PyErr {
         Some(ErrorClass::Cancelled) => pyo3::exceptions::PyKeyboardInterrupt::new_err(message),
         _ => MeshError::new_err(message),
     };
-    Python::attach(|py| {
-        let value = err.value(py);
-        let _ = value.setattr("file", report.input.clone());
-        let _ = value.setattr("report_json", json);
-    });
+    let value = err.value(py);
+    let _ = value.setattr("file", report.input.clone());
+    let _ = value.setattr("report_json", json);
     err
 }
 
@@ -228,7 +226,7 @@ fn mesh<'py>(
         let r = bubblemesh::batch::mesh_model(&p, &opts, &*c);
         (r, opts)
     })?;
-    let meshed = result.map_err(|r| failure(&r))?;
+    let meshed = result.map_err(|r| failure(py, &r))?;
     let report = meshed.report(&path, None, &opts);
     let out = PyDict::new(py);
     out.set_item(
@@ -278,7 +276,7 @@ fn convert<'py>(
         bubblemesh::batch::mesh_file(&path, &output, &opts, &*c)
     })?;
     if report.status == bubblemesh::FileStatus::Failed {
-        return Err(failure(&report));
+        return Err(failure(py, &report));
     }
     Ok(bubblemesh::batch::reports_json(std::slice::from_ref(
         &report,
