@@ -224,15 +224,16 @@ def test_failures_are_the_documented_exceptions(tmp_path):
         bubblemesh.mesh(path, relative=2.0)
 
 
-def test_a_degraded_mesh_is_returned_with_its_reasons():
-    """A face whose loops cross is meshed leniently: degraded, returned, reasons said."""
-    iges = ROOT.parent / "shared" / "iges-corpus" / "part131_ansa9.igs"
-    if not iges.exists():
-        pytest.skip("../shared/iges-corpus not found")
-    result = bubblemesh.mesh(iges, relative=1e-3)
+def test_a_degraded_mesh_is_returned_with_its_reasons(tmp_path):
+    """A face whose edges run beyond its B-spline's range (fixtures/beyond_bspline_edges.step,
+    a tolerant B-rep) misses the tolerance: degraded, returned, the reason said, as the
+    CLI's exit code 3 says."""
+    path = FIXTURES / "beyond_bspline_edges.step"
+    result = bubblemesh.mesh(path, relative=1e-3)
     assert result.status == "degraded"
     bad = [f for f in result.report["face_reports"] if f["status"] != "ok"]
     assert bad and all(f.get("reason") for f in bad)
+    assert cli("mesh", path, "--relative", "1e-3", "-o", tmp_path / "a.glb", "-q").returncode == 3
 
 
 def test_progress_is_reported_and_ctrl_c_stops_the_meshing():

@@ -222,6 +222,10 @@ impl Builder<'_> {
             ts.reverse();
         }
         let [pu, pv] = surf.periods();
+        let range = surf.natural_range();
+        let in_range = |q: DVec2| {
+            (0..2).all(|d| [pu, pv][d].is_some() || (q[d] >= range[d].0 && q[d] <= range[d].1))
+        };
         if let Some((first, last)) = pcurve
             .as_ref()
             .and_then(|pc| self.along_pole_line(curve, pc, &ts, hint))
@@ -242,9 +246,45 @@ impl Builder<'_> {
         // arbitrary) is found once, when the sample is made: asked again of the previous
         // sample and by `settle_pole_samples`, it was a third of the derivatives the loops
         // evaluated.
+        // The edge's curve is a curve on this very surface (an IGES 142's): its samples'
+        // (u, v) are its own, no projection (a third of reading part131_ansa9, and the
+        // projections' rounding left its face's trims crossing). Only where every sample is
+        // inside the range and off any degenerate point (on a side along which a derivative
+        // vanishes the projection's foot, a hair inside, is what the pole logic below
+        // expects: surf114_unknown's sides read as poles, exactly on them).
+        let own: Option<&Curve> = match curve.as_ref() {
+            Curve::OnSurface { surface, pcurve } if Arc::ptr_eq(surface, &self.surface) => {
+                let usable = |q: DVec2| {
+                    q.is_finite() && in_range(q) && surf.degenerate_direction(q.x, q.y).is_none()
+                };
+                // And where it starts at the loop's hint: the second use of a seam (both
+                // sides of a closed B-spline sewn into one edge) lies on the other side.
+                let extent = (0..2)
+                    .map(|d| range[d].1 - range[d].0)
+                    .filter(|x| x.is_finite())
+                    .fold(0.0, f64::max);
+                let starts_at_hint =
+                    hint.is_none_or(|h| pcurve.point2(ts[0]).distance(h) <= 1e-7 * extent);
+                (starts_at_hint && ts.iter().all(|&t| usable(pcurve.point2(t))))
+                    .then_some(&**pcurve)
+            }
+            _ => None,
+        };
         let project = |t: f64, prev: Option<(DVec2, Option<usize>)>| -> (DVec2, Option<usize>) {
-            let p = curve.point(t);
+            if let Some(own) = own {
+                let mut q = own.point2(t);
+                if let Some((h, _)) = prev {
+                    if let Some(per) = pu {
+                        q.x = unwrap_near(q.x, h.x, per);
+                    }
+                    if let Some(per) = pv {
+                        q.y = unwrap_near(q.y, h.y, per);
+                    }
+                }
+                return (q, None);
+            }
             let mut start = prev.filter(|(_, free)| free.is_none()).map(|(h, _)| h);
+            let p = curve.point(t);
             if let Some(pc) = &pcurve {
                 let q = pc.point2(t);
                 if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
@@ -1965,6 +2005,89 @@ mod tests {
                  {second_first})"
             );
         }
+    }
+
+    /// Edges whose curves are curves on the face's own surface (IGES 142s) take their
+    /// samples' (u, v) from those curves exactly, with no projection (the projections were a
+    /// third of reading part131_ansa9): a rectangle in the (u, v) of a curved bicubic patch
+    /// comes back as its own sides, its corners shared by the sides that meet there.
+    #[test]
+    fn curves_on_the_faces_own_surface_give_their_uv_exactly() {
+        let points: Vec<Vec<DVec3>> = (0..4)
+            .map(|i| {
+                (0..4)
+                    .map(|j| {
+                        let (x, y) = (i as f64, j as f64);
+                        DVec3::new(x, y, 0.3 * (x - 1.5) * (y - 1.5) + 0.1 * x * x)
+                    })
+                    .collect()
+            })
+            .collect();
+        let knots = vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0];
+        let nurbs = crate::geom::nurbs::NurbsSurface::new(3, 3, knots.clone(), knots, &points, &[])
+            .expect("a valid patch");
+        let mut m = Model {
+            tolerance: 1e-6,
+            ..Model::default()
+        };
+        let s = m.add_surface(Surface::Nurbs(crate::geom::surface::BSplineFace::new(
+            nurbs,
+        )));
+        let surface = m.surfaces[s.index()].clone();
+        let corners = [
+            DVec2::new(0.1, 0.2),
+            DVec2::new(0.9, 0.2),
+            DVec2::new(0.9, 0.7),
+            DVec2::new(0.1, 0.7),
+        ];
+        let vertices: Vec<VertexId> = corners
+            .iter()
+            .map(|q| m.add_vertex(surface.point(q.x, q.y), None))
+            .collect();
+        let mut uses = Vec::new();
+        let mut lines = Vec::new();
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let line = Curve::Line {
+                origin: a.extend(0.0),
+                dir: (b - a).extend(0.0),
+            };
+            lines.push(line.clone());
+            let curve = m.add_curve(Curve::OnSurface {
+                surface: surface.clone(),
+                pcurve: Box::new(line),
+            });
+            uses.push((
+                m.add_edge(Edge {
+                    curve,
+                    t_start: 0.0,
+                    t_end: 1.0,
+                    start: vertices[k],
+                    end: vertices[(k + 1) % 4],
+                    step_id: None,
+                    pcurves: vec![],
+                }),
+                true,
+            ));
+        }
+        let fl = build_face_loops(&mut m, s, true, &[RawLoop::Edges(uses)])
+            .expect("the face's loop builds");
+        let coedges = &fl.loops[0].coedges;
+        assert_eq!(coedges.len(), 4);
+        for (c, line) in coedges.iter().zip(&lines) {
+            assert!(c.uv.len() >= 2);
+            let n = c.uv.len();
+            for (k, (q, t)) in c.uv.iter().zip(&c.t).enumerate() {
+                // The ends are the loop's joints, shared with the neighbours' ends.
+                if k == 0 || k == n - 1 {
+                    assert!(q.distance(line.point2(*t)) < 1e-15, "end at t = {t}: {q}");
+                } else {
+                    assert_eq!(*q, line.point2(*t), "at t = {t}");
+                }
+            }
+        }
+        let area = fl.loops[0].uv_area;
+        assert!((area - 0.8 * 0.5).abs() < 1e-12, "{area}");
     }
 
     /// Out and back along a line encloses nothing; a 20 x 0.01 sliver encloses something.
