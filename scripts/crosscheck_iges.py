@@ -17,9 +17,11 @@ Default inputs: ../shared/iges-corpus (skipped when absent) and fixtures/*.igs. 
 
 --check exits with 1 unless every file passes: the same faces (or the difference listed in
 KNOWN with its reason), no more free edges than OpenCASCADE's sewing, closed wherever its shell
-closes, the mesh within 1.05 E and the area within 0.5%. Meshes over 200,000 triangles are
-measured on a uniform sample of that many; files over 3,000 faces, and the KNOWN ones, skip
-the distance measure (reported as -), not the others.
+closes, the mesh within 1.05 E and the area within 0.5% (or within what the tolerance explains,
+crosscheck.py's bound: 2 E / R of each curved face and an E-wide strip along each edge on both
+faces, where that is larger). Meshes over 200,000 triangles are
+measured on a uniform sample of that many; files over 3,000 faces, the KNOWN ones and the
+UNMEASURED ones skip the distance measure (reported as -), not the others.
 """
 import argparse
 import json
@@ -33,11 +35,16 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import crosscheck  # noqa: E402
 
+from OCP.BRep import BRep_Tool  # noqa: E402
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing  # noqa: E402
+from OCP.BRepGProp import BRepGProp  # noqa: E402
+from OCP.BRepTools import BRepTools  # noqa: E402
+from OCP.GeomLProp import GeomLProp_SLProps  # noqa: E402
+from OCP.GProp import GProp_GProps  # noqa: E402
 from OCP.IFSelect import IFSelect_RetDone  # noqa: E402
 from OCP.IGESControl import IGESControl_Controller, IGESControl_Reader  # noqa: E402
 from OCP.Interface import Interface_Static  # noqa: E402
-from OCP.TopAbs import TopAbs_SHELL  # noqa: E402
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_SHELL  # noqa: E402
 from OCP.TopExp import TopExp_Explorer  # noqa: E402
 
 ROOT = HERE.parent
@@ -49,17 +56,10 @@ MAX_MEASURED_FACES = 3_000
 # Files whose figures differ from OpenCASCADE's for a reason of the file's, stated here and in
 # the table, not gating --check on that figure.
 KNOWN = {
-    # Face 0's trimming curves cross each other in (u, v) and stand 1.4 mm off the surface
-    # (OpenCASCADE's test of bug 131): the face is meshed leniently, degraded, and its
-    # boundary's gap reported.
-    "part131_ansa9": "face 0's trimming curves cross and stand 1.4 mm off its surface",
     # One face of a CATIA V4 file whose header OpenCASCADE rewrote (its test of PRO20359):
     # the surfaces agree point for point, but OpenCASCADE's face comes back 1.6% smaller and
     # its sewing leaves 47 free edges where the file has 8 boundary curves.
     "l1_catia4": "OpenCASCADE's face is 1.6% smaller than its trimming curves bound (47 free edges of 8 curves)",
-    # OpenCASCADE's checker calls this solid invalid (MANIFEST: KEEP-MARKED): its helical
-    # tube's two B-spline faces have boundaries that cross in (u, v).
-    "spring_inventor2011": "invalid in the file (OpenCASCADE's checker agrees): crossing boundaries",
     # A torus trimmed by a loop across its seam (OpenCASCADE's test of bug 26138): its face
     # comes back as the whole torus, 17 times the area the loop bounds.
     "torus_harmonyware": "OpenCASCADE's face is the whole torus, not the loop across its seam",
@@ -67,9 +67,47 @@ KNOWN = {
     # on a 128 whose range is written U0 V0 U1 V1 (OpenCASCADE's test of bug 23591):
     # OpenCASCADE's face comes back 3.7% smaller than the model-space curves bound.
     "vz387_rhino2001": "its boundary's two representations disagree by 100 mm; OpenCASCADE's face is 3.7% smaller",
-    # Two of the four spline strips are 0.1 mm wide: refinement stops 10% over E there.
-    "surf114_unknown": "two strips 0.1 mm wide end 10% over E",
 }
+
+# Files whose mesh is not measured against the exact faces, and why: every other figure
+# gates --check as usual.
+UNMEASURED = {
+    # The sampler's reference is OpenCASCADE's BRepMesh at E / 4, which ran over 10 minutes
+    # on this file's two helical B-spline faces (BRepMesh is quadratic on large faces).
+    "spring_inventor2011": "OpenCASCADE's mesher takes over 10 minutes on its helical faces",
+}
+
+
+def explained_area(shape, tolerance, grid=8):
+    """The area error the tolerance explains, as crosscheck.py's Reference bounds it: curved
+    faces lose up to 2 E / R of their area (R from the largest principal curvature, averaged
+    over a grid of each face's (u, v) bounds, capped at 1 / E) and each edge a strip up to E
+    wide on both faces. No triangulation: the spring's helical faces took OpenCASCADE's
+    mesher over ten minutes."""
+    bound = 0.0
+    for f in crosscheck.faces_of(shape):
+        umin, umax, vmin, vmax = BRepTools.UVBounds_s(f)
+        surface = BRep_Tool.Surface_s(f)
+        kappa = []
+        for i in range(grid):
+            for j in range(grid):
+                u = umin + (umax - umin) * (i + 0.5) / grid
+                v = vmin + (vmax - vmin) * (j + 0.5) / grid
+                lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
+                if lp.IsCurvatureDefined():
+                    kappa.append(min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())),
+                                     1.0 / tolerance))
+        if kappa:
+            bound += 2.0 * tolerance * crosscheck.face_area(f, False) * sum(kappa) / len(kappa)
+    length = 0.0
+    exp = TopExp_Explorer(shape, TopAbs_EDGE)
+    while exp.More():
+        props = GProp_GProps()
+        BRepGProp.LinearProperties_s(exp.Current(), props)
+        length += props.Mass()
+        exp.Next()
+    # Each edge is met once per face using it: counted once here, twice in the bound.
+    return bound + 2.0 * tolerance * length
 
 
 def read_iges(path, precision):
@@ -161,9 +199,8 @@ def check_file(path, binary, samples):
         area, _ = crosscheck.mesh_area_volume(p, t)
         exact_area = sum(crosscheck.face_area(f, False) for f in crosscheck.faces_of(sewn))
         row["area_error"] = (area - exact_area) / exact_area if exact_area else 0.0
-        # Known files are not measured (the helical spring's invalid faces take
-        # OpenCASCADE's sampler minutes); their reason stands in the table.
-        if row["occ_faces"] <= MAX_MEASURED_FACES and name not in KNOWN:
+        # Known and unmeasured files are not measured; their reason stands in the table.
+        if row["occ_faces"] <= MAX_MEASURED_FACES and name not in KNOWN | UNMEASURED:
             ref = crosscheck.Reference(sewn, e, samples, 1)
             # Every triangle of a mesh of up to 200,000; a uniform sample of that many beyond.
             pick = t if len(t) <= MAX_MEASURED_TRIANGLES else t[ref.rng.choice(
@@ -183,7 +220,13 @@ def check_file(path, binary, samples):
     if row["mesh_to_exact"] is not None and row["mesh_to_exact"] > 1.05:
         failures.append(f"mesh -> exact {row['mesh_to_exact']:.3f} E")
     if abs(row["area_error"]) > 0.005:
-        failures.append(f"area {100 * row['area_error']:+.2f}%")
+        # Past 0.5%, what the tolerance explains (a thin tube loses about E / 3R of its area
+        # to inscribed chords: the spring's wire, 0.55% at E = 1e-3 of the diagonal).
+        explained = explained_area(sewn, e) / exact_area if exact_area else 0.0
+        row["area_explained"] = explained
+        if abs(row["area_error"]) > explained:
+            failures.append(f"area {100 * row['area_error']:+.2f}% (the tolerance explains "
+                            f"{100 * explained:.2f}%)")
     row["failures"] = failures
     row["known"] = known
     row["pass"] = not failures or known is not None
@@ -196,8 +239,11 @@ def markdown(rows):
            "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         dist = "-" if r.get("mesh_to_exact") is None else f"{r['mesh_to_exact']:.3f}"
-        result = "pass" if not r["failures"] else ("known: " + r["known"] if r["known"] else
-                                                   "FAIL: " + "; ".join(r["failures"]))
+        # A known file's reason is shown whether or not its figures pass.
+        result = ("known: " + r["known"] if r["known"] else
+                  "pass" if not r["failures"] else "FAIL: " + "; ".join(r["failures"]))
+        if r["file"] in UNMEASURED and not r["failures"]:
+            result += " (not measured: " + UNMEASURED[r["file"]] + ")"
         out.append(f"| {r['file']} | {r['faces']} ({r['occ_faces']}) | {r['free_edges']} "
                    f"({r['occ_free_edges']}) | {r['closed']}/{r['shells']} "
                    f"({r['occ_closed']}/{r['occ_shells']}) | {r.get('status', '-')} | "

@@ -30,21 +30,11 @@ const OCC_SEWN: [(&str, u64, u64); 13] = [
 /// solids in subfigures placed together are sewn across their placements).
 const EXPLAINED: [(&str, &str); 0] = [];
 
-/// Files whose mesh is degraded, and why (the file's, as far as we know).
-const DEGRADED: [(&str, &str); 3] = [
-    (
-        "part131_ansa9",
-        "face 0's trimming curves cross in (u, v) and stand 1.4 mm off its surface",
-    ),
-    (
-        "spring_inventor2011",
-        "its helical faces' boundaries cross in (u, v) (OpenCASCADE's checker: invalid)",
-    ),
-    (
-        "surf114_unknown",
-        "two spline strips 0.1 mm wide end up to 10% over the tolerance",
-    ),
-];
+/// Files whose mesh is degraded, and why (the file's, as far as we know): none since the
+/// curves on a face's own surface give their (u, v) unprojected (part131_ansa9's outer curve
+/// runs back and forth along one side within the file's resolution, and the projections'
+/// rounding crossed it).
+const DEGRADED: [(&str, &str); 0] = [];
 
 #[test]
 fn iges_corpus_reads_the_faces_opencascade_transfers_and_sews_as_tight() {
