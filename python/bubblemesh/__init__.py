@@ -12,8 +12,8 @@ parser, so their defaults and checks are the CLI's (``bubblemesh.mesh_help()`` l
 The meshing runs with the GIL released, on ``threads`` threads (default: all cores); Ctrl-C
 stops it (``KeyboardInterrupt``), and ``progress(done, total)`` is called with the faces
 meshed as it goes. Failures raise ``ReadError``, ``MeshError`` or ``LimitError`` (all
-``BubblemeshError``) with ``.file`` and ``.report`` (the JSON report as a dict); a degraded
-mesh is returned, with ``status == "degraded"`` and the faces' reasons in its report.
+``BubblemeshError``) with ``.file``, ``.report`` (the JSON report as a dict) and ``.reasons``
+(each face's, where faces failed); a degraded mesh is returned, with ``status == "degraded"`` and the faces' reasons in its report.
 """
 
 import json
@@ -50,8 +50,17 @@ def _report_of(err):
     return json.loads(raw)[0] if raw else None
 
 
+def _reasons_of(err):
+    """Each face's reason, where the report has faces that are not ok."""
+    report = _report_of(err) or {}
+    return [f"face {f['face']}" + (f" (#{f['step_id']})" if f.get("step_id") is not None else "")
+            + f": {f.get('reason')}" for f in report.get("face_reports", [])
+            if f.get("status") != "ok"]
+
+
 for _cls in (BubblemeshError, ReadError, MeshError, LimitError):
     _cls.report = property(_report_of)
+    _cls.reasons = property(_reasons_of)
 
 
 class Body:
@@ -124,16 +133,47 @@ def _args(tolerance=None, relative=None, **options):
     return args
 
 
-def mesh(path, tolerance=None, relative=None, *, threads=None, progress=None, **options):
-    """Reads and meshes ``path`` (STEP, IGES or patch JSON); returns a :class:`Result`.
+_SIZING_DOC = """
+    Sizing and limits (None: the CLI's default, in brackets):
 
-    ``tolerance``: the chord tolerance in mm (the CLI's default 0.1); ``relative``: the
-    tolerance as a fraction of each body's bounding-box diagonal instead. Other keyword
-    arguments are the ``mesh`` command's options (``bubblemesh.mesh_help()``); output options
-    do not apply. Nothing is written."""
-    raw = _native.mesh(os.fspath(path), _args(tolerance, relative, **options), threads,
-                       progress)
+    - ``tolerance``: chord tolerance e in mm [0.1]: the mesh stays within e of the surface.
+    - ``relative``: e as this fraction of each model's bounding-box diagonal, instead.
+    - ``max_size``, ``min_size``: bubble diameter bounds in mm [each face's extent; e].
+    - ``angle``: largest angle in radians between the normals at an element's ends [none].
+    - ``gradation``: largest ratio of neighbouring sizes per element [1.5].
+    - ``chord_rule``: "face" (deviation at triangle centroids) or "edge" (eq. 11) ["face"].
+    - ``metric``: "curvature", "isotropic" or a JSON field file ["curvature"].
+    - ``min_angle``: degrees a face meshed from its boundary is refined toward [20].
+    - ``iterations``: face relaxation iterations [60].
+    - ``split_closed``: split faces on surfaces closed one way at two iso-lines [False].
+    - ``sew``: "auto" or "off", for IGES faces that share no edge ["auto"].
+    - ``timeout``: seconds allowed (LimitError past it) [none].
+    - ``max_triangles``: triangles allowed (LimitError past it; 0: no limit) [20,000,000].
+    - ``threads``: worker threads [all cores]; ``progress``: called as progress(done, total)
+      with the faces meshed.
+
+    Any other ``mesh`` option goes by its long name (``flip_tensor="average"``); the full
+    list with defaults is ``bubblemesh.mesh_help()``.
+    """
+
+
+def mesh(path, tolerance=None, relative=None, *, max_size=None, min_size=None, angle=None,
+         gradation=None, chord_rule=None, metric=None, min_angle=None, iterations=None,
+         split_closed=False, sew=None, timeout=None, max_triangles=None, threads=None,
+         progress=None, **options):
+    raw = _native.mesh(os.fspath(path),
+                       _args(tolerance, relative, max_size=max_size, min_size=min_size,
+                             angle=angle, gradation=gradation, chord_rule=chord_rule,
+                             metric=metric, min_angle=min_angle, iterations=iterations,
+                             split_closed=split_closed, sew=sew, timeout=timeout,
+                             max_triangles=max_triangles, **options),
+                       threads, progress)
     return Result(raw)
+
+
+mesh.__doc__ = """Reads and meshes ``path`` (STEP, IGES or patch JSON); returns a
+    :class:`Result`. Nothing is written.
+""" + _SIZING_DOC
 
 
 def mesh_bytes(data, file_type="step", tolerance=None, relative=None, **kwargs):
@@ -149,14 +189,19 @@ def mesh_bytes(data, file_type="step", tolerance=None, relative=None, **kwargs):
 
 def convert(path, output, format=None, tolerance=None, relative=None, *, threads=None,
             progress=None, **options):
-    """Meshes ``path`` and writes ``output`` exactly as ``bubblemesh mesh PATH -o OUTPUT``
-    would (byte for byte, with the same options); ``format`` (glb, gltf, obj, stl, ply, 3mf)
-    defaults to the output's extension. Returns the report as a dict."""
     if format is not None:
         options["format"] = format
     raw = _native.convert(os.fspath(path), os.fspath(output),
                           _args(tolerance, relative, **options), threads, progress)
     return json.loads(raw)[0]
+
+
+convert.__doc__ = """Meshes ``path`` and writes ``output`` exactly as ``bubblemesh mesh PATH -o
+    OUTPUT`` would (byte for byte, with the same options); ``format`` (glb, gltf, obj, stl,
+    ply, 3mf) defaults to the output's extension; the output options go by their long names
+    too (``edges=True``, ``up="z"``, ``units="mm"``, ``compress="meshopt"``). Returns the
+    report as a dict.
+""" + _SIZING_DOC
 
 
 def step_to_glb(input_path, output_path, tol_linear=0.01, tol_angular=0.5, tol_relative=False,

@@ -131,6 +131,22 @@ def test_mesh_bytes_is_mesh_of_the_file():
     assert c.report["triangles"] == bubblemesh.mesh(iges, relative=1e-3).report["triangles"]
 
 
+def test_keyword_arguments_are_the_clis_options(tmp_path):
+    """Named sizing arguments, and any other option by its long name, are the CLI's."""
+    path = FIXTURES / "fillet_box.step"
+    report = tmp_path / "r.json"
+    cli("mesh", path, "-o", tmp_path / "a.glb", "-t", "0.02", "--max-size", "3",
+        "--gradation", "1.3", "--chord-rule", "edge", "--flip-tensor", "average",
+        "--report", report, "-q")
+    want = json.loads(report.read_text())[0]
+    got = bubblemesh.mesh(path, tolerance=0.02, max_size=3.0, gradation=1.3,
+                          chord_rule="edge", flip_tensor="average")
+    assert stable(got.report) == stable(want)
+    assert "--max-size" in bubblemesh.mesh_help()
+    assert "max_size" in inspect.signature(bubblemesh.mesh).parameters
+    assert "max_size" in bubblemesh.mesh.__doc__
+
+
 def test_any_thread_count_gives_the_same_mesh():
     path = FIXTURES / "torus_patches.step"
     one = bubblemesh.mesh(path, relative=1e-3, threads=1)
@@ -218,6 +234,14 @@ def test_failures_are_the_documented_exceptions(tmp_path):
         bubblemesh.convert(path, path)
     assert "overwrite" in str(err.value)
     assert path.read_bytes()[:5] == b"ISO-1"
+    # A file none of whose faces can be meshed (every surface of an unknown type).
+    text = path.read_text().replace("PLANE(", "PLANEX(").replace(
+        "CYLINDRICAL_SURFACE(", "CYLINDRICAL_SURFACEX(")
+    with pytest.raises(bubblemesh.MeshError) as err:
+        bubblemesh.mesh_bytes(text.encode(), "step")
+    assert err.value.report["error_class"] == "no_face_meshed"
+    assert len(err.value.reasons) == err.value.report["faces"] > 1
+    assert all("PLANEX" in r or "CYLINDRICAL_SURFACEX" in r for r in err.value.reasons)
     with pytest.raises(ValueError):
         bubblemesh.mesh(path, no_such_option=1)
     with pytest.raises(ValueError):

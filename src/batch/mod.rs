@@ -663,7 +663,17 @@ pub fn mesh_model(
             tess.faces.len(),
             first.unwrap_or("no triangles")
         );
-        return Err(fail(tol, ErrorClass::NoFaceMeshed, why));
+        // Every face's reason, not only the first's.
+        let mut r = fail(tol, ErrorClass::NoFaceMeshed, why);
+        r.faces = model.faces.len();
+        let status =
+            |want: fn(&FaceStatus) -> bool| tess.faces.iter().filter(|f| want(&f.status)).count();
+        r.faces_failed = status(|s| matches!(s, FaceStatus::Failed(_)));
+        r.faces_degraded = status(|s| matches!(s, FaceStatus::Degraded(_)));
+        r.face_reports = (tess.faces.iter())
+            .map(|f| FaceReport::of(f, &model, &tess))
+            .collect();
+        return Err(r);
     }
     let t1 = std::time::Instant::now();
     let mut bodies = assemble(&model, &tess);
