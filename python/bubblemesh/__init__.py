@@ -205,7 +205,8 @@ convert.__doc__ = """Meshes ``path`` and writes ``output`` exactly as ``bubbleme
 
 
 def step_to_glb(input_path, output_path, tol_linear=0.01, tol_angular=0.5, tol_relative=False,
-                merge_primitives=True, use_parallel=True):
+                merge_primitives=True, use_parallel=True, include_brep=False,
+                brep_types=frozenset(), include_materials=False):
     """cascadio's ``step_to_glb``, by bubblemesh: the same signature and return value (0 when
     the GLB was written, 1 when not), so ``cascadio.step_to_glb`` can be swapped for it.
 
@@ -214,9 +215,12 @@ def step_to_glb(input_path, output_path, tol_linear=0.01, tol_angular=0.5, tol_r
     ``tol_angular`` (radians) bounds the angle between the normals at an element's ends
     (``--angle``), as BRepMesh's angular deflection does; ``merge_primitives`` writes one
     primitive per body and material (else one per B-rep face); ``use_parallel`` False meshes
-    on one thread. Any input bubblemesh reads works, IGES too."""
+    on one thread; ``include_brep`` adds the B-rep edges as LINES primitives (``--edges``: all
+    of them, whatever ``brep_types`` names); the file's colours are written as materials
+    whatever ``include_materials`` says. Any input bubblemesh reads works, IGES too."""
     options = {"angle": float(tol_angular),
-               "primitives": "material" if merge_primitives else "face"}
+               "primitives": "material" if merge_primitives else "face",
+               "edges": bool(include_brep)}
     tolerance, relative = (None, tol_linear) if tol_relative else (tol_linear, None)
     try:
         convert(input_path, output_path, "glb", tolerance, relative,

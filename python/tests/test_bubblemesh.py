@@ -163,18 +163,27 @@ def test_cascadio_signature_and_trimesh_swap(tmp_path):
     loader, with bubblemesh as its cascadio, loads a corpus file (else a fixture) through
     it, and `register_trimesh` makes plain `trimesh.load` use `bubblemesh.load`'s scene."""
     names = ["input_path", "output_path", "tol_linear", "tol_angular", "tol_relative",
-             "merge_primitives", "use_parallel"]
+             "merge_primitives", "use_parallel", "include_brep", "brep_types",
+             "include_materials"]
     assert list(inspect.signature(bubblemesh.step_to_glb).parameters) == names
     try:
         import cascadio
-        theirs = inspect.signature(cascadio.step_to_glb).parameters
-        assert [p for p in names if p in theirs] == [p for p in theirs if p in names]
-    except (ImportError, ValueError):
-        pass
+    except ImportError:
+        cascadio = None
+    if cascadio is not None:
+        # pybind11 states the signature in the docstring's first line.
+        first = cascadio.step_to_glb.__doc__.splitlines()[0]
+        arguments = first.split("(", 1)[1].rsplit(") ->", 1)[0]
+        theirs = [a.split(":")[0].strip() for a in arguments.split(", ")]
+        assert theirs == names, theirs
     path = (corpus_files() or [FIXTURES / "fillet_box.step"])[0]
     out = tmp_path / "a.glb"
     assert bubblemesh.step_to_glb(str(path), str(out), tol_linear=1e-3, tol_relative=True) == 0
     assert out.stat().st_size > 0
+    edges = tmp_path / "edges.glb"
+    assert bubblemesh.step_to_glb(str(path), str(edges), tol_linear=1e-3, tol_relative=True,
+                                  include_brep=True) == 0
+    assert edges.stat().st_size > out.stat().st_size
     assert bubblemesh.step_to_glb(str(FIXTURES / "bad_iges_pointer.igs"), str(tmp_path / "b.glb")) == 1
     assert not (tmp_path / "b.glb").exists()
     import trimesh.exchange.cascade as cascade
