@@ -75,6 +75,27 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 
 # ---- input -------------------------------------------------------------------------------
 
+def read_shape(path, precision=None, kind="STEP"):
+    """The shape OpenCASCADE's STEP or IGES reader (`kind`) transfers from `path`, read at
+    `precision` mm when given, else at the file's own declared accuracy (OpenCASCADE's
+    default). RuntimeError where it cannot read the file."""
+    from OCP.IGESControl import IGESControl_Controller, IGESControl_Reader
+
+    controller, reader_type = {
+        "STEP": (STEPControl_Controller, STEPControl_Reader),
+        "IGES": (IGESControl_Controller, IGESControl_Reader),
+    }[kind]
+    controller.Init_s()
+    Interface_Static.SetIVal_s("read.precision.mode", 0 if precision is None else 1)
+    if precision is not None:
+        Interface_Static.SetRVal_s("read.precision.val", float(precision))
+    reader = reader_type()
+    if reader.ReadFile(str(path)) != IFSelect_RetDone:
+        raise RuntimeError(f"{path}: OpenCASCADE cannot read this {kind} file")
+    reader.TransferRoots()
+    return reader.OneShape()
+
+
 def read_step(path, precision=None):
     """The file's shape, read at `precision` when given (mm; should OpenCASCADE take it in an
     inch file's unit, E / 100 means 0.25 E, still below E), else at the file's own declared
@@ -83,15 +104,10 @@ def read_step(path, precision=None):
     precision, and a file's declared accuracy can exceed E (screw_fusion declares 0.01 mm, and
     the pcurves built from it stray 1.75 E across the surface from their edges, so the reference
     faces ended short of the edges their neighbours meet)."""
-    STEPControl_Controller.Init_s()
-    Interface_Static.SetIVal_s("read.precision.mode", 0 if precision is None else 1)
-    if precision is not None:
-        Interface_Static.SetRVal_s("read.precision.val", float(precision))
-    reader = STEPControl_Reader()
-    if reader.ReadFile(str(path)) != IFSelect_RetDone:
-        raise SystemExit(f"{path}: OpenCASCADE cannot read this STEP file")
-    reader.TransferRoots()
-    return reader.OneShape()
+    try:
+        return read_shape(path, precision, "STEP")
+    except RuntimeError as err:
+        raise SystemExit(str(err)) from None
 
 
 def reference_precision(tolerance):

@@ -41,9 +41,6 @@ from OCP.BRepGProp import BRepGProp  # noqa: E402
 from OCP.BRepTools import BRepTools  # noqa: E402
 from OCP.GeomLProp import GeomLProp_SLProps  # noqa: E402
 from OCP.GProp import GProp_GProps  # noqa: E402
-from OCP.IFSelect import IFSelect_RetDone  # noqa: E402
-from OCP.IGESControl import IGESControl_Controller, IGESControl_Reader  # noqa: E402
-from OCP.Interface import Interface_Static  # noqa: E402
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_SHELL  # noqa: E402
 from OCP.TopExp import TopExp_Explorer  # noqa: E402
 
@@ -112,14 +109,7 @@ def explained_area(shape, tolerance, grid=8):
 
 def read_iges(path, precision):
     """The shape OpenCASCADE's IGES reader transfers, read at `precision` mm."""
-    IGESControl_Controller.Init_s()
-    Interface_Static.SetIVal_s("read.precision.mode", 1)
-    Interface_Static.SetRVal_s("read.precision.val", float(precision))
-    reader = IGESControl_Reader()
-    if reader.ReadFile(str(path)) != IFSelect_RetDone:
-        raise RuntimeError(f"{path}: OpenCASCADE cannot read this IGES file")
-    reader.TransferRoots()
-    return reader.OneShape()
+    return crosscheck.read_shape(path, precision, "IGES")
 
 
 def sew(shape, distance):
