@@ -666,10 +666,7 @@ pub fn mesh_model(
         // Every face's reason, not only the first's.
         let mut r = fail(tol, ErrorClass::NoFaceMeshed, why);
         r.faces = model.faces.len();
-        let status =
-            |want: fn(&FaceStatus) -> bool| tess.faces.iter().filter(|f| want(&f.status)).count();
-        r.faces_failed = status(|s| matches!(s, FaceStatus::Failed(_)));
-        r.faces_degraded = status(|s| matches!(s, FaceStatus::Degraded(_)));
+        (r.faces_degraded, r.faces_failed) = degraded_and_failed(&tess);
         r.face_reports = (tess.faces.iter())
             .map(|f| FaceReport::of(f, &model, &tess))
             .collect();
@@ -982,6 +979,16 @@ pub fn split_paths(output: &Path, bodies: &[BodyMesh]) -> Vec<PathBuf> {
         .collect()
 }
 
+/// How many of the faces came out degraded and how many failed.
+fn degraded_and_failed(tess: &Tessellation) -> (usize, usize) {
+    let count =
+        |want: fn(&FaceStatus) -> bool| tess.faces.iter().filter(|f| want(&f.status)).count();
+    (
+        count(|s| matches!(s, FaceStatus::Degraded(_))),
+        count(|s| matches!(s, FaceStatus::Failed(_))),
+    )
+}
+
 impl MeshReport {
     /// The report of a file that was meshed and written.
     #[allow(clippy::too_many_arguments)]
@@ -995,10 +1002,7 @@ impl MeshReport {
         tolerance: f64,
         seconds: Seconds,
     ) -> MeshReport {
-        let count =
-            |want: fn(&FaceStatus) -> bool| tess.faces.iter().filter(|f| want(&f.status)).count();
-        let degraded = count(|s| matches!(s, FaceStatus::Degraded(_)));
-        let failed = count(|s| matches!(s, FaceStatus::Failed(_)));
+        let (degraded, failed) = degraded_and_failed(tess);
         let q = combine(tess.faces.iter().map(|f| &f.quality));
         let sum = |g: fn(&BodyMesh) -> usize| bodies.iter().map(g).sum::<usize>();
         let reasons: Vec<String> = tess

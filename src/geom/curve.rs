@@ -81,6 +81,16 @@ pub struct CompositeSegment {
 }
 
 impl CompositeSegment {
+    /// The piece of a non-empty composite that holds its parameter `t` (piece i runs over
+    /// [i, i + 1]), with the piece curve's own parameter there and its rate d(local)/dt.
+    fn at(segs: &[CompositeSegment], t: f64) -> (&CompositeSegment, f64, f64) {
+        let t = t.clamp(0.0, segs.len() as f64);
+        let i = (t.floor() as usize).min(segs.len() - 1);
+        let seg = &segs[i];
+        let (lt, scale) = seg.local(t - i as f64);
+        (seg, lt, scale)
+    }
+
     fn local(&self, s: f64) -> (f64, f64) {
         let dt = self.t1 - self.t0;
         if self.forward {
@@ -213,10 +223,7 @@ impl Curve {
                 if segs.is_empty() {
                     return [DVec3::ZERO; 3];
                 }
-                let t = t.clamp(0.0, segs.len() as f64);
-                let i = (t.floor() as usize).min(segs.len() - 1);
-                let seg = &segs[i];
-                let (lt, scale) = seg.local(t - i as f64);
+                let (seg, lt, scale) = CompositeSegment::at(segs, t);
                 let [p, d1, d2] = seg.curve.eval2(lt);
                 [p, d1 * scale, d2 * scale * scale]
             }
@@ -239,10 +246,8 @@ impl Curve {
         match self {
             Curve::Nurbs(n) => n.point(t),
             Curve::Composite(segs) if !segs.is_empty() => {
-                let t = t.clamp(0.0, segs.len() as f64);
-                let i = (t.floor() as usize).min(segs.len() - 1);
-                let seg = &segs[i];
-                seg.curve.point(seg.local(t - i as f64).0)
+                let (seg, lt, _) = CompositeSegment::at(segs, t);
+                seg.curve.point(lt)
             }
             Curve::OnSurface { surface, pcurve } => {
                 let q = pcurve.point(t);

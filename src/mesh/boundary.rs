@@ -397,10 +397,9 @@ fn unfold_crossed_lobes(
         };
         // The outgoing side: the vertex, then its nodes to past the farthest crossing.
         let side: Vec<DVec2> = (0..=far_j + 1).map(|k| at(uv, p + k)).collect();
-        let length: f64 = side.windows(2).map(|w| w[0].distance(w[1])).sum();
-        let shortest = (side.windows(2))
-            .map(|w| w[0].distance(w[1]))
-            .fold(f64::INFINITY, f64::min);
+        let steps: Vec<f64> = side.windows(2).map(|w| w[0].distance(w[1])).collect();
+        let length: f64 = steps.iter().sum();
+        let shortest = steps.iter().copied().fold(f64::INFINITY, f64::min);
         // The incoming nodes from the vertex back to the farthest crossing's inner end.
         let lobe: Vec<usize> = (1..=far_i).map(|k| (p + n - k) % n).collect();
         let placed: Vec<(f64, DVec2)> = lobe

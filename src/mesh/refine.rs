@@ -217,14 +217,21 @@ fn edge_worst(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> (f64, DVec2) {
         .fold((0.0, q[0]), |a, b| if b.0 > a.0 { b } else { a })
 }
 
+/// An upper bound of an edge's deviation at [`EDGE_SAMPLES`], from no projection: the
+/// distance from each sample of the chord between `p` to the surface's point at the sample's
+/// own (u, v) along `q`.
+pub(crate) fn edge_bound(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2]) -> f64 {
+    EDGE_SAMPLES.iter().fold(0.0, |d: f64, &f| {
+        let uv = q[0].lerp(q[1], f);
+        d.max(p[0].lerp(p[1], f).distance(surface.point(uv.x, uv.y)))
+    })
+}
+
 /// [`edge_worst`]'s deviation, or where that is at most `enough`, the same figure from no
 /// projection: the distance from each sample to the surface's point at its own (u, v), an
 /// upper bound (as [`triangle_worst_above`] bounds a triangle's).
 fn edge_worst_above(surface: &Surface, p: [DVec3; 2], q: [DVec2; 2], enough: f64) -> f64 {
-    let bound = EDGE_SAMPLES.iter().fold(0.0, |d: f64, &f| {
-        let uv = q[0].lerp(q[1], f);
-        d.max(p[0].lerp(p[1], f).distance(surface.point(uv.x, uv.y)))
-    });
+    let bound = edge_bound(surface, p, q);
     if bound <= enough {
         bound
     } else {

@@ -707,11 +707,8 @@ impl FaceJob<'_> {
             |q| domain.contains(q),
             clear,
             |p, q| {
-                let (pp, pq) = (surface.point(p.x, p.y), surface.point(q.x, q.y));
-                [0.25, 0.5, 0.75].iter().all(|&f| {
-                    let r = p.lerp(q, f);
-                    pp.lerp(pq, f).distance(surface.point(r.x, r.y)) <= self.target
-                })
+                let ends = [surface.point(p.x, p.y), surface.point(q.x, q.y)];
+                super::refine::edge_bound(surface, ends, [p, q]) <= self.target
             },
             (b.uv.len() + packed.uv.len()) as u32,
         );

@@ -564,14 +564,13 @@ impl FaceMetric {
         let steps: Vec<[(usize, f64); 4]> = (0..h.len())
             .map(|p| {
                 let (i, j) = (p / (nv + 1), p % (nv + 1));
-                STEPS.map(|(di, dj, _)| {
+                STEPS.map(|(di, dj, dir)| {
                     let (a, b) = (i as i64 + di, j as i64 + dj);
                     if a < 0 || b < 0 || a > nu as i64 || b > nv as i64 {
                         return (usize::MAX, 0.0);
                     }
                     let q = idx(a as usize, b as usize);
                     let dist = pos[p].0.distance(pos[q].0);
-                    let dir = (di == 0) as usize;
                     if pos[p].1[dir] * cell[dir] < 0.1 * dist {
                         return (usize::MAX, 0.0);
                     }

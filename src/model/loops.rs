@@ -271,28 +271,21 @@ impl Builder<'_> {
             _ => None,
         };
         let project = |t: f64, prev: Option<(DVec2, Option<usize>)>| -> (DVec2, Option<usize>) {
-            if let Some(own) = own {
-                let mut q = own.point2(t);
-                if let Some((h, _)) = prev {
-                    if let Some(per) = pu {
-                        q.x = unwrap_near(q.x, h.x, per);
+            let (mut q, pole) = match own {
+                Some(own) => (own.point2(t), None),
+                None => {
+                    let mut start = prev.filter(|(_, free)| free.is_none()).map(|(h, _)| h);
+                    let p = curve.point(t);
+                    if let Some(pc) = &pcurve {
+                        let q = pc.point2(t);
+                        if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
+                            start = Some(q);
+                        }
                     }
-                    if let Some(per) = pv {
-                        q.y = unwrap_near(q.y, h.y, per);
-                    }
+                    let q = surf.project_boundary(p, start);
+                    (q, surf.degenerate_direction(q.x, q.y))
                 }
-                return (q, None);
-            }
-            let mut start = prev.filter(|(_, free)| free.is_none()).map(|(h, _)| h);
-            let p = curve.point(t);
-            if let Some(pc) = &pcurve {
-                let q = pc.point2(t);
-                if q.is_finite() && surf.point(q.x, q.y).distance(p) < self.geo_tol {
-                    start = Some(q);
-                }
-            }
-            let mut q = surf.project_boundary(p, start);
-            let pole = surf.degenerate_direction(q.x, q.y);
+            };
             if let Some((h, free)) = prev {
                 // Not near a pole's arbitrary coordinate: that would pick a copy at random.
                 if let (Some(per), false) = (pu, free == Some(0)) {
