@@ -100,8 +100,9 @@ class Body:
 class Result:
     """A meshed file: ``status`` ("ok" or "degraded"), ``report`` (the JSON report's fields,
     as ``bubblemesh mesh --report`` writes them), ``bodies`` (list of :class:`Body`) and
-    ``occurrences`` (the assembly tree: dicts with ``name``, ``instance``, ``parent`` index
-    or None, and ``transform``, 4 x 4 to the parent's coordinates)."""
+    ``occurrences`` (the assembly tree: dicts with ``name``, ``instance``, ``label``
+    (``product:instance``), ``parent`` index or None, and ``transform``, 4 x 4 to the
+    parent's coordinates)."""
 
     def __init__(self, raw):
         self.report = json.loads(raw["report"])[0]
@@ -268,9 +269,7 @@ def _scene(result, root_name):
         if i in names:
             return names[i]
         o = result.occurrences[i]
-        label = o["name"] if not o["instance"] or o["instance"] == o["name"] else \
-            f"{o['name']}:{o['instance']}"
-        name = f"{label}#{i}"
+        name = f"{o['label']}#{i}"
         names[i] = name
         scene.graph.update(frame_from=occurrence_node(o["parent"]), frame_to=name,
                            matrix=o["transform"])
@@ -292,12 +291,7 @@ def register_trimesh(tolerance=None, relative=1e-3, **kwargs):
     from trimesh.exchange import load as trimesh_load
 
     def loader(file_obj, file_type=None, **_ignored):
-        data = file_obj.read()
-        suffix = (file_type or "step").lower()
-        with tempfile.TemporaryDirectory() as tmp:
-            path = pathlib.Path(tmp) / ("input." + suffix)
-            path.write_bytes(data)
-            result = mesh(path, tolerance, relative, **kwargs)
+        result = mesh_bytes(file_obj.read(), file_type or "step", tolerance, relative, **kwargs)
         scene = _scene(result, "world")
         # trimesh builds each geometry from its keyword arguments.
         geometry = {name: {"vertices": g.vertices, "faces": g.faces,

@@ -74,17 +74,21 @@ impl Progress for Counts {
     fn file_done(&self, _report: &MeshReport) {}
 }
 
-/// Runs `job` on a thread of its own in a pool of `threads` (all cores when None), the GIL
-/// released; every 50 ms the calling thread checks for signals (Ctrl-C sets `cancel`, waits
-/// for the job to stop and raises KeyboardInterrupt) and calls `progress(done, total)`.
+/// Runs `job(opts, counts)` on a thread of its own in a pool of `threads` (all cores when
+/// None), the GIL released, `opts` given a cancel flag and handed back with the result; every
+/// 50 ms the calling thread checks for signals (Ctrl-C sets the flag, waits for the job to
+/// stop and raises KeyboardInterrupt) and calls `progress(done, total)`.
 fn run<T: Send + 'static>(
     py: Python<'_>,
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
-    counts: Arc<Counts>,
-    cancel: Arc<AtomicBool>,
-    job: impl FnOnce() -> T + Send + 'static,
-) -> PyResult<T> {
+    mut opts: BatchOptions,
+    job: impl FnOnce(&BatchOptions, &Counts) -> T + Send + 'static,
+) -> PyResult<(T, BatchOptions)> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    opts.cancel = Some(cancel.clone());
+    let counts = Arc::new(Counts::default());
+    let job_counts = counts.clone();
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         if n == 0 {
@@ -95,9 +99,15 @@ fn run<T: Send + 'static>(
     let pool = pool
         .build()
         .map_err(|e| PyValueError::new_err(format!("cannot start {threads:?} threads: {e}")))?;
-    let handle = std::thread::spawn(move || pool.install(job));
+    let handle = std::thread::spawn(move || {
+        let out = pool.install(|| job(&opts, &job_counts));
+        (out, opts)
+    });
     // Cancels the job and waits for it: the budget is checked within one packing iteration.
-    let stop = |py: Python<'_>, handle: &std::thread::JoinHandle<T>, err: PyErr| -> PyErr {
+    let stop = |py: Python<'_>,
+                handle: &std::thread::JoinHandle<(T, BatchOptions)>,
+                err: PyErr|
+     -> PyErr {
         cancel.store(true, Ordering::Relaxed);
         py.detach(|| handle_join_quietly(handle));
         err
@@ -217,14 +227,10 @@ fn mesh<'py>(
     threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut opts = options(&path, &args)?;
-    let cancel = Arc::new(AtomicBool::new(false));
-    opts.cancel = Some(cancel.clone());
-    let counts = Arc::new(Counts::default());
-    let (c, p) = (counts.clone(), path.clone());
-    let (result, opts) = run(py, threads, progress.as_ref(), counts, cancel, move || {
-        let r = bubblemesh::batch::mesh_model(&p, &opts, &*c);
-        (r, opts)
+    let opts = options(&path, &args)?;
+    let p = path.clone();
+    let (result, opts) = run(py, threads, progress.as_ref(), opts, move |opts, counts| {
+        bubblemesh::batch::mesh_model(&p, opts, counts)
     })?;
     let meshed = result.map_err(|r| failure(py, &r))?;
     let report = meshed.report(&path, None, &opts);
@@ -243,6 +249,10 @@ fn mesh<'py>(
         let d = PyDict::new(py);
         d.set_item("name", &o.name)?;
         d.set_item("instance", o.instance.clone())?;
+        d.set_item(
+            "label",
+            bubblemesh::model::instance_label(&o.name, o.instance.as_deref()),
+        )?;
         d.set_item("parent", o.parent)?;
         let m = glam::DMat4::from(o.transform);
         let t = Array2::from_shape_fn((4, 4), |(r, c)| m.col(c)[r]);
@@ -267,13 +277,9 @@ fn convert<'py>(
 ) -> PyResult<String> {
     let mut args = args;
     args.extend(["-o".to_string(), output.display().to_string()]);
-    let mut opts = options(&path, &args)?;
-    let cancel = Arc::new(AtomicBool::new(false));
-    opts.cancel = Some(cancel.clone());
-    let counts = Arc::new(Counts::default());
-    let c = counts.clone();
-    let report = run(py, threads, progress.as_ref(), counts, cancel, move || {
-        bubblemesh::batch::mesh_file(&path, &output, &opts, &*c)
+    let opts = options(&path, &args)?;
+    let (report, _) = run(py, threads, progress.as_ref(), opts, move |opts, counts| {
+        bubblemesh::batch::mesh_file(&path, &output, opts, counts)
     })?;
     if report.status == bubblemesh::FileStatus::Failed {
         return Err(failure(py, &report));
