@@ -11,7 +11,8 @@
   parameter space), iges_swept.igs (a surface of revolution, 120, a tabulated cylinder,
   122, of arcs and lines, and a ruled surface, 118, between a line and a B-spline), iges_subfigures.igs (a bounded surface, 143 with 141, bounded by
   copious data, 106, in a subfigure definition, 308, placed twice by 408, with a name, 406
-  form 15, and a colour, 314);
+  form 15, and a colour, 314), iges_fitted_tips.igs (a bare 128 whose ends are lines along
+  which S_u vanishes, as fitted patches end);
 - damaged files for the error paths: bad_iges_short_line.igs, bad_iges_section.igs,
   bad_iges_pointer.igs, bad_iges_truncated.igs.
 
@@ -178,6 +179,21 @@ def swept():
     return w.text()
 
 
+def fitted_tips():
+    """A bare rational B-spline surface (128), cubic by quadratic, shaped as fitted patches end
+    (surf114_unknown's): a curved strip whose first two and last two rows of control points
+    coincide, so S_u vanishes along both ends, which are lines of 0.6 mm, not points."""
+    w = Writer()
+    xs, widths, zs = [0, 0, 3, 7, 10, 10], [0.6, 0.6, 4, 4, 0.6, 0.6], [0, 0, 1.5, 1.5, 0, 0]
+    knots = [0, 0, 0, 0, 1 / 3, 2 / 3, 1, 1, 1, 1] + [0, 0, 0, 1, 1, 1]
+    pts = []
+    for j in range(3):
+        for x, width, z in zip(xs, widths, zs):
+            pts += [x, width * (j - 1) / 2, z + (0.1 * width if j == 1 else 0.0)]
+    w.add(128, "5,2,3,2,0,0,1,0,0," + num(*knots, *[1.0] * 18, *pts, 0, 1, 0, 1))
+    return w.text()
+
+
 def subfigures():
     """A bounded surface (143) on a plane (108), bounded (141) by a closed polyline (106 form
     12: an L-shaped outline), inside a subfigure definition (308) placed twice (408), named
@@ -223,7 +239,7 @@ def main():
     write_occ(bracket(), OUT / "iges_bracket_brep.igs", 1)
     write_occ(knob(), OUT / "iges_knob_faces.igs", 0)
     made = {"iges_splines.igs": splines(), "iges_swept.igs": swept(),
-            "iges_subfigures.igs": subfigures()}
+            "iges_subfigures.igs": subfigures(), "iges_fitted_tips.igs": fitted_tips()}
     made.update(damaged(made["iges_swept.igs"]))
     for name, text in made.items():
         (OUT / name).write_text(text)

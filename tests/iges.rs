@@ -152,6 +152,7 @@ fn iges_fixtures_mesh_watertight_in_both_of_opencascades_modes() {
         "iges_splines.igs",
         "iges_swept.igs",
         "iges_subfigures.igs",
+        "iges_fitted_tips.igs",
     ];
     let mut args: Vec<std::ffi::OsString> = vec!["mesh".into()];
     args.extend(inputs.iter().map(|f| fixture(f).into_os_string()));
@@ -180,6 +181,12 @@ fn iges_fixtures_mesh_watertight_in_both_of_opencascades_modes() {
         by("iges_bracket_brep")["faces"]
     );
     assert_eq!(by("iges_subfigures")["bodies"], 2);
+    // A strip whose ends are lines along which S_u vanishes: the collapsed direction's floored
+    // size, once graded in, piled 2,568 vertices onto its tips (2,602 triangles, eps_t 37);
+    // meshed by the curvature alone it takes under a hundred (78).
+    let tips = by("iges_fitted_tips");
+    assert!(tips["vertices"].as_u64().unwrap() < 300, "{}", tips["vertices"]);
+    assert!(tips["eps_t"].as_f64().unwrap() < 1.0, "{}", tips["eps_t"]);
     let (_, info, _) = info_json(&[&fixture("iges_knob_faces.igs")]);
     // The writer's surfaces of revolution are read as the cylinder and sphere they are.
     assert_eq!(info[0]["faces_by_type"]["cylinder"], 1);
