@@ -90,8 +90,8 @@ fn a_face_without_triangles_makes_its_body_not_watertight() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A file none of whose faces could be meshed is failed: exit 1, nothing written, and the
-/// reason names the first face's error.
+/// A file none of whose faces could be meshed is failed: exit 1, nothing written, the reason
+/// names the first face's error and the report lists every face's.
 #[test]
 fn a_file_whose_every_face_failed_is_failed() {
     let dir = temp("allfail");
@@ -105,6 +105,18 @@ fn a_file_whose_every_face_failed_is_failed() {
         "{error}"
     );
     assert!(error.contains("PLANEX"), "{error}");
+    // Every face's reason is in the report, not only the first's.
+    let faces = r[0]["face_reports"].as_array().unwrap();
+    assert_eq!((faces.len(), r[0]["faces"].as_u64()), (8, Some(8)));
+    assert!(
+        faces
+            .iter()
+            .all(|f| f["status"] != "ok" && f["reason"].is_string())
+    );
+    assert_eq!(
+        r[0]["faces_failed"].as_u64().unwrap() + r[0]["faces_degraded"].as_u64().unwrap(),
+        8
+    );
     assert!(stdout.contains("FAILED"), "{stdout}");
     assert!(!dir.join("out.glb").exists(), "nothing is written");
     std::fs::remove_dir_all(&dir).unwrap();
