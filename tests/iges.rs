@@ -185,7 +185,11 @@ fn iges_fixtures_mesh_watertight_in_both_of_opencascades_modes() {
     // size, once graded in, piled 2,568 vertices onto its tips (2,602 triangles, eps_t 37);
     // meshed by the curvature alone it takes under a hundred (78).
     let tips = by("iges_fitted_tips");
-    assert!(tips["vertices"].as_u64().unwrap() < 300, "{}", tips["vertices"]);
+    assert!(
+        tips["vertices"].as_u64().unwrap() < 300,
+        "{}",
+        tips["vertices"]
+    );
     assert!(tips["eps_t"].as_f64().unwrap() < 1.0, "{}", tips["eps_t"]);
     let (_, info, _) = info_json(&[&fixture("iges_knob_faces.igs")]);
     // The writer's surfaces of revolution are read as the cylinder and sphere they are.
