@@ -75,6 +75,15 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 
 # ---- input -------------------------------------------------------------------------------
 
+def largest_curvature(surface, u, v, tolerance):
+    """The largest principal curvature's magnitude of `surface` at (u, v), capped at 1 / E
+    (None where it is not defined)."""
+    lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
+    if not lp.IsCurvatureDefined():
+        return None
+    return min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())), 1.0 / tolerance)
+
+
 def read_shape(path, precision=None, kind="STEP"):
     """The shape OpenCASCADE's STEP or IGES reader (`kind`) transfers from `path`, read at
     `precision` mm when given, else at the file's own declared accuracy (OpenCASCADE's
@@ -543,10 +552,9 @@ class ExactFaces:
                     x[:] = (foot.X(), foot.Y(), foot.Z())
                     u, v = found.LowerDistanceParameters()
                     inside[k] = classifier.Perform(gp_Pnt2d(u, v)) != TopAbs_OUT
-                    lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
-                    if lp.IsCurvatureDefined():
-                        kappa.append(min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())),
-                                         1.0 / tolerance))
+                    k = largest_curvature(surface, u, v, tolerance)
+                    if k is not None:
+                        kappa.append(k)
                 else:
                     inside[k] = False
             # A sample of BRepMesh's triangles can lie beyond the face (cylblock_inv2015:

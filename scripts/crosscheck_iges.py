@@ -37,11 +37,8 @@ import crosscheck  # noqa: E402
 
 from OCP.BRep import BRep_Tool  # noqa: E402
 from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing  # noqa: E402
-from OCP.BRepGProp import BRepGProp  # noqa: E402
 from OCP.BRepTools import BRepTools  # noqa: E402
-from OCP.GeomLProp import GeomLProp_SLProps  # noqa: E402
-from OCP.GProp import GProp_GProps  # noqa: E402
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_SHELL  # noqa: E402
+from OCP.TopAbs import TopAbs_SHELL  # noqa: E402
 from OCP.TopExp import TopExp_Explorer  # noqa: E402
 
 ROOT = HERE.parent
@@ -81,8 +78,9 @@ def explained_area(shape, tolerance, grid=8):
     over a grid of each face's (u, v) bounds, capped at 1 / E) and each edge a strip up to E
     wide on both faces. No triangulation: the spring's helical faces took OpenCASCADE's
     mesher over ten minutes."""
+    facts = crosscheck.brep_facts(shape)
     bound = 0.0
-    for f in crosscheck.faces_of(shape):
+    for f, area in zip(crosscheck.faces_of(shape), facts["face_areas"]):
         umin, umax, vmin, vmax = BRepTools.UVBounds_s(f)
         surface = BRep_Tool.Surface_s(f)
         kappa = []
@@ -90,21 +88,13 @@ def explained_area(shape, tolerance, grid=8):
             for j in range(grid):
                 u = umin + (umax - umin) * (i + 0.5) / grid
                 v = vmin + (vmax - vmin) * (j + 0.5) / grid
-                lp = GeomLProp_SLProps(surface, u, v, 2, 1e-9)
-                if lp.IsCurvatureDefined():
-                    kappa.append(min(max(abs(lp.MaxCurvature()), abs(lp.MinCurvature())),
-                                     1.0 / tolerance))
+                k = crosscheck.largest_curvature(surface, u, v, tolerance)
+                if k is not None:
+                    kappa.append(k)
         if kappa:
-            bound += 2.0 * tolerance * crosscheck.face_area(f, False) * sum(kappa) / len(kappa)
-    length = 0.0
-    exp = TopExp_Explorer(shape, TopAbs_EDGE)
-    while exp.More():
-        props = GProp_GProps()
-        BRepGProp.LinearProperties_s(exp.Current(), props)
-        length += props.Mass()
-        exp.Next()
-    # Each edge is met once per face using it: counted once here, twice in the bound.
-    return bound + 2.0 * tolerance * length
+            bound += 2.0 * tolerance * area * sum(kappa) / len(kappa)
+    # Each edge once (brep_facts), its strip counted for both faces.
+    return bound + 2.0 * tolerance * facts["edge_length"]
 
 
 def read_iges(path, precision):
